@@ -1,0 +1,192 @@
+//! Kinematics, contact and the equations of motion (MODEL.md §3, §5, §6;
+//! paper eq. 2-8, 16, 29, 37) in the relative formulation of MODEL.md §7.
+//!
+//! The state is S (relative displacement along the line of action), dS/dt,
+//! the mesh phase q = Rb1 theta1 - n pb and omega1. theta2 and omega2 follow:
+//! Rb2 theta2 = Rb1 theta1 - S, Rb2 omega2 = Rb1 omega1 - dS/dt. Eliminating
+//! omega2 from eq. 4/8:
+//!   d2S/dt2 = Rb1 T1/J1 - Rb2 T2/J2 - sigma P / m_eff
+//!   J1 d(omega1)/dt = T1 - sigma Rb1 P
+//! so the line-of-action momentum J1 omega1/Rb1 + J2 omega2/Rb2 changes only by
+//! the torques, exactly, in any precision.
+
+use super::damping::Restitution;
+use super::stiffness::MeshZones;
+use super::{Real, Torque};
+
+/// Which flank is in contact: sigma = +1 drive (line N1), -1 back (N2), 0 gap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Side {
+    /// sigma = -1: S < -B, back flank (rattle).
+    Back,
+    /// sigma = 0: |S| <= B.
+    Gap,
+    /// sigma = +1: S > B, drive flank.
+    Drive,
+}
+
+impl Side {
+    /// sigma as an integer.
+    pub fn sigma(self) -> i32 {
+        match self {
+            Side::Back => -1,
+            Side::Gap => 0,
+            Side::Drive => 1,
+        }
+    }
+}
+
+/// The smooth piece of the right-hand side in force: which flank, how many
+/// pairs, and the lambda of the current contact event (held, MODEL.md §5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode<T> {
+    /// Contact side.
+    pub side: Side,
+    /// Pairs in contact, 1 or 2 (meaningful in contact only).
+    pub pairs: u32,
+    /// lambda [s/m] of the current contact event.
+    pub lambda: T,
+}
+
+impl<T: Real> Mode<T> {
+    /// Not in contact.
+    pub fn gap() -> Self {
+        Mode { side: Side::Gap, pairs: 0, lambda: T::zero() }
+    }
+
+    /// sigma in precision `T`.
+    #[inline(always)]
+    pub fn sigma(&self) -> T {
+        T::c(self.side.sigma() as f64)
+    }
+
+    /// Pairs as reported: 0 out of contact.
+    pub fn reported_pairs(&self) -> u32 {
+        if self.side == Side::Gap {
+            0
+        } else {
+            self.pairs
+        }
+    }
+}
+
+/// The integrated state (MODEL.md §7).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct State<T> {
+    /// S = Rb1 theta1 - Rb2 theta2 [m].
+    pub s: T,
+    /// dS/dt [m/s].
+    pub v: T,
+    /// Mesh phase q = Rb1 theta1 - n pb [m], wrapped to [0, pb) between steps.
+    pub q: T,
+    /// omega1 [rad/s].
+    pub omega1: T,
+}
+
+/// Time derivative of [`State`], and the damping's dissipation power.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Derivative<T> {
+    /// dS/dt [m/s].
+    pub ds: T,
+    /// d2S/dt2 [m/s^2].
+    pub dv: T,
+    /// dq/dt = Rb1 omega1 [m/s].
+    pub dq: T,
+    /// d omega1/dt [rad/s^2].
+    pub domega1: T,
+    /// (P - k delta) d(delta)/dt [W]: the rate at which the damping removes
+    /// energy (MODEL.md §10), >= 0.
+    pub dissipation: T,
+}
+
+/// The contact quantities at one state.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Contact<T> {
+    /// Normal force P [N], never pulling.
+    pub force: T,
+    /// Mesh stiffness k [N/m].
+    pub stiffness: T,
+    /// delta = |S| - B on the contact side [m] (eq. 16).
+    pub penetration: T,
+    /// d(delta)/dt = sigma dS/dt [m/s].
+    pub penetration_rate: T,
+}
+
+/// One member's constants in the integrators' precision (see `PairParams::consts`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MemberConsts<T> {
+    /// Rb1 [m].
+    pub rb1: T,
+    /// Rb2 [m].
+    pub rb2: T,
+    /// Rb1 / J1 [1/(m kg)].
+    pub rb1_over_j1: T,
+    /// Rb2 / J2 [1/(m kg)].
+    pub rb2_over_j2: T,
+    /// 1 / J1 [1/(kg m^2)].
+    pub inv_j1: T,
+    /// 1 / m_eff [1/kg].
+    pub inv_effective_mass: T,
+    /// Hertz stiffness K [N/m].
+    pub hertz_stiffness: T,
+    /// Backlash B [m].
+    pub backlash: T,
+    /// Where one or two pairs mesh.
+    pub zones: MeshZones<T>,
+    /// The restitution law.
+    pub restitution: Restitution<T>,
+    /// T1, T2.
+    pub torque: [Torque<T>; 2],
+    /// Penetration beyond which the member has diverged: ha m [m].
+    pub max_penetration: T,
+}
+
+impl<T: Real> MemberConsts<T> {
+    /// The contact force and its ingredients in `mode` at `state`:
+    /// P = max(0, k delta (1 + lambda delta_dot)) in contact, else 0 (MODEL.md §6).
+    #[inline(always)]
+    pub fn contact(&self, mode: &Mode<T>, state: &State<T>) -> Contact<T> {
+        if mode.side == Side::Gap {
+            return Contact::default();
+        }
+        let sigma = mode.sigma();
+        let k = MeshZones::stiffness(self.hertz_stiffness, mode.pairs);
+        let delta = sigma * state.s - self.backlash;
+        let delta_dot = sigma * state.v;
+        let force = (k * delta * (T::one() + mode.lambda * delta_dot)).max(T::zero());
+        Contact { force, stiffness: k, penetration: delta, penetration_rate: delta_dot }
+    }
+
+    /// The right-hand side in `mode`, with the torques T1 = `t1`, T2 = `t2` [N m]
+    /// evaluated by the caller (an RK4 step needs them at three instants only).
+    #[inline(always)]
+    pub fn derivative(&self, mode: &Mode<T>, state: &State<T>, t1: T, t2: T) -> Derivative<T> {
+        let c = self.contact(mode, state);
+        let sigma_p = mode.sigma() * c.force;
+        Derivative {
+            ds: state.v,
+            dv: self.rb1_over_j1 * t1 - self.rb2_over_j2 * t2 - sigma_p * self.inv_effective_mass,
+            dq: self.rb1 * state.omega1,
+            domega1: (t1 - self.rb1 * sigma_p) * self.inv_j1,
+            dissipation: (c.force - c.stiffness * c.penetration) * c.penetration_rate,
+        }
+    }
+
+    /// The mode a contact on `side` starts in at `state` (the located onset):
+    /// lambda from V_i = |dS/dt| (MODEL.md §5), the pair count from the mesh phase.
+    #[inline(always)]
+    pub fn onset(&self, side: Side, state: &State<T>) -> Mode<T> {
+        let sigma = T::c(side.sigma() as f64);
+        Mode {
+            side,
+            pairs: self.zones.pairs(state.q, sigma),
+            lambda: self.restitution.lambda(state.v.abs()),
+        }
+    }
+
+    /// omega2 [rad/s] from the relative formulation.
+    #[inline(always)]
+    pub fn omega2(&self, state: &State<T>) -> T {
+        (self.rb1 * state.omega1 - state.v) / self.rb2
+    }
+}

@@ -1,0 +1,157 @@
+//! Spur-gear geometry (MODEL.md §1, paper eq. 1 and 17-19).
+
+use std::f64::consts::PI;
+
+/// The geometry inputs of a standard spur-gear pair, SI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GearGeometry {
+    /// Tooth counts Z1 (driver, gear 1) and Z2.
+    pub teeth: [u32; 2],
+    /// Module m [m].
+    pub module_m: f64,
+    /// Pressure angle a0 [rad].
+    pub pressure_angle_rad: f64,
+    /// Addendum coefficient ha (standard: 1) [-].
+    pub addendum_coefficient: f64,
+}
+
+/// Why a geometry is outside the model.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GeometryError {
+    /// The contact ratio must lie in [1, 2) (MODEL.md §1).
+    #[error(
+        "contact ratio {contact_ratio:.6} is outside [1, 2): the model covers one- and two-pair \
+         contact only; change gears.teeth, gears.pressure_angle_deg or gears.addendum_coefficient"
+    )]
+    ContactRatio { contact_ratio: f64 },
+    /// A tip circle at or inside the base circle has no involute to contact on.
+    #[error("gear {gear}: tip radius {tip_radius_m:e} m is not outside the base radius {base_radius_m:e} m")]
+    TipInsideBase { gear: usize, tip_radius_m: f64, base_radius_m: f64 },
+}
+
+/// Values derived from [`GearGeometry`] that the dynamics need, SI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshGeometry {
+    /// Pitch radii r_i = m Z_i / 2 [m].
+    pub pitch_radius_m: [f64; 2],
+    /// Base radii Rb_i = r_i cos a0 [m].
+    pub base_radius_m: [f64; 2],
+    /// Tip radii ra_i = r_i + ha m [m].
+    pub tip_radius_m: [f64; 2],
+    /// Base pitch pb = pi m cos a0 (the paper's t0) [m].
+    pub base_pitch_m: f64,
+    /// Approach length gf, gear 2's tip to the pitch point, along the line of action [m].
+    pub approach_length_m: f64,
+    /// Recess length ga, pitch point to gear 1's tip [m].
+    pub recess_length_m: f64,
+    /// Contact ratio eps = (gf + ga) / pb [-].
+    pub contact_ratio: f64,
+    /// Position of the contacting flank at the nominal position, measured from
+    /// the start of contact: x0 = gf + pb/4 [m] (MODEL.md §4).
+    pub x0_m: f64,
+    /// Penetration beyond which a member is declared diverged: ha m [m] (MODEL.md §10).
+    pub max_penetration_m: f64,
+}
+
+impl GearGeometry {
+    /// Derives the mesh geometry, refusing pairs outside one/two-pair contact.
+    pub fn derive(&self) -> Result<MeshGeometry, GeometryError> {
+        let m = self.module_m;
+        let a0 = self.pressure_angle_rad;
+        let ha = self.addendum_coefficient;
+        let r = self.teeth.map(|z| m * z as f64 / 2.0);
+        let rb = r.map(|ri| ri * a0.cos());
+        let ra = r.map(|ri| ri + ha * m);
+        for gear in 0..2 {
+            if ra[gear] <= rb[gear] {
+                return Err(GeometryError::TipInsideBase {
+                    gear: gear + 1,
+                    tip_radius_m: ra[gear],
+                    base_radius_m: rb[gear],
+                });
+            }
+        }
+        let pb = PI * m * a0.cos();
+        let gf = (ra[1] * ra[1] - rb[1] * rb[1]).sqrt() - rb[1] * a0.tan();
+        let ga = (ra[0] * ra[0] - rb[0] * rb[0]).sqrt() - rb[0] * a0.tan();
+        let contact_ratio = (gf + ga) / pb;
+        if !(1.0..2.0).contains(&contact_ratio) {
+            return Err(GeometryError::ContactRatio { contact_ratio });
+        }
+        Ok(MeshGeometry {
+            pitch_radius_m: r,
+            base_radius_m: rb,
+            tip_radius_m: ra,
+            base_pitch_m: pb,
+            approach_length_m: gf,
+            recess_length_m: ga,
+            contact_ratio,
+            x0_m: gf + pb / 4.0,
+            max_penetration_m: ha * m,
+        })
+    }
+
+    /// Contact ratio by the paper's eq. 18-19, an independent check of
+    /// [`MeshGeometry::contact_ratio`]:
+    /// eps = [Z1 (tan aa1 - tan a0) + Z2 (tan aa2 - tan a0)] / (2 pi),
+    /// aa_i = acos(Z_i cos a0 / (Z_i + 2 ha)).
+    pub fn contact_ratio_eq18(&self) -> f64 {
+        let a0 = self.pressure_angle_rad;
+        let ha = self.addendum_coefficient;
+        let term = |z: u32| {
+            let z = z as f64;
+            let aa = (z * a0.cos() / (z + 2.0 * ha)).acos();
+            z * (aa.tan() - a0.tan())
+        };
+        (term(self.teeth[0]) + term(self.teeth[1])) / (2.0 * PI)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn paper() -> GearGeometry {
+        GearGeometry {
+            teeth: [20, 80],
+            module_m: 2e-3,
+            pressure_angle_rad: 20f64.to_radians(),
+            addendum_coefficient: 1.0,
+        }
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        ((a - b) / b).abs()
+    }
+
+    /// MODEL.md §8 table: Rb1, Rb2, pb, gf, ga, eps, x0/pb (7 significant digits).
+    #[test]
+    fn paper_pair_matches_model_table() {
+        let g = paper().derive().unwrap();
+        assert!(rel(g.base_radius_m[0], 1.8793852e-2) < 1e-7);
+        assert!(rel(g.base_radius_m[1], 7.5175410e-2) < 1e-7);
+        assert!(rel(g.base_pitch_m, 5.9042629e-3) < 1e-7);
+        assert!(rel(g.approach_length_m, 5.3898432e-3) < 1e-7);
+        assert!(rel(g.recess_length_m, 4.5959913e-3) < 1e-7);
+        assert!(rel(g.contact_ratio, 1.691292) < 1e-6);
+        assert!(rel(g.x0_m / g.base_pitch_m, 1.162873) < 1e-6);
+    }
+
+    /// eq. 18-19 and the (gf + ga) / pb of MODEL.md §1 are the same number.
+    #[test]
+    fn contact_ratio_equals_eq18() {
+        for teeth in [[20, 80], [17, 17], [30, 45], [12, 100]] {
+            let geo = GearGeometry { teeth, ..paper() };
+            let g = geo.derive().unwrap();
+            assert!(rel(g.contact_ratio, geo.contact_ratio_eq18()) < 1e-12, "{teeth:?}");
+        }
+    }
+
+    #[test]
+    fn refuses_contact_ratio_out_of_range() {
+        let geo = GearGeometry { addendum_coefficient: 0.3, ..paper() };
+        assert!(matches!(geo.derive(), Err(GeometryError::ContactRatio { .. })));
+        let geo = GearGeometry { addendum_coefficient: 2.2, teeth: [60, 200], ..paper() };
+        assert!(matches!(geo.derive(), Err(GeometryError::ContactRatio { .. })));
+    }
+}

@@ -1,0 +1,23 @@
+//! The physical model of ../shared/MODEL.md, in one place: geometry (§1),
+//! contact stiffness (§2), kinematics and contact (§3), mesh stiffness (§4),
+//! damping from restitution (§5) and the equations of motion (§6).
+//!
+//! Everything here is SI (m, kg, s, N, rad). Parameters are held in `f64`
+//! ([`PairParams`]); the integrators convert them once to their working
+//! precision ([`MemberConsts`]).
+
+pub mod damping;
+pub mod dynamics;
+pub mod geometry;
+pub mod params;
+pub mod real;
+pub mod stiffness;
+pub mod torque;
+
+pub use damping::{DampingMode, Restitution};
+pub use dynamics::{Derivative, MemberConsts, Mode, Side, State};
+pub use geometry::{GearGeometry, GeometryError, MeshGeometry};
+pub use params::PairParams;
+pub use real::Real;
+pub use stiffness::{hertz_line_stiffness, MeshStiffnessMode};
+pub use torque::Torque;
