@@ -2,6 +2,10 @@
 //!
 //! See `../shared/MODEL.md` for the model; [`model`] implements it.
 
+pub mod config;
+pub mod ensemble;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
+pub mod plot;
+pub mod rng;

@@ -3,6 +3,7 @@
 
 pub mod adaptive;
 pub mod rk4;
+pub mod step_metrics;
 
 use crate::model::{MemberConsts, Mode, Real, State};
 

@@ -1,0 +1,3 @@
+//! Monte-Carlo studies: sampling members from distributions and tolerances.
+
+pub mod sampling;
