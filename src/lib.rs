@@ -2,10 +2,14 @@
 //!
 //! See `../shared/MODEL.md` for the model; [`model`] implements it.
 
+pub mod cli;
 pub mod config;
 pub mod ensemble;
+pub mod gpu;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
+pub mod output;
 pub mod plot;
 pub mod rng;
+pub mod simulate;

@@ -1,1 +1,32 @@
-fn main(){}
+//! The `gearsim` command line: a thin layer over the library.
+
+use clap::{Parser, Subcommand};
+use gearsim::cli;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "gearsim", version, about = "Spur-gear pairs with backlash (Yang & Sun 1985): single runs and Monte-Carlo studies on the GPU or CPU")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate one gear pair from a config; print or write its metrics and trajectory.
+    Run(cli::RunArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => cli::run(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}

@@ -1,3 +1,61 @@
-//! Monte-Carlo studies: sampling members from distributions and tolerances.
+//! Monte-Carlo studies: many members of one config, each with its own
+//! parameters drawn from distributions or a tolerance stack (MODEL.md §9),
+//! their metrics (§10) in `members.csv`, and summaries.
+//!
+//! A Rust user runs a study without the command line:
+//!
+//! ```no_run
+//! use gearsim::ensemble::{run_study, CpuRunner, Study, StudyOptions};
+//! use gearsim::simulate::Precision;
+//! # fn main() -> Result<(), gearsim::ensemble::StudyError> {
+//! let study = Study::load("configs/backlash_mc.toml".as_ref(), Some(1000), None)?;
+//! let mut runner = CpuRunner::new(Precision::F64);
+//! let report = run_study(&study, &StudyOptions::new("out/mc"), &mut runner, &mut |_, _| {})?;
+//! println!("rattle probability {:?}", report.summary.rattle.share);
+//! # Ok(()) }
+//! ```
+//!
+//! * [`study`]: the `[ensemble]` table ([`StudyConfig`]);
+//! * [`keys`]: the per-member parameters and their fixed random-stream indices;
+//! * [`sampling`]: the distributions and the per-member streams;
+//! * [`plan`]: a checked [`Study`] and its members as functions of (seed, i);
+//! * [`runner`]: [`MemberRunner`], who simulates chunks of members ([`CpuRunner`]);
+//! * [`run`]: [`run_study`], one study or shard into a directory;
+//! * [`members`]: the members.csv format;
+//! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
+//! * [`merge`]: [`merge_studies`], shards back into one study;
+//! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
+pub mod command;
+pub mod gpu_runner;
+pub mod keys;
+pub mod members;
+pub mod merge;
+pub mod order_stats;
+pub mod plan;
+pub mod run;
+pub mod runner;
 pub mod sampling;
+pub mod shard;
+pub mod study;
+pub mod summary;
+
+pub use merge::{merge_studies, MergeReport};
+pub use plan::{Member, Study};
+pub use run::{run_study, StudyOptions, StudyReport};
+pub use runner::{CpuRunner, MemberRunner, RunnerInfo};
+pub use shard::Shard;
+pub use study::{Provenance, StudyConfig, Tolerances};
+pub use summary::{summarize, Summary};
+
+/// Why a study could not run: bad input (a config, a key, a distribution, an
+/// invalid member, shards that do not merge) or a failed run (device, I/O).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum StudyError {
+    /// Bad input (the command line exits 2).
+    #[error("{0}")]
+    Input(String),
+    /// The run failed (exit 1).
+    #[error("{0}")]
+    Run(String),
+}

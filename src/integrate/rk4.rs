@@ -213,6 +213,30 @@ fn locate<T: Real>(
     (h, sub)
 }
 
+/// The largest penetration inside a step whose penetration rate turns from
+/// `rate0` > 0 to `rate1` <= 0: the maximum of the cubic Hermite interpolant
+/// of (delta0, rate0) and (delta1, rate1) over the step `h` [s], found by two
+/// Newton steps on its derivative from the linear zero of the rate. It is
+/// O(h^4) accurate, where the largest step-end sample is only O(h^2). At the
+/// peak delta_dot = 0, so the force there is k delta.
+#[inline(always)]
+pub fn hermite_peak<T: Real>(delta0: T, rate0: T, delta1: T, rate1: T, h: T) -> T {
+    // p(u) = delta0 + a u + b u^2 + c u^3 on u in [0, 1]
+    let a = h * rate0;
+    let c = h * rate1 + a - T::c(2.0) * (delta1 - delta0);
+    let b = (delta1 - delta0 - a) - c;
+    let mut u = rate0 / (rate0 - rate1);
+    for _ in 0..2 {
+        let slope = a + u * (T::c(2.0) * b + T::c(3.0) * c * u);
+        let curvature = T::c(2.0) * b + T::c(6.0) * c * u;
+        if curvature < T::zero() {
+            u = (u - slope / curvature).max(T::zero()).min(T::one());
+        }
+    }
+    let inside = delta0 + u * (a + u * (b + u * c));
+    inside.max(delta1)
+}
+
 /// One member advanced by the fixed-step RK4: state, mode, metrics, status.
 #[derive(Clone, Copy, Debug)]
 pub struct Rk4Member<T> {
@@ -253,6 +277,7 @@ impl<T: Real> Rk4Member<T> {
     /// `in_window`: the step is inside the metrics window.
     pub fn step(&mut self, dt: T, in_window: bool) {
         let c = &self.consts;
+        let start = self.state;
         let mut t = T::c(self.step as f64) * dt;
         let mut left = dt;
         let mut events = 0;
@@ -311,7 +336,16 @@ impl<T: Real> Rk4Member<T> {
         let contact = c.contact(&self.mode, &self.state);
         if in_window {
             self.metrics.peak(contact.force, contact.penetration);
-            self.metrics.sample_dte(self.state.s);
+            self.metrics.sample_dte(T::c(0.5) * (start.s + self.state.s));
+            if events == 0 && self.mode.side != Side::Gap {
+                let sigma = self.mode.sigma();
+                let rate0 = sigma * start.v;
+                if rate0 > T::zero() && contact.penetration_rate <= T::zero() {
+                    let delta0 = sigma * start.s - c.backlash;
+                    let peak = hermite_peak(delta0, rate0, contact.penetration, contact.penetration_rate, dt);
+                    self.metrics.peak(contact.stiffness * peak, peak);
+                }
+            }
         }
         let s = &self.state;
         let finite = s.s.is_finite() && s.v.is_finite() && s.q.is_finite() && s.omega1.is_finite();
@@ -329,7 +363,7 @@ impl<T: Real> Rk4Member<T> {
         while self.step < sim.steps && self.status == Status::Ok {
             let in_window = self.step >= sim.record_from_step;
             self.step(dt, in_window);
-            if self.step % sim.output_every_steps == 0 && self.status == Status::Ok {
+            if sim.output_every_steps > 0 && self.step % sim.output_every_steps == 0 && self.status == Status::Ok {
                 sink(&self.observe(sim.dt_s));
             }
         }
@@ -343,7 +377,7 @@ impl<T: Real> Rk4Member<T> {
 
 /// Simulates one member with the fixed-step RK4 in precision `T`; B <= 0 is jammed.
 pub fn run_rk4<T: Real>(params: &PairParams, sim: &SimSettings, sink: &mut dyn FnMut(&TrajectoryPoint)) -> Metrics {
-    if !(params.backlash_m > 0.0) {
+    if params.backlash_m.is_nan() || params.backlash_m <= 0.0 {
         return Metrics::jammed();
     }
     let mut member = Rk4Member::<T>::new(params);

@@ -5,11 +5,14 @@
 //! Choices where MODEL.md is silent (documented in the README too):
 //! - The window starts at step `record_from_step` (t_record rounded up to a
 //!   whole step); a step belongs to it when it starts there or later.
-//! - dte_mean_m and dte_rms_m are the mean and RMS about the mean of S sampled
-//!   at the end of every step in the window (equal weights dt: the rectangle
-//!   rule), accumulated with Welford's update so that f32 keeps its digits.
-//! - max_force_n and max_penetration_m are maxima over step ends and located
-//!   events (the discretisation error of a peak is below (omega_c dt)^2 / 8).
+//! - dte_mean_m and dte_rms_m are the mean and RMS about the mean of the
+//!   step averages (S_n + S_n+1)/2 of the steps in the window (equal weights
+//!   dt: the trapezoidal rule, second order in dt), accumulated with Welford's
+//!   update so that f32 keeps its digits.
+//! - max_force_n and max_penetration_m are maxima over step ends, located
+//!   events, and the peak of the cubic Hermite interpolant of delta in a step
+//!   where delta_dot turns negative (where the force is k delta), so a peak is
+//!   O(dt^4) accurate, not the O(dt^2) of step-end samples.
 //! - Contact fractions count whole steps in integers and the pieces of split
 //!   steps as fractions of a step, so that they are exact in f32 too.
 //! - dissipated_energy_j adds up the RK4 quadrature of the dissipation power
@@ -78,7 +81,7 @@ impl<T: Real> StepMetrics<T> {
         self.partial_steps[side_index(side)] = self.partial_steps[side_index(side)] + fraction;
     }
 
-    /// One sample of S [m] at a step end (Welford).
+    /// One sample of S [m], a step's trapezoidal average (Welford).
     #[inline(always)]
     pub fn sample_dte(&mut self, s: T) {
         self.dte_count += 1;

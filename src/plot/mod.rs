@@ -1,1 +1,79 @@
-//! (being written)
+//! Plots of one trajectory and of a Monte-Carlo study, as PNG or SVG.
+//!
+//! - [`trajectory`]: the analogues of Yang and Sun's figures 8-10 on one sheet:
+//!   S(t) with the backlash band, the contact force and both angular velocities.
+//! - [`study`]: histograms, metric-against-parameter scatter plots with binned
+//!   statistics and the rattle probability of a study directory written by
+//!   `gearsim ensemble`, with an `index.html` that shows them.
+//!
+//! Everything is drawn with plotters; text uses DejaVu Sans embedded from the
+//! `dejavu` crate (Bitstream Vera / DejaVu font licence), registered with
+//! plotters' `ab_glyph` backend, so no system font (and no fontconfig) is
+//! needed. The format follows the file extension: `.png` or `.svg`.
+
+mod figure;
+pub mod stats;
+mod study;
+mod trajectory;
+
+use std::path::PathBuf;
+
+pub use study::{study, StudyFigure, StudyPlots, STUDY_SIZE};
+pub use trajectory::{trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE};
+
+/// Why a plot could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The output path has an extension other than `.png` or `.svg`.
+    #[error("cannot plot to {}: unsupported file extension (use .png or .svg)", path.display())]
+    UnsupportedFormat {
+        /// The path asked for.
+        path: PathBuf,
+    },
+    /// There is nothing that can be plotted (no points, no ok member, ...).
+    #[error("nothing to plot: {0}")]
+    NoData(String),
+    /// An input file is missing a column or cannot be parsed.
+    #[error("{0}")]
+    Input(String),
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: std::io::Error,
+    },
+    /// plotters failed to draw or to write the image.
+    #[error("drawing failed: {0}")]
+    Draw(String),
+}
+
+impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>>
+    for PlotError
+{
+    fn from(e: plotters::drawing::DrawingAreaErrorKind<E>) -> Self {
+        PlotError::Draw(e.to_string())
+    }
+}
+
+/// The colours of the plotted series, as RGB, for anyone who checks a picture.
+pub mod palette {
+    /// S(t), panel 1 of the trajectory sheet.
+    pub const S: [u8; 3] = [31, 119, 180];
+    /// Contact force, panel 2.
+    pub const FORCE: [u8; 3] = [214, 39, 40];
+    /// omega1, panel 3.
+    pub const OMEGA1: [u8; 3] = [23, 160, 190];
+    /// omega2, panel 3.
+    pub const OMEGA2: [u8; 3] = [148, 103, 189];
+    /// Shading of drive-flank contact (drawn at 30 % opacity).
+    pub const DRIVE: [u8; 3] = [44, 160, 44];
+    /// Shading of back-flank contact (drawn at 30 % opacity).
+    pub const BACK: [u8; 3] = [255, 127, 14];
+    /// Members in the study scatter plots and histogram bars.
+    pub const MEMBERS: [u8; 3] = [31, 119, 180];
+    /// Binned mean / rattle probability line and its band.
+    pub const BINNED: [u8; 3] = [214, 39, 40];
+}

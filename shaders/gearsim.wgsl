@@ -1,0 +1,797 @@
+// gearsim.wgsl: the event-aware fixed-step RK4 of src/integrate/rk4.rs (with the
+// metric accumulators of src/integrate/step_metrics.rs), one invocation per
+// member of a study, step for step and operation for operation.
+//
+// Precision: the host builds this module as it is (f32) or with the line
+// `alias real = f32;` replaced by `alias real = f64;` (needs SHADER_F64).
+// Nothing else differs between the two, so the f64 module uses no built-in
+// that SPIR-V's GLSL.std.450 lacks in 64 bits (sin, pow, exp, log): sin and
+// pow are written out below from +, -, *, /, sqrt, floor, trunc.
+//
+// Keep in step with src/gpu/layout.rs: every struct shared with the host is
+// checked against its #[repr(C)] twin by tests/gpu_layout.rs.
+//
+// Why `u.one` and `keep()`: WGSL cannot mark an operation exact, and Mesa's
+// NIR optimiser (llvmpipe, lavapipe; other drivers have similar rules)
+// rewrites floating-point expressions as if they were real numbers:
+// - a Kahan update computes (t - sum) - y with t = sum + y, which it folds to
+//   zero; multiplying `sum` by a uniform 1 it cannot see through keeps the
+//   compensation;
+// - a*b + a*c becomes a*(b + c) (e.g. summing RK4 stages of Rb1 omega1);
+//   adding a uniform 0 to one product (`keep`) hides the common factor.
+// With these, the kernel rounds exactly as src/integrate/rk4.rs on those
+// adapters (tests/gpu_paper_cases.rs shows it bit for bit).
+
+alias real = f32;
+
+// src/integrate/rk4.rs; checked by tests/gpu_layout.rs.
+const MAX_EVENTS_PER_STEP: u32 = 4u;
+const MAX_LOCATE_ITERATIONS: u32 = 8u;
+
+const STATUS_OK: u32 = 0u;
+const STATUS_DIVERGED: u32 = 1u;
+// A dispatch ended before its last step: the adapter cut the kernel short.
+const STATUS_CUT_SHORT: u32 = 2u;
+
+// The loop budget: Mesa's llvmpipe and lavapipe end every loop of a shader
+// invocation once all loops together have run 65535 iterations
+// (LP_MAX_TGSI_LOOP_ITERATIONS), counting loops that no lane enters. So the
+// kernel keeps its loops few: per step the step loop (1), the event loop
+// (at most MAX_EVENTS_PER_STEP + 1) and in each of those at most one locate
+// loop (at most MAX_LOCATE_ITERATIONS), i.e. at most 46 iterations; the host
+// gives software adapters at most 65535 / 46 steps per dispatch
+// (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and `steps_done` catches a
+// dispatch that was cut short all the same.
+
+const EVENT_NONE: u32 = 0u;
+const EVENT_ONSET: u32 = 1u;
+const EVENT_SEPARATION: u32 = 2u;
+const EVENT_PAIR_SWITCH: u32 = 3u;
+
+// Members per workgroup, set by the host (GpuOptions::workgroup_size).
+override WORKGROUP_SIZE: u32 = 64u;
+
+/// T(t) = mean + amplitude sin(frequency t + phase) [N m].
+struct Torque {
+    mean: real,
+    amplitude: real,
+    frequency: real,
+    phase: real,
+}
+
+/// Constants shared by all members of a run and the step range of this dispatch.
+struct Uniforms {
+    rb1: real,
+    rb2: real,
+    x0_over_pb: real,
+    inv_base_pitch: real,
+    base_pitch: real,
+    two_pair_share: real,
+    restitution_coefficient: real,
+    restitution_exponent: real,
+    min_impact_velocity: real,
+    max_penetration: real,
+    dt: real,
+    // T::epsilon() * 64, the locate tolerance per unit step left.
+    locate_tolerance: real,
+    // exactly 1, opaque to the shader compiler (see the head of this file).
+    one: real,
+    // the largest finite value of `real`.
+    max_finite: real,
+    // exactly 0, opaque to the shader compiler (see `keep`).
+    zero: real,
+    _pad_real1: real,
+    // 1: mesh stiffness "alternating", 0: "constant".
+    alternating: u32,
+    // 1: damping "restitution", 0: "none".
+    restitution_damping: u32,
+    member_count: u32,
+    // This dispatch takes the steps step_begin .. step_end - 1.
+    step_begin: u32,
+    step_end: u32,
+    record_from_step: u32,
+    output_every_steps: u32,
+    // Trajectory samples per traced member in one dispatch.
+    sample_capacity: u32,
+}
+
+/// One member's own parameters, already in the working precision.
+struct MemberParams {
+    backlash: real,
+    hertz_stiffness: real,
+    rb1_over_j1: real,
+    rb2_over_j2: real,
+    inv_j1: real,
+    inv_effective_mass: real,
+    // dS/dt(0) = Rb1 omega1(0) - Rb2 omega2(0) and omega1(0).
+    initial_v: real,
+    initial_omega1: real,
+    torque1: Torque,
+    torque2: Torque,
+    // Row of the trajectory buffer, -1: no trajectory.
+    trace_slot: i32,
+    _pad: u32,
+}
+
+/// S, dS/dt, mesh phase q, omega1 (State in src/model/dynamics.rs).
+struct Motion {
+    s: real,
+    v: real,
+    q: real,
+    omega1: real,
+}
+
+/// Everything a member carries from step to step, except the metrics.
+struct MemberState {
+    y: Motion,
+    // Kahan compensation of each component.
+    carry: Motion,
+    // The mode: lambda of the contact event, side (sigma), pairs.
+    lambda: real,
+    side: i32,
+    pairs: u32,
+    mesh_cycles: i32,
+    status: u32,
+    // Step count at divergence (the step after which it was detected).
+    diverged_step: u32,
+    // Steps taken (checks that no dispatch was cut short, see the loop budget).
+    steps_done: u32,
+}
+
+/// StepMetrics in src/integrate/step_metrics.rs.
+struct MemberMetrics {
+    max_impact_velocity: real,
+    max_force: real,
+    max_penetration: real,
+    // [back, gap, drive]
+    partial_steps: array<real, 3>,
+    dte_mean: real,
+    dte_m2: real,
+    dissipated: real,
+    dissipated_carry: real,
+    // [drive, back]
+    impacts: array<u32, 2>,
+    // [back, gap, drive]
+    whole_steps: array<u32, 3>,
+    dte_count: u32,
+}
+
+/// One trajectory row, at the end of step `step`.
+struct Sample {
+    y: Motion,
+    lambda: real,
+    step: u32,
+    side: i32,
+    pairs: u32,
+    mesh_cycles: i32,
+}
+
+@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(1) var<storage, read> members: array<MemberParams>;
+@group(0) @binding(2) var<storage, read_write> states: array<MemberState>;
+@group(0) @binding(3) var<storage, read_write> metrics: array<MemberMetrics>;
+@group(0) @binding(4) var<storage, read_write> samples: array<Sample>;
+
+var<private> P: MemberParams;
+var<private> ST: MemberState;
+var<private> M: MemberMetrics;
+
+// ---------------------------------------------------------------------------
+// Elementary functions from basic operations (the same in f32 and f64).
+
+const TWO_OVER_PI: real = 0.63661977236758134308;
+// pi/2 = PIO2_A + PIO2_B + PIO2_C to 77 bits; A and B have 12 significant
+// bits, so k A and k B are exact for |k| < 2^12 even in f32 (|x| < 6400).
+const PIO2_A: real = 1.57080078125;
+const PIO2_B: real = -4.453584551811218e-06;
+const PIO2_C: real = -8.705515695504166e-10;
+// fdlibm's __kernel_sin / __kernel_cos coefficients.
+const S1: real = -1.66666666666666324348e-01;
+const S2: real = 8.33333333332248946124e-03;
+const S3: real = -1.98412698298579493134e-04;
+const S4: real = 2.75573137070700676789e-06;
+const S5: real = -2.50507602534068634195e-08;
+const S6: real = 1.58969099521155010221e-10;
+const C1: real = 4.16666666666666019037e-02;
+const C2: real = -1.38888888888741095749e-03;
+const C3: real = 2.48015872894767294178e-05;
+const C4: real = -2.75573143513906633035e-07;
+const C5: real = 2.08757232129817482790e-09;
+const C6: real = -1.13596475577881948265e-11;
+
+/// sin(x): Cody-Waite reduction by pi/2, then fdlibm's kernels.
+fn sin_real(x: real) -> real {
+    let k = floor(x * TWO_OVER_PI + 0.5);
+    let r = ((x - k * PIO2_A) - k * PIO2_B) - k * PIO2_C;
+    let z = r * r;
+    let quadrant = i32(k) & 3;
+    var result: real;
+    if (quadrant == 0 || quadrant == 2) {
+        result = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    } else {
+        result = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    }
+    if (quadrant >= 2) {
+        result = -result;
+    }
+    return result;
+}
+
+const LN2: real = 0.69314718055994530942;
+const LOG2E: real = 1.44269504088896340736;
+const LN2_HI: real = 0.693145751953125;
+const LN2_LO: real = 1.4286068203094173e-06;
+const SQRT_HALF: real = 0.70710678118654752440;
+
+/// ln(x) for 2^-127 <= x < 2^128: x = m 2^e with m in [sqrt(1/2), sqrt(2))
+/// by exact scalings with powers of two (no frexp: naga types its f64
+/// exponent as i64; no loop: see the loop budget below), then the series of
+/// 2 atanh((m - 1)/(m + 1)).
+fn log_real(x: real) -> real {
+    var m = x;
+    var e = 0;
+    if (m >= 18446744073709551616.0) { m = m * 5.421010862427522e-20; e = e + 64; }
+    if (m >= 4294967296.0) { m = m * 2.3283064365386963e-10; e = e + 32; }
+    if (m >= 65536.0) { m = m * 1.52587890625e-05; e = e + 16; }
+    if (m >= 256.0) { m = m * 0.00390625; e = e + 8; }
+    if (m >= 16.0) { m = m * 0.0625; e = e + 4; }
+    if (m >= 4.0) { m = m * 0.25; e = e + 2; }
+    if (m >= 2.0) { m = m * 0.5; e = e + 1; }
+    if (m < 5.421010862427522e-20) { m = m * 18446744073709551616.0; e = e - 64; }
+    if (m < 2.3283064365386963e-10) { m = m * 4294967296.0; e = e - 32; }
+    if (m < 1.52587890625e-05) { m = m * 65536.0; e = e - 16; }
+    if (m < 0.00390625) { m = m * 256.0; e = e - 8; }
+    if (m < 0.0625) { m = m * 16.0; e = e - 4; }
+    if (m < 0.25) { m = m * 4.0; e = e - 2; }
+    if (m < 0.5) { m = m * 2.0; e = e - 1; }
+    if (m < 1.0) { m = m * 2.0; e = e - 1; }
+    if (m >= 2.0 * SQRT_HALF) { m = m * 0.5; e = e + 1; }
+    let f = (m - 1.0) / (m + 1.0);
+    let z = f * f;
+    let series = 1.0 + z * (1.0 / 3.0 + z * (1.0 / 5.0 + z * (1.0 / 7.0 + z * (1.0 / 9.0 + z * (1.0 / 11.0
+        + z * (1.0 / 13.0 + z * (1.0 / 15.0 + z * (1.0 / 17.0 + z * (1.0 / 19.0 + z * (1.0 / 21.0))))))))));
+    return real(e) * LN2 + 2.0 * f * series;
+}
+
+/// exp(y): y = k ln 2 + r, |r| <= ln(2)/2, Taylor to r^13.
+fn exp_real(y: real) -> real {
+    let k = floor(y * LOG2E + 0.5);
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let p = 1.0 + r * (1.0 + r * (1.0 / 2.0 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0
+        + r * (1.0 / 5040.0 + r * (1.0 / 40320.0 + r * (1.0 / 362880.0 + r * (1.0 / 3628800.0
+        + r * (1.0 / 39916800.0 + r * (1.0 / 479001600.0 + r * (1.0 / 6227020800.0)))))))))))));
+    return ldexp(p, i32(k));
+}
+
+/// x^p for x > 0; p = 1/4 (the restitution fit's) and 1/2 by square roots.
+fn pow_real(x: real, p: real) -> real {
+    if (p == 0.25) {
+        return sqrt(sqrt(x));
+    }
+    if (p == 0.5) {
+        return sqrt(x);
+    }
+    if (p == 1.0) {
+        return x;
+    }
+    return exp_real(p * log_real(x));
+}
+
+/// Rust's f32::round / f64::round: halves away from zero (WGSL's round() ties to even).
+fn round_half_away(x: real) -> real {
+    let t = trunc(x);
+    if (abs(x - t) >= 0.5) {
+        return t + sign(x);
+    }
+    return t;
+}
+
+/// x, in a form the compiler cannot factor out of a sum (see the head of this file).
+fn keep(x: real) -> real {
+    return x + u.zero;
+}
+
+fn is_finite(x: real) -> bool {
+    return abs(x) <= u.max_finite;
+}
+
+// ---------------------------------------------------------------------------
+// The model (src/model): torque, mesh zones, restitution, contact, derivative.
+
+fn torque_at(tq: Torque, t: real) -> real {
+    if (tq.amplitude == 0.0) {
+        return tq.mean;
+    }
+    return tq.mean + tq.amplitude * sin_real(tq.frequency * t + tq.phase);
+}
+
+fn cycle_position(q: real, sigma: real) -> real {
+    return u.x0_over_pb + sigma * q * u.inv_base_pitch;
+}
+
+fn zone_pairs(q: real, sigma: real) -> u32 {
+    if (u.alternating == 0u) {
+        return 1u;
+    }
+    let w = cycle_position(q, sigma);
+    if (w - floor(w) < u.two_pair_share) {
+        return 2u;
+    }
+    return 1u;
+}
+
+fn nearest_boundary(q: real, sigma: real) -> real {
+    let w = cycle_position(q, sigma);
+    let to_whole = round_half_away(w);
+    let to_share = round_half_away(w - u.two_pair_share) + u.two_pair_share;
+    var b = to_share;
+    if (abs(w - to_whole) <= abs(w - to_share)) {
+        b = to_whole;
+    }
+    return sigma * (b - u.x0_over_pb) * u.base_pitch;
+}
+
+fn mesh_stiffness(k_hertz: real, pairs: u32) -> real {
+    if (pairs == 2u) {
+        return k_hertz + k_hertz;
+    }
+    return k_hertz;
+}
+
+fn lambda_at(impact_velocity: real) -> real {
+    if (u.restitution_damping == 0u) {
+        return 0.0;
+    }
+    let v = max(impact_velocity, u.min_impact_velocity);
+    let v_mm_s = v * 1e3;
+    let e0 = 1.0 - u.restitution_coefficient * pow_real(v_mm_s, u.restitution_exponent);
+    let e = min(max(e0, 0.0), 1.0);
+    let two_e_minus_one = e + e - 1.0;
+    return 6.0 * (1.0 - e) / ((two_e_minus_one * two_e_minus_one + 3.0) * v);
+}
+
+/// The mode: side (sigma), pairs, lambda.
+struct Mode {
+    side: i32,
+    pairs: u32,
+    lambda: real,
+}
+
+struct Contact {
+    force: real,
+    stiffness: real,
+    penetration: real,
+    penetration_rate: real,
+}
+
+struct Derivative {
+    ds: real,
+    dv: real,
+    dq: real,
+    domega1: real,
+    dissipation: real,
+}
+
+fn contact(md: Mode, y: Motion) -> Contact {
+    var c = Contact(0.0, 0.0, 0.0, 0.0);
+    if (md.side == 0) {
+        return c;
+    }
+    let sigma = real(md.side);
+    let k = mesh_stiffness(P.hertz_stiffness, md.pairs);
+    let delta = sigma * y.s - P.backlash;
+    let delta_dot = sigma * y.v;
+    c.force = max(k * delta * (1.0 + md.lambda * delta_dot), 0.0);
+    c.stiffness = k;
+    c.penetration = delta;
+    c.penetration_rate = delta_dot;
+    return c;
+}
+
+fn derivative(md: Mode, y: Motion, t1: real, t2: real) -> Derivative {
+    let c = contact(md, y);
+    let sigma_p = real(md.side) * c.force;
+    var d: Derivative;
+    d.ds = y.v;
+    d.dv = P.rb1_over_j1 * t1 - P.rb2_over_j2 * t2 - sigma_p * P.inv_effective_mass;
+    d.dq = keep(u.rb1 * y.omega1);
+    d.domega1 = keep((t1 - u.rb1 * sigma_p) * P.inv_j1);
+    d.dissipation = (c.force - c.stiffness * c.penetration) * c.penetration_rate;
+    return d;
+}
+
+fn onset_mode(side: i32, y: Motion) -> Mode {
+    return Mode(side, zone_pairs(y.q, real(side)), lambda_at(abs(y.v)));
+}
+
+// ---------------------------------------------------------------------------
+// The integrator (src/integrate/rk4.rs).
+
+struct Increment {
+    d: Motion,
+    energy: real,
+}
+
+fn stage(y: Motion, k: Derivative, s: real) -> Motion {
+    return Motion(y.s + s * k.ds, y.v + s * k.dv, y.q + s * k.dq, y.omega1 + s * k.domega1);
+}
+
+fn plus(y: Motion, d: Motion) -> Motion {
+    return Motion(y.s + d.s, y.v + d.v, y.q + d.q, y.omega1 + d.omega1);
+}
+
+fn rk4_increment(md: Mode, y: Motion, t: real, h: real) -> Increment {
+    let half = h * 0.5;
+    let t_mid = t + half;
+    let t_end = t + h;
+    let a1 = torque_at(P.torque1, t);
+    let b1 = torque_at(P.torque2, t);
+    let a2 = torque_at(P.torque1, t_mid);
+    let b2 = torque_at(P.torque2, t_mid);
+    let a4 = torque_at(P.torque1, t_end);
+    let b4 = torque_at(P.torque2, t_end);
+    let k1 = derivative(md, y, a1, b1);
+    let k2 = derivative(md, stage(y, k1, half), a2, b2);
+    let k3 = derivative(md, stage(y, k2, half), a2, b2);
+    let k4 = derivative(md, stage(y, k3, h), a4, b4);
+    let sixth = h / 6.0;
+    var inc: Increment;
+    inc.d.s = sixth * (k1.ds + 2.0 * (k2.ds + k3.ds) + k4.ds);
+    inc.d.v = sixth * (k1.dv + 2.0 * (k2.dv + k3.dv) + k4.dv);
+    inc.d.q = sixth * (k1.dq + 2.0 * (k2.dq + k3.dq) + k4.dq);
+    inc.d.omega1 = sixth * (k1.domega1 + 2.0 * (k2.domega1 + k3.domega1) + k4.domega1);
+    inc.energy = sixth * (k1.dissipation + 2.0 * (k2.dissipation + k3.dissipation) + k4.dissipation);
+    return inc;
+}
+
+/// One Kahan update; returns (sum, carry).
+struct Compensated {
+    sum: real,
+    carry: real,
+}
+
+fn kahan(sum: real, carry: real, x: real) -> Compensated {
+    let y = x - carry;
+    let t = sum + y;
+    return Compensated(t, (t - sum * u.one) - y);
+}
+
+fn add_compensated(d: Motion) {
+    let s = kahan(ST.y.s, ST.carry.s, d.s);
+    let v = kahan(ST.y.v, ST.carry.v, d.v);
+    let q = kahan(ST.y.q, ST.carry.q, d.q);
+    let w = kahan(ST.y.omega1, ST.carry.omega1, d.omega1);
+    ST.y = Motion(s.sum, v.sum, q.sum, w.sum);
+    ST.carry = Motion(s.carry, v.carry, q.carry, w.carry);
+}
+
+struct Event {
+    kind: u32,
+    // The flank of an onset.
+    side: i32,
+    // The boundary of a pair switch [m].
+    q_b: real,
+}
+
+fn detect(md: Mode, end: Motion) -> Event {
+    var ev = Event(EVENT_NONE, 0, 0.0);
+    if (md.side == 0) {
+        if (end.s > P.backlash) {
+            ev.kind = EVENT_ONSET;
+            ev.side = 1;
+        } else if (end.s < -P.backlash) {
+            ev.kind = EVENT_ONSET;
+            ev.side = -1;
+        }
+    } else {
+        let sigma = real(md.side);
+        if (sigma * end.s < P.backlash) {
+            ev.kind = EVENT_SEPARATION;
+        } else if (zone_pairs(end.q, sigma) != md.pairs) {
+            ev.kind = EVENT_PAIR_SWITCH;
+            ev.q_b = nearest_boundary(end.q, sigma);
+        }
+    }
+    return ev;
+}
+
+/// The event function g and its rate along the flow.
+struct EventValue {
+    g: real,
+    rate: real,
+}
+
+fn event_function(md: Mode, ev: Event, y: Motion) -> EventValue {
+    if (ev.kind == EVENT_PAIR_SWITCH) {
+        return EventValue(y.q - ev.q_b, u.rb1 * y.omega1);
+    }
+    var sigma = real(md.side);
+    if (ev.kind == EVENT_ONSET) {
+        sigma = real(ev.side);
+    }
+    return EventValue(sigma * y.s - P.backlash, sigma * y.v);
+}
+
+fn snap(md: Mode, ev: Event) {
+    if (ev.kind == EVENT_ONSET) {
+        ST.y.s = real(ev.side) * P.backlash;
+        ST.carry.s = 0.0;
+    } else if (ev.kind == EVENT_SEPARATION) {
+        ST.y.s = real(md.side) * P.backlash;
+        ST.carry.s = 0.0;
+    } else {
+        ST.y.q = ev.q_b;
+        ST.carry.q = 0.0;
+    }
+}
+
+struct Located {
+    h: real,
+    inc: Increment,
+}
+
+fn locate(md: Mode, ev: Event, y: Motion, t: real, left: real, trial_end: Motion) -> Located {
+    let g0 = event_function(md, ev, y).g;
+    let g1 = event_function(md, ev, trial_end).g;
+    var out: Located;
+    out.h = 0.0;
+    out.inc = Increment(Motion(0.0, 0.0, 0.0, 0.0), 0.0);
+    if (g0 == 0.0 || (g0 > 0.0) == (g1 > 0.0)) {
+        return out;
+    }
+    let tol = u.locate_tolerance * left;
+    var lo: real = 0.0;
+    var hi = left;
+    var h = left * g0 / (g0 - g1);
+    var sub = out.inc;
+    for (var iteration = 0u; iteration < MAX_LOCATE_ITERATIONS; iteration = iteration + 1u) {
+        sub = rk4_increment(md, y, t, h);
+        let end = plus(y, sub.d);
+        let gv = event_function(md, ev, end);
+        if (gv.g == 0.0 || iteration + 1u == MAX_LOCATE_ITERATIONS) {
+            break;
+        }
+        if ((gv.g > 0.0) == (g0 > 0.0)) {
+            lo = h;
+        } else {
+            hi = h;
+        }
+        var next = h - gv.g / gv.rate;
+        if (!(next >= lo && next <= hi)) {
+            next = (lo + hi) * 0.5;
+        }
+        if (abs(next - h) <= tol) {
+            break;
+        }
+        h = next;
+    }
+    out.h = h;
+    out.inc = sub;
+    return out;
+}
+
+/// hermite_peak in src/integrate/rk4.rs.
+fn hermite_peak(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -> real {
+    let a = h * rate0;
+    let c = keep(h * rate1) + a - 2.0 * (delta1 - delta0);
+    let b = (delta1 - delta0 - a) - c;
+    var x = rate0 / (rate0 - rate1);
+    // two Newton steps, written out (no loop: see the loop budget)
+    let slope0 = a + x * (2.0 * b + 3.0 * c * x);
+    let curvature0 = 2.0 * b + 6.0 * c * x;
+    if (curvature0 < 0.0) {
+        x = min(max(x - slope0 / curvature0, 0.0), 1.0);
+    }
+    let slope1 = a + x * (2.0 * b + 3.0 * c * x);
+    let curvature1 = 2.0 * b + 6.0 * c * x;
+    if (curvature1 < 0.0) {
+        x = min(max(x - slope1 / curvature1, 0.0), 1.0);
+    }
+    let inside = delta0 + x * (a + x * (b + x * c));
+    return max(inside, delta1);
+}
+
+// --- metrics (src/integrate/step_metrics.rs) ---
+
+fn side_index(side: i32) -> u32 {
+    return u32(side + 1);
+}
+
+fn metrics_impact(side: i32, v_i: real) {
+    if (side == 1) {
+        M.impacts[0] = M.impacts[0] + 1u;
+    } else {
+        M.impacts[1] = M.impacts[1] + 1u;
+    }
+    M.max_impact_velocity = max(M.max_impact_velocity, v_i);
+}
+
+fn metrics_peak(force: real, delta: real) {
+    M.max_force = max(M.max_force, force);
+    M.max_penetration = max(M.max_penetration, delta);
+}
+
+fn metrics_partial_step(side: i32, fraction: real) {
+    let i = side_index(side);
+    M.partial_steps[i] = M.partial_steps[i] + fraction;
+}
+
+fn metrics_sample_dte(s: real) {
+    M.dte_count = M.dte_count + 1u;
+    let delta = s - M.dte_mean;
+    M.dte_mean = M.dte_mean + delta / real(M.dte_count);
+    M.dte_m2 = M.dte_m2 + delta * (s - M.dte_mean);
+}
+
+fn metrics_dissipate(joules: real) {
+    let k = kahan(M.dissipated, M.dissipated_carry, joules);
+    M.dissipated = k.sum;
+    M.dissipated_carry = k.carry;
+}
+
+fn current_mode() -> Mode {
+    return Mode(ST.side, ST.pairs, ST.lambda);
+}
+
+fn set_mode(md: Mode) {
+    ST.side = md.side;
+    ST.pairs = md.pairs;
+    ST.lambda = md.lambda;
+}
+
+/// Rk4Member::step: takes step number `n` (from n dt to (n + 1) dt).
+fn take_step(n: u32, in_window: bool) {
+    let start = ST.y;
+    var t = real(n) * u.dt;
+    var left = u.dt;
+    var events = 0u;
+    loop {
+        let md = current_mode();
+        let inc = rk4_increment(md, ST.y, t, left);
+        let trial_end = plus(ST.y, inc.d);
+        var ev = Event(EVENT_NONE, 0, 0.0);
+        if (events < MAX_EVENTS_PER_STEP) {
+            ev = detect(md, trial_end);
+        }
+        if (ev.kind == EVENT_NONE) {
+            add_compensated(inc.d);
+            if (in_window) {
+                metrics_dissipate(inc.energy);
+                if (events == 0u) {
+                    let i = side_index(md.side);
+                    M.whole_steps[i] = M.whole_steps[i] + 1u;
+                } else {
+                    metrics_partial_step(md.side, left / u.dt);
+                }
+            }
+            break;
+        }
+        events = events + 1u;
+        let loc = locate(md, ev, ST.y, t, left, trial_end);
+        add_compensated(loc.inc.d);
+        snap(md, ev);
+        if (in_window) {
+            metrics_dissipate(loc.inc.energy);
+            metrics_partial_step(md.side, loc.h / u.dt);
+        }
+        if (ev.kind == EVENT_ONSET) {
+            if (in_window) {
+                metrics_impact(ev.side, abs(ST.y.v));
+            }
+            set_mode(onset_mode(ev.side, ST.y));
+        } else if (ev.kind == EVENT_SEPARATION) {
+            set_mode(Mode(0, 0u, 0.0));
+        } else {
+            ST.pairs = 3u - ST.pairs;
+        }
+        if (in_window) {
+            let c = contact(current_mode(), ST.y);
+            metrics_peak(c.force, c.penetration);
+        }
+        t = t + loc.h;
+        left = left - loc.h;
+    }
+    // keep the mesh phase in [0, pb): whole pitches go to the counter
+    let pb = u.base_pitch;
+    if (ST.y.q >= pb) {
+        ST.y.q = ST.y.q - pb;
+        ST.mesh_cycles = ST.mesh_cycles + 1;
+    } else if (ST.y.q < 0.0) {
+        ST.y.q = ST.y.q + pb;
+        ST.mesh_cycles = ST.mesh_cycles - 1;
+    }
+    let md = current_mode();
+    let c = contact(md, ST.y);
+    if (in_window) {
+        metrics_peak(c.force, c.penetration);
+        metrics_sample_dte(ST.y.s);
+        if (events == 0u && md.side != 0) {
+            let sigma = real(md.side);
+            let rate0 = sigma * start.v;
+            if (rate0 > 0.0 && c.penetration_rate <= 0.0) {
+                let delta0 = sigma * start.s - P.backlash;
+                let peak = hermite_peak(delta0, rate0, c.penetration, c.penetration_rate, u.dt);
+                metrics_peak(c.stiffness * peak, peak);
+            }
+        }
+    }
+    let y = ST.y;
+    let finite = is_finite(y.s) && is_finite(y.v) && is_finite(y.q) && is_finite(y.omega1);
+    if (!finite || c.penetration > u.max_penetration) {
+        ST.status = STATUS_DIVERGED;
+        ST.diverged_step = n + 1u;
+    }
+}
+
+fn member_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * WORKGROUP_SIZE;
+}
+
+/// Puts every member at t = 0: S = 0, theta = 0, its initial speeds, in the gap.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn init(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = member_index(gid, groups);
+    if (i >= u.member_count) {
+        return;
+    }
+    let p = members[i];
+    var st: MemberState;
+    st.y = Motion(0.0, p.initial_v, 0.0, p.initial_omega1);
+    st.carry = Motion(0.0, 0.0, 0.0, 0.0);
+    st.lambda = 0.0;
+    st.side = 0;
+    st.pairs = 0u;
+    st.mesh_cycles = 0;
+    st.status = STATUS_OK;
+    st.diverged_step = 0u;
+    st.steps_done = 0u;
+    states[i] = st;
+    var m: MemberMetrics;
+    m.max_impact_velocity = 0.0;
+    m.max_force = 0.0;
+    m.max_penetration = 0.0;
+    m.partial_steps = array<real, 3>(0.0, 0.0, 0.0);
+    m.dte_mean = 0.0;
+    m.dte_m2 = 0.0;
+    m.dissipated = 0.0;
+    m.dissipated_carry = 0.0;
+    m.impacts = array<u32, 2>(0u, 0u);
+    m.whole_steps = array<u32, 3>(0u, 0u, 0u);
+    m.dte_count = 0u;
+    metrics[i] = m;
+}
+
+/// Advances every member over the steps step_begin .. step_end - 1 (or to its divergence).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = member_index(gid, groups);
+    if (i >= u.member_count) {
+        return;
+    }
+    ST = states[i];
+    if (ST.status != STATUS_OK) {
+        return;
+    }
+    if (ST.steps_done != u.step_begin) {
+        states[i].status = STATUS_CUT_SHORT;
+        return;
+    }
+    P = members[i];
+    M = metrics[i];
+    let traced = P.trace_slot >= 0;
+    let first_sample = u.step_begin / u.output_every_steps + 1u;
+    for (var n = u.step_begin; n < u.step_end; n = n + 1u) {
+        take_step(n, n >= u.record_from_step);
+        ST.steps_done = n + 1u;
+        if (ST.status != STATUS_OK) {
+            break;
+        }
+        let done = n + 1u;
+        if (traced && done % u.output_every_steps == 0u) {
+            let row = u32(P.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
+            samples[row] = Sample(ST.y, ST.lambda, done, ST.side, ST.pairs, ST.mesh_cycles);
+        }
+    }
+    states[i] = ST;
+    metrics[i] = M;
+}

@@ -1,0 +1,129 @@
+//! The commands behind the `gearsim` binary, callable from Rust too.
+//!
+//! Exit codes (../shared/CONVENTIONS.md): 0 success; 1 the run failed
+//! (device, I/O, a diverged member in `run`); 2 bad input (config, flags).
+
+use crate::config::Config;
+use crate::output::{metrics_json, metrics_table, TrajectoryWriter};
+use crate::simulate::{run_cpu, Integrator, Precision};
+use std::fmt;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// A command's failure, with the exit code it maps to.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: config or flags (exit 2).
+    Input(String),
+    /// The run failed: device, I/O (exit 1).
+    Run(String),
+}
+
+impl CliError {
+    /// 2 for bad input, 1 for a failed run.
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Run(_) => ExitCode::from(1),
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Input(m) | CliError::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+/// Where a run is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeviceChoice {
+    /// A hardware GPU when there is one, else the CPU.
+    Auto,
+    /// The CPU reference (multi-threaded for studies).
+    Cpu,
+    /// Any GPU adapter, software ones included.
+    Gpu,
+}
+
+/// `gearsim run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The config file (TOML; see the README's config reference).
+    pub config: PathBuf,
+    /// rk4: event-aware fixed-step RK4 (the GPU's algorithm); adaptive: the
+    /// Dormand-Prince 5(4) f64 reference with events located to round-off.
+    #[arg(long, value_enum, default_value_t = Integrator::Rk4)]
+    pub integrator: Integrator,
+    /// Working precision [default: f64 on the CPU, f32 on the GPU].
+    #[arg(long, value_enum)]
+    pub precision: Option<Precision>,
+    /// Write the trajectory, sampled every simulation.output_interval_s, to this CSV
+    /// (columns t_s,s_m,ds_m_s,theta1_rad,omega1_rad_s,theta2_rad,omega2_rad_s,force_n,side,pairs).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Write the metrics as one JSON object to this file instead of printing a table.
+    #[arg(long, value_name = "FILE.json")]
+    pub metrics: Option<PathBuf>,
+    /// Where to compute: cpu (default for one member), gpu (any adapter), or
+    /// auto (a hardware GPU if there is one, else the CPU).
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Cpu)]
+    pub device: DeviceChoice,
+    /// With --device gpu/auto: take the adapter whose name contains this text.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+}
+
+fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
+    Config::load(path).map_err(|e| CliError::Input(e.to_string()))
+}
+
+/// `gearsim run`: simulates one member; exit 1 if it diverged.
+pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
+    let config = load_config(&args.config)?;
+    let params = config.pair_params();
+    let sim = config.sim_settings();
+    let mut writer = match &args.trajectory {
+        Some(path) => {
+            let file = std::fs::File::create(path)
+                .map_err(|e| CliError::Run(format!("cannot create the trajectory file {}: {e}", path.display())))?;
+            Some(TrajectoryWriter::new(std::io::BufWriter::new(file)).map_err(|e| CliError::Run(e.to_string()))?)
+        }
+        None => None,
+    };
+    let mut write_error = None;
+    let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        if let (Some(w), None) = (writer.as_mut(), &write_error) {
+            if let Err(e) = w.write(p) {
+                write_error = Some(e.to_string());
+            }
+        }
+    };
+    let metrics = match args.device {
+        DeviceChoice::Cpu => {
+            let precision = args.precision.unwrap_or(Precision::F64);
+            run_cpu(&params, &sim, args.integrator, precision, &mut sink).map_err(CliError::Input)?
+        }
+        DeviceChoice::Gpu | DeviceChoice::Auto => {
+            return Err(CliError::Input("--device gpu is not available in this build yet".into()));
+        }
+    };
+    if let Some(e) = write_error {
+        return Err(CliError::Run(format!("writing the trajectory failed: {e}")));
+    }
+    if let Some(w) = writer {
+        w.finish().map_err(|e| CliError::Run(format!("writing the trajectory failed: {e}")))?;
+    }
+    match &args.metrics {
+        Some(path) => std::fs::write(path, metrics_json(&metrics) + "\n")
+            .map_err(|e| CliError::Run(format!("cannot write the metrics file {}: {e}", path.display())))?,
+        None => print!("{}", metrics_table(&metrics)),
+    }
+    if let Some(t) = metrics.diverged_at_s {
+        eprintln!("error: the member diverged at t = {t:.6e} s (a non-finite value or a penetration beyond the addendum); reduce simulation.dt_s");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,425 @@
+//! The checks of [`Config::validate`](super::Config::validate): each refusal
+//! names the key, its value, why, and the fix.
+
+use super::emit::float;
+use super::{Config, ConfigError, ContactConfig, GearsConfig, LoadConfig, PerGear};
+use crate::model::params::RK4_STABILITY_LIMIT;
+use crate::model::{GeometryError, MeshStiffnessMode, PairParams};
+use std::fmt::Display;
+
+/// The most steps (duration_s / dt_s) a run may have.
+pub const MAX_STEPS: f64 = 1e12;
+
+/// Fewest teeth a gear may have.
+const MIN_TEETH: u32 = 5;
+
+/// A time is a whole number n of steps when |time / dt - n| <= this * max(1, n).
+const WHOLE_STEPS_TOLERANCE: f64 = 1e-6;
+
+/// All checks, in the order of the tables; the pair's parameters when they pass.
+pub(super) fn validate(config: &Config) -> Result<PairParams, ConfigError> {
+    gears(&config.gears)?;
+    contact(&config.contact)?;
+    load(&config.load)?;
+    let pair = pair(config)?;
+    simulation(config, &pair)?;
+    Ok(pair)
+}
+
+/// `key = value why`.
+fn refuse(key: &str, value: impl Display, why: impl Display) -> ConfigError {
+    ConfigError::value(key, format!("{key} = {value} {why}"))
+}
+
+fn is_positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+/// `x` > 0 and finite; `what` says what it is, with a typical value.
+fn positive(key: &str, x: f64, what: &str) -> Result<(), ConfigError> {
+    if is_positive(x) {
+        Ok(())
+    } else {
+        Err(refuse(
+            key,
+            float(x),
+            format!("must be positive and finite ({what})"),
+        ))
+    }
+}
+
+/// Both values pass `ok`, else `rule` (e.g. "must lie in [0, 0.5)") is
+/// reported for the first that fails; `single` when they were given as one number.
+fn each(
+    key: &str,
+    values: [f64; 2],
+    single: bool,
+    ok: impl Fn(f64) -> bool,
+    rule: &str,
+) -> Result<(), ConfigError> {
+    let Some(i) = values.iter().position(|&x| !ok(x)) else {
+        return Ok(());
+    };
+    Err(if single {
+        refuse(key, float(values[0]), rule)
+    } else {
+        let shown = format!("[{}, {}]", float(values[0]), float(values[1]));
+        refuse(
+            key,
+            shown,
+            format!(
+                "is refused: gear {}'s value {} {rule}",
+                i + 1,
+                float(values[i])
+            ),
+        )
+    })
+}
+
+fn per_gear(
+    key: &str,
+    value: PerGear,
+    ok: impl Fn(f64) -> bool,
+    rule: &str,
+) -> Result<(), ConfigError> {
+    each(
+        key,
+        value.values(),
+        matches!(value, PerGear::Both(_)),
+        ok,
+        rule,
+    )
+}
+
+fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
+    if let Some(i) = g.teeth.iter().position(|&z| z < MIN_TEETH) {
+        let shown = format!("[{}, {}]", g.teeth[0], g.teeth[1]);
+        let why = format!(
+            "is refused: gear {} has Z = {} teeth, and Z < {MIN_TEETH} is outside the model; use at least {MIN_TEETH} teeth per gear",
+            i + 1,
+            g.teeth[i]
+        );
+        return Err(refuse("gears.teeth", shown, why));
+    }
+    positive("gears.module_mm", g.module_mm, "the module in mm, e.g. 2.0")?;
+    let angle = g.pressure_angle_deg;
+    if !(angle > 0.0 && angle < 45.0) {
+        let why = "must lie strictly between 0 and 45 degrees (20 is standard)";
+        return Err(refuse("gears.pressure_angle_deg", float(angle), why));
+    }
+    positive(
+        "gears.face_width_mm",
+        g.face_width_mm,
+        "the face width in mm, e.g. 10.0",
+    )?;
+    positive(
+        "gears.addendum_coefficient",
+        g.addendum_coefficient,
+        "the addendum in modules, 1.0 for standard gears",
+    )?;
+    let rule = "must be positive and finite (Young's modulus in MPa = N/mm^2, 206800 for steel)";
+    per_gear(
+        "gears.youngs_modulus_mpa",
+        g.youngs_modulus_mpa,
+        is_positive,
+        rule,
+    )?;
+    let rule = "must lie in [0, 0.5) (0.3 for steel)";
+    per_gear(
+        "gears.poisson_ratio",
+        g.poisson_ratio,
+        |v| (0.0..0.5).contains(&v),
+        rule,
+    )?;
+    positive(
+        "gears.density_kg_m3",
+        g.density_kg_m3,
+        "the density in kg/m^3, 7850 for steel",
+    )?;
+    if let Some(inertia) = g.inertia_kg_m2 {
+        let rule = "must be positive and finite (an inertia in kg m^2; leave inertia_kg_m2 out for solid steel discs)";
+        each("gears.inertia_kg_m2", inertia, false, is_positive, rule)?;
+    }
+    Ok(())
+}
+
+fn contact(c: &ContactConfig) -> Result<(), ConfigError> {
+    if !is_positive(c.backlash_mm) {
+        let why = "must be positive and finite: with a backlash B <= 0 the pair jams (MODEL.md §9); give B in mm, e.g. 0.05";
+        return Err(refuse("contact.backlash_mm", float(c.backlash_mm), why));
+    }
+    let cr = c.restitution_coefficient;
+    if !(cr.is_finite() && cr >= 0.0) {
+        let why = "must be finite and >= 0 (c in e = 1 - c (V / 1 mm/s)^p; 0.022 for steel)";
+        return Err(refuse("contact.restitution_coefficient", float(cr), why));
+    }
+    positive(
+        "contact.restitution_exponent",
+        c.restitution_exponent,
+        "p in e = 1 - c (V / 1 mm/s)^p; 0.25 for steel",
+    )?;
+    positive(
+        "contact.min_impact_velocity_mm_s",
+        c.min_impact_velocity_mm_s,
+        "the floor V_min on impact speeds in mm/s, default 1.0",
+    )
+}
+
+fn load(l: &LoadConfig) -> Result<(), ConfigError> {
+    for (name, t) in [("torque1_nm", &l.torque1_nm), ("torque2_nm", &l.torque2_nm)] {
+        let fields = [
+            ("mean", t.mean),
+            ("amplitude", t.amplitude),
+            ("frequency_rad_s", t.frequency_rad_s),
+            ("phase_rad", t.phase_rad),
+        ];
+        for (field, x) in fields {
+            if !x.is_finite() {
+                return Err(refuse(
+                    &format!("load.{name}.{field}"),
+                    float(x),
+                    "must be a finite number",
+                ));
+            }
+        }
+    }
+    each(
+        "load.initial_omega_rad_s",
+        l.initial_omega_rad_s,
+        false,
+        f64::is_finite,
+        "must be finite (rad/s)",
+    )
+}
+
+/// The pair's parameters, refused where the geometry is outside the model or
+/// a derived quantity overflows.
+fn pair(config: &Config) -> Result<PairParams, ConfigError> {
+    let g = &config.gears;
+    let pair = config
+        .try_pair_params()
+        .map_err(|e| geometry_error(g, &e))?;
+    let material = "gears.face_width_mm, gears.youngs_modulus_mpa and gears.poisson_ratio";
+    derived(
+        pair.hertz_stiffness_n_m,
+        "the Hertz stiffness K",
+        "N/m",
+        material,
+    )?;
+    let inertia_keys = match g.inertia_kg_m2 {
+        Some(_) => "gears.inertia_kg_m2",
+        None => "gears.density_kg_m3, gears.face_width_mm, gears.module_mm and gears.teeth",
+    };
+    for (i, &j) in pair.inertia_kg_m2.iter().enumerate() {
+        derived(
+            j,
+            &format!("the inertia J{}", i + 1),
+            "kg m^2",
+            inertia_keys,
+        )?;
+    }
+    derived(
+        pair.effective_mass_kg(),
+        "the effective mass m_eff",
+        "kg",
+        "the inertias, gears.module_mm and gears.teeth",
+    )?;
+    derived(
+        pair.max_stable_dt_s(),
+        "the largest stable RK4 step",
+        "s",
+        "the stiffness and the inertias",
+    )?;
+    Ok(pair)
+}
+
+fn derived(x: f64, what: &str, unit: &str, keys: &str) -> Result<(), ConfigError> {
+    if is_positive(x) {
+        return Ok(());
+    }
+    let message =
+        format!("gears: {what} of this pair is {} {unit}, not a positive finite number; bring {keys} to realistic magnitudes", float(x));
+    Err(ConfigError::value("gears", message))
+}
+
+fn geometry_error(g: &GearsConfig, error: &GeometryError) -> ConfigError {
+    let inputs = format!(
+        "gears.teeth = [{}, {}], gears.pressure_angle_deg = {} and gears.addendum_coefficient = {}",
+        g.teeth[0],
+        g.teeth[1],
+        float(g.pressure_angle_deg),
+        float(g.addendum_coefficient)
+    );
+    let why = match error {
+        // with valid inputs the ratio is > 0; <= 0 or NaN means the radii left f64's range
+        GeometryError::ContactRatio { contact_ratio }
+            if contact_ratio.is_nan() || *contact_ratio <= 0.0 =>
+        {
+            format!(
+            "give a contact ratio of {}: the radii overflow or underflow in floating point; bring \
+             gears.module_mm to a realistic magnitude (e.g. 2.0)",
+            float(*contact_ratio)
+        )
+        }
+        GeometryError::ContactRatio { contact_ratio } => {
+            let fix = if *contact_ratio < 1.0 {
+                "raise gears.teeth or gears.addendum_coefficient, or lower gears.pressure_angle_deg"
+            } else {
+                "lower gears.teeth or gears.addendum_coefficient, or raise gears.pressure_angle_deg"
+            };
+            format!(
+                "give a contact ratio of {contact_ratio:.6}, outside [1, 2): the model covers one- and two-pair \
+                 contact only; {fix}"
+            )
+        }
+        other => format!("are outside the model: {other}"),
+    };
+    ConfigError::value("gears", format!("{inputs} {why}"))
+}
+
+/// The `[simulation]` checks; `pair` has passed [`pair`], so its largest
+/// stable step is positive and finite.
+fn simulation(config: &Config, pair: &PairParams) -> Result<(), ConfigError> {
+    let s = &config.simulation;
+    let dt = s.dt_s;
+    positive("simulation.dt_s", dt, "the RK4 time step in s, e.g. 2e-7")?;
+    let max_dt = pair.max_stable_dt_s();
+    if dt > max_dt {
+        let stiffness = match pair.mesh_stiffness {
+            MeshStiffnessMode::Alternating => "2K",
+            MeshStiffnessMode::Constant => "K",
+        };
+        let limit = three_digits_down(max_dt);
+        let why = format!(
+            "is unstable for RK4: the largest stable step for this pair is {limit} s (omega_c dt < \
+             {RK4_STABILITY_LIMIT} at {stiffness}); choose dt_s <= {limit}, and about 20x less for accuracy"
+        );
+        return Err(refuse("simulation.dt_s", float(dt), why));
+    }
+    let duration = s.duration_s;
+    positive(
+        "simulation.duration_s",
+        duration,
+        "the simulated time in s, e.g. 0.02",
+    )?;
+    let steps = whole_steps("simulation.duration_s", duration, dt)?;
+    let from = s.record_from_s;
+    if !(from.is_finite() && from >= 0.0 && from < duration) {
+        let why = format!(
+            "puts the metrics window [record_from_s, duration_s] outside the duration: it must start in [0, \
+             duration_s = {0}); choose 0 <= record_from_s < {0} (default 0)",
+            float(duration)
+        );
+        return Err(refuse("simulation.record_from_s", float(from), why));
+    }
+    let output = s.output_interval();
+    positive(
+        "simulation.output_interval_s",
+        output,
+        "the trajectory sampling interval in s, e.g. 1e-6; default dt_s",
+    )?;
+    if output > duration {
+        let why = format!(
+            "is longer than duration_s = {}; choose output_interval_s <= duration_s",
+            float(duration)
+        );
+        return Err(refuse("simulation.output_interval_s", float(output), why));
+    }
+    whole_steps("simulation.output_interval_s", output, dt)?;
+    if config.sim_settings().record_from_step >= steps {
+        let why = format!(
+            "leaves no step in the metrics window [record_from_s, duration_s = {}]; choose record_from_s <= {}",
+            float(duration),
+            short((steps - 1) as f64 * dt)
+        );
+        return Err(refuse("simulation.record_from_s", float(from), why));
+    }
+    Ok(())
+}
+
+/// `time` (> 0) as a whole number of steps of `dt` (> 0), at least 1 and at most [`MAX_STEPS`].
+fn whole_steps(key: &str, time: f64, dt: f64) -> Result<u64, ConfigError> {
+    let name = key.rsplit('.').next().unwrap_or(key);
+    let n = time / dt;
+    if n > MAX_STEPS {
+        let why = format!(
+            "is {n:.3e} steps of dt_s = {}, more than the {MAX_STEPS:e} a run may have; raise dt_s or shorten {name}",
+            float(dt),
+        );
+        return Err(refuse(key, float(time), why));
+    }
+    let whole = n.round();
+    if (n - whole).abs() > WHOLE_STEPS_TOLERANCE * whole.max(1.0) {
+        let above = short(n.ceil() * dt);
+        let options = match n.floor() {
+            below if below >= 1.0 => format!("{} or {above}", short(below * dt)),
+            _ => above,
+        };
+        let why = format!(
+            "is not a whole number of steps of dt_s = {} ({} steps); choose a multiple of dt_s, e.g. {name} = {options}",
+            float(dt),
+            short(n)
+        );
+        return Err(refuse(key, float(time), why));
+    }
+    if whole < 1.0 {
+        let why = format!(
+            "is shorter than one step of dt_s = {0}; choose {name} >= {0}",
+            float(dt)
+        );
+        return Err(refuse(key, float(time), why));
+    }
+    Ok(whole as u64)
+}
+
+/// `x` to 9 significant digits, as TOML (`0.0200002`, not `0.020000200000000002`).
+fn short(x: f64) -> String {
+    float(format!("{x:.8e}").parse().unwrap_or(x))
+}
+
+/// `x` > 0 rounded down to 3 significant digits (`1.07e-5`), so that the
+/// number shown is itself within the limit `x`.
+fn three_digits_down(x: f64) -> String {
+    if !is_positive(x) {
+        return float(x);
+    }
+    let mut exponent = x.log10().floor() as i32 - 2;
+    let mut digits = (x / 10f64.powi(exponent)).floor();
+    for _ in 0..4 {
+        if digits >= 1000.0 {
+            exponent += 1;
+        } else if digits < 100.0 {
+            exponent -= 1;
+        } else {
+            break;
+        }
+        digits = (x / 10f64.powi(exponent)).floor();
+    }
+    let digits = digits as u32;
+    format!("{}.{:02}e{}", digits / 100, digits % 100, exponent + 2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn three_digits_round_down() {
+        assert_eq!(three_digits_down(1.0749e-5), "1.07e-5");
+        assert_eq!(three_digits_down(1.0751e-5), "1.07e-5");
+        assert_eq!(three_digits_down(9.99999e-6), "9.99e-6");
+        assert_eq!(three_digits_down(1e-5), "1.00e-5");
+        assert_eq!(three_digits_down(2.5), "2.50e0");
+        for x in [1.234567e-7, 3.3e-5, 9.999999999e-6, 1e-300, 7.0] {
+            let shown: f64 = three_digits_down(x).parse().unwrap();
+            assert!(shown <= x && shown > 0.99 * x, "{x}: {shown}");
+        }
+    }
+
+    #[test]
+    fn short_numbers() {
+        assert_eq!(short(100001.0 * 2e-7), "0.0200002");
+        assert_eq!(short(1e12), "1000000000000.0");
+        assert_eq!(short(f64::INFINITY), "inf");
+    }
+}

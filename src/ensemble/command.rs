@@ -1,0 +1,236 @@
+//! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`] and
+//! [`merge_studies`].
+
+use super::merge::merge_studies;
+use super::plan::Study;
+use super::run::{run_study, StudyOptions};
+use super::runner::{CpuRunner, MemberRunner};
+use super::shard::Shard;
+use super::StudyError;
+use crate::cli::{CliError, DeviceChoice};
+use crate::simulate::Precision;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// `gearsim ensemble`.
+#[derive(clap::Args, Debug)]
+pub struct EnsembleArgs {
+    /// The study config: a config (TOML) with an [ensemble] table.
+    pub config: PathBuf,
+    /// Where to compute: auto (a hardware GPU if there is one, else the CPU),
+    /// cpu (all cores), or gpu (any adapter, software ones included).
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
+    pub device: DeviceChoice,
+    /// With --device gpu/auto: take the adapter whose name contains this text.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Working precision [default: f64 on the CPU, f32 on the GPU]. Part of
+    /// the study: shards of different precisions do not merge.
+    #[arg(long, value_enum)]
+    pub precision: Option<Precision>,
+    /// Members of the whole study (overrides ensemble.members).
+    #[arg(long, value_name = "N")]
+    pub members: Option<u64>,
+    /// Seed of the random streams (overrides ensemble.seed).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Run only shard I of N (zero-based): members [floor(I M/N), floor((I+1) M/N)).
+    /// Join the shard directories with `gearsim merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<Shard>,
+    /// Output directory [default: CONFIG-STEM-ensemble, or
+    /// CONFIG-STEM-ensemble-shard-I-of-N with --shard].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Members handed to the device at a time (results do not depend on it).
+    #[arg(long, value_name = "N")]
+    pub chunk: Option<usize>,
+    /// CPU threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `gearsim merge`.
+#[derive(clap::Args, Debug)]
+pub struct MergeArgs {
+    /// The shard directories (written by `gearsim ensemble --shard I/N`), in any order.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Where to write the merged members.csv, summary.csv, summary.json and study.toml.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// No messages on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl From<StudyError> for CliError {
+    fn from(e: StudyError) -> Self {
+        match e {
+            StudyError::Input(m) => CliError::Input(m),
+            StudyError::Run(m) => CliError::Run(m),
+        }
+    }
+}
+
+/// The runner for `--device`, `--precision`, `--threads`, `--adapter`, and
+/// for `auto` on the CPU the line saying why (for stderr).
+pub fn make_runner(
+    device: DeviceChoice,
+    precision: Option<Precision>,
+    threads: Option<usize>,
+    adapter: Option<&str>,
+) -> Result<(Box<dyn MemberRunner>, Option<String>), CliError> {
+    let cpu = |precision: Option<Precision>| -> Result<Box<dyn MemberRunner>, CliError> {
+        let precision = precision.unwrap_or(Precision::F64);
+        Ok(match threads {
+            Some(0) => return Err(CliError::Input("--threads must be at least 1".into())),
+            Some(n) => Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?),
+            None => Box::new(CpuRunner::new(precision)),
+        })
+    };
+    match device {
+        DeviceChoice::Cpu => {
+            if adapter.is_some() {
+                return Err(CliError::Input("--adapter selects a GPU adapter; it needs --device gpu or auto".into()));
+            }
+            Ok((cpu(precision)?, None))
+        }
+        DeviceChoice::Auto => match super::gpu_runner::hardware_runner(precision, adapter)? {
+            Ok(r) => Ok((r, None)),
+            Err(why) => Ok((cpu(precision)?, Some(why))),
+        },
+        DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(precision, adapter)?, None)),
+    }
+}
+
+/// Progress on stderr: a bar on a terminal, a line every few seconds
+/// otherwise, nothing when quiet.
+struct Progress {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    started: Instant,
+    last: Option<Instant>,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (!quiet && terminal).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
+            let style = ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} members  {per_sec:>12}  elapsed {elapsed}  ETA {eta}",
+            )
+            .expect("valid template");
+            bar.set_style(style);
+            bar
+        });
+        Progress { bar, plain: !quiet && !terminal, started: Instant::now(), last: None }
+    }
+
+    fn update(&mut self, done: u64, total: u64) {
+        if let Some(bar) = &self.bar {
+            bar.set_length(total);
+            bar.set_position(done);
+            return;
+        }
+        if !self.plain {
+            return;
+        }
+        let now = Instant::now();
+        let due = self.last.is_none_or(|t| now - t >= Duration::from_secs(5)) || done == total;
+        if !due {
+            return;
+        }
+        self.last = Some(now);
+        let secs = self.started.elapsed().as_secs_f64();
+        let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
+        let eta = if rate > 0.0 { format!("{:.0} s", (total - done) as f64 / rate) } else { "-".to_owned() };
+        let share = if total > 0 { 100.0 * done as f64 / total as f64 } else { 100.0 };
+        eprintln!("ensemble: {done}/{total} members ({share:.1} %), {rate:.0} members/s, ETA {eta}");
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
+    let stem = config.file_stem().map_or_else(|| "study".into(), |s| s.to_string_lossy().into_owned());
+    match shard {
+        Some(s) => PathBuf::from(format!("{stem}-ensemble-shard-{}-of-{}", s.index, s.count)),
+        None => PathBuf::from(format!("{stem}-ensemble")),
+    }
+}
+
+/// `gearsim ensemble`: runs the study (or one shard), writes its directory,
+/// prints the summary table on stdout. Exit 0 even when members diverged or
+/// jammed (they are results; stderr says how many); 2 for a bad config or
+/// flags; 1 when the device or writing fails.
+pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
+    let study = Study::load(&args.config, args.members, args.seed)?;
+    if args.chunk == Some(0) {
+        return Err(CliError::Input("--chunk must be at least 1".into()));
+    }
+    let (mut runner, note) = make_runner(args.device, args.precision, args.threads, args.adapter.as_deref())?;
+    if let (Some(note), false) = (note, args.quiet) {
+        eprintln!("{note}");
+    }
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let out_dir = args.out.clone().unwrap_or_else(|| default_out(&args.config, args.shard));
+    let options = StudyOptions { out_dir, shard, chunk_size: args.chunk };
+    let mut progress = Progress::new(args.quiet);
+    let result = run_study(&study, &options, runner.as_mut(), &mut |d, t| progress.update(d, t));
+    progress.finish();
+    let report = result?;
+    print!("{}", report.summary.table());
+    if !args.quiet {
+        let n = report.members.end - report.members.start;
+        let info = &report.runner;
+        eprintln!(
+            "wrote {}/{{members.csv,summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}) in {:.1} s, \
+             {:.0} members/s on {} ({}), {}",
+            report.out_dir.display(),
+            report.members.start,
+            report.members.end,
+            study.members(),
+            report.wall_time_s,
+            n as f64 / report.wall_time_s.max(1e-9),
+            info.device,
+            info.adapter,
+            info.precision.name()
+        );
+    }
+    let c = &report.summary.members;
+    if c.diverged > 0 {
+        eprintln!(
+            "warning: {} member(s) diverged (status diverged, with diverged_at_s, in members.csv); a smaller \
+             simulation.dt_s may cure them",
+            c.diverged
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `gearsim merge`: checks the shards and writes the whole study's files.
+pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
+    let report = merge_studies(&args.dirs, &args.out)?;
+    print!("{}", report.summary.table());
+    if !args.quiet {
+        eprintln!(
+            "merged {} shard(s), {} members, into {}",
+            report.shards,
+            report.members,
+            report.out_dir.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

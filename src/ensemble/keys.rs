@@ -1,0 +1,194 @@
+//! The per-member parameters a study may vary, and their random streams.
+//!
+//! Each parameter has a fixed `param_index` (the Philox counter word of
+//! [`super::sampling`]): its position in [`VARY_KEYS`] for `[ensemble.vary]`
+//! keys, and 64 + its position in [`TOLERANCE_KEYS`] for the tolerance stack.
+//! So a member's value of a key depends only on (seed, member, key), not on
+//! which other keys a study varies or in which order the file lists them;
+//! adding a key to a study leaves every other column unchanged. New keys are
+//! only ever appended to these lists.
+//!
+//! members.csv lists the varied columns in this order too: the `vary` keys in
+//! [`VARY_KEYS`] order, then the three tolerance columns when the study has
+//! `[ensemble.tolerances]`.
+
+/// The `[ensemble.vary]` keys, in param_index order (index = position).
+pub const VARY_KEYS: [&str; 17] = [
+    "contact.backlash_mm",
+    "load.torque1_nm.mean",
+    "load.torque1_nm.amplitude",
+    "load.torque1_nm.frequency_rad_s",
+    "load.torque1_nm.phase_rad",
+    "load.torque2_nm.mean",
+    "load.torque2_nm.amplitude",
+    "load.torque2_nm.frequency_rad_s",
+    "load.torque2_nm.phase_rad",
+    "load.initial_omega_rad_s.0",
+    "load.initial_omega_rad_s.1",
+    "gears.face_width_mm",
+    "gears.inertia_kg_m2.0",
+    "gears.inertia_kg_m2.1",
+    "gears.youngs_modulus_mpa",
+    "gears.poisson_ratio",
+    "gears.density_kg_m3",
+];
+
+/// The tolerance-stack columns (`[ensemble.tolerances]`), param_index 64 + position.
+pub const TOLERANCE_KEYS: [&str; 3] = [
+    "tolerances.centre_distance_deviation_mm",
+    "tolerances.thickness_reduction_mm.0",
+    "tolerances.thickness_reduction_mm.1",
+];
+
+/// param_index of the first tolerance column.
+pub const TOLERANCE_INDEX_BASE: u32 = 64;
+
+/// A per-member parameter of `[ensemble.vary]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    /// contact.backlash_mm
+    Backlash,
+    /// load.torqueN_nm.FIELD: gear (0, 1) and field (0 mean, 1 amplitude,
+    /// 2 frequency_rad_s, 3 phase_rad).
+    Torque { gear: usize, field: usize },
+    /// load.initial_omega_rad_s.N
+    InitialOmega(usize),
+    /// gears.face_width_mm
+    FaceWidth,
+    /// gears.inertia_kg_m2.N
+    Inertia(usize),
+    /// gears.youngs_modulus_mpa
+    YoungsModulus,
+    /// gears.poisson_ratio
+    PoissonRatio,
+    /// gears.density_kg_m3
+    Density,
+}
+
+impl Param {
+    /// The parameter of position `index` in [`VARY_KEYS`].
+    pub fn from_index(index: usize) -> Param {
+        match index {
+            0 => Param::Backlash,
+            1..=8 => Param::Torque { gear: (index - 1) / 4, field: (index - 1) % 4 },
+            9 | 10 => Param::InitialOmega(index - 9),
+            11 => Param::FaceWidth,
+            12 | 13 => Param::Inertia(index - 12),
+            14 => Param::YoungsModulus,
+            15 => Param::PoissonRatio,
+            16 => Param::Density,
+            _ => panic!("no per-member parameter {index}"),
+        }
+    }
+}
+
+/// The position of `key` in [`VARY_KEYS`], or a message listing the allowed keys.
+pub fn lookup(key: &str) -> Result<usize, String> {
+    VARY_KEYS.iter().position(|k| *k == key).ok_or_else(|| {
+        let hint = if key.starts_with("tolerances.") || key.starts_with("ensemble.") {
+            " (tolerance stacks go in [ensemble.tolerances], not in [ensemble.vary])"
+        } else {
+            ""
+        };
+        format!(
+            "[ensemble.vary] \"{}\" is not a per-member parameter{hint}; the keys that can vary per member are: {}",
+            key.escape_default(),
+            VARY_KEYS.join(", ")
+        )
+    })
+}
+
+// ---------------------------------------------------------------------------
+// The config fields behind the keys: the only place that knows them.
+
+use super::study::StudyConfig;
+use super::StudyError;
+use crate::config::{Config, PerGear};
+use std::path::Path;
+
+/// Sets parameter `param` of `config` to `x` (config units). Material keys
+/// set both gears' value.
+pub fn apply(config: &mut Config, param: Param, x: f64) {
+    let g = &mut config.gears;
+    let l = &mut config.load;
+    match param {
+        Param::Backlash => config.contact.backlash_mm = x,
+        Param::Torque { gear, field } => {
+            let t = if gear == 0 { &mut l.torque1_nm } else { &mut l.torque2_nm };
+            match field {
+                0 => t.mean = x,
+                1 => t.amplitude = x,
+                2 => t.frequency_rad_s = x,
+                _ => t.phase_rad = x,
+            }
+        }
+        Param::InitialOmega(i) => l.initial_omega_rad_s[i] = x,
+        Param::FaceWidth => g.face_width_mm = x,
+        Param::Inertia(i) => {
+            if let Some(j) = g.inertia_kg_m2.as_mut() {
+                j[i] = x;
+            }
+        }
+        Param::YoungsModulus => g.youngs_modulus_mpa = PerGear::Both(x),
+        Param::PoissonRatio => g.poisson_ratio = PerGear::Both(x),
+        Param::Density => g.density_kg_m3 = x,
+    }
+}
+
+/// True when the config gives `gears.inertia_kg_m2`.
+pub fn has_inertia(config: &Config) -> bool {
+    config.gears.inertia_kg_m2.is_some()
+}
+
+/// `contact.backlash_mm`.
+pub fn backlash_mm(config: &Config) -> f64 {
+    config.contact.backlash_mm
+}
+
+/// `gears.pressure_angle_deg`.
+pub fn pressure_angle_deg(config: &Config) -> f64 {
+    config.gears.pressure_angle_deg
+}
+
+/// The config as TOML, without an `[ensemble]` table.
+pub fn config_toml(config: &Config) -> String {
+    config.to_toml_string()
+}
+
+/// Reads a study config file: the config (validated, without `[ensemble]`)
+/// and its `[ensemble]` table if it has one.
+///
+/// The `[ensemble]` tables are read by [`StudyConfig::from_toml_str`]; the
+/// rest is parsed by [`Config::from_toml_str`] with the ensemble lines
+/// blanked out, so that its error positions are those of the file.
+pub fn load_study_config(path: &Path) -> Result<(Config, Option<StudyConfig>), StudyError> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
+    let ensemble = StudyConfig::from_toml_str(&text).map_err(|e| StudyError::Input(format!("{name}: {e}")))?;
+    let config = Config::from_toml_str(&blank_ensemble_tables(&text))
+        .map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
+    Ok((config, ensemble))
+}
+
+/// `text` with the lines of `[ensemble]` and `[ensemble.*]` tables made
+/// empty (line numbers kept).
+fn blank_ensemble_tables(text: &str) -> String {
+    let mut inside = false;
+    let mut out = String::with_capacity(text.len());
+    for line in text.split_inclusive('\n') {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            let name = t.trim_start_matches('[').trim_start();
+            inside = name.starts_with("ensemble") && name["ensemble".len()..].trim_start().starts_with(['.', ']']);
+        }
+        if inside {
+            if line.ends_with('\n') {
+                out.push('\n');
+            }
+        } else {
+            out.push_str(line);
+        }
+    }
+    out
+}

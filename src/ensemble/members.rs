@@ -1,0 +1,200 @@
+//! The `members.csv` format: one row per member, in member order.
+//!
+//! Columns: `member`, every varied parameter by its key (in the order of
+//! [`crate::ensemble::keys`]: the `[ensemble.vary]` keys, then the tolerance
+//! keys), the effective backlash `backlash_m`, every metric of MODEL.md §10 in
+//! [`Metrics::NAMES`] order, `status` (`ok`, `jammed`, `diverged`) and
+//! `diverged_at_s` (empty unless diverged).
+//!
+//! Numbers are written by [`format_number`]: Rust's shortest representation
+//! that reads back to the same `f64`, so the file is byte-for-byte a function
+//! of the members alone (a sharded study merges to the same bytes) and
+//! summaries computed from it see exactly the values that were simulated.
+//! Parameters are in config units (their keys say which), `backlash_m` and
+//! the metrics in SI.
+
+use crate::metrics::{Metrics, Status};
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::Path;
+
+/// Name of the effective backlash column [m].
+pub const BACKLASH_COLUMN: &str = "backlash_m";
+
+/// Columns after the metrics.
+pub const STATUS_COLUMNS: [&str; 2] = ["status", "diverged_at_s"];
+
+/// `x` in the shortest form that reads back to the same `f64`: plain decimal
+/// for 0 and for 1e-3 <= |x| < 1e7 (`0.05`, `12.5`), else exponent form
+/// (`1.2345e-7`, `1.784839e9`); `NaN`, `inf`, `-inf` for non-finite values.
+pub fn format_number(x: f64) -> String {
+    let mut s = String::new();
+    push_number(&mut s, x);
+    s
+}
+
+/// [`format_number`] appended to `out`.
+pub fn push_number(out: &mut String, x: f64) {
+    let a = x.abs();
+    if x.is_nan() {
+        out.push_str("NaN");
+    } else if x.is_infinite() {
+        out.push_str(if x > 0.0 { "inf" } else { "-inf" });
+    } else if a == 0.0 || (1e-3..1e7).contains(&a) {
+        let _ = write!(out, "{x}");
+    } else {
+        let _ = write!(out, "{x:e}");
+    }
+}
+
+/// The header of a members.csv whose varied columns are `params`.
+pub fn header(params: &[String]) -> Vec<String> {
+    let mut h = Vec::with_capacity(params.len() + Metrics::NAMES.len() + 4);
+    h.push("member".to_owned());
+    h.extend(params.iter().cloned());
+    h.push(BACKLASH_COLUMN.to_owned());
+    h.extend(Metrics::NAMES.iter().map(|s| s.to_string()));
+    h.extend(STATUS_COLUMNS.iter().map(|s| s.to_string()));
+    h
+}
+
+/// The header line, with its newline.
+pub fn header_line(params: &[String]) -> String {
+    let mut line = header(params).join(",");
+    line.push('\n');
+    line
+}
+
+/// Appends one row, with its newline, to `out`.
+pub fn push_row(out: &mut String, member: u64, params: &[f64], backlash_m: f64, metrics: &Metrics) {
+    let _ = write!(out, "{member}");
+    for &v in params {
+        out.push(',');
+        push_number(out, v);
+    }
+    out.push(',');
+    push_number(out, backlash_m);
+    let values = metrics.values();
+    for (i, v) in values.iter().enumerate() {
+        out.push(',');
+        if i < 2 {
+            // impacts_drive, impacts_back: counts
+            let _ = write!(out, "{}", if i == 0 { metrics.impacts_drive } else { metrics.impacts_back });
+        } else {
+            push_number(out, *v);
+        }
+    }
+    out.push(',');
+    out.push_str(metrics.status.name());
+    out.push(',');
+    if let Some(t) = metrics.status.diverged_at_s() {
+        push_number(out, t);
+    }
+    out.push('\n');
+}
+
+/// One parsed row of members.csv.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MemberRow {
+    /// Member number.
+    pub member: u64,
+    /// The varied parameters, in the header's order (config units).
+    pub params: Vec<f64>,
+    /// Effective backlash [m].
+    pub backlash_m: f64,
+    /// The metrics in [`Metrics::NAMES`] order.
+    pub metrics: [f64; 11],
+    /// ok, jammed or diverged (with its time).
+    pub status: Status,
+}
+
+/// Streams the rows of a members.csv.
+pub struct MembersReader {
+    path: String,
+    reader: csv::Reader<BufReader<File>>,
+    record: csv::ByteRecord,
+    /// The varied parameter columns.
+    pub params: Vec<String>,
+    /// The header as read.
+    pub header: Vec<String>,
+    line: u64,
+}
+
+impl MembersReader {
+    /// Opens `path` and checks its header.
+    pub fn open(path: &Path) -> Result<Self, String> {
+        let name = path.display().to_string();
+        let file = File::open(path).map_err(|e| format!("cannot open {name}: {e}"))?;
+        let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(BufReader::with_capacity(1 << 20, file));
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| format!("{name}: cannot read the header: {e}"))?
+            .iter()
+            .map(str::to_owned)
+            .collect();
+        let params = parse_header(&header).map_err(|e| format!("{name}: {e}"))?;
+        Ok(MembersReader { path: name, reader, record: csv::ByteRecord::new(), params, header, line: 1 })
+    }
+
+    /// Reads the next row into `row`; false at the end of the file.
+    pub fn next_row(&mut self, row: &mut MemberRow) -> Result<bool, String> {
+        let more = self.reader.read_byte_record(&mut self.record).map_err(|e| format!("{}: {e}", self.path))?;
+        if !more {
+            return Ok(false);
+        }
+        self.line += 1;
+        let line = self.line;
+        let path = &self.path;
+        let rec = &self.record;
+        let bad = |col: usize, what: &str| {
+            format!(
+                "{path}: line {line}, column {}: {what}: {:?}",
+                col + 1,
+                String::from_utf8_lossy(rec.get(col).unwrap_or_default())
+            )
+        };
+        let field = |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
+        let num = |col: usize| field(col).parse::<f64>().map_err(|_| bad(col, "not a number"));
+        let p = self.params.len();
+        if rec.len() != p + 15 {
+            return Err(format!("{path}: line {line} has {} fields, the header {}", rec.len(), p + 15));
+        }
+        row.member = field(0).parse::<u64>().map_err(|_| bad(0, "not a member number"))?;
+        row.params.clear();
+        for j in 0..p {
+            row.params.push(num(1 + j)?);
+        }
+        row.backlash_m = num(1 + p)?;
+        for k in 0..11 {
+            row.metrics[k] = num(2 + p + k)?;
+        }
+        let status_col = 13 + p;
+        row.status = match field(status_col) {
+            "ok" => Status::Ok,
+            "jammed" => Status::Jammed,
+            "diverged" => Status::Diverged { time_s: num(status_col + 1)? },
+            _ => return Err(bad(status_col, "not a status (ok, jammed, diverged)")),
+        };
+        Ok(true)
+    }
+}
+
+/// The varied parameter columns of a members.csv header, or why it is not one.
+pub fn parse_header(header: &[String]) -> Result<Vec<String>, String> {
+    let n = header.len();
+    let tail = Metrics::NAMES.len() + STATUS_COLUMNS.len() + 1;
+    let not_ours = || format!("not a gearsim members.csv: its header is {}", header.join(","));
+    if n < tail + 1 || header[0] != "member" {
+        return Err(not_ours());
+    }
+    let params = header[1..n - tail].to_vec();
+    if header[..] != header_for(&params)[..] {
+        return Err(not_ours());
+    }
+    Ok(params)
+}
+
+fn header_for(params: &[String]) -> Vec<String> {
+    header(params)
+}

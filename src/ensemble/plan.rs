@@ -1,0 +1,237 @@
+//! A checked study: the base config, the resolved `[ensemble]` table, and
+//! each member's parameters as a function of (seed, member) alone.
+
+use super::keys::{self, Param, TOLERANCE_INDEX_BASE, TOLERANCE_KEYS, VARY_KEYS};
+use super::sampling::Distribution;
+use super::study::StudyConfig;
+use super::StudyError;
+use crate::config::Config;
+use crate::integrate::SimSettings;
+use crate::model::PairParams;
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// One varied `[ensemble.vary]` parameter.
+#[derive(Clone, Debug)]
+struct Varied {
+    key: &'static str,
+    param: Param,
+    param_index: u32,
+    dist: Distribution,
+}
+
+/// One member, sampled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Member {
+    /// Its number in the study.
+    pub index: u64,
+    /// The varied columns of members.csv ([`Study::columns`]), config units.
+    pub values: Vec<f64>,
+    /// The effective backlash B [m] (after the tolerance stack).
+    pub backlash_m: f64,
+    /// What to simulate; `None` when B <= 0 (jammed, not simulated).
+    pub params: Option<PairParams>,
+}
+
+/// A study checked and ready to run: keys known, distributions sampleable,
+/// base config valid.
+#[derive(Clone, Debug)]
+pub struct Study {
+    config: Config,
+    ensemble: StudyConfig,
+    vary: Vec<Varied>,
+    tolerances: Option<[Distribution; 3]>,
+    columns: Vec<String>,
+    sim: SimSettings,
+    sin_cos_a0: (f64, f64),
+}
+
+fn input(msg: impl Into<String>) -> StudyError {
+    StudyError::Input(msg.into())
+}
+
+impl Study {
+    /// Checks `ensemble` against `config` (the config without its
+    /// `[ensemble]` table; `members`/`seed` overrides already applied).
+    ///
+    /// Refuses keys that are not per-member parameters (listing those that
+    /// are), `gears.inertia_kg_m2.N` when the config gives no inertias,
+    /// distributions that cannot be sampled, `members = 0` and an invalid
+    /// base config.
+    pub fn new(config: Config, ensemble: StudyConfig) -> Result<Study, StudyError> {
+        if ensemble.members == 0 {
+            return Err(input("[ensemble] members = 0: a study needs at least one member"));
+        }
+        config.validate().map_err(|e| input(e.to_string()))?;
+        let mut vary = Vec::new();
+        for (key, dist) in &ensemble.vary {
+            let pos = keys::lookup(key).map_err(input)?;
+            let param = Param::from_index(pos);
+            if matches!(param, Param::Inertia(_)) && !keys::has_inertia(&config) {
+                return Err(input(format!(
+                    "[ensemble.vary] \"{key}\": the config gives no gears.inertia_kg_m2 (the inertias come from \
+                     gears.density_kg_m3 and the gear discs); give gears.inertia_kg_m2 = [J1, J2] in the config \
+                     to vary them, or vary gears.density_kg_m3 or gears.face_width_mm instead"
+                )));
+            }
+            dist.validate(key).map_err(|e| input(e.to_string()))?;
+            vary.push(Varied { key: VARY_KEYS[pos], param, param_index: pos as u32, dist: dist.clone() });
+        }
+        vary.sort_by_key(|v| v.param_index);
+        let tolerances = match &ensemble.tolerances {
+            None => None,
+            Some(t) => {
+                let [s1, s2] = t.thickness_reduction_mm.clone();
+                let d = [t.centre_distance_deviation_mm.clone(), s1, s2];
+                for (dist, key) in d.iter().zip(TOLERANCE_KEYS) {
+                    dist.validate(&format!("ensemble.{key}"))
+                        .map_err(|e| input(e.to_string().replace("[ensemble.vary] ", "[ensemble.tolerances] ")))?;
+                }
+                Some(d)
+            }
+        };
+        let mut columns: Vec<String> = vary.iter().map(|v| v.key.to_owned()).collect();
+        if tolerances.is_some() {
+            columns.extend(TOLERANCE_KEYS.iter().map(|k| k.to_string()));
+        }
+        let mut sim = config.sim_settings();
+        // Studies record no trajectories: one sample at the end at most.
+        sim.output_every_steps = sim.steps.max(1);
+        let a0 = keys::pressure_angle_deg(&config).to_radians();
+        let study = Study { config, ensemble, vary, tolerances, columns, sim, sin_cos_a0: a0.sin_cos() };
+        Ok(study)
+    }
+
+    /// Reads a study config file: the config and its `[ensemble]` table, with
+    /// `members` and `seed` overridden where given.
+    pub fn load(path: &Path, members: Option<u64>, seed: Option<u64>) -> Result<Study, StudyError> {
+        let (config, ensemble) = keys::load_study_config(path)?;
+        let mut ensemble = ensemble.ok_or_else(|| {
+            input(format!(
+                "{}: no [ensemble] table; a study config needs one, e.g.\n[ensemble]\nmembers = 1000\nseed = 1\n\
+                 [ensemble.vary]\n\"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}",
+                path.display()
+            ))
+        })?;
+        if let Some(m) = members {
+            ensemble.members = m;
+        }
+        if let Some(s) = seed {
+            ensemble.seed = s;
+        }
+        ensemble.provenance = None;
+        Study::new(config, ensemble)
+    }
+
+    /// The base config (without the `[ensemble]` table).
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The resolved `[ensemble]` table.
+    pub fn ensemble(&self) -> &StudyConfig {
+        &self.ensemble
+    }
+
+    /// Members of the whole study.
+    pub fn members(&self) -> u64 {
+        self.ensemble.members
+    }
+
+    /// The varied columns of members.csv, in order.
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// How every member is stepped (no trajectory output).
+    pub fn sim_settings(&self) -> &SimSettings {
+        &self.sim
+    }
+
+    /// The resolved study as TOML: the config, then the `[ensemble]` tables.
+    /// Loading it gives the same study.
+    pub fn resolved_toml(&self) -> String {
+        format!(
+            "# gearsim study: the resolved config of this run. Run it again with\n\
+             #   gearsim ensemble study.toml --out DIR [--shard I/N]\n\
+             # ([ensemble.provenance] below is written by the run and ignored when read.)\n\n{}\n{}",
+            keys::config_toml(&self.config).trim_end(),
+            self.ensemble.to_toml_string()
+        )
+    }
+
+    /// SHA-256 (hex) of the resolved study and the precision: equal for all
+    /// shards of one study, different for any other study.
+    pub fn hash(&self, precision: &str) -> String {
+        study_hash(&self.resolved_toml(), precision)
+    }
+
+    /// Member `i`: its varied values, effective backlash and parameters.
+    ///
+    /// Depends on (seed, i) only. B <= 0 (sampled, or from the tolerance
+    /// stack) gives a jammed member. A member whose config is invalid is a
+    /// study error naming the member, the key and the value.
+    pub fn member(&self, i: u64) -> Result<Member, StudyError> {
+        let seed = self.ensemble.seed;
+        let total = self.ensemble.members;
+        let mut cfg = self.config.clone();
+        let mut values = Vec::with_capacity(self.columns.len());
+        for v in &self.vary {
+            let x = v
+                .dist
+                .sample(seed, i, total, v.param_index)
+                .map_err(|e| input(format!("member {i}: {}", e.with_key(v.key))))?;
+            keys::apply(&mut cfg, v.param, x);
+            values.push(x);
+        }
+        let mut b_mm = keys::backlash_mm(&cfg);
+        if let Some(t) = &self.tolerances {
+            let mut d = [0.0; 3];
+            for (j, (dist, slot)) in t.iter().zip(d.iter_mut()).enumerate() {
+                *slot = dist.sample(seed, i, total, TOLERANCE_INDEX_BASE + j as u32).map_err(|e| {
+                    input(format!("member {i}: {}", e.with_key(&format!("ensemble.{}", TOLERANCE_KEYS[j]))))
+                })?;
+            }
+            values.extend_from_slice(&d);
+            let (sin, cos) = self.sin_cos_a0;
+            b_mm += 2.0 * d[0] * sin + (d[1] + d[2]) * cos;
+        }
+        let jammed = !(b_mm > 0.0);
+        // A jammed member is validated with the base backlash (its other
+        // parameters must still make sense), and not simulated.
+        let check_b = if jammed { keys::backlash_mm(&self.config).abs().max(1e-3) } else { b_mm };
+        keys::apply(&mut cfg, Param::Backlash, check_b);
+        if let Err(e) = cfg.validate() {
+            return Err(self.invalid_member(i, &values, &e.to_string()));
+        }
+        let params = (!jammed).then(|| cfg.pair_params());
+        Ok(Member { index: i, values, backlash_m: b_mm * 1e-3, params })
+    }
+
+    /// The error for an invalid member: names the key whose value alone makes
+    /// the base config invalid where there is one, else all varied values.
+    fn invalid_member(&self, i: u64, values: &[f64], why: &str) -> StudyError {
+        let culprit = self.vary.iter().zip(values).find(|(v, &x)| {
+            let mut c = self.config.clone();
+            keys::apply(&mut c, v.param, x);
+            c.validate().is_err()
+        });
+        let what = match culprit {
+            Some((v, x)) => format!("{} = {x} (drawn from {})", v.key, v.dist),
+            None => self.columns.iter().zip(values).map(|(k, x)| format!("{k} = {x}")).collect::<Vec<_>>().join(", "),
+        };
+        input(format!(
+            "member {i} of the study is invalid with {what}: {why}. Bound the distribution with min/max \
+             (truncation, e.g. {{ normal = {{ mean = .., sd = .. }}, min = .., max = .. }}) so that every member is valid"
+        ))
+    }
+}
+
+/// SHA-256 (hex) of a resolved study text and a precision.
+pub fn study_hash(resolved_toml: &str, precision: &str) -> String {
+    let mut h = Sha256::new();
+    h.update(resolved_toml.as_bytes());
+    h.update(b"\nprecision = ");
+    h.update(precision.as_bytes());
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}

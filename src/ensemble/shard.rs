@@ -1,0 +1,82 @@
+//! `--shard I/N`: which contiguous members of a study one run computes.
+
+use std::fmt;
+use std::ops::Range;
+use std::str::FromStr;
+
+/// Shard `index` of `count` (zero-based, CONVENTIONS.md): the members
+/// `[floor(I M / N), floor((I + 1) M / N))` of a study of `M` members.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole study (`0/1`).
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// Shard `index` of `count`; refuses `count == 0` and `index >= count`.
+    pub fn new(index: u64, count: u64) -> Result<Self, String> {
+        if count == 0 {
+            return Err("--shard I/N needs N >= 1".to_owned());
+        }
+        if index >= count {
+            return Err(format!(
+                "--shard {index}/{count}: I is zero-based and must be below N (0..={}), as a Slurm array 0-{} passes it",
+                count - 1,
+                count - 1
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// This shard's members of a study of `members` members.
+    pub fn range(&self, members: u64) -> Range<u64> {
+        let at = |i: u64| (i as u128 * members as u128 / self.count as u128) as u64;
+        at(self.index)..at(self.index + 1)
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+
+    /// `I/N`, e.g. `3/8`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("--shard {s:?}: expected I/N with whole numbers, zero-based, e.g. 0/4 (the first of four)");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let i: u64 = i.trim().parse().map_err(|_| bad())?;
+        let n: u64 = n.trim().parse().map_err(|_| bad())?;
+        Shard::new(i, n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_the_study_once() {
+        for m in [0u64, 1, 7, 10, 1001] {
+            for n in 1..=9 {
+                let mut next = 0;
+                for i in 0..n {
+                    let r = Shard::new(i, n).unwrap().range(m);
+                    assert_eq!(r.start, next);
+                    next = r.end;
+                }
+                assert_eq!(next, m);
+            }
+        }
+        assert_eq!(Shard::new(1, 3).unwrap().range(10), 3..6);
+        assert_eq!("2/4".parse::<Shard>().unwrap(), Shard { index: 2, count: 4 });
+        assert!("4/4".parse::<Shard>().unwrap_err().contains("zero-based"));
+        assert!("1-4".parse::<Shard>().is_err());
+    }
+}

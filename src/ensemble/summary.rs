@@ -1,0 +1,624 @@
+//! Study summaries computed from `members.csv` in bounded memory.
+//!
+//! [`summarize`] streams the file in passes (first: counts, min, max, sums;
+//! then exact order statistics by [`super::order_stats`] together with the
+//! sums of squared deviations; last: the sensitivity bins), so memory does not
+//! depend on the number of members. `ensemble` and `merge` both call it, so a
+//! merged study summarises exactly like an unsharded one.
+//!
+//! Definitions (all over the **ok** members; jammed and diverged members are
+//! only counted):
+//!
+//! * `mean`: arithmetic mean (compensated sum in member order); `sd`: sample
+//!   standard deviation (divisor n - 1; empty for fewer than 2 members);
+//! * percentiles `p1, p5, p50, p95, p99`: numpy's default rule
+//!   (`numpy.percentile(x, p)`, method `"linear"`): with the n values sorted
+//!   ascending as x[0..n), h = (n - 1) (p / 100), i = floor(h), g = h - i,
+//!   the percentile is x[i] + g (x[i+1] - x[i]) (computed as
+//!   x[i+1] - (1 - g) (x[i+1] - x[i]) when g >= 0.5, as numpy does), with
+//!   x[n] read as x[n - 1]. Exact: the two order statistics are found exactly;
+//! * rattle probability: the share of ok members with `impacts_back > 0`, with
+//!   the 95 % Wilson score interval (z = 1.959963984540054);
+//! * sensitivity: for every varied parameter column and for `backlash_m`, the
+//!   ok members sorted by that column (ties in member order) are cut into 20
+//!   equal-count bins, bin b holding the sorted positions
+//!   [floor(b n / 20), floor((b + 1) n / 20)); each bin gives its count, the
+//!   parameter's min, max and mean, and the mean of every metric.
+
+use super::members::{self, MemberRow, MembersReader};
+use super::order_stats::{key_value, ordered_key, Answer, Query, Selector};
+use crate::metrics::{Metrics, Status};
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The percentiles reported for each metric.
+pub const PERCENTILES: [f64; 5] = [1.0, 5.0, 50.0, 95.0, 99.0];
+
+/// Equal-count bins of each sensitivity curve.
+pub const SENSITIVITY_BINS: u64 = 20;
+
+/// The normal quantile of the 95 % two-sided Wilson interval.
+pub const WILSON_Z95: f64 = 1.959963984540054;
+
+/// The percentile rule, as recorded in summary.json.
+pub const PERCENTILE_RULE: &str = "numpy.percentile default (method 'linear'): h = (n - 1) p / 100, \
+     x[floor(h)] + (h - floor(h)) (x[floor(h) + 1] - x[floor(h)]) over the sorted ok members";
+
+/// The columns of summary.csv (see [`Summary::to_csv`]).
+pub const SUMMARY_CSV_HEADER: [&str; 16] = [
+    "section", "name", "parameter", "bin", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max",
+    "ci95_low", "ci95_high",
+];
+
+/// Member counts by status.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct MemberCounts {
+    pub total: u64,
+    pub ok: u64,
+    pub jammed: u64,
+    pub diverged: u64,
+}
+
+/// The statistics of one metric over the ok members (`None` where undefined:
+/// no ok member, or `sd` with fewer than two).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MetricStats {
+    pub metric: String,
+    pub count: u64,
+    pub mean: Option<f64>,
+    pub sd: Option<f64>,
+    pub min: Option<f64>,
+    pub p1: Option<f64>,
+    pub p5: Option<f64>,
+    pub p50: Option<f64>,
+    pub p95: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl MetricStats {
+    /// The statistics with their names, in the order of summary.csv.
+    pub fn named(&self) -> [(&'static str, Option<f64>); 10] {
+        [
+            ("mean", self.mean),
+            ("sd", self.sd),
+            ("min", self.min),
+            ("p1", self.p1),
+            ("p5", self.p5),
+            ("p50", self.p50),
+            ("p95", self.p95),
+            ("p99", self.p99),
+            ("max", self.max),
+            ("count", Some(self.count as f64)),
+        ]
+    }
+}
+
+/// The rattle probability: share of ok members with a back-flank impact.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Rattle {
+    /// Ok members with `impacts_back > 0`.
+    pub members_with_back_impacts: u64,
+    /// Ok members (the denominator).
+    pub of_members: u64,
+    /// The share (`None` without ok members).
+    pub share: Option<f64>,
+    /// 95 % Wilson score interval, lower end.
+    pub ci95_low: Option<f64>,
+    /// 95 % Wilson score interval, upper end.
+    pub ci95_high: Option<f64>,
+}
+
+/// The 95 % Wilson score interval of `k` successes in `n` trials.
+pub fn wilson_interval(k: u64, n: u64) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let n = n as f64;
+    let p = k as f64 / n;
+    let z2 = WILSON_Z95 * WILSON_Z95;
+    let denom = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denom;
+    let half = WILSON_Z95 / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
+}
+
+/// Metric means in [`Metrics::NAMES`] order; serialises as a map by name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetricMeans(pub Vec<Option<f64>>);
+
+impl Serialize for MetricMeans {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for (name, v) in Metrics::NAMES.iter().zip(&self.0) {
+            map.serialize_entry(name, v)?;
+        }
+        map.end()
+    }
+}
+
+/// One equal-count bin of a sensitivity curve.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SensitivityBin {
+    pub bin: u64,
+    pub count: u64,
+    pub parameter_min: Option<f64>,
+    pub parameter_max: Option<f64>,
+    pub parameter_mean: Option<f64>,
+    /// Each metric's mean over the bin's members: the sensitivity curve.
+    pub metric_means: MetricMeans,
+    /// Each metric's smallest value in the bin.
+    pub metric_min: MetricMeans,
+    /// Each metric's largest value in the bin.
+    pub metric_max: MetricMeans,
+}
+
+/// The sensitivity curve of one parameter column.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sensitivity {
+    pub parameter: String,
+    pub bins: Vec<SensitivityBin>,
+}
+
+/// Everything summary.csv and summary.json hold.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub members: MemberCounts,
+    pub percentile_rule: String,
+    pub metrics: Vec<MetricStats>,
+    pub rattle: Rattle,
+    pub sensitivity: Vec<Sensitivity>,
+}
+
+/// Neumaier-compensated sum.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sum {
+    sum: f64,
+    c: f64,
+}
+
+impl Sum {
+    #[inline]
+    fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.c += (self.sum - t) + x;
+        } else {
+            self.c += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+    fn value(&self) -> f64 {
+        self.sum + self.c
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Column {
+    min: u64,
+    max: u64,
+    sum: Sum,
+}
+
+impl Default for Column {
+    fn default() -> Self {
+        Column { min: u64::MAX, max: 0, sum: Sum::default() }
+    }
+}
+
+/// The ok values of a row: metrics, then parameters, then backlash_m.
+fn ok_values(row: &MemberRow, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend_from_slice(&row.metrics);
+    out.extend_from_slice(&row.params);
+    out.push(row.backlash_m);
+}
+
+fn pass(path: &Path, mut f: impl FnMut(&MemberRow) -> Result<(), String>) -> Result<(), String> {
+    let mut reader = MembersReader::open(path)?;
+    let mut row = MemberRow::default();
+    while reader.next_row(&mut row)? {
+        f(&row)?;
+    }
+    Ok(())
+}
+
+/// numpy's `_lerp(a, b, t)`.
+fn lerp(a: f64, b: f64, t: f64) -> f64 {
+    let d = b - a;
+    if t >= 0.5 {
+        b - d * (1.0 - t)
+    } else {
+        a + d * t
+    }
+}
+
+/// The ranks (0-based) and weight of percentile `p` of `n` values.
+pub fn percentile_ranks(n: u64, p: f64) -> (u64, u64, f64) {
+    let h = (n - 1) as f64 * (p / 100.0);
+    let i = h.floor();
+    let lo = (i as u64).min(n - 1);
+    (lo, (lo + 1).min(n - 1), h - i)
+}
+
+/// Summarises a members.csv (see the module docs for the definitions).
+pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
+    let reader = MembersReader::open(members_csv)?;
+    let params = reader.params.clone();
+    drop(reader);
+    let nm = Metrics::NAMES.len();
+    let ncol = nm + params.len() + 1;
+    let mut sens_names = params.clone();
+    sens_names.push(members::BACKLASH_COLUMN.to_owned());
+
+    // Pass 1: counts, min, max, sums.
+    let mut counts = MemberCounts::default();
+    let mut rattle_k = 0u64;
+    let mut cols = vec![Column::default(); ncol];
+    let mut vals = Vec::with_capacity(ncol);
+    let mut expected = 0u64;
+    pass(members_csv, |row| {
+        if row.member != expected {
+            return Err(format!(
+                "{}: expected member {expected}, found {} (members must be listed in order)",
+                members_csv.display(),
+                row.member
+            ));
+        }
+        expected += 1;
+        counts.total += 1;
+        match row.status {
+            Status::Ok => counts.ok += 1,
+            Status::Jammed => {
+                counts.jammed += 1;
+                return Ok(());
+            }
+            Status::Diverged { .. } => {
+                counts.diverged += 1;
+                return Ok(());
+            }
+        }
+        if row.metrics[1] > 0.0 {
+            rattle_k += 1;
+        }
+        ok_values(row, &mut vals);
+        for (c, &v) in cols.iter_mut().zip(&vals) {
+            let k = ordered_key(v);
+            c.min = c.min.min(k);
+            c.max = c.max.max(k);
+            c.sum.add(v);
+        }
+        Ok(())
+    })?;
+    let n = counts.ok;
+    let means: Vec<f64> = cols.iter().map(|c| c.sum.value() / n as f64).collect();
+
+    // Order statistics: percentile ranks of the metrics, bin edges of the
+    // sensitivity columns.
+    let mut queries = Vec::new();
+    if n > 0 {
+        for m in 0..nm {
+            for p in PERCENTILES {
+                let (lo, hi, _) = percentile_ranks(n, p);
+                queries.push(Query { column: m, rank: lo });
+                queries.push(Query { column: m, rank: hi });
+            }
+        }
+        for s in 0..sens_names.len() {
+            for b in 1..SENSITIVITY_BINS {
+                queries.push(Query { column: nm + s, rank: bin_start(b, n) });
+            }
+        }
+    }
+    let ranges: Vec<(u64, u64, u64)> = cols.iter().map(|c| (c.min, c.max, n)).collect();
+    let mut selector = Selector::new(&ranges, &queries);
+    let mut sq = vec![Sum::default(); ncol];
+    let mut first = true;
+    while first || !selector.done() {
+        selector.begin_pass();
+        let wants: Vec<bool> = (0..ncol).map(|c| selector.wants(c)).collect();
+        pass(members_csv, |row| {
+            if row.status != Status::Ok {
+                return Ok(());
+            }
+            ok_values(row, &mut vals);
+            for (c, &v) in vals.iter().enumerate() {
+                if first {
+                    let d = v - means[c];
+                    sq[c].add(d * d);
+                }
+                if wants[c] {
+                    selector.observe(c, ordered_key(v));
+                }
+            }
+            Ok(())
+        })?;
+        selector.end_pass();
+        first = false;
+    }
+    let answers = if queries.is_empty() { Vec::new() } else { selector.answers() };
+
+    let opt = |x: f64| (n > 0).then_some(x);
+    let mut metrics = Vec::with_capacity(nm);
+    let mut a = answers.iter();
+    for (m, name) in Metrics::NAMES.iter().enumerate() {
+        let mut pct = [None; 5];
+        if n > 0 {
+            for (slot, p) in pct.iter_mut().zip(PERCENTILES) {
+                let (_, _, g) = percentile_ranks(n, p);
+                let lo = a.next().expect("answer").value;
+                let hi = a.next().expect("answer").value;
+                *slot = Some(lerp(lo, hi, g));
+            }
+        }
+        let sd = (n >= 2).then(|| (sq[m].value() / (n - 1) as f64).sqrt());
+        metrics.push(MetricStats {
+            metric: name.to_string(),
+            count: n,
+            mean: opt(means[m]),
+            sd,
+            min: opt(key_value(cols[m].min)),
+            p1: pct[0],
+            p5: pct[1],
+            p50: pct[2],
+            p95: pct[3],
+            p99: pct[4],
+            max: opt(key_value(cols[m].max)),
+        });
+    }
+    // Per sensitivity column, its bin edges: (key of the edge value, how many
+    // of the values equal to it come before the edge in sorted order).
+    let edges: Vec<Vec<(u64, u64)>> = (0..sens_names.len())
+        .map(|_| {
+            if n == 0 {
+                return Vec::new();
+            }
+            (1..SENSITIVITY_BINS)
+                .map(|b| {
+                    let e: &Answer = a.next().expect("answer");
+                    (e.key, bin_start(b, n) - e.count_less)
+                })
+                .collect()
+        })
+        .collect();
+
+    // Last pass: the sensitivity bins.
+    let nb = SENSITIVITY_BINS as usize;
+    let ns = sens_names.len();
+    let mut bin_count = vec![0u64; ns * nb];
+    let mut bin_min = vec![u64::MAX; ns * nb];
+    let mut bin_max = vec![0u64; ns * nb];
+    let mut bin_psum = vec![Sum::default(); ns * nb];
+    let mut bin_msum = vec![Sum::default(); ns * nb * nm];
+    let mut bin_mmin = vec![u64::MAX; ns * nb * nm];
+    let mut bin_mmax = vec![0u64; ns * nb * nm];
+    // Per column and edge: ok members seen so far whose value equals the edge's.
+    let mut seen_equal = vec![0u64; ns * nb];
+    if n > 0 {
+        pass(members_csv, |row| {
+            if row.status != Status::Ok {
+                return Ok(());
+            }
+            ok_values(row, &mut vals);
+            for (s, e) in edges.iter().enumerate() {
+                let v = vals[nm + s];
+                let k = ordered_key(v);
+                let mut bin = 0;
+                for (j, &(edge_key, equal_before)) in e.iter().enumerate() {
+                    let seen = &mut seen_equal[s * nb + j];
+                    let past = k > edge_key || (k == edge_key && *seen >= equal_before);
+                    if k == edge_key {
+                        *seen += 1;
+                    }
+                    if past {
+                        bin = j + 1;
+                    }
+                }
+                let i = s * nb + bin;
+                bin_count[i] += 1;
+                bin_min[i] = bin_min[i].min(k);
+                bin_max[i] = bin_max[i].max(k);
+                bin_psum[i].add(v);
+                for (m, &x) in vals[..nm].iter().enumerate() {
+                    let j = i * nm + m;
+                    bin_msum[j].add(x);
+                    let k = ordered_key(x);
+                    bin_mmin[j] = bin_mmin[j].min(k);
+                    bin_mmax[j] = bin_mmax[j].max(k);
+                }
+            }
+            Ok(())
+        })?;
+    }
+    let sensitivity = sens_names
+        .iter()
+        .enumerate()
+        .map(|(s, name)| Sensitivity {
+            parameter: name.clone(),
+            bins: (0..nb)
+                .map(|b| {
+                    let i = s * nb + b;
+                    let c = bin_count[i];
+                    let mean = |sum: &Sum| (c > 0).then(|| sum.value() / c as f64);
+                    let value = |k: u64| (c > 0).then(|| key_value(k));
+                    SensitivityBin {
+                        bin: b as u64,
+                        count: c,
+                        parameter_min: value(bin_min[i]),
+                        parameter_max: value(bin_max[i]),
+                        parameter_mean: mean(&bin_psum[i]),
+                        metric_means: MetricMeans((0..nm).map(|m| mean(&bin_msum[i * nm + m])).collect()),
+                        metric_min: MetricMeans((0..nm).map(|m| value(bin_mmin[i * nm + m])).collect()),
+                        metric_max: MetricMeans((0..nm).map(|m| value(bin_mmax[i * nm + m])).collect()),
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    let ci = wilson_interval(rattle_k, n);
+    Ok(Summary {
+        members: counts,
+        percentile_rule: PERCENTILE_RULE.to_owned(),
+        metrics,
+        rattle: Rattle {
+            members_with_back_impacts: rattle_k,
+            of_members: n,
+            share: (n > 0).then(|| rattle_k as f64 / n as f64),
+            ci95_low: ci.map(|c| c.0),
+            ci95_high: ci.map(|c| c.1),
+        },
+        sensitivity,
+    })
+}
+
+/// The first sorted position of bin `b` of [`SENSITIVITY_BINS`] over `n` values.
+pub fn bin_start(b: u64, n: u64) -> u64 {
+    (b as u128 * n as u128 / SENSITIVITY_BINS as u128) as u64
+}
+
+fn push_opt(out: &mut String, v: Option<f64>) {
+    if let Some(v) = v {
+        members::push_number(out, v);
+    }
+}
+
+impl Summary {
+    /// summary.csv: one table with the header [`SUMMARY_CSV_HEADER`]
+    /// (`section,name,parameter,bin,count,mean,sd,min,p1,p5,p50,p95,p99,max,ci95_low,ci95_high`);
+    /// undefined or not applicable cells are empty. Rows, by `section`:
+    ///
+    /// * `members`: `name` total, ok, jammed, diverged with their `count`;
+    /// * `metric`: one row per metric (`name`), statistics over the ok members;
+    /// * `rattle`: `name` = `back_flank_impacts`: `count` ok members, `mean` the
+    ///   share with `impacts_back > 0`, `ci95_low`/`ci95_high` its Wilson
+    ///   interval; `name` = `members_with_back_impacts`: `count` those members;
+    /// * `sensitivity`: per varied `parameter` (and `backlash_m`) and `bin`
+    ///   (0..19, ascending), a row for the parameter itself (`name` = the
+    ///   parameter: its mean, min, max in the bin) and one per metric (`name`
+    ///   = the metric: its mean, min, max over the bin's members), `count` the
+    ///   bin's members.
+    pub fn to_csv(&self) -> String {
+        let mut out = SUMMARY_CSV_HEADER.join(",");
+        out.push('\n');
+        let mut row = |section: &str, name: &str, parameter: &str, bin: Option<u64>, count: u64, cells: [Option<f64>; 11]| {
+            let _ = write!(out, "{section},{name},{parameter},");
+            if let Some(b) = bin {
+                let _ = write!(out, "{b}");
+            }
+            let _ = write!(out, ",{count}");
+            for c in cells {
+                out.push(',');
+                push_opt(&mut out, c);
+            }
+            out.push('\n');
+        };
+        let c = &self.members;
+        for (name, v) in [("total", c.total), ("ok", c.ok), ("jammed", c.jammed), ("diverged", c.diverged)] {
+            row("members", name, "", None, v, [None; 11]);
+        }
+        for m in &self.metrics {
+            row(
+                "metric",
+                &m.metric,
+                "",
+                None,
+                m.count,
+                [m.mean, m.sd, m.min, m.p1, m.p5, m.p50, m.p95, m.p99, m.max, None, None],
+            );
+        }
+        let r = &self.rattle;
+        let mut cells = [None; 11];
+        cells[0] = r.share;
+        cells[9] = r.ci95_low;
+        cells[10] = r.ci95_high;
+        row("rattle", "back_flank_impacts", "", None, r.of_members, cells);
+        row("rattle", "members_with_back_impacts", "", None, r.members_with_back_impacts, [None; 11]);
+        let stat = |mean, min, max| {
+            let mut cells = [None; 11];
+            cells[0] = mean;
+            cells[2] = min;
+            cells[8] = max;
+            cells
+        };
+        for s in &self.sensitivity {
+            for b in &s.bins {
+                let p = &s.parameter;
+                row("sensitivity", p, p, Some(b.bin), b.count, stat(b.parameter_mean, b.parameter_min, b.parameter_max));
+                for (k, name) in Metrics::NAMES.iter().enumerate() {
+                    let cells = stat(b.metric_means.0[k], b.metric_min.0[k], b.metric_max.0[k]);
+                    row("sensitivity", name, p, Some(b.bin), b.count, cells);
+                }
+            }
+        }
+        out
+    }
+
+    /// summary.json (pretty-printed, with a final newline).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("the summary serialises");
+        s.push('\n');
+        s
+    }
+
+    /// The aligned table printed after a study: one line per metric, then the
+    /// member counts and the rattle probability.
+    pub fn table(&self) -> String {
+        let head = ["metric", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max"];
+        let mut rows: Vec<Vec<String>> = vec![head.iter().map(|s| s.to_string()).collect()];
+        for m in &self.metrics {
+            let mut r = vec![m.metric.clone(), m.count.to_string()];
+            for (_, v) in m.named().iter().take(9) {
+                r.push(v.map_or_else(|| "-".to_owned(), short));
+            }
+            rows.push(r);
+        }
+        let widths: Vec<usize> = (0..head.len()).map(|c| rows.iter().map(|r| r[c].len()).max().unwrap_or(0)).collect();
+        let mut out = String::new();
+        for r in &rows {
+            let mut line = String::new();
+            for (c, cell) in r.iter().enumerate() {
+                if c == 0 {
+                    let _ = write!(line, "{cell:<w$}", w = widths[c]);
+                } else {
+                    let _ = write!(line, "  {cell:>w$}", w = widths[c]);
+                }
+            }
+            out.push_str(line.trim_end());
+            out.push('\n');
+        }
+        let c = &self.members;
+        let _ = writeln!(out, "\nmembers: {} (ok {}, jammed {}, diverged {})", c.total, c.ok, c.jammed, c.diverged);
+        let r = &self.rattle;
+        match (r.share, r.ci95_low, r.ci95_high) {
+            (Some(p), Some(lo), Some(hi)) => {
+                let _ = writeln!(
+                    out,
+                    "rattle probability (ok members with back-flank impacts): {:.2} % ({} of {}), 95 % CI [{:.2}, {:.2}] % (Wilson)",
+                    100.0 * p,
+                    r.members_with_back_impacts,
+                    r.of_members,
+                    100.0 * lo,
+                    100.0 * hi
+                );
+            }
+            _ => out.push_str("rattle probability: - (no ok members)\n"),
+        }
+        out
+    }
+}
+
+/// A compact number for the table: 5 significant digits.
+fn short(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_owned()
+    } else if x.fract() == 0.0 && x.abs() < 1e6 {
+        format!("{x}")
+    } else if (1e-2..1e5).contains(&x.abs()) {
+        let digits = (4 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.4e}")
+    }
+}

@@ -1,0 +1,936 @@
+//! The GPU path: shaders/gearsim.wgsl runs the event-aware fixed-step RK4 of
+//! [`crate::integrate::rk4`] for thousands to millions of members at once,
+//! one invocation per member, step for step the same algorithm (and, on
+//! adapters that round like the CPU, the same numbers; see below).
+//!
+//! # Use
+//! ```no_run
+//! use gearsim::gpu::{GpuEngine, GpuOptions};
+//! # fn f(members: &[gearsim::model::PairParams], sim: &gearsim::integrate::SimSettings) -> Result<(), gearsim::gpu::GpuError> {
+//! let mut engine = GpuEngine::new(&GpuOptions::default())?;
+//! let metrics = engine.run_members(members, sim)?;
+//! # Ok(()) }
+//! ```
+//!
+//! # How a run goes
+//! - The device, the two pipelines (`init`, `advance`) and the buffers are made
+//!   once per engine and reused; buffers grow when a larger chunk needs them.
+//! - Members with B <= 0 are not simulated ([`Metrics::jammed`]). The others
+//!   run in chunks of at most [`GpuOptions::chunk_members`] (and what one
+//!   storage binding and one dispatch can hold). Members of one run share the
+//!   geometry, mesh-stiffness mode and restitution law (checked).
+//! - Each chunk is advanced by dispatches of a bounded number of steps; the
+//!   state stays on the GPU between them. Every dispatch is waited for with
+//!   [`GpuOptions::poll_timeout`], so a desktop driver's watchdog (about 2 s on
+//!   Windows) is never reached when the steps per dispatch are sized for it:
+//!   by default they adapt to [`GpuOptions::dispatch_target`].
+//! - Only the metrics are read back, except for traced members, whose
+//!   trajectory rows are read back after each dispatch.
+//!
+//! # Agreement with the CPU path
+//! On llvmpipe (GL) and lavapipe (Vulkan) the kernel's arithmetic rounds
+//! exactly as Rust's (no FMA contraction, correctly rounded division and
+//! sqrt; measured), so GPU f32 equals `run_rk4::<f32>` to the last bit except
+//! where the two evaluate sin or pow differently: the kernel has its own
+//! (shaders/gearsim.wgsl, [`elementary`]), the CPU calls libm. Hardware GPUs
+//! contract a*b+c into FMA, which changes the last bits; the tests' tolerances
+//! cover that. See [`elementary`] for the shared-function option.
+
+pub mod adapter;
+pub mod elementary;
+pub mod layout;
+pub mod shader;
+
+pub use adapter::{
+    auto_adapter, enumerate_adapters, list_adapters, matches_filter, select_auto, AdapterReport,
+    DeviceSelection,
+};
+
+use crate::integrate::step_metrics::StepMetrics;
+use crate::integrate::{SimSettings, TrajectoryPoint};
+use crate::metrics::{Metrics, Status};
+use crate::model::{DampingMode, MeshStiffnessMode, Mode, PairParams, Real, Side, State};
+use layout::{MemberMetrics, MemberParams, MemberState, Sample, Uniforms};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// The working precision of the kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f32 everywhere (any adapter).
+    #[default]
+    F32,
+    /// f64: the same shader with `alias real = f64;` (needs SHADER_F64).
+    F64,
+}
+
+impl Precision {
+    /// `f32` or `f64`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// A precision the kernel runs in: f32 or f64 (sealed).
+pub trait GpuReal: Real + bytemuck::Pod + sealed::Sealed {
+    /// The matching [`Precision`].
+    const PRECISION: Precision;
+}
+
+impl GpuReal for f32 {
+    const PRECISION: Precision = Precision::F32;
+}
+
+impl GpuReal for f64 {
+    const PRECISION: Precision = Precision::F64;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for f32 {}
+    impl Sealed for f64 {}
+}
+
+/// Workgroup size measured fastest on the software adapters (members per
+/// workgroup; `advance`, paper pair, 5 ms of rattle, 32768 members, 2 cores):
+///
+/// | workgroup size | llvmpipe GL | lavapipe Vulkan |
+/// | --- | --- | --- |
+/// | (filled in by measurement) | | |
+pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
+
+/// How the engine picks its adapter and slices its work.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GpuOptions {
+    /// Adapter filter: a case-insensitive substring of the adapter's name, or a
+    /// backend name (`vulkan`, `gl`). None: the best adapter (hardware first).
+    pub adapter: Option<String>,
+    /// Working precision.
+    pub precision: Precision,
+    /// Steps per dispatch; 0: adapt them so that a dispatch takes about
+    /// [`GpuOptions::dispatch_target`].
+    pub steps_per_dispatch: u32,
+    /// Target duration of one dispatch when `steps_per_dispatch` is 0.
+    pub dispatch_target: Duration,
+    /// Most members in one chunk (one set of buffers, one dispatch).
+    pub chunk_members: u32,
+    /// Members per workgroup.
+    pub workgroup_size: u32,
+    /// Longest wait for one dispatch or read-back before giving up.
+    pub poll_timeout: Duration,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            adapter: None,
+            precision: Precision::F32,
+            steps_per_dispatch: 0,
+            dispatch_target: Duration::from_millis(200),
+            chunk_members: 1 << 20,
+            workgroup_size: DEFAULT_WORKGROUP_SIZE,
+            poll_timeout: Duration::from_secs(60),
+        }
+    }
+}
+
+/// Most steps one dispatch takes when they adapt.
+pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
+
+/// Loop iterations one step may take in the kernel, at most: the step loop,
+/// the event loop (MAX_EVENTS_PER_STEP + 1 passes) and one locate loop in
+/// each pass (MAX_LOCATE_ITERATIONS).
+pub const LOOP_ITERATIONS_PER_STEP: u32 = 1
+    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 1) * (1 + crate::integrate::rk4::MAX_LOCATE_ITERATIONS);
+
+/// Mesa's llvmpipe and lavapipe stop all loops of a shader invocation after
+/// 65535 iterations in total (LP_MAX_TGSI_LOOP_ITERATIONS, counting loops no
+/// lane enters), which would cut a long dispatch short in mid-step. So on
+/// software adapters (device type Cpu) a dispatch takes at most this many
+/// steps; the kernel's `steps_done` check reports a dispatch cut short anyway.
+pub const SOFTWARE_MAX_STEPS_PER_DISPATCH: u32 = 65535 / LOOP_ITERATIONS_PER_STEP;
+/// Steps of the first dispatch when they adapt.
+const FIRST_ADAPTIVE_STEPS: u32 = 16;
+
+const INSTALL_HINT: &str = "to use a software adapter on Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers` \
+     (Vulkan, lavapipe), or `apt-get install -y libegl-mesa0 libgl1-mesa-dri` and WGPU_BACKEND=gl (Mesa's \
+     llvmpipe); or run on the CPU (--device cpu)";
+
+/// Why the GPU path could not run. Every message names the adapter (where
+/// there is one) and what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter at all.
+    #[error("no GPU adapter found (backends {backends}); {hint}", hint = INSTALL_HINT)]
+    NoAdapter {
+        /// Backends searched.
+        backends: String,
+    },
+    /// Adapters exist, none matches.
+    #[error(
+        "no {kind}adapter matches {filter:?}; available: {available}. Change the adapter filter \
+         (see `gearsim devices`), or {hint}",
+        kind = if *hardware_only { "hardware " } else { "" },
+        hint = INSTALL_HINT
+    )]
+    NoMatchingAdapter {
+        /// The filter.
+        filter: String,
+        /// Only hardware GPUs were acceptable.
+        hardware_only: bool,
+        /// Labels of all adapters.
+        available: String,
+    },
+    /// f64 requested where SHADER_F64 is not offered.
+    #[error(
+        "adapter {adapter} does not offer SHADER_F64, so the f64 kernel cannot run there; use \
+         precision f32, or pick an adapter with f64 (e.g. Vulkan lavapipe: WGPU_BACKEND=vulkan, \
+         `apt-get install -y mesa-vulkan-drivers`)"
+    )]
+    NoF64 {
+        /// The adapter.
+        adapter: String,
+    },
+    /// The device could not be created.
+    #[error("adapter {adapter}: could not create a device: {message}; try another adapter or update its driver")]
+    RequestDevice {
+        /// The adapter.
+        adapter: String,
+        /// wgpu's error.
+        message: String,
+    },
+    /// The shader did not compile (a bug: please report it with the message).
+    #[error("adapter {adapter}: the {precision} kernel failed to build: {message}; please report this, and use --device cpu meanwhile")]
+    Shader {
+        /// The adapter.
+        adapter: String,
+        /// f32 or f64.
+        precision: &'static str,
+        /// Compiler messages.
+        message: String,
+    },
+    /// wgpu rejected an operation (a bug, or a limit of the adapter).
+    #[error("adapter {adapter}: wgpu rejected {what}: {message}; try a smaller chunk (chunk_members) or another adapter")]
+    Validation {
+        /// The adapter.
+        adapter: String,
+        /// What was being done.
+        what: String,
+        /// wgpu's message.
+        message: String,
+    },
+    /// Out of GPU memory.
+    #[error("adapter {adapter}: out of memory for {what}; use a smaller chunk (chunk_members)")]
+    OutOfMemory {
+        /// The adapter.
+        adapter: String,
+        /// What was being allocated.
+        what: String,
+    },
+    /// A wait ran past [`GpuOptions::poll_timeout`].
+    #[error(
+        "adapter {adapter}: {what} did not finish within {timeout:?}; use fewer steps per dispatch \
+         or a smaller chunk, or a longer poll timeout"
+    )]
+    Timeout {
+        /// The adapter.
+        adapter: String,
+        /// What was waited for.
+        what: String,
+        /// The wait.
+        timeout: Duration,
+    },
+    /// The device was lost (driver reset, watchdog).
+    #[error("adapter {adapter}: device lost ({reason}); if a driver watchdog reset it, use fewer steps per dispatch or a smaller chunk")]
+    DeviceLost {
+        /// The adapter.
+        adapter: String,
+        /// wgpu's reason.
+        reason: String,
+    },
+    /// Mapping a read-back buffer failed.
+    #[error("adapter {adapter}: reading back {what} failed: {message}; retry, or use another adapter")]
+    Map {
+        /// The adapter.
+        adapter: String,
+        /// What was read.
+        what: String,
+        /// Details.
+        message: String,
+    },
+    /// The members of one run do not share what the kernel shares.
+    #[error(
+        "adapter {adapter}: member {index} has another {what} than member {first}; one GPU run needs the \
+         same geometry, mesh stiffness mode and restitution law for all members: run them separately"
+    )]
+    MixedMembers {
+        /// The adapter.
+        adapter: String,
+        /// First simulated member.
+        first: usize,
+        /// The member that differs.
+        index: usize,
+        /// What differs.
+        what: &'static str,
+    },
+    /// A dispatch ended early (a loop limit of the adapter).
+    #[error(
+        "adapter {adapter}: the kernel was cut short (member {member} stopped after {steps} steps), \
+         probably by a loop-iteration limit of the driver; set fewer steps per dispatch"
+    )]
+    CutShort {
+        /// The adapter.
+        adapter: String,
+        /// A member that stopped early.
+        member: usize,
+        /// Its steps taken.
+        steps: u32,
+    },
+    /// Settings the kernel cannot take.
+    #[error("adapter {adapter}: {message}")]
+    Settings {
+        /// The adapter.
+        adapter: String,
+        /// What is wrong and what to do.
+        message: String,
+    },
+}
+
+/// Buffers of one capacity, reused across chunks and runs.
+struct Buffers {
+    members: u32,
+    sample_rows: u64,
+    uniforms: wgpu::Buffer,
+    params: wgpu::Buffer,
+    states: wgpu::Buffer,
+    metrics: wgpu::Buffer,
+    samples: wgpu::Buffer,
+    read_states: wgpu::Buffer,
+    read_metrics: wgpu::Buffer,
+    read_samples: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// The GPU path: one device, its pipelines and buffers, reused across runs.
+pub struct GpuEngine {
+    info: wgpu::AdapterInfo,
+    label: String,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    limits: wgpu::Limits,
+    options: GpuOptions,
+    bind_group_layout: wgpu::BindGroupLayout,
+    init_pipeline: wgpu::ComputePipeline,
+    advance_pipeline: wgpu::ComputePipeline,
+    buffers: Option<Buffers>,
+    lost: Arc<Mutex<Option<String>>>,
+    uncaptured: Arc<Mutex<Option<String>>>,
+    adaptive_steps: u32,
+}
+
+/// Storage buffers the kernel binds, in binding order after the uniforms.
+const STORAGE_BINDINGS: [(u32, bool); 4] = [(1, true), (2, false), (3, false), (4, false)];
+
+impl GpuEngine {
+    /// Picks the adapter `options.adapter` names (or the best one: hardware
+    /// first, then software; with f64, one that offers it), among the
+    /// backends `WGPU_BACKEND` allows, and builds the device and pipelines.
+    pub fn new(options: &GpuOptions) -> Result<GpuEngine, GpuError> {
+        let adapters = enumerate_adapters(adapter::env_backends());
+        let adapter = adapter::pick(
+            adapters,
+            options.adapter.as_deref(),
+            options.precision == Precision::F64,
+            false,
+        )?;
+        GpuEngine::from_adapter(adapter, options)
+    }
+
+    /// Builds the engine on `adapter` (ignores `options.adapter`).
+    pub fn from_adapter(adapter: wgpu::Adapter, options: &GpuOptions) -> Result<GpuEngine, GpuError> {
+        let info = adapter.get_info();
+        let label = AdapterReport::of(&adapter).label();
+        let mut features = wgpu::Features::empty();
+        if options.precision == Precision::F64 {
+            if !adapter.features().contains(wgpu::Features::SHADER_F64) {
+                return Err(GpuError::NoF64 { adapter: label });
+            }
+            features |= wgpu::Features::SHADER_F64;
+        }
+        let limits = adapter.limits();
+        let wg = options.workgroup_size;
+        if wg == 0
+            || wg > limits.max_compute_workgroup_size_x
+            || wg > limits.max_compute_invocations_per_workgroup
+        {
+            return Err(GpuError::Settings {
+                adapter: label,
+                message: format!(
+                    "workgroup size {wg} is outside 1..={}; choose a smaller one",
+                    limits.max_compute_workgroup_size_x.min(limits.max_compute_invocations_per_workgroup)
+                ),
+            });
+        }
+        let descriptor = wgpu::DeviceDescriptor {
+            label: Some("gearsim"),
+            required_features: features,
+            required_limits: limits.clone(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&descriptor))
+            .map_err(|e| GpuError::RequestDevice { adapter: label.clone(), message: e.to_string() })?;
+        let lost = Arc::new(Mutex::new(None));
+        let lost_slot = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            *lost_slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(format!("{reason:?}: {message}"));
+        });
+        let uncaptured = Arc::new(Mutex::new(None));
+        let uncaptured_slot = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+            let mut slot = uncaptured_slot.lock().unwrap_or_else(|e| e.into_inner());
+            if slot.is_none() {
+                *slot = Some(error.to_string());
+            }
+        }));
+
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let source = shader::source(options.precision);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("gearsim.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let mut entries = vec![wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }];
+        for (binding, read_only) in STORAGE_BINDINGS {
+            entries.push(wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            });
+        }
+        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("gearsim"),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("gearsim"),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let constants = [("WORKGROUP_SIZE", wg as f64)];
+        let pipeline = |entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            })
+        };
+        let init_pipeline = pipeline("init");
+        let advance_pipeline = pipeline("advance");
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader {
+                adapter: label,
+                precision: options.precision.name(),
+                message: error.to_string(),
+            });
+        }
+        Ok(GpuEngine {
+            info,
+            label,
+            device,
+            queue,
+            limits,
+            options: options.clone(),
+            bind_group_layout,
+            init_pipeline,
+            advance_pipeline,
+            buffers: None,
+            lost,
+            uncaptured,
+            adaptive_steps: FIRST_ADAPTIVE_STEPS,
+        })
+    }
+
+    /// The adapter this engine runs on.
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+
+    /// "name (backend, device type)" of the adapter.
+    pub fn adapter_label(&self) -> &str {
+        &self.label
+    }
+
+    /// The options in force.
+    pub fn options(&self) -> &GpuOptions {
+        &self.options
+    }
+
+    /// Metrics of every member (B <= 0 members: [`Metrics::jammed`], not
+    /// simulated), in order.
+    pub fn run_members(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, GpuError> {
+        self.run_traced(members, sim, &[], &mut |_, _| {})
+    }
+
+    /// One member with its trajectory: the same rows as
+    /// [`crate::integrate::rk4::run_rk4`] hands its sink.
+    pub fn run_single(
+        &mut self,
+        member: &PairParams,
+        sim: &SimSettings,
+        sink: &mut dyn FnMut(&TrajectoryPoint),
+    ) -> Result<Metrics, GpuError> {
+        let metrics = self.run_traced(std::slice::from_ref(member), sim, &[0], &mut |_, point| sink(point))?;
+        Ok(metrics[0])
+    }
+
+    /// Metrics of every member, and the trajectories of the members whose
+    /// indices are in `traced`, handed to `sink` as (member index, row): each
+    /// member's rows in time order, as the CPU path gives them.
+    pub fn run_traced(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+        traced: &[usize],
+        sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+    ) -> Result<Vec<Metrics>, GpuError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let result = match self.options.precision {
+            Precision::F32 => self.run_typed::<f32>(members, sim, traced, sink),
+            Precision::F64 => self.run_typed::<f64>(members, sim, traced, sink),
+        };
+        let oom = pollster::block_on(oom.pop());
+        let validation = pollster::block_on(scope.pop());
+        if let Some(e) = oom {
+            return Err(GpuError::OutOfMemory { adapter: self.label.clone(), what: e.to_string() });
+        }
+        if let Some(e) = validation {
+            return Err(GpuError::Validation {
+                adapter: self.label.clone(),
+                what: "a command".into(),
+                message: e.to_string(),
+            });
+        }
+        result
+    }
+
+    fn settings_error(&self, message: String) -> GpuError {
+        GpuError::Settings { adapter: self.label.clone(), message }
+    }
+
+    fn run_typed<R: GpuReal>(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+        traced: &[usize],
+        sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+    ) -> Result<Vec<Metrics>, GpuError> {
+        if sim.steps > u32::MAX as u64 {
+            return Err(self.settings_error(format!(
+                "{} steps are more than the kernel's step counter holds ({}); use a larger dt or a shorter run",
+                sim.steps,
+                u32::MAX
+            )));
+        }
+        if !(sim.dt_s > 0.0) {
+            return Err(self.settings_error(format!("dt {} s is not positive", sim.dt_s)));
+        }
+        let mut out = vec![Metrics::jammed(); members.len()];
+        let active: Vec<usize> = (0..members.len()).filter(|&i| members[i].backlash_m > 0.0).collect();
+        let Some(&first) = active.first() else {
+            return Ok(out);
+        };
+        self.check_shared(members, &active)?;
+        let is_traced = |i: usize| traced.contains(&i);
+        // t = 0 rows of the traced members, as Rk4Member::run gives them
+        for &i in active.iter().filter(|&&i| is_traced(i)) {
+            let member = crate::integrate::rk4::Rk4Member::<R>::new(&members[i]);
+            sink(i, &member.observe(sim.dt_s));
+        }
+        let uniforms = self.uniforms::<R>(&members[first], sim);
+        let per_member = size_of::<MemberParams<R>>()
+            .max(size_of::<MemberState<R>>())
+            .max(size_of::<MemberMetrics<R>>()) as u64;
+        let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+        let dispatch_members = self.limits.max_compute_workgroups_per_dimension as u64
+            * self.limits.max_compute_workgroups_per_dimension as u64
+            * self.options.workgroup_size as u64;
+        let chunk = (self.options.chunk_members.max(1) as u64).min(binding / per_member).min(dispatch_members);
+        let chunk = chunk.min(u32::MAX as u64) as usize;
+        for part in active.chunks(chunk) {
+            let traced_here: Vec<usize> = part.iter().copied().filter(|&i| is_traced(i)).collect();
+            self.run_chunk::<R>(members, part, &traced_here, uniforms, sim, &mut out, sink)?;
+        }
+        Ok(out)
+    }
+
+    fn check_shared(&self, members: &[PairParams], active: &[usize]) -> Result<(), GpuError> {
+        let first = active[0];
+        let a = &members[first];
+        for &index in &active[1..] {
+            let b = &members[index];
+            let what = if a.geometry != b.geometry || a.mesh != b.mesh {
+                "gear geometry"
+            } else if a.mesh_stiffness != b.mesh_stiffness {
+                "mesh stiffness mode"
+            } else if a.restitution != b.restitution {
+                "restitution law (damping mode, coefficient, exponent, V_min)"
+            } else {
+                continue;
+            };
+            return Err(GpuError::MixedMembers { adapter: self.label.clone(), first, index, what });
+        }
+        Ok(())
+    }
+
+    fn uniforms<R: GpuReal>(&self, p: &PairParams, sim: &SimSettings) -> Uniforms<R> {
+        let c = p.consts::<R>();
+        let output_every = match sim.output_every_steps {
+            0 => u32::MAX,
+            n => n.min(u32::MAX as u64) as u32,
+        };
+        Uniforms {
+            rb1: c.rb1,
+            rb2: c.rb2,
+            x0_over_pb: c.zones.x0_over_pb,
+            inv_base_pitch: c.zones.inv_base_pitch,
+            base_pitch: c.zones.base_pitch,
+            two_pair_share: c.zones.two_pair_share,
+            restitution_coefficient: c.restitution.coefficient,
+            restitution_exponent: c.restitution.exponent,
+            min_impact_velocity: c.restitution.min_impact_velocity_m_s,
+            max_penetration: c.max_penetration,
+            dt: R::c(sim.dt_s),
+            locate_tolerance: R::epsilon() * R::c(64.0),
+            one: R::one(),
+            max_finite: R::max_value(),
+            zero: R::zero(),
+            _pad_real1: R::zero(),
+            alternating: (c.zones.mode == MeshStiffnessMode::Alternating) as u32,
+            restitution_damping: (c.restitution.mode == DampingMode::Restitution) as u32,
+            member_count: 0,
+            step_begin: 0,
+            step_end: 0,
+            record_from_step: sim.record_from_step.min(u32::MAX as u64) as u32,
+            output_every_steps: output_every,
+            sample_capacity: 0,
+        }
+    }
+
+    /// Makes sure the buffers hold `members` members and `sample_rows` trajectory rows.
+    fn ensure_buffers<R: GpuReal>(&mut self, members: u32, sample_rows: u64) -> Result<(), GpuError> {
+        if let Some(b) = &self.buffers {
+            if b.members >= members && b.sample_rows >= sample_rows {
+                return Ok(());
+            }
+        }
+        let (members, sample_rows) = match &self.buffers {
+            Some(b) => (members.max(b.members), sample_rows.max(b.sample_rows)),
+            None => (members, sample_rows),
+        };
+        self.buffers = None;
+        let n = members as u64;
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
+        let make = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size.max(16).next_multiple_of(16),
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let state_bytes = n * size_of::<MemberState<R>>() as u64;
+        let metric_bytes = n * size_of::<MemberMetrics<R>>() as u64;
+        let sample_bytes = sample_rows.max(1) * size_of::<Sample<R>>() as u64;
+        let uniforms = make(
+            "uniforms",
+            size_of::<Uniforms<R>>() as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        let params = make("params", n * size_of::<MemberParams<R>>() as u64, storage);
+        let states = make("states", state_bytes, storage);
+        let metrics = make("metrics", metric_bytes, storage);
+        let samples = make("samples", sample_bytes, storage);
+        let read_states = make("read states", state_bytes, read);
+        let read_metrics = make("read metrics", metric_bytes, read);
+        let read_samples = make("read samples", sample_bytes, read);
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("gearsim"),
+            layout: &self.bind_group_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: states.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: metrics.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: samples.as_entire_binding() },
+            ],
+        });
+        self.buffers = Some(Buffers {
+            members,
+            sample_rows,
+            uniforms,
+            params,
+            states,
+            metrics,
+            samples,
+            read_states,
+            read_metrics,
+            read_samples,
+            bind_group,
+        });
+        Ok(())
+    }
+
+    fn dispatch_size(&self, members: u32) -> (u32, u32) {
+        let groups = members.div_ceil(self.options.workgroup_size).max(1);
+        let x = groups.min(self.limits.max_compute_workgroups_per_dimension);
+        (x, groups.div_ceil(x))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run_chunk<R: GpuReal>(
+        &mut self,
+        members: &[PairParams],
+        part: &[usize],
+        traced: &[usize],
+        mut uniforms: Uniforms<R>,
+        sim: &SimSettings,
+        out: &mut [Metrics],
+        sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+    ) -> Result<(), GpuError> {
+        let n = part.len() as u32;
+        let steps = sim.steps as u32;
+        let every = uniforms.output_every_steps;
+        // Steps per dispatch: fixed, or adapted; with traced members also bounded
+        // by what one trajectory binding holds.
+        let mut max_steps = match self.options.steps_per_dispatch {
+            0 => MAX_STEPS_PER_DISPATCH,
+            s => s,
+        };
+        if self.info.device_type == wgpu::DeviceType::Cpu {
+            max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
+        }
+        let row_bytes = size_of::<Sample<R>>() as u64;
+        if !traced.is_empty() {
+            let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+            let rows_per_member = binding / row_bytes / traced.len() as u64;
+            if rows_per_member < 2 {
+                return Err(self.settings_error(format!(
+                    "{} traced members do not fit one trajectory buffer; trace fewer",
+                    traced.len()
+                )));
+            }
+            let cap = (rows_per_member - 1).saturating_mul(every as u64).min(u32::MAX as u64) as u32;
+            max_steps = max_steps.min(cap.max(1));
+        }
+        let capacity = if traced.is_empty() { 0 } else { max_steps / every.max(1) + 1 };
+        let sample_rows = traced.len() as u64 * capacity as u64;
+        self.ensure_buffers::<R>(n, sample_rows)?;
+        let mut slots = vec![-1i32; part.len()];
+        for (slot, &i) in traced.iter().enumerate() {
+            let at = part.iter().position(|&m| m == i).expect("traced member in its chunk");
+            slots[at] = slot as i32;
+        }
+        let params: Vec<MemberParams<R>> =
+            part.iter().zip(&slots).map(|(&i, &slot)| MemberParams::<R>::from_pair(&members[i], slot)).collect();
+        let consts: Vec<_> = traced.iter().map(|&i| members[i].consts::<R>()).collect();
+        uniforms.member_count = n;
+        uniforms.sample_capacity = capacity;
+        let (gx, gy) = self.dispatch_size(n);
+        let buffers = self.buffers.as_ref().expect("buffers");
+        self.queue.write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
+        self.queue.write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.init_pipeline);
+            pass.set_bind_group(0, &buffers.bind_group, &[]);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        self.queue.submit([encoder.finish()]);
+        self.wait("initialising the members")?;
+
+        let mut begin = 0u32;
+        let mut adaptive = self.adaptive_steps;
+        while begin < steps {
+            let slice = if self.options.steps_per_dispatch == 0 { adaptive } else { max_steps };
+            let end = begin.saturating_add(slice.min(max_steps).max(1)).min(steps);
+            uniforms.step_begin = begin;
+            uniforms.step_end = end;
+            let buffers = self.buffers.as_ref().expect("buffers");
+            self.queue.write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
+            let mut encoder = self.device.create_command_encoder(&Default::default());
+            let sample_bytes = sample_rows * row_bytes;
+            if sample_rows > 0 {
+                encoder.clear_buffer(&buffers.samples, 0, Some(sample_bytes.next_multiple_of(4)));
+            }
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.advance_pipeline);
+                pass.set_bind_group(0, &buffers.bind_group, &[]);
+                pass.dispatch_workgroups(gx, gy, 1);
+            }
+            if sample_rows > 0 {
+                encoder.copy_buffer_to_buffer(&buffers.samples, 0, &buffers.read_samples, 0, sample_bytes);
+            }
+            let started = Instant::now();
+            self.queue.submit([encoder.finish()]);
+            self.wait("a dispatch of steps")?;
+            let elapsed = started.elapsed();
+            if sample_rows > 0 {
+                let rows: Vec<Sample<R>> = self.read_back(&buffers_of(&self.buffers).read_samples, sample_rows, "trajectory rows")?;
+                let first = begin / every + 1;
+                for (slot, &i) in traced.iter().enumerate() {
+                    let c = &consts[slot];
+                    let mut k = first;
+                    while (k as u64) * (every as u64) <= end as u64 {
+                        let step = k * every;
+                        let row = &rows[slot * capacity as usize + (k - first) as usize];
+                        if row.step != step {
+                            if std::env::var("GEARSIM_GPU_DEBUG").is_ok() { eprintln!("slice {begin}..{end}: row {k} step {} expected {step}", row.step); }
+                            break;
+                        }
+                        let mode = Mode { side: side_of(row.side), pairs: row.pairs, lambda: row.lambda };
+                        let state = State { s: row.y.s, v: row.y.v, q: row.y.q, omega1: row.y.omega1 };
+                        let t_s = step as f64 * sim.dt_s;
+                        sink(i, &TrajectoryPoint::observe(c, &mode, &state, row.mesh_cycles as i64, t_s));
+                        k += 1;
+                    }
+                }
+            }
+            if self.options.steps_per_dispatch == 0 {
+                adaptive = adapt(adaptive, end - begin, elapsed, self.options.dispatch_target);
+            }
+            begin = end;
+        }
+        self.adaptive_steps = adaptive;
+
+        let buffers = buffers_of(&self.buffers);
+        let state_bytes = n as u64 * size_of::<MemberState<R>>() as u64;
+        let metric_bytes = n as u64 * size_of::<MemberMetrics<R>>() as u64;
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(&buffers.states, 0, &buffers.read_states, 0, state_bytes);
+        encoder.copy_buffer_to_buffer(&buffers.metrics, 0, &buffers.read_metrics, 0, metric_bytes);
+        self.queue.submit([encoder.finish()]);
+        self.wait("copying the results")?;
+        let states: Vec<MemberState<R>> = self.read_back(&buffers.read_states, n as u64, "member states")?;
+        let metrics: Vec<MemberMetrics<R>> = self.read_back(&buffers.read_metrics, n as u64, "member metrics")?;
+        let dt = R::c(sim.dt_s).to_f64();
+        if std::env::var("GEARSIM_GPU_DEBUG").is_ok() {
+            eprintln!("dte_count {:?} status {:?}", metrics.iter().map(|m| m.dte_count).collect::<Vec<_>>(), states.iter().map(|s| s.status).collect::<Vec<_>>());
+        }
+        for ((&i, st), m) in part.iter().zip(&states).zip(&metrics) {
+            out[i] = finish(st, m, dt);
+        }
+        Ok(())
+    }
+
+    /// Waits for all submitted work, at most `poll_timeout`.
+    fn wait(&self, what: &str) -> Result<(), GpuError> {
+        let result = self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(self.options.poll_timeout) });
+        if let Some(reason) = self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone() {
+            return Err(GpuError::DeviceLost { adapter: self.label.clone(), reason });
+        }
+        if let Some(message) = self.uncaptured.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            return Err(GpuError::Validation { adapter: self.label.clone(), what: what.to_string(), message });
+        }
+        match result {
+            Ok(_) => Ok(()),
+            Err(wgpu::PollError::Timeout) => Err(GpuError::Timeout {
+                adapter: self.label.clone(),
+                what: what.to_string(),
+                timeout: self.options.poll_timeout,
+            }),
+            Err(e) => Err(GpuError::Validation { adapter: self.label.clone(), what: what.to_string(), message: e.to_string() }),
+        }
+    }
+
+    /// Maps the first `count` elements of `buffer` and copies them out.
+    fn read_back<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, count: u64, what: &str) -> Result<Vec<T>, GpuError> {
+        let bytes = (count * size_of::<T>() as u64).max(4).next_multiple_of(4);
+        let slice = buffer.slice(0..bytes);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = sender.send(r);
+        });
+        self.wait(what)?;
+        let map_error = |message: String| GpuError::Map { adapter: self.label.clone(), what: what.to_string(), message };
+        match receiver.try_recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(map_error(e.to_string())),
+            Err(_) => return Err(map_error("the mapping did not complete".into())),
+        }
+        let data = slice.get_mapped_range().map_err(|e| map_error(e.to_string()))?;
+        let values: Vec<T> = bytemuck::pod_collect_to_vec(&data[..count as usize * size_of::<T>()]);
+        drop(data);
+        buffer.unmap();
+        Ok(values)
+    }
+}
+
+fn buffers_of(b: &Option<Buffers>) -> &Buffers {
+    b.as_ref().expect("buffers are made before use")
+}
+
+fn side_of(sigma: i32) -> Side {
+    match sigma {
+        1 => Side::Drive,
+        -1 => Side::Back,
+        _ => Side::Gap,
+    }
+}
+
+/// Next adaptive slice: scale by target/elapsed, at most 4x up or down.
+fn adapt(current: u32, taken: u32, elapsed: Duration, target: Duration) -> u32 {
+    if taken < current {
+        return current; // the last, short slice says little
+    }
+    let ratio = target.as_secs_f64() / elapsed.as_secs_f64().max(1e-6);
+    let next = (taken as f64 * ratio.clamp(0.25, 4.0)).round();
+    (next as u32).clamp(1, MAX_STEPS_PER_DISPATCH)
+}
+
+/// The metrics of one member from the kernel's state and accumulators, as
+/// `Rk4Member::finish` makes them.
+fn finish<R: GpuReal>(st: &MemberState<R>, m: &MemberMetrics<R>, dt: f64) -> Metrics {
+    let step_metrics = StepMetrics::<R> {
+        impacts: m.impacts,
+        max_impact_velocity: m.max_impact_velocity,
+        max_force: m.max_force,
+        max_penetration: m.max_penetration,
+        whole_steps: m.whole_steps,
+        partial_steps: m.partial_steps,
+        dte_count: m.dte_count,
+        dte_mean: m.dte_mean,
+        dte_m2: m.dte_m2,
+        dissipated: m.dissipated,
+        dissipated_carry: m.dissipated_carry,
+    };
+    let status = if st.status == 0 { Status::Ok } else { Status::Diverged { time_s: st.diverged_step as f64 * dt } };
+    Metrics { status, diverged_at_s: status.diverged_at_s(), ..step_metrics.finish() }
+}

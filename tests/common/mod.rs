@@ -1,0 +1,101 @@
+//! Shared test fixtures: the paper's cases and single impacts.
+#![allow(dead_code)]
+
+use gearsim::integrate::{SimSettings, TrajectoryPoint};
+use gearsim::model::{DampingMode, MeshStiffnessMode, PairParams};
+
+/// The paper's case `n` (1, 2, 3) from its config in configs/.
+pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
+    let name = match n {
+        1 => "paper_case1_free",
+        2 => "paper_case2_load",
+        3 => "paper_case3_sine",
+        _ => panic!("no case {n}"),
+    };
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
+    let config = gearsim::config::Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    (config.pair_params(), config.sim_settings())
+}
+
+/// The same settings at another step, same duration and output times.
+pub fn refine(sim: &SimSettings, factor: u64) -> SimSettings {
+    SimSettings {
+        dt_s: sim.dt_s / factor as f64,
+        steps: sim.steps * factor,
+        record_from_step: sim.record_from_step * factor,
+        output_every_steps: sim.output_every_steps * factor,
+    }
+}
+
+/// One impact: constant mesh, no torque, approach speed `v0` [m/s] along the
+/// line of action (omega1 = v0/Rb1, omega2 = 0), run to `after_contacts`
+/// contact durations past the onset.
+pub fn single_impact(v0: f64, damping: DampingMode, dt: f64) -> (PairParams, SimSettings) {
+    let mut p = PairParams::paper_pair();
+    p.mesh_stiffness = MeshStiffnessMode::Constant;
+    p.restitution.mode = damping;
+    p.initial_omega_rad_s = [v0 / p.mesh.base_radius_m[0], 0.0];
+    let contact = std::f64::consts::PI / p.contact_angular_frequency(p.hertz_stiffness_n_m);
+    // onset at B/v0, then the contact, then a little free flight
+    let t_end = p.backlash_m / v0 + 1.5 * contact;
+    let steps = (t_end / dt).ceil() as u64;
+    (p, SimSettings { dt_s: dt, steps, record_from_step: 0, output_every_steps: steps })
+}
+
+/// Line-of-action momentum J1 omega1/Rb1 + J2 omega2/Rb2 [N s].
+pub fn momentum(p: &PairParams, x: &TrajectoryPoint) -> f64 {
+    let rb = p.mesh.base_radius_m;
+    let j = p.inertia_kg_m2;
+    j[0] * x.omega1_rad_s / rb[0] + j[1] * x.omega2_rad_s / rb[1]
+}
+
+/// Kinetic plus elastic energy [J] (constant mesh stiffness K).
+pub fn energy(p: &PairParams, x: &TrajectoryPoint) -> f64 {
+    let j = p.inertia_kg_m2;
+    let delta = (x.s_m.abs() - p.backlash_m).max(0.0);
+    0.5 * j[0] * x.omega1_rad_s.powi(2) + 0.5 * j[1] * x.omega2_rad_s.powi(2) + 0.5 * p.hertz_stiffness_n_m * delta * delta
+}
+
+/// Largest |S_a - S_b| over matching samples [m].
+pub fn max_ds(a: &[TrajectoryPoint], b: &[TrajectoryPoint]) -> f64 {
+    assert_eq!(a.len(), b.len(), "trajectories of different lengths");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            assert!((x.t_s - y.t_s).abs() < 1e-12, "sample times differ: {} vs {}", x.t_s, y.t_s);
+            (x.s_m - y.s_m).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Runs `f` collecting the trajectory.
+pub fn collect(f: impl FnOnce(&mut dyn FnMut(&TrajectoryPoint)) -> gearsim::metrics::Metrics) -> (gearsim::metrics::Metrics, Vec<TrajectoryPoint>) {
+    let mut v = Vec::new();
+    let m = f(&mut |x| v.push(*x));
+    (m, v)
+}
+
+/// Maxima of the penetration in each contact event, in order, with the
+/// event's side and start time, from a trajectory sampled every step.
+pub fn contact_events(p: &PairParams, traj: &[TrajectoryPoint]) -> Vec<(i32, f64, f64)> {
+    let mut events = Vec::new();
+    let mut current: Option<(i32, f64, f64)> = None;
+    for x in traj {
+        if x.side != 0 {
+            let delta = x.s_m.abs() - p.backlash_m;
+            match &mut current {
+                Some(c) if c.0 == x.side => c.2 = c.2.max(delta),
+                _ => {
+                    if let Some(c) = current.take() {
+                        events.push(c);
+                    }
+                    current = Some((x.side, x.t_s, delta));
+                }
+            }
+        } else if let Some(c) = current.take() {
+            events.push(c);
+        }
+    }
+    events.extend(current);
+    events
+}

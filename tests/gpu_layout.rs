@@ -1,0 +1,83 @@
+//! The structs shaders/gearsim.wgsl shares with the host have the same size
+//! and field offsets as their #[repr(C)] twins in src/gpu/layout.rs, in both
+//! precisions; the shader's loop limits are the CPU path's; and both
+//! variants of the module pass naga's validation.
+
+use gearsim::gpu::layout::{shared_layouts, StructLayout};
+use gearsim::gpu::{shader, GpuReal, Precision};
+use gearsim::integrate::rk4::{MAX_EVENTS_PER_STEP, MAX_LOCATE_ITERATIONS};
+
+fn parse(precision: Precision) -> naga::Module {
+    let source = shader::source(precision);
+    let module = naga::front::wgsl::parse_str(&source)
+        .unwrap_or_else(|e| panic!("{} kernel: {}", precision.name(), e.emit_to_string(&source)));
+    let caps = match precision {
+        Precision::F32 => naga::valid::Capabilities::empty(),
+        Precision::F64 => naga::valid::Capabilities::FLOAT64,
+    };
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{} kernel: {}", precision.name(), e.emit_to_string(&source)));
+    module
+}
+
+/// Sizes and member offsets of the module's structs, by name.
+fn shader_layouts(module: &naga::Module) -> Vec<StructLayout> {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    module
+        .types
+        .iter()
+        .filter_map(|(handle, ty)| match &ty.inner {
+            naga::TypeInner::Struct { members, span } => {
+                let name: &'static str = ty.name.clone()?.leak();
+                assert_eq!(*span, layouter[handle].size, "{name}");
+                Some(StructLayout {
+                    name,
+                    size: *span as usize,
+                    fields: members
+                        .iter()
+                        .map(|m| (&*m.name.clone().expect("named member").leak(), m.offset as usize))
+                        .collect(),
+                })
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn check<R: GpuReal>() {
+    let module = parse(R::PRECISION);
+    let shader = shader_layouts(&module);
+    for host in shared_layouts::<R>() {
+        let Some(wgsl) = shader.iter().find(|s| s.name == host.name) else {
+            panic!("{}: struct {} is not in the shader", R::PRECISION.name(), host.name);
+        };
+        assert_eq!(wgsl, &host, "{}: struct {} differs (left: WGSL, right: Rust)", R::PRECISION.name(), host.name);
+        println!("{} {}: {} bytes, {} fields agree", R::PRECISION.name(), host.name, host.size, host.fields.len());
+    }
+}
+
+#[test]
+fn f32_structs_match() {
+    check::<f32>();
+}
+
+#[test]
+fn f64_structs_match() {
+    check::<f64>();
+}
+
+#[test]
+fn loop_limits_match_the_cpu_path() {
+    let module = parse(Precision::F32);
+    let value = |name: &str| {
+        let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v,
+            ref e => panic!("{name}: {e:?}"),
+        }
+    };
+    assert_eq!(value("MAX_EVENTS_PER_STEP"), MAX_EVENTS_PER_STEP);
+    assert_eq!(value("MAX_LOCATE_ITERATIONS"), MAX_LOCATE_ITERATIONS);
+}

@@ -1,0 +1,82 @@
+//! Shared by the tests/gpu_*.rs: the adapters to test on, and small helpers.
+//!
+//! Each test runs on every adapter of Backends::GL and of Backends::VULKAN.
+//! With CI=true a backend without an adapter fails the test; otherwise the
+//! test prints a loud SKIPPED line for it and goes on.
+#![allow(dead_code)]
+
+use gearsim::gpu::{enumerate_adapters, AdapterReport, GpuEngine, GpuOptions, Precision};
+use gearsim::integrate::SimSettings;
+use gearsim::model::PairParams;
+
+/// Whether CI=true.
+pub fn in_ci() -> bool {
+    std::env::var("CI").map(|v| v == "true").unwrap_or(false)
+}
+
+/// A missing adapter: fails under CI=true, else a loud skip.
+pub fn missing(what: &str) {
+    let message = format!(
+        "no {what} (install the software adapters: apt-get install -y mesa-vulkan-drivers \
+         libegl-mesa0 libgl1-mesa-dri)"
+    );
+    if in_ci() {
+        panic!("CI=true and {message}");
+    }
+    println!("\n********** SKIPPED: {message} **********\n");
+    eprintln!("\n********** SKIPPED: {message} **********\n");
+}
+
+/// Every GL and Vulkan adapter; `f64`: only those with SHADER_F64 (Vulkan
+/// lavapipe here), and then a Vulkan without it counts as missing.
+pub fn adapters(f64: bool) -> Vec<wgpu::Adapter> {
+    let mut out = Vec::new();
+    let backends: &[(wgpu::Backends, &str)] = if f64 {
+        &[(wgpu::Backends::VULKAN, "Vulkan")]
+    } else {
+        &[(wgpu::Backends::GL, "GL"), (wgpu::Backends::VULKAN, "Vulkan")]
+    };
+    for &(backends, name) in backends {
+        let found = enumerate_adapters(backends);
+        if found.is_empty() {
+            missing(&format!("{name} adapter"));
+            continue;
+        }
+        let usable: Vec<wgpu::Adapter> = found
+            .into_iter()
+            .filter(|a| !f64 || a.features().contains(wgpu::Features::SHADER_F64))
+            .collect();
+        if usable.is_empty() {
+            missing(&format!("{name} adapter with SHADER_F64"));
+        }
+        out.extend(usable);
+    }
+    out
+}
+
+/// An engine on `adapter` in `precision` with otherwise default options.
+pub fn engine(adapter: wgpu::Adapter, precision: Precision) -> GpuEngine {
+    let report = AdapterReport::of(&adapter);
+    let options = GpuOptions { precision, ..GpuOptions::default() };
+    GpuEngine::from_adapter(adapter, &options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
+}
+
+/// The paper's case `n` of MODEL.md §8 over 0-20 ms at dt = 2e-7 s, rows every 1 us.
+pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
+    let mut p = PairParams::paper_pair();
+    match n {
+        1 => p.initial_omega_rad_s = [50.0, 0.0],
+        2 => {
+            p.initial_omega_rad_s = [50.0, 0.0];
+            p.torque[0].mean = 10.0;
+            p.torque[1].mean = -10.0;
+        }
+        3 => {
+            p.torque[0].amplitude = 0.1;
+            p.torque[0].frequency = 1000.0;
+        }
+        _ => panic!("no case {n}"),
+    }
+    let sim = SimSettings { dt_s: 2e-7, steps: 100_000, record_from_step: 0, output_every_steps: 5 };
+    (p, sim)
+}

@@ -1,0 +1,504 @@
+//! The plots: trajectory sheet and study figures, as PNG and SVG, including
+//! the edge cases (no contact, one member, no ok member, constant data).
+
+use gearsim::integrate::rk4::run_rk4;
+use gearsim::integrate::{SimSettings, TrajectoryPoint};
+use gearsim::model::{PairParams, Torque};
+use gearsim::plot::{self, palette, PlotError, STUDY_SIZE, TRAJECTORY_SIZE};
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn simulate(params: &PairParams) -> Vec<TrajectoryPoint> {
+    let sim = SimSettings {
+        dt_s: 2e-7,
+        steps: 25_000,
+        record_from_step: 0,
+        output_every_steps: 5,
+    };
+    let mut v = Vec::new();
+    run_rk4::<f64>(params, &sim, &mut |p| v.push(*p));
+    v
+}
+
+fn case1() -> PairParams {
+    let mut p = PairParams::paper_pair();
+    p.initial_omega_rad_s = [50.0, 0.0];
+    p
+}
+
+fn decode(path: &Path) -> image::RgbImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8()
+}
+
+/// Share of pixels that are not the white background.
+fn ink_share(img: &image::RgbImage) -> f64 {
+    let ink = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    ink as f64 / (img.width() * img.height()) as f64
+}
+
+/// Pixels in rows `rows` within `tol` (per channel) of `rgb`.
+fn pixels_like(img: &image::RgbImage, rows: std::ops::Range<u32>, rgb: [u8; 3], tol: i32) -> usize {
+    let mut n = 0;
+    for y in rows {
+        for x in 0..img.width() {
+            let p = img.get_pixel(x, y).0;
+            if (0..3).all(|c| (p[c] as i32 - rgb[c] as i32).abs() <= tol) {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+/// `rgb` drawn at opacity `alpha` over white.
+fn over_white(rgb: [u8; 3], alpha: f64) -> [u8; 3] {
+    rgb.map(|c| (alpha * c as f64 + (1.0 - alpha) * 255.0).round() as u8)
+}
+
+/// The rows of panel `k` (0..3) of the trajectory sheet, leaving out the title
+/// strip and the x-axis labels.
+fn panel_rows(k: u32) -> std::ops::Range<u32> {
+    let h = TRAJECTORY_SIZE.1;
+    let top = 40; // the title
+    let panel = (h - top) / 3;
+    top + k * panel + 15..top + (k + 1) * panel - 50
+}
+
+#[test]
+fn trajectory_png_and_svg() {
+    let params = case1();
+    let points = simulate(&params);
+    assert!(points.len() > 4000);
+    assert!(points.iter().any(|p| p.side == 1) && points.iter().any(|p| p.side == -1));
+    let dir = tempfile::tempdir().unwrap();
+
+    let png = dir.path().join("case1.png");
+    plot::trajectory(&points, Some(&params), &png).unwrap();
+    let img = decode(&png);
+    assert_eq!((img.width(), img.height()), TRAJECTORY_SIZE);
+    let share = ink_share(&img);
+    assert!(
+        share > 0.02,
+        "only {:.2} % of the sheet is drawn",
+        share * 100.0
+    );
+    // Each panel shows its own series, in its own colour; panel 1 also both
+    // contact shadings.
+    assert!(
+        pixels_like(&img, panel_rows(0), palette::S, 10) > 500,
+        "no S(t) line in panel 1"
+    );
+    let drive = pixels_like(&img, panel_rows(0), over_white(palette::DRIVE, 0.3), 6);
+    let back = pixels_like(&img, panel_rows(0), over_white(palette::BACK, 0.3), 6);
+    assert!(
+        drive > 500 && back > 500,
+        "contact shading: drive {drive} back {back} pixels"
+    );
+    assert!(
+        pixels_like(&img, panel_rows(1), palette::FORCE, 10) > 300,
+        "no force in panel 2"
+    );
+    assert!(
+        pixels_like(&img, panel_rows(2), palette::OMEGA1, 10) > 300,
+        "no omega1 in panel 3"
+    );
+    assert!(
+        pixels_like(&img, panel_rows(2), palette::OMEGA2, 10) > 300,
+        "no omega2 in panel 3"
+    );
+    // ... and only there.
+    assert!(pixels_like(&img, panel_rows(0), palette::FORCE, 10) < 50);
+    assert!(pixels_like(&img, panel_rows(2), palette::S, 10) < 50);
+
+    let svg_path = dir.path().join("case1.svg");
+    plot::trajectory(&points, Some(&params), &svg_path).unwrap();
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("viewBox=\"0 0 1200 1200\""));
+    let title = plot::trajectory_title(&params);
+    assert_eq!(
+        title,
+        "Z 20/80, m 2 mm, B 50 µm, T1 = 0, T2 = 0, ω1(0) = 50 rad/s"
+    );
+    for text in [
+        title.as_str(),
+        "t [ms]",
+        "relative displacement S [µm]",
+        "contact force P [N]",
+        "angular velocity ω [rad/s]",
+        "drive-flank contact",
+        "back-flank contact",
+        "±B = ±50 µm",
+        "ω1 (gear 1)",
+        "ω2 (gear 2)",
+    ] {
+        assert!(svg.contains(text), "SVG lacks {text:?}");
+    }
+    assert_eq!(
+        svg.matches("t [ms]").count(),
+        3,
+        "each panel has its time axis"
+    );
+}
+
+#[test]
+fn trajectory_title_of_the_sine_case() {
+    let mut p = PairParams::paper_pair();
+    p.torque[0] = Torque {
+        mean: 0.0,
+        amplitude: 0.1,
+        frequency: 1000.0,
+        phase: 0.0,
+    };
+    assert_eq!(
+        plot::trajectory_title(&p),
+        "Z 20/80, m 2 mm, B 50 µm, T1 = 0.1 sin(1000 t) N m, T2 = 0"
+    );
+    p.torque = [
+        Torque {
+            mean: 10.0,
+            amplitude: 0.0,
+            frequency: 0.0,
+            phase: 0.0,
+        },
+        Torque {
+            mean: -10.0,
+            amplitude: -2.5,
+            frequency: 500.0,
+            phase: 0.5,
+        },
+    ];
+    assert_eq!(
+        plot::trajectory_title(&p),
+        "Z 20/80, m 2 mm, B 50 µm, T1 = 10 N m, T2 = -10 - 2.5 sin(500 t + 0.5) N m"
+    );
+}
+
+#[test]
+fn trajectory_without_params_draws_no_band_and_says_so() {
+    let points = simulate(&case1());
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.svg");
+    plot::trajectory(&points, None, &out).unwrap();
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.contains("backlash not given: no ±B band"));
+    assert!(!svg.contains("±B ="));
+    let out = dir.path().join("custom.svg");
+    plot::trajectory_with_title(&points, None, "my run", &out).unwrap();
+    assert!(std::fs::read_to_string(&out)
+        .unwrap()
+        .contains("my run (backlash not given"));
+}
+
+#[test]
+fn trajectory_refuses_other_formats_and_empty_input() {
+    let points = simulate(&case1());
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.pdf");
+    let err = plot::trajectory(&points, None, &out).unwrap_err();
+    assert!(matches!(err, PlotError::UnsupportedFormat { .. }), "{err}");
+    assert!(err.to_string().contains(".png or .svg"), "{err}");
+    assert!(!out.exists());
+    let err = plot::trajectory(&points, None, &dir.path().join("noext")).unwrap_err();
+    assert!(matches!(err, PlotError::UnsupportedFormat { .. }));
+    let err = plot::trajectory(&[], None, &dir.path().join("e.png")).unwrap_err();
+    assert!(matches!(err, PlotError::NoData(_)), "{err}");
+}
+
+/// At rest with no torque: no contact, and every series is constant (zero).
+#[test]
+fn trajectory_without_contact() {
+    let params = PairParams::paper_pair();
+    let points = simulate(&params);
+    assert!(points
+        .iter()
+        .all(|p| p.side == 0 && p.force_n == 0.0 && p.s_m == 0.0));
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("rest.png");
+    plot::trajectory(&points, Some(&params), &png).unwrap();
+    let img = decode(&png);
+    assert_eq!((img.width(), img.height()), TRAJECTORY_SIZE);
+    assert!(ink_share(&img) > 0.02);
+    assert!(
+        pixels_like(&img, panel_rows(0), palette::S, 10) > 300,
+        "S = 0 is still drawn"
+    );
+    let svg = dir.path().join("rest.svg");
+    plot::trajectory(&points, Some(&params), &svg).unwrap();
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        svg.contains("drive-flank contact (none)") && svg.contains("back-flank contact (none)")
+    );
+    // A single point: zero time range.
+    plot::trajectory(&points[..1], Some(&params), &dir.path().join("one.png")).unwrap();
+}
+
+// ---------------------------------------------------------------- studies
+
+const METRICS: [&str; 11] = [
+    "impacts_drive",
+    "impacts_back",
+    "max_impact_velocity_m_s",
+    "max_force_n",
+    "max_penetration_m",
+    "drive_contact_fraction",
+    "back_contact_fraction",
+    "separated_fraction",
+    "dte_mean_m",
+    "dte_rms_m",
+    "dissipated_energy_j",
+];
+const PARAMS: [&str; 2] = ["contact.backlash_mm", "load.torque1_nm.amplitude"];
+
+/// A deterministic uniform generator on [0, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// members.csv with `ok` plausible ok rows, then `jammed` jammed and
+/// `diverged` diverged ones; and a summary.csv.
+fn write_study(dir: &Path, ok: usize, jammed: usize, diverged: usize) {
+    let mut rng = Lcg(42);
+    let mut s = String::from("member");
+    for p in PARAMS {
+        write!(s, ",{p}").unwrap();
+    }
+    s.push_str(",backlash_m");
+    for m in METRICS {
+        write!(s, ",{m}").unwrap();
+    }
+    s.push_str(",status,diverged_at_s\n");
+    let mut member = 0;
+    for _ in 0..ok {
+        let b_mm = 0.02 + 0.06 * rng.next();
+        let amp = 0.05 + 0.1 * rng.next();
+        let b = b_mm * 1e-3;
+        let back = if rng.next() < 1.0 - b_mm / 0.08 {
+            (20.0 * rng.next()) as u64 + 1
+        } else {
+            0
+        };
+        let drive = (30.0 * rng.next()) as u64 + 1;
+        let v = 0.2 + 2.0 * amp * rng.next();
+        let force = 2000.0 * v * (1.0 + 0.2 * rng.next());
+        let pen = force / 1.78e9;
+        let df = 0.3 * rng.next();
+        let bf = if back > 0 { 0.1 * rng.next() } else { 0.0 };
+        write!(
+            s,
+            "{member},{b_mm},{amp},{b},{drive},{back},{v},{force},{pen},{df},{bf},{},{},{},{}",
+            1.0 - df - bf,
+            (rng.next() - 0.5) * 2.0 * b,
+            0.5 * b * (1.0 + rng.next()),
+            1e-4 * v * v * (1.0 + rng.next()),
+        )
+        .unwrap();
+        s.push_str(",ok,\n");
+        member += 1;
+    }
+    for _ in 0..jammed {
+        write!(s, "{member},-0.01,0.1,-1e-5{}", ",".repeat(METRICS.len())).unwrap();
+        s.push_str(",jammed,\n");
+        member += 1;
+    }
+    for _ in 0..diverged {
+        write!(s, "{member},0.05,0.1,5e-5{}", ",0".repeat(METRICS.len())).unwrap();
+        s.push_str(",diverged,0.0123\n");
+        member += 1;
+    }
+    std::fs::write(dir.join("members.csv"), s).unwrap();
+    let summary = "metric,mean,sd,p05,p50,p95\n\
+                   max_force_n,1234.5678,98.7,1000.25,1230.5,1500.75\n\
+                   impacts_back,3.25,2.5,0,3,8\n\
+                   note<&>,x,y,z,w,v\n";
+    std::fs::write(dir.join("summary.csv"), summary).unwrap();
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+#[test]
+fn study_writes_every_figure_and_the_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let study_dir = dir.path().join("study");
+    std::fs::create_dir(&study_dir).unwrap();
+    write_study(&study_dir, 193, 5, 2);
+    let out = dir.path().join("plots");
+    let plots = plot::study(&study_dir, &out).unwrap();
+    assert_eq!((plots.members, plots.ok_members), (200, 193));
+    assert!(plots.notes.is_empty(), "{:?}", plots.notes);
+
+    // The predictable names: rattle, a histogram per metric, each metric
+    // against each parameter and against backlash_m.
+    let mut expected = vec!["rattle_vs_backlash_m".to_string()];
+    expected.extend(METRICS.iter().map(|m| format!("hist_{m}")));
+    for x in PARAMS.iter().copied().chain(["backlash_m"]) {
+        expected.extend(
+            METRICS
+                .iter()
+                .map(|m| format!("scatter_{m}_vs_{}", sanitize(x))),
+        );
+    }
+    let names: Vec<&str> = plots.figures.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, expected);
+    assert!(names.contains(&"scatter_max_force_n_vs_load_torque1_nm_amplitude"));
+    assert!(names.contains(&"hist_max_force_n"));
+    assert_eq!(plots.files().len(), 2 * expected.len() + 1);
+
+    for f in &plots.figures {
+        assert_eq!(f.png, out.join(format!("{}.png", f.name)));
+        assert_eq!(f.svg, out.join(format!("{}.svg", f.name)));
+        let img = decode(&f.png);
+        assert_eq!((img.width(), img.height()), STUDY_SIZE, "{}", f.name);
+        let share = ink_share(&img);
+        assert!(
+            share > 0.02,
+            "{}: only {:.2} % drawn",
+            f.name,
+            share * 100.0
+        );
+        let svg = std::fs::read_to_string(&f.svg).unwrap();
+        assert!(svg.contains("<svg"), "{}", f.name);
+        assert!(svg.contains(&f.title), "{}: no title", f.name);
+    }
+    // The data are drawn in their colours.
+    let rows = 60..STUDY_SIZE.1 - 60;
+    let rattle = decode(&out.join("rattle_vs_backlash_m.png"));
+    assert!(pixels_like(&rattle, rows.clone(), palette::BINNED, 10) > 300);
+    let scatter = decode(&out.join("scatter_max_force_n_vs_backlash_m.png"));
+    assert!(pixels_like(&scatter, rows.clone(), palette::BINNED, 10) > 200);
+    assert!(
+        pixels_like(
+            &scatter,
+            rows.clone(),
+            over_white(palette::MEMBERS, 0.55),
+            12
+        ) > 300
+    );
+    let hist = decode(&out.join("hist_max_force_n.png"));
+    assert!(pixels_like(&hist, rows, over_white(palette::MEMBERS, 0.75), 6) > 2000);
+
+    // Axis labels.
+    let svg = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
+    let s = svg("scatter_max_force_n_vs_backlash_m.svg");
+    assert!(s.contains("backlash B [µm]") && s.contains("max_force_n [N]"));
+    assert!(s.contains("binned mean") && s.contains("5-95 % band (20 equal-count bins)"));
+    assert!(s.contains("ok members (n = 193)"));
+    let s = svg("scatter_dte_rms_m_vs_contact_backlash_mm.svg");
+    assert!(s.contains("contact.backlash_mm [mm]") && s.contains("dte_rms_m [µm]"));
+    let s = svg("hist_impacts_back.svg");
+    assert!(s.contains("impacts_back") && s.contains("members"));
+    let s = svg("rattle_vs_backlash_m.svg");
+    assert!(
+        s.contains("backlash B [µm]") && s.contains("rattle probability P(impacts_back &gt; 0)")
+    );
+    assert!(s.contains("95 % Wilson interval"));
+
+    // The index shows every image written, by relative links, and the summary.
+    let html = std::fs::read_to_string(&plots.index_html).unwrap();
+    assert_eq!(plots.index_html, out.join("index.html"));
+    let mut images = 0;
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if name.ends_with(".png") {
+            assert!(
+                html.contains(&format!("src=\"{name}\"")),
+                "index lacks {name}"
+            );
+            images += 1;
+        } else if name.ends_with(".svg") {
+            assert!(
+                html.contains(&format!("href=\"{name}\"")),
+                "index lacks {name}"
+            );
+            images += 1;
+        }
+    }
+    assert_eq!(images, 2 * expected.len());
+    for value in [
+        "<th>metric</th>",
+        "<th>p95</th>",
+        "1234.5678",
+        "1000.25",
+        "1500.75",
+        "3.25",
+        "note&lt;&amp;&gt;",
+    ] {
+        assert!(html.contains(value), "index lacks summary value {value}");
+    }
+    assert!(html.contains("193 ok") && html.contains("5 jammed") && html.contains("2 diverged"));
+}
+
+#[test]
+fn study_with_one_member() {
+    let dir = tempfile::tempdir().unwrap();
+    write_study(dir.path(), 1, 0, 0);
+    let out = dir.path().join("plots");
+    let plots = plot::study(dir.path(), &out).unwrap();
+    assert_eq!(plots.ok_members, 1);
+    assert_eq!(plots.figures.len(), 1 + 11 + 33);
+    for f in &plots.figures {
+        let img = decode(&f.png);
+        assert_eq!((img.width(), img.height()), STUDY_SIZE);
+        assert!(ink_share(&img) > 0.02, "{}", f.name);
+        assert!(f.svg.exists());
+    }
+    assert!(plots.index_html.exists());
+}
+
+#[test]
+fn study_with_no_ok_member_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    write_study(dir.path(), 0, 4, 1);
+    let out = dir.path().join("plots");
+    let err = plot::study(dir.path(), &out).unwrap_err();
+    assert!(matches!(err, PlotError::NoData(_)), "{err}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("status ok") && msg.contains("4 jammed") && msg.contains("1 diverged"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn study_with_constant_columns_and_missing_files() {
+    let dir = tempfile::tempdir().unwrap();
+    // Three identical members: every column has zero range.
+    let mut s = String::from("member,contact.backlash_mm,backlash_m");
+    for m in METRICS {
+        write!(s, ",{m}").unwrap();
+    }
+    s.push_str(",status,diverged_at_s\n");
+    for i in 0..3 {
+        writeln!(s, "{i},0.05,5e-5{},ok,", ",0".repeat(METRICS.len())).unwrap();
+    }
+    std::fs::write(dir.path().join("members.csv"), s).unwrap();
+    // No summary.csv: the index says so instead of failing.
+    let plots = plot::study(dir.path(), &dir.path().join("out")).unwrap();
+    assert_eq!(plots.figures.len(), 1 + 11 + 22);
+    let html = std::fs::read_to_string(&plots.index_html).unwrap();
+    assert!(html.contains("No summary table"));
+
+    let empty = tempfile::tempdir().unwrap();
+    let err = plot::study(empty.path(), &empty.path().join("out")).unwrap_err();
+    assert!(matches!(err, PlotError::Io { .. }), "{err}");
+    assert!(err.to_string().contains("members.csv"), "{err}");
+
+    std::fs::write(empty.path().join("members.csv"), "member,x\n0,1\n").unwrap();
+    let err = plot::study(empty.path(), &empty.path().join("out")).unwrap_err();
+    assert!(
+        matches!(err, PlotError::Input(_)) && err.to_string().contains("status"),
+        "{err}"
+    );
+}
