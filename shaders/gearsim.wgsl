@@ -205,16 +205,11 @@ fn sin_real(x: real) -> real {
     let r = ((x - k * PIO2_A) - k * PIO2_B) - k * PIO2_C;
     let z = r * r;
     let quadrant = i32(k) & 3;
-    var result: real;
-    if (quadrant == 0 || quadrant == 2) {
-        result = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    } else {
-        result = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    }
-    if (quadrant >= 2) {
-        result = -result;
-    }
-    return result;
+    // both kernels and a select: cheaper than a branch for SIMD lanes
+    let sine = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let cosine = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let result = select(cosine, sine, quadrant == 0 || quadrant == 2);
+    return select(result, -result, quadrant >= 2);
 }
 
 const LN2: real = 0.69314718055994530942;
@@ -299,10 +294,9 @@ fn is_finite(x: real) -> bool {
 // The model (src/model): torque, mesh zones, restitution, contact, derivative.
 
 fn torque_at(tq: Torque, t: real) -> real {
-    if (tq.amplitude == 0.0) {
-        return tq.mean;
-    }
-    return tq.mean + tq.amplitude * sin_real(tq.frequency * t + tq.phase);
+    // as Torque::at: the mean alone when the amplitude is 0 (a select, not a branch)
+    let wave = tq.mean + tq.amplitude * sin_real(tq.frequency * t + tq.phase);
+    return select(wave, tq.mean, tq.amplitude == 0.0);
 }
 
 fn cycle_position(q: real, sigma: real) -> real {
@@ -704,7 +698,7 @@ fn take_step(n: u32, in_window: bool) {
     let c = contact(md, ST.y);
     if (in_window) {
         metrics_peak(c.force, c.penetration);
-        metrics_sample_dte(ST.y.s);
+        metrics_sample_dte(0.5 * (start.s + ST.y.s));
         if (events == 0u && md.side != 0) {
             let sigma = real(md.side);
             let rate0 = sigma * start.v;
@@ -779,7 +773,7 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     P = members[i];
     M = metrics[i];
     let traced = P.trace_slot >= 0;
-    let first_sample = u.step_begin / u.output_every_steps + 1u;
+    let first_sample = u.step_begin / max(u.output_every_steps, 1u) + 1u;
     for (var n = u.step_begin; n < u.step_end; n = n + 1u) {
         take_step(n, n >= u.record_from_step);
         ST.steps_done = n + 1u;
@@ -787,7 +781,7 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
             break;
         }
         let done = n + 1u;
-        if (traced && done % u.output_every_steps == 0u) {
+        if (traced && u.output_every_steps != 0u && done % u.output_every_steps == 0u) {
             let row = u32(P.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
             samples[row] = Sample(ST.y, ST.lambda, done, ST.side, ST.pairs, ST.mesh_cycles);
         }

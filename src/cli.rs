@@ -74,6 +74,74 @@ pub struct RunArgs {
     /// With --device gpu/auto: take the adapter whose name contains this text.
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
+    /// Also draw the trajectory (S with the backlash band and contact shading,
+    /// force, both speeds) to this PNG or SVG, as `gearsim plot trajectory` does.
+    #[arg(long, value_name = "FIG.png|FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// `gearsim plot`.
+#[derive(clap::Subcommand, Debug)]
+pub enum PlotCommand {
+    /// The analogue of the paper's figures 8-10 from a trajectory CSV: S(t) with the
+    /// +-B band and contact intervals shaded by flank, the contact force, both speeds.
+    Trajectory {
+        /// A trajectory CSV written by `gearsim run --trajectory`.
+        csv: PathBuf,
+        /// The config of the run: draws the +-B band and titles the sheet.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The figure to write: .png or .svg.
+        #[arg(long, value_name = "FIG.png|FIG.svg")]
+        out: PathBuf,
+    },
+    /// Histograms, metric-against-parameter scatters with binned means and 5-95 %
+    /// bands, and the rattle probability against backlash, for a study directory;
+    /// PNG and SVG, with an index.html.
+    Study {
+        /// A directory written by `gearsim ensemble` or `gearsim merge`.
+        dir: PathBuf,
+        /// Where to write the plots (created if absent).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// `gearsim plot ...`.
+pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
+    match command {
+        PlotCommand::Trajectory { csv, config, out } => {
+            let params = config
+                .as_deref()
+                .map(load_config)
+                .transpose()?
+                .map(|c| c.pair_params());
+            let points = crate::output::read_trajectory(csv).map_err(CliError::Input)?;
+            crate::plot::trajectory(&points, params.as_ref(), out).map_err(plot_error)?;
+            eprintln!("wrote {}", out.display());
+        }
+        PlotCommand::Study { dir, out } => {
+            let plots = crate::plot::study(dir, out).map_err(plot_error)?;
+            for note in &plots.notes {
+                eprintln!("note: {note}");
+            }
+            eprintln!(
+                "wrote {} figures; open {}",
+                plots.figures.len(),
+                plots.index_html.display()
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn plot_error(e: crate::plot::PlotError) -> CliError {
+    match e {
+        crate::plot::PlotError::Io { .. } | crate::plot::PlotError::Draw(_) => {
+            CliError::Run(e.to_string())
+        }
+        _ => CliError::Input(e.to_string()),
+    }
 }
 
 fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
@@ -85,16 +153,31 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let config = load_config(&args.config)?;
     let params = config.pair_params();
     let sim = config.sim_settings();
+    if let Some(fig) = &args.plot {
+        crate::plot::check_extension(fig).map_err(plot_error)?;
+    }
+    let mut points = Vec::new();
+    let keep_points = args.plot.is_some();
     let mut writer = match &args.trajectory {
         Some(path) => {
-            let file = std::fs::File::create(path)
-                .map_err(|e| CliError::Run(format!("cannot create the trajectory file {}: {e}", path.display())))?;
-            Some(TrajectoryWriter::new(std::io::BufWriter::new(file)).map_err(|e| CliError::Run(e.to_string()))?)
+            let file = std::fs::File::create(path).map_err(|e| {
+                CliError::Run(format!(
+                    "cannot create the trajectory file {}: {e}",
+                    path.display()
+                ))
+            })?;
+            Some(
+                TrajectoryWriter::new(std::io::BufWriter::new(file))
+                    .map_err(|e| CliError::Run(e.to_string()))?,
+            )
         }
         None => None,
     };
     let mut write_error = None;
     let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        if keep_points {
+            points.push(*p);
+        }
         if let (Some(w), None) = (writer.as_mut(), &write_error) {
             if let Err(e) = w.write(p) {
                 write_error = Some(e.to_string());
@@ -104,21 +187,33 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let metrics = match args.device {
         DeviceChoice::Cpu => {
             let precision = args.precision.unwrap_or(Precision::F64);
-            run_cpu(&params, &sim, args.integrator, precision, &mut sink).map_err(CliError::Input)?
+            run_cpu(&params, &sim, args.integrator, precision, &mut sink)
+                .map_err(CliError::Input)?
         }
         DeviceChoice::Gpu | DeviceChoice::Auto => {
-            return Err(CliError::Input("--device gpu is not available in this build yet".into()));
+            return Err(CliError::Input(
+                "--device gpu is not available in this build yet".into(),
+            ));
         }
     };
     if let Some(e) = write_error {
         return Err(CliError::Run(format!("writing the trajectory failed: {e}")));
     }
     if let Some(w) = writer {
-        w.finish().map_err(|e| CliError::Run(format!("writing the trajectory failed: {e}")))?;
+        w.finish()
+            .map_err(|e| CliError::Run(format!("writing the trajectory failed: {e}")))?;
+    }
+    if let Some(fig) = &args.plot {
+        crate::plot::trajectory(&points, Some(&params), fig).map_err(plot_error)?;
+        eprintln!("wrote {}", fig.display());
     }
     match &args.metrics {
-        Some(path) => std::fs::write(path, metrics_json(&metrics) + "\n")
-            .map_err(|e| CliError::Run(format!("cannot write the metrics file {}: {e}", path.display())))?,
+        Some(path) => std::fs::write(path, metrics_json(&metrics) + "\n").map_err(|e| {
+            CliError::Run(format!(
+                "cannot write the metrics file {}: {e}",
+                path.display()
+            ))
+        })?,
         None => print!("{}", metrics_table(&metrics)),
     }
     if let Some(t) = metrics.diverged_at_s {

@@ -5,7 +5,11 @@ use gearsim::cli;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "gearsim", version, about = "Spur-gear pairs with backlash (Yang & Sun 1985): single runs and Monte-Carlo studies on the GPU or CPU")]
+#[command(
+    name = "gearsim",
+    version,
+    about = "Spur-gear pairs with backlash (Yang & Sun 1985): single runs and Monte-Carlo studies on the GPU or CPU"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -15,12 +19,16 @@ struct Cli {
 enum Command {
     /// Simulate one gear pair from a config; print or write its metrics and trajectory.
     Run(cli::RunArgs),
+    /// Draw a trajectory (the paper's figures 8-10) or a study's plots.
+    #[command(subcommand)]
+    Plot(cli::PlotCommand),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => cli::run(&args),
+        Command::Plot(command) => cli::plot(&command),
     };
     match result {
         Ok(code) => code,

@@ -72,7 +72,10 @@ pub struct Metrics {
 impl Metrics {
     /// The metrics of a member that was not simulated because B <= 0.
     pub fn jammed() -> Self {
-        Metrics { status: Status::Jammed, ..Default::default() }
+        Metrics {
+            status: Status::Jammed,
+            ..Default::default()
+        }
     }
 
     /// The names of the metric columns, in order, as in members.csv.
@@ -124,7 +127,9 @@ mod status_name {
             "ok" => Ok(Status::Ok),
             "jammed" => Ok(Status::Jammed),
             "diverged" => Ok(Status::Diverged { time_s: f64::NAN }),
-            other => Err(serde::de::Error::custom(format!("unknown status {other:?}"))),
+            other => Err(serde::de::Error::custom(format!(
+                "unknown status {other:?}"
+            ))),
         }
     }
 }

@@ -26,7 +26,10 @@ pub struct TrajectoryWriter<W: Write> {
 impl<W: Write> TrajectoryWriter<W> {
     /// Writes the header.
     pub fn new(inner: W) -> csv::Result<Self> {
-        let mut csv = csv::Writer::from_writer(inner);
+        // the header is written by hand so that an empty trajectory has one too
+        let mut csv = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(inner);
         csv.write_record(TRAJECTORY_HEADER)?;
         Ok(TrajectoryWriter { csv })
     }
@@ -44,7 +47,8 @@ impl<W: Write> TrajectoryWriter<W> {
 
 /// Reads a trajectory CSV written by [`TrajectoryWriter`].
 pub fn read_trajectory(path: &std::path::Path) -> Result<Vec<TrajectoryPoint>, String> {
-    let mut reader = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut reader =
+        csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let header: Vec<String> = reader
         .headers()
         .map_err(|e| format!("{}: {e}", path.display()))?
@@ -77,7 +81,11 @@ pub fn metrics_table(m: &Metrics) -> String {
         .iter()
         .zip(m.values())
         .map(|(name, value)| {
-            let text = if name.starts_with("impacts") { format!("{value}") } else { format!("{value:.6e}") };
+            let text = if name.starts_with("impacts") {
+                format!("{value}")
+            } else {
+                format!("{value:.6e}")
+            };
             (name.to_string(), text)
         })
         .collect();
@@ -87,5 +95,7 @@ pub fn metrics_table(m: &Metrics) -> String {
     }
     let width = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
     let vwidth = rows.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
-    rows.iter().map(|(k, v)| format!("{k:<width$}  {v:>vwidth$}\n")).collect()
+    rows.iter()
+        .map(|(k, v)| format!("{k:<width$}  {v:>vwidth$}\n"))
+        .collect()
 }

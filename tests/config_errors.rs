@@ -763,3 +763,16 @@ fn mangled_configs_never_panic() {
         variants.len()
     );
 }
+
+/// MODEL.md §1 has no interference check; gearsim adds one: Z1 = 10 against
+/// Z2 = 80 at 20 deg has a valid contact ratio, but gear 2's tip reaches
+/// below gear 1's base circle.
+#[test]
+fn interference_refused() {
+    let e = refused(&with("gears.teeth", "[10, 80]"));
+    assert_names(
+        &e,
+        "gears",
+        &["gears.teeth = [10, 80]", "gear 1 interferes", "more teeth"],
+    );
+}

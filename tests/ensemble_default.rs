@@ -12,13 +12,22 @@ fn config_path() -> std::path::PathBuf {
 #[test]
 #[ignore]
 fn explore() {
-    let path = std::env::var("GEARSIM_EXPLORE").map(Into::into).unwrap_or_else(|_| config_path());
-    let members = std::env::var("GEARSIM_MEMBERS").ok().map(|m| m.parse().unwrap());
+    let path = std::env::var("GEARSIM_EXPLORE")
+        .map(Into::into)
+        .unwrap_or_else(|_| config_path());
+    let members = std::env::var("GEARSIM_MEMBERS")
+        .ok()
+        .map(|m| m.parse().unwrap());
     let study = Study::load(&path, members, None).unwrap_or_else(|e| panic!("{e}"));
     let dir = tempfile::tempdir().unwrap();
     let t = std::time::Instant::now();
-    let report = run_study(&study, &StudyOptions::new(dir.path()), &mut CpuRunner::new(Precision::F64), &mut |_, _| {})
-        .unwrap_or_else(|e| panic!("{e}"));
+    let report = run_study(
+        &study,
+        &StudyOptions::new(dir.path()),
+        &mut CpuRunner::new(Precision::F64),
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     println!("{}", report.summary.table());
     println!("wall {:.2} s", t.elapsed().as_secs_f64());
     for s in &report.summary.sensitivity {

@@ -1,30 +1,38 @@
-mod gpu_support;
-use gearsim::gpu::{GpuEngine, GpuOptions, Precision, AdapterReport};
-use gearsim::integrate::rk4::run_rk4;
-use gearsim::model::DampingMode;
-fn go<T: gearsim::model::Real>(ad: &wgpu::Adapter, prec: Precision, damping: DampingMode) {
-    for case in [1, 2, 3] {
-        let (mut p, sim) = gpu_support::paper_case(case);
-        p.restitution.mode = damping;
-        let mut e = GpuEngine::from_adapter(ad.clone(), &GpuOptions { precision: prec, ..Default::default() }).unwrap();
-        let mut rows = Vec::new();
-        let m = e.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
-        let mut cpu = Vec::new();
-        let mc = run_rk4::<T>(&p, &sim, &mut |x| cpu.push(*x));
-        let diff = rows.iter().zip(&cpu).filter(|(a, b)| a != b).count();
-        let first = rows.iter().zip(&cpu).position(|(a, b)| a != b);
-        println!("{} {prec:?} {damping:?} case {case}: rows differ {diff}/{} first {first:?}; metrics equal {}", AdapterReport::of(ad).label(), rows.len(), m == mc);
-        if let Some(f) = first { println!("  gpu {:?}\n  cpu {:?}", rows[f], cpu[f]); }
-    }
-}
 #[test]
 fn debug() {
-    for ad in gpu_support::adapters(false) {
-        go::<f32>(&ad, Precision::F32, DampingMode::None);
-        go::<f32>(&ad, Precision::F32, DampingMode::Restitution);
-        if ad.features().contains(wgpu::Features::SHADER_F64) {
-            go::<f64>(&ad, Precision::F64, DampingMode::None);
-            go::<f64>(&ad, Precision::F64, DampingMode::Restitution);
-        }
-    }
+    let source = gearsim::gpu::shader::source(gearsim::gpu::Precision::F32).replace(
+        "override WORKGROUP_SIZE: u32 = 64u;",
+        "const WORKGROUP_SIZE: u32 = 64u;",
+    );
+    let module = naga::front::wgsl::parse_str(&source).unwrap();
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .unwrap();
+    let options = naga::back::glsl::Options {
+        version: naga::back::glsl::Version::Embedded {
+            version: 310,
+            is_webgl: false,
+        },
+        ..Default::default()
+    };
+    let po = naga::back::glsl::PipelineOptions {
+        shader_stage: naga::ShaderStage::Compute,
+        entry_point: "advance".into(),
+        multiview: None,
+    };
+    let mut out = String::new();
+    let mut w = naga::back::glsl::Writer::new(
+        &mut out,
+        &module,
+        &info,
+        &options,
+        &po,
+        naga::proc::BoundsCheckPolicies::default(),
+    )
+    .unwrap();
+    w.write().unwrap();
+    std::fs::write("/tmp/gpu_helper_scratch/advance.glsl", out).unwrap();
 }

@@ -37,7 +37,12 @@ fn shader_layouts(module: &naga::Module) -> Vec<StructLayout> {
                     size: *span as usize,
                     fields: members
                         .iter()
-                        .map(|m| (&*m.name.clone().expect("named member").leak(), m.offset as usize))
+                        .map(|m| {
+                            (
+                                &*m.name.clone().expect("named member").leak(),
+                                m.offset as usize,
+                            )
+                        })
                         .collect(),
                 })
             }
@@ -51,10 +56,26 @@ fn check<R: GpuReal>() {
     let shader = shader_layouts(&module);
     for host in shared_layouts::<R>() {
         let Some(wgsl) = shader.iter().find(|s| s.name == host.name) else {
-            panic!("{}: struct {} is not in the shader", R::PRECISION.name(), host.name);
+            panic!(
+                "{}: struct {} is not in the shader",
+                R::PRECISION.name(),
+                host.name
+            );
         };
-        assert_eq!(wgsl, &host, "{}: struct {} differs (left: WGSL, right: Rust)", R::PRECISION.name(), host.name);
-        println!("{} {}: {} bytes, {} fields agree", R::PRECISION.name(), host.name, host.size, host.fields.len());
+        assert_eq!(
+            wgsl,
+            &host,
+            "{}: struct {} differs (left: WGSL, right: Rust)",
+            R::PRECISION.name(),
+            host.name
+        );
+        println!(
+            "{} {}: {} bytes, {} fields agree",
+            R::PRECISION.name(),
+            host.name,
+            host.size,
+            host.fields.len()
+        );
     }
 }
 
@@ -72,7 +93,11 @@ fn f64_structs_match() {
 fn loop_limits_match_the_cpu_path() {
     let module = parse(Precision::F32);
     let value = |name: &str| {
-        let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name)).expect(name);
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .expect(name);
         match module.global_expressions[c.init] {
             naga::Expression::Literal(naga::Literal::U32(v)) => v,
             ref e => panic!("{name}: {e:?}"),

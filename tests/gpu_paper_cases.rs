@@ -48,13 +48,30 @@ fn compare(precision: Precision) {
             );
             match precision {
                 Precision::F32 => {
-                    assert!(d32 <= 1e-4, "{label} case {case}: GPU f32 vs CPU f32 {d32:e} B");
-                    assert!(d64 <= 1e-3, "{label} case {case}: GPU f32 vs CPU f64 {d64:e} B");
-                    assert_eq!((m.impacts_drive, m.impacts_back), (m32.impacts_drive, m32.impacts_back), "{label} case {case}");
+                    assert!(
+                        d32 <= 1e-4,
+                        "{label} case {case}: GPU f32 vs CPU f32 {d32:e} B"
+                    );
+                    assert!(
+                        d64 <= 1e-3,
+                        "{label} case {case}: GPU f32 vs CPU f64 {d64:e} B"
+                    );
+                    assert_eq!(
+                        (m.impacts_drive, m.impacts_back),
+                        (m32.impacts_drive, m32.impacts_back),
+                        "{label} case {case}"
+                    );
                 }
                 Precision::F64 => {
-                    assert!(d64 <= 1e-6, "{label} case {case}: GPU f64 vs CPU f64 {d64:e} B");
-                    assert_eq!((m.impacts_drive, m.impacts_back), (m64.impacts_drive, m64.impacts_back), "{label} case {case}");
+                    assert!(
+                        d64 <= 1e-6,
+                        "{label} case {case}: GPU f64 vs CPU f64 {d64:e} B"
+                    );
+                    assert_eq!(
+                        (m.impacts_drive, m.impacts_back),
+                        (m64.impacts_drive, m64.impacts_back),
+                        "{label} case {case}"
+                    );
                 }
             }
         }

@@ -108,9 +108,24 @@ fn trajectory_png_and_svg() {
         pixels_like(&img, panel_rows(2), palette::OMEGA2, 10) > 300,
         "no omega2 in panel 3"
     );
-    // ... and only there.
-    assert!(pixels_like(&img, panel_rows(0), palette::FORCE, 10) < 50);
-    assert!(pixels_like(&img, panel_rows(2), palette::S, 10) < 50);
+    // ... and only there: no line strays out of its panel (plotters' outline of
+    // a wide polyline spikes where the line turns back, as at every impact).
+    let h = TRAJECTORY_SIZE.1;
+    // (S and omega1 are both blue: a tolerance that tells them apart.)
+    let outside = |k: u32, rgb: [u8; 3], tol: i32| {
+        let rows = panel_rows(k);
+        pixels_like(&img, 0..rows.start - 5, rgb, tol)
+            + pixels_like(&img, rows.end + 5..h, rgb, tol)
+    };
+    assert!(outside(0, palette::S, 20) < 10, "S strays out of panel 1");
+    assert!(
+        outside(1, palette::FORCE, 60) < 10,
+        "the force strays out of panel 2"
+    );
+    assert!(
+        outside(2, palette::OMEGA1, 20) < 10,
+        "omega1 strays out of panel 3"
+    );
 
     let svg_path = dir.path().join("case1.svg");
     plot::trajectory(&points, Some(&params), &svg_path).unwrap();
@@ -232,6 +247,27 @@ fn trajectory_without_contact() {
     );
     // A single point: zero time range.
     plot::trajectory(&points[..1], Some(&params), &dir.path().join("one.png")).unwrap();
+}
+
+/// A diverged run's non-finite values are left out, not drawn.
+#[test]
+fn trajectory_with_non_finite_values() {
+    let params = case1();
+    let mut points = simulate(&params);
+    let n = points.len();
+    for p in &mut points[n / 2..] {
+        p.s_m = f64::NAN;
+        p.force_n = f64::INFINITY;
+        p.omega1_rad_s = f64::NEG_INFINITY;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("diverged.png");
+    plot::trajectory(&points, Some(&params), &png).unwrap();
+    assert!(ink_share(&decode(&png)) > 0.02);
+    for p in &mut points {
+        p.s_m = f64::NAN;
+    }
+    plot::trajectory(&points, Some(&params), &dir.path().join("all_nan.svg")).unwrap();
 }
 
 // ---------------------------------------------------------------- studies

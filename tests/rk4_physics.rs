@@ -25,9 +25,15 @@ fn single_impact_restitution() {
         let exact = exact_restitution(lambda, v0);
         let fit = p.restitution.coefficient_of_restitution(v0);
         println!("V0 {v0:>6} m/s: simulated {restitution:.9}  exact {exact:.9}  e(V0) {fit:.6}  rel err {:.2e}", restitution / exact - 1.0);
-        assert!((restitution / exact - 1.0).abs() < 1e-4, "v0 {v0}: {restitution} vs exact {exact}");
+        assert!(
+            (restitution / exact - 1.0).abs() < 1e-4,
+            "v0 {v0}: {restitution} vs exact {exact}"
+        );
         if v0 <= 1.0 {
-            assert!((restitution / fit - 1.0).abs() < 5e-3, "v0 {v0}: {restitution} vs e(V0) {fit}");
+            assert!(
+                (restitution / fit - 1.0).abs() < 5e-3,
+                "v0 {v0}: {restitution} vs e(V0) {fit}"
+            );
         }
         assert!((m.max_impact_velocity_m_s - v0).abs() < 1e-12 * v0);
     }
@@ -61,9 +67,19 @@ fn elastic_impact_duration_and_peak() {
             );
             assert!((exit / v0 - 1.0).abs() < exit_bound, "v0 {v0}: exit {exit}");
             let ratio = (exit / v0 - 1.0) / predicted;
-            assert!((0.7..1.3).contains(&ratio), "v0 {v0} dt {dt}: exit error is not RK4's: ratio {ratio}");
-            assert!((duration / duration_exact - 1.0).abs() < 1e-6, "v0 {v0}: duration {duration} vs {duration_exact}");
-            assert!((m.max_penetration_m / peak_exact - 1.0).abs() < 1e-6, "v0 {v0}: peak {} vs {peak_exact}", m.max_penetration_m);
+            assert!(
+                (0.7..1.3).contains(&ratio),
+                "v0 {v0} dt {dt}: exit error is not RK4's: ratio {ratio}"
+            );
+            assert!(
+                (duration / duration_exact - 1.0).abs() < 1e-6,
+                "v0 {v0}: duration {duration} vs {duration_exact}"
+            );
+            assert!(
+                (m.max_penetration_m / peak_exact - 1.0).abs() < 1e-6,
+                "v0 {v0}: peak {} vs {peak_exact}",
+                m.max_penetration_m
+            );
             assert!(m.dissipated_energy_j.abs() < 1e-30);
         }
     }
@@ -78,22 +94,34 @@ fn invariants_over_20_ms() {
     let (m, traj) = collect(|sink| run_rk4::<f64>(&p, &sim, sink));
     assert!(m.impacts_drive + m.impacts_back > 20);
     let p0 = momentum(&p, &traj[0]);
-    let drift = traj.iter().map(|x| (momentum(&p, x) / p0 - 1.0).abs()).fold(0.0, f64::max);
+    let drift = traj
+        .iter()
+        .map(|x| (momentum(&p, x) / p0 - 1.0).abs())
+        .fold(0.0, f64::max);
     println!("RK4 momentum drift over 20 ms: {drift:.2e}");
     assert!(drift < 1e-13, "momentum drift {drift}");
 
     let mut elastic = p;
     elastic.restitution.mode = DampingMode::None;
     elastic.mesh_stiffness = gearsim::model::MeshStiffnessMode::Constant;
-    let every_step = gearsim::integrate::SimSettings { output_every_steps: 1, ..sim };
+    let every_step = gearsim::integrate::SimSettings {
+        output_every_steps: 1,
+        ..sim
+    };
     let (m, traj) = collect(|sink| run_rk4::<f64>(&elastic, &every_step, sink));
     assert!(m.impacts_drive + m.impacts_back > 20);
     let e0 = energy(&elastic, &traj[0]);
-    let drift = traj.iter().map(|x| (energy(&elastic, x) / e0 - 1.0).abs()).fold(0.0, f64::max);
+    let drift = traj
+        .iter()
+        .map(|x| (energy(&elastic, x) / e0 - 1.0).abs())
+        .fold(0.0, f64::max);
     // RK4 loses about 3e-9 of the energy per contact at this dt (its
     // amplitude error, see elastic_impact_duration_and_peak): the bound stated
     // for this path is 1e-6 over 20 ms at dt = 2e-7 s.
-    println!("RK4 energy drift over 20 ms (damping none, constant mesh, {} impacts): {drift:.2e}", m.impacts_drive + m.impacts_back);
+    println!(
+        "RK4 energy drift over 20 ms (damping none, constant mesh, {} impacts): {drift:.2e}",
+        m.impacts_drive + m.impacts_back
+    );
     assert!(drift < 1e-6, "energy drift {drift}");
 }
 
@@ -106,7 +134,10 @@ fn dissipation_balances_energy_loss() {
     let last = traj.last().unwrap();
     assert_eq!(last.side, 0);
     let lost = energy(&p, &traj[0]) - energy(&p, last);
-    println!("case 1: kinetic energy lost {lost:.9e} J, dissipated {:.9e} J", m.dissipated_energy_j);
+    println!(
+        "case 1: kinetic energy lost {lost:.9e} J, dissipated {:.9e} J",
+        m.dissipated_energy_j
+    );
     assert!((m.dissipated_energy_j / lost - 1.0).abs() < 1e-6);
 }
 
@@ -120,7 +151,11 @@ fn f32_tracks_f64_on_paper_cases() {
         let d = max_ds(&t64, &t32) / p.backlash_m;
         println!("case {case}: RK4 f32 vs f64 max |dS| = {d:.2e} B");
         assert!(d <= 1e-3, "case {case}: {d} B");
-        assert_eq!((m64.impacts_drive, m64.impacts_back), (m32.impacts_drive, m32.impacts_back), "case {case}");
+        assert_eq!(
+            (m64.impacts_drive, m64.impacts_back),
+            (m32.impacts_drive, m32.impacts_back),
+            "case {case}"
+        );
     }
 }
 
@@ -143,13 +178,20 @@ fn convergence_order() {
 #[test]
 fn case1_features() {
     let (p, sim) = paper_case(1);
-    let every_step = gearsim::integrate::SimSettings { output_every_steps: 1, ..sim };
+    let every_step = gearsim::integrate::SimSettings {
+        output_every_steps: 1,
+        ..sim
+    };
     let (m, traj) = collect(|sink| run_rk4::<f64>(&p, &every_step, sink));
     assert!(m.impacts_drive > 5 && m.impacts_back > 5, "{m:?}");
     let events = contact_events(&p, &traj);
     assert_eq!(events.len() as u64, m.impacts_drive + m.impacts_back);
     for w in events.windows(2) {
-        assert_ne!(w[0].0, w[1].0, "two impacts in a row on the same flank at {} s", w[1].1);
+        assert_ne!(
+            w[0].0, w[1].0,
+            "two impacts in a row on the same flank at {} s",
+            w[1].1
+        );
     }
     for w in events.windows(2) {
         assert!(w[1].2 < w[0].2, "peak penetration grew: {w:?}");
@@ -171,13 +213,26 @@ fn case2_features() {
     let last_gap = traj.iter().rposition(|x| x.side == 0).unwrap();
     let settled = &traj[last_gap + 1..];
     let settled_from = settled[0].t_s;
-    println!("case 2: {} drive impacts, in sustained contact from {:.2} ms", m.impacts_drive, settled_from * 1e3);
-    assert!(settled_from < 0.01, "contact settles only at {settled_from} s");
-    let switches = settled.windows(2).filter(|w| w[0].pairs != w[1].pairs).count();
+    println!(
+        "case 2: {} drive impacts, in sustained contact from {:.2} ms",
+        m.impacts_drive,
+        settled_from * 1e3
+    );
+    assert!(
+        settled_from < 0.01,
+        "contact settles only at {settled_from} s"
+    );
+    let switches = settled
+        .windows(2)
+        .filter(|w| w[0].pairs != w[1].pairs)
+        .count();
     assert!(switches > 10, "only {switches} pair switches under load");
     assert!(settled.iter().all(|x| x.side == 1 && x.pairs >= 1));
     let omega_end = traj.last().unwrap().omega1_rad_s;
-    assert!((omega_end - 450.0).abs() < 15.0, "omega1 at 20 ms: {omega_end}");
+    assert!(
+        (omega_end - 450.0).abs() < 15.0,
+        "omega1 at 20 ms: {omega_end}"
+    );
 }
 
 /// Case 3 (fig. 10): impacts on both flanks on top of a low-frequency motion.
@@ -188,7 +243,13 @@ fn case3_features() {
     assert!(m.impacts_drive >= 2 && m.impacts_back >= 2, "{m:?}");
     // the forced motion: omega1 follows the 1000 rad/s drive (period 6.3 ms),
     // changing sign several times over 20 ms
-    let sign_changes = traj.windows(2).filter(|w| (w[0].omega1_rad_s > 0.0) != (w[1].omega1_rad_s > 0.0)).count();
-    assert!(sign_changes >= 4, "omega1 changed sign {sign_changes} times");
+    let sign_changes = traj
+        .windows(2)
+        .filter(|w| (w[0].omega1_rad_s > 0.0) != (w[1].omega1_rad_s > 0.0))
+        .count();
+    assert!(
+        sign_changes >= 4,
+        "omega1 changed sign {sign_changes} times"
+    );
     assert!(m.separated_fraction > 0.9);
 }

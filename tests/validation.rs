@@ -14,7 +14,8 @@ use gearsim::model::DampingMode;
 fn paper_cases_rk4_against_adaptive() {
     for case in 1..=3 {
         let (p, sim) = paper_case(case);
-        let (reference, t_ref) = collect(|sink| run_adaptive(&p, &sim, &AdaptiveOptions::default(), sink));
+        let (reference, t_ref) =
+            collect(|sink| run_adaptive(&p, &sim, &AdaptiveOptions::default(), sink));
         for (name, (m, t)) in [
             ("f64", collect(|sink| run_rk4::<f64>(&p, &sim, sink))),
             ("f32", collect(|sink| run_rk4::<f32>(&p, &sim, sink))),
@@ -25,14 +26,29 @@ fn paper_cases_rk4_against_adaptive() {
                 sim.dt_s, m.impacts_drive, m.impacts_back, reference.impacts_drive, reference.impacts_back
             );
             assert!(d <= 1e-3, "case {case} {name}: {d} B");
-            assert_eq!(m.impacts_drive, reference.impacts_drive, "case {case} {name}");
+            assert_eq!(
+                m.impacts_drive, reference.impacts_drive,
+                "case {case} {name}"
+            );
             assert_eq!(m.impacts_back, reference.impacts_back, "case {case} {name}");
             // the metrics agree too (peak and mean errors are O(dt^4) and O(dt^2))
             let rel = |a: f64, b: f64| ((a - b) / b).abs();
-            assert!(rel(m.max_penetration_m, reference.max_penetration_m) < 1e-3, "case {case} {name}");
-            assert!(rel(m.max_force_n, reference.max_force_n) < 1e-2, "case {case} {name}");
-            assert!(rel(m.dte_rms_m, reference.dte_rms_m) < 1e-3, "case {case} {name}");
-            assert!(rel(m.dissipated_energy_j, reference.dissipated_energy_j) < 1e-3, "case {case} {name}");
+            assert!(
+                rel(m.max_penetration_m, reference.max_penetration_m) < 1e-3,
+                "case {case} {name}"
+            );
+            assert!(
+                rel(m.max_force_n, reference.max_force_n) < 1e-2,
+                "case {case} {name}"
+            );
+            assert!(
+                rel(m.dte_rms_m, reference.dte_rms_m) < 1e-3,
+                "case {case} {name}"
+            );
+            assert!(
+                rel(m.dissipated_energy_j, reference.dissipated_energy_j) < 1e-3,
+                "case {case} {name}"
+            );
         }
     }
 }
@@ -48,7 +64,10 @@ fn adaptive_single_impact() {
         assert_eq!((m.impacts_drive, m.impacts_back), (1, 0));
         let restitution = -traj.last().unwrap().ds_m_s / v0;
         let exact = exact_restitution(p.restitution.lambda(v0), v0);
-        assert!((restitution / exact - 1.0).abs() < 1e-6, "v0 {v0}: {restitution} vs {exact}");
+        assert!(
+            (restitution / exact - 1.0).abs() < 1e-6,
+            "v0 {v0}: {restitution} vs {exact}"
+        );
         if v0 <= 1.0 {
             let fit = p.restitution.coefficient_of_restitution(v0);
             assert!((restitution / fit - 1.0).abs() < 5e-3, "v0 {v0}");

@@ -98,7 +98,9 @@ pub fn make_runner(
     match device {
         DeviceChoice::Cpu => {
             if adapter.is_some() {
-                return Err(CliError::Input("--adapter selects a GPU adapter; it needs --device gpu or auto".into()));
+                return Err(CliError::Input(
+                    "--adapter selects a GPU adapter; it needs --device gpu or auto".into(),
+                ));
             }
             Ok((cpu(precision)?, None))
         }
@@ -131,7 +133,12 @@ impl Progress {
             bar.set_style(style);
             bar
         });
-        Progress { bar, plain: !quiet && !terminal, started: Instant::now(), last: None }
+        Progress {
+            bar,
+            plain: !quiet && !terminal,
+            started: Instant::now(),
+            last: None,
+        }
     }
 
     fn update(&mut self, done: u64, total: u64) {
@@ -151,9 +158,19 @@ impl Progress {
         self.last = Some(now);
         let secs = self.started.elapsed().as_secs_f64();
         let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
-        let eta = if rate > 0.0 { format!("{:.0} s", (total - done) as f64 / rate) } else { "-".to_owned() };
-        let share = if total > 0 { 100.0 * done as f64 / total as f64 } else { 100.0 };
-        eprintln!("ensemble: {done}/{total} members ({share:.1} %), {rate:.0} members/s, ETA {eta}");
+        let eta = if rate > 0.0 {
+            format!("{:.0} s", (total - done) as f64 / rate)
+        } else {
+            "-".to_owned()
+        };
+        let share = if total > 0 {
+            100.0 * done as f64 / total as f64
+        } else {
+            100.0
+        };
+        eprintln!(
+            "ensemble: {done}/{total} members ({share:.1} %), {rate:.0} members/s, ETA {eta}"
+        );
     }
 
     fn finish(&self) {
@@ -164,7 +181,9 @@ impl Progress {
 }
 
 fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
-    let stem = config.file_stem().map_or_else(|| "study".into(), |s| s.to_string_lossy().into_owned());
+    let stem = config
+        .file_stem()
+        .map_or_else(|| "study".into(), |s| s.to_string_lossy().into_owned());
     match shard {
         Some(s) => PathBuf::from(format!("{stem}-ensemble-shard-{}-of-{}", s.index, s.count)),
         None => PathBuf::from(format!("{stem}-ensemble")),
@@ -180,15 +199,29 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     if args.chunk == Some(0) {
         return Err(CliError::Input("--chunk must be at least 1".into()));
     }
-    let (mut runner, note) = make_runner(args.device, args.precision, args.threads, args.adapter.as_deref())?;
+    let (mut runner, note) = make_runner(
+        args.device,
+        args.precision,
+        args.threads,
+        args.adapter.as_deref(),
+    )?;
     if let (Some(note), false) = (note, args.quiet) {
         eprintln!("{note}");
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
-    let out_dir = args.out.clone().unwrap_or_else(|| default_out(&args.config, args.shard));
-    let options = StudyOptions { out_dir, shard, chunk_size: args.chunk };
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(&args.config, args.shard));
+    let options = StudyOptions {
+        out_dir,
+        shard,
+        chunk_size: args.chunk,
+    };
     let mut progress = Progress::new(args.quiet);
-    let result = run_study(&study, &options, runner.as_mut(), &mut |d, t| progress.update(d, t));
+    let result = run_study(&study, &options, runner.as_mut(), &mut |d, t| {
+        progress.update(d, t)
+    });
     progress.finish();
     let report = result?;
     print!("{}", report.summary.table());

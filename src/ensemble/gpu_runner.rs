@@ -42,11 +42,17 @@ impl GpuRunner {
 
 impl MemberRunner for GpuRunner {
     fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
-        self.engine.run_members(members, sim).map_err(|e| e.to_string())
+        self.engine
+            .run_members(members, sim)
+            .map_err(|e| e.to_string())
     }
 
     fn describe(&self) -> RunnerInfo {
-        RunnerInfo { device: "gpu".to_owned(), adapter: self.engine.adapter_label().to_owned(), precision: self.precision }
+        RunnerInfo {
+            device: "gpu".to_owned(),
+            adapter: self.engine.adapter_label().to_owned(),
+            precision: self.precision,
+        }
     }
 
     fn preferred_chunk(&self) -> usize {
@@ -63,7 +69,8 @@ pub fn hardware_runner(
 ) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
     match gpu::select_auto(adapter) {
         gpu::DeviceSelection::Gpu(_) => {
-            let r = GpuRunner::new(precision.unwrap_or(Precision::F32), adapter).map_err(CliError::Run)?;
+            let r = GpuRunner::new(precision.unwrap_or(Precision::F32), adapter)
+                .map_err(CliError::Run)?;
             Ok(Ok(Box::new(r)))
         }
         sel @ gpu::DeviceSelection::Cpu { .. } => Ok(Err(sel.describe())),
@@ -71,7 +78,10 @@ pub fn hardware_runner(
 }
 
 /// For `--device gpu`: a runner on any adapter, software ones included.
-pub fn any_runner(precision: Option<Precision>, adapter: Option<&str>) -> Result<Box<dyn MemberRunner>, CliError> {
+pub fn any_runner(
+    precision: Option<Precision>,
+    adapter: Option<&str>,
+) -> Result<Box<dyn MemberRunner>, CliError> {
     let r = GpuRunner::new(precision.unwrap_or(Precision::F32), adapter).map_err(CliError::Run)?;
     Ok(Box::new(r))
 }

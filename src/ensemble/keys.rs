@@ -70,7 +70,10 @@ impl Param {
     pub fn from_index(index: usize) -> Param {
         match index {
             0 => Param::Backlash,
-            1..=8 => Param::Torque { gear: (index - 1) / 4, field: (index - 1) % 4 },
+            1..=8 => Param::Torque {
+                gear: (index - 1) / 4,
+                field: (index - 1) % 4,
+            },
             9 | 10 => Param::InitialOmega(index - 9),
             11 => Param::FaceWidth,
             12 | 13 => Param::Inertia(index - 12),
@@ -114,7 +117,11 @@ pub fn apply(config: &mut Config, param: Param, x: f64) {
     match param {
         Param::Backlash => config.contact.backlash_mm = x,
         Param::Torque { gear, field } => {
-            let t = if gear == 0 { &mut l.torque1_nm } else { &mut l.torque2_nm };
+            let t = if gear == 0 {
+                &mut l.torque1_nm
+            } else {
+                &mut l.torque2_nm
+            };
             match field {
                 0 => t.mean = x,
                 1 => t.amplitude = x,
@@ -165,7 +172,8 @@ pub fn load_study_config(path: &Path) -> Result<(Config, Option<StudyConfig>), S
     let name = path.display();
     let text = std::fs::read_to_string(path)
         .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
-    let ensemble = StudyConfig::from_toml_str(&text).map_err(|e| StudyError::Input(format!("{name}: {e}")))?;
+    let ensemble =
+        StudyConfig::from_toml_str(&text).map_err(|e| StudyError::Input(format!("{name}: {e}")))?;
     let config = Config::from_toml_str(&blank_ensemble_tables(&text))
         .map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
     Ok((config, ensemble))
@@ -180,7 +188,10 @@ fn blank_ensemble_tables(text: &str) -> String {
         let t = line.trim_start();
         if t.starts_with('[') {
             let name = t.trim_start_matches('[').trim_start();
-            inside = name.starts_with("ensemble") && name["ensemble".len()..].trim_start().starts_with(['.', ']']);
+            inside = name.starts_with("ensemble")
+                && name["ensemble".len()..]
+                    .trim_start()
+                    .starts_with(['.', ']']);
         }
         if inside {
             if line.ends_with('\n') {

@@ -80,7 +80,15 @@ pub fn push_row(out: &mut String, member: u64, params: &[f64], backlash_m: f64, 
         out.push(',');
         if i < 2 {
             // impacts_drive, impacts_back: counts
-            let _ = write!(out, "{}", if i == 0 { metrics.impacts_drive } else { metrics.impacts_back });
+            let _ = write!(
+                out,
+                "{}",
+                if i == 0 {
+                    metrics.impacts_drive
+                } else {
+                    metrics.impacts_back
+                }
+            );
         } else {
             push_number(out, *v);
         }
@@ -126,7 +134,9 @@ impl MembersReader {
     pub fn open(path: &Path) -> Result<Self, String> {
         let name = path.display().to_string();
         let file = File::open(path).map_err(|e| format!("cannot open {name}: {e}"))?;
-        let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(BufReader::with_capacity(1 << 20, file));
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(BufReader::with_capacity(1 << 20, file));
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| format!("{name}: cannot read the header: {e}"))?
@@ -134,12 +144,22 @@ impl MembersReader {
             .map(str::to_owned)
             .collect();
         let params = parse_header(&header).map_err(|e| format!("{name}: {e}"))?;
-        Ok(MembersReader { path: name, reader, record: csv::ByteRecord::new(), params, header, line: 1 })
+        Ok(MembersReader {
+            path: name,
+            reader,
+            record: csv::ByteRecord::new(),
+            params,
+            header,
+            line: 1,
+        })
     }
 
     /// Reads the next row into `row`; false at the end of the file.
     pub fn next_row(&mut self, row: &mut MemberRow) -> Result<bool, String> {
-        let more = self.reader.read_byte_record(&mut self.record).map_err(|e| format!("{}: {e}", self.path))?;
+        let more = self
+            .reader
+            .read_byte_record(&mut self.record)
+            .map_err(|e| format!("{}: {e}", self.path))?;
         if !more {
             return Ok(false);
         }
@@ -154,13 +174,24 @@ impl MembersReader {
                 String::from_utf8_lossy(rec.get(col).unwrap_or_default())
             )
         };
-        let field = |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
-        let num = |col: usize| field(col).parse::<f64>().map_err(|_| bad(col, "not a number"));
+        let field =
+            |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
+        let num = |col: usize| {
+            field(col)
+                .parse::<f64>()
+                .map_err(|_| bad(col, "not a number"))
+        };
         let p = self.params.len();
         if rec.len() != p + 15 {
-            return Err(format!("{path}: line {line} has {} fields, the header {}", rec.len(), p + 15));
+            return Err(format!(
+                "{path}: line {line} has {} fields, the header {}",
+                rec.len(),
+                p + 15
+            ));
         }
-        row.member = field(0).parse::<u64>().map_err(|_| bad(0, "not a member number"))?;
+        row.member = field(0)
+            .parse::<u64>()
+            .map_err(|_| bad(0, "not a member number"))?;
         row.params.clear();
         for j in 0..p {
             row.params.push(num(1 + j)?);
@@ -173,7 +204,9 @@ impl MembersReader {
         row.status = match field(status_col) {
             "ok" => Status::Ok,
             "jammed" => Status::Jammed,
-            "diverged" => Status::Diverged { time_s: num(status_col + 1)? },
+            "diverged" => Status::Diverged {
+                time_s: num(status_col + 1)?,
+            },
             _ => return Err(bad(status_col, "not a status (ok, jammed, diverged)")),
         };
         Ok(true)
@@ -184,7 +217,12 @@ impl MembersReader {
 pub fn parse_header(header: &[String]) -> Result<Vec<String>, String> {
     let n = header.len();
     let tail = Metrics::NAMES.len() + STATUS_COLUMNS.len() + 1;
-    let not_ours = || format!("not a gearsim members.csv: its header is {}", header.join(","));
+    let not_ours = || {
+        format!(
+            "not a gearsim members.csv: its header is {}",
+            header.join(",")
+        )
+    };
     if n < tail + 1 || header[0] != "member" {
         return Err(not_ours());
     }

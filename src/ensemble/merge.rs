@@ -1,7 +1,9 @@
 //! `gearsim merge`: joins the shard directories of one study.
 
 use super::plan::study_hash;
-use super::run::{split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV, STUDY_TOML};
+use super::run::{
+    split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV, STUDY_TOML,
+};
 use super::study::{Provenance, StudyConfig};
 use super::summary::Summary;
 use super::StudyError;
@@ -38,16 +40,32 @@ fn input(msg: impl Into<String>) -> StudyError {
 
 fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
     let path = dir.join(STUDY_TOML);
-    let text = fs::read_to_string(&path)
-        .map_err(|e| input(format!("{}: {e}; is {} the output directory of `gearsim ensemble`?", path.display(), dir.display())))?;
-    let (resolved, rest) = split_study_toml(&text)
-        .ok_or_else(|| input(format!("{}: no [ensemble.provenance] table; was it written by `gearsim ensemble`?", path.display())))?;
-    let table: toml::Table = rest.parse().map_err(|e| input(format!("{}: {e}", path.display())))?;
+    let text = fs::read_to_string(&path).map_err(|e| {
+        input(format!(
+            "{}: {e}; is {} the output directory of `gearsim ensemble`?",
+            path.display(),
+            dir.display()
+        ))
+    })?;
+    let (resolved, rest) = split_study_toml(&text).ok_or_else(|| {
+        input(format!(
+            "{}: no [ensemble.provenance] table; was it written by `gearsim ensemble`?",
+            path.display()
+        ))
+    })?;
+    let table: toml::Table = rest
+        .parse()
+        .map_err(|e| input(format!("{}: {e}", path.display())))?;
     let provenance: Provenance = table
         .get("ensemble")
         .and_then(|e| e.get("provenance"))
         .cloned()
-        .ok_or_else(|| input(format!("{}: no [ensemble.provenance] table", path.display())))?
+        .ok_or_else(|| {
+            input(format!(
+                "{}: no [ensemble.provenance] table",
+                path.display()
+            ))
+        })?
         .try_into()
         .map_err(|e| input(format!("{}: [ensemble.provenance]: {e}", path.display())))?;
     if study_hash(resolved, &provenance.precision) != provenance.study_hash {
@@ -56,7 +74,11 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
             path.display()
         )));
     }
-    Ok(ShardDir { dir: dir.to_owned(), resolved: resolved.to_owned(), provenance })
+    Ok(ShardDir {
+        dir: dir.to_owned(),
+        resolved: resolved.to_owned(),
+        provenance,
+    })
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
@@ -79,7 +101,10 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
     if dirs.is_empty() {
         return Err(input("merge needs at least one shard directory"));
     }
-    let mut shards = dirs.iter().map(|d| read_shard(d)).collect::<Result<Vec<_>, _>>()?;
+    let mut shards = dirs
+        .iter()
+        .map(|d| read_shard(d))
+        .collect::<Result<Vec<_>, _>>()?;
     let first = &shards[0];
     for s in &shards[1..] {
         if s.provenance.study_hash != first.provenance.study_hash {
@@ -95,7 +120,12 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
     }
     let members = StudyConfig::from_toml_str(&first.resolved)
         .map_err(input)?
-        .ok_or_else(|| input(format!("{}: no [ensemble] table", first.dir.join(STUDY_TOML).display())))?
+        .ok_or_else(|| {
+            input(format!(
+                "{}: no [ensemble] table",
+                first.dir.join(STUDY_TOML).display()
+            ))
+        })?
         .members;
     shards.sort_by_key(|s| s.provenance.member_range);
     let mut next = 0u64;
@@ -128,14 +158,19 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         )));
     }
     if let Some(s) = shards.iter().find(|s| same_dir(&s.dir, out_dir)) {
-        return Err(input(format!("--out {} is one of the shard directories; merge into a new directory", s.dir.display())));
+        return Err(input(format!(
+            "--out {} is one of the shard directories; merge into a new directory",
+            s.dir.display()
+        )));
     }
 
-    fs::create_dir_all(out_dir).map_err(|e| StudyError::Run(format!("cannot create {}: {e}", out_dir.display())))?;
+    fs::create_dir_all(out_dir)
+        .map_err(|e| StudyError::Run(format!("cannot create {}: {e}", out_dir.display())))?;
     let out_path = out_dir.join(MEMBERS_CSV);
     let partial = out_path.with_extension("csv.partial");
     concatenate(&shards, &partial)?;
-    fs::rename(&partial, &out_path).map_err(|e| StudyError::Run(format!("cannot write {}: {e}", out_path.display())))?;
+    fs::rename(&partial, &out_path)
+        .map_err(|e| StudyError::Run(format!("cannot write {}: {e}", out_path.display())))?;
     let summary = write_summaries(out_dir)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {
@@ -159,7 +194,10 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         study_hash: p0.study_hash.clone(),
         wall_time_s: shards.iter().map(|s| s.provenance.wall_time_s).sum(),
     };
-    write_file(&out_dir.join(STUDY_TOML), &study_toml(&shards[0].resolved, &provenance))?;
+    write_file(
+        &out_dir.join(STUDY_TOML),
+        &study_toml(&shards[0].resolved, &provenance),
+    )?;
     Ok(MergeReport {
         out_dir: out_dir.to_owned(),
         members,
@@ -204,7 +242,10 @@ fn concatenate(shards: &[ShardDir], path: &Path) -> Result<(), StudyError> {
             if r.read_until(b'\n', &mut line).map_err(|e| run(e, &src))? == 0 {
                 break;
             }
-            let id = line.split(|&c| c == b',').next().and_then(|f| std::str::from_utf8(f).ok()?.parse::<u64>().ok());
+            let id = line
+                .split(|&c| c == b',')
+                .next()
+                .and_then(|f| std::str::from_utf8(f).ok()?.parse::<u64>().ok());
             if id != Some(expected) || expected >= b || line.last() != Some(&b'\n') {
                 return Err(input(format!(
                     "{}: line {} should be member {expected} of the shard's members {a}..{b}; the file is damaged or \

@@ -104,11 +104,25 @@ impl Selector {
             .iter()
             .map(|&query| {
                 let (lo, hi, n) = columns[query.column];
-                assert!(query.rank < n, "rank {} of a column of {n} values", query.rank);
-                QueryState { query, lo, hi, below: 0, candidates: n, answer: None }
+                assert!(
+                    query.rank < n,
+                    "rank {} of a column of {n} values",
+                    query.rank
+                );
+                QueryState {
+                    query,
+                    lo,
+                    hi,
+                    below: 0,
+                    candidates: n,
+                    answer: None,
+                }
             })
             .collect();
-        let mut s = Selector { states, groups: (0..columns.len()).map(|_| Vec::new()).collect() };
+        let mut s = Selector {
+            states,
+            groups: (0..columns.len()).map(|_| Vec::new()).collect(),
+        };
         s.resolve_single_keys();
         s
     }
@@ -116,7 +130,11 @@ impl Selector {
     fn resolve_single_keys(&mut self) {
         for st in &mut self.states {
             if st.answer.is_none() && st.lo == st.hi {
-                st.answer = Some(Answer { value: key_value(st.lo), key: st.lo, count_less: st.below });
+                st.answer = Some(Answer {
+                    value: key_value(st.lo),
+                    key: st.lo,
+                    count_less: st.below,
+                });
             }
         }
     }
@@ -146,9 +164,18 @@ impl Selector {
                 let span = st.hi - st.lo;
                 let bits = 64 - span.leading_zeros();
                 let shift = bits.saturating_sub(HIST_BITS);
-                Work::Histogram { shift, counts: vec![0; (span >> shift) as usize + 1] }
+                Work::Histogram {
+                    shift,
+                    counts: vec![0; (span >> shift) as usize + 1],
+                }
             };
-            groups.push(Group { lo: st.lo, hi: st.hi, below: st.below, work, queries: vec![i] });
+            groups.push(Group {
+                lo: st.lo,
+                hi: st.hi,
+                below: st.below,
+                work,
+                queries: vec![i],
+            });
         }
     }
 
@@ -200,12 +227,19 @@ impl Selector {
                         Work::Collect(map) => {
                             for (&key, &c) in map {
                                 if target < cum + c {
-                                    st.answer = Some(Answer { value: key_value(key), key, count_less: g.below + cum });
+                                    st.answer = Some(Answer {
+                                        value: key_value(key),
+                                        key,
+                                        count_less: g.below + cum,
+                                    });
                                     break;
                                 }
                                 cum += c;
                             }
-                            assert!(st.answer.is_some(), "the rank lies inside the collected values");
+                            assert!(
+                                st.answer.is_some(),
+                                "the rank lies inside the collected values"
+                            );
                         }
                     }
                 }
@@ -216,7 +250,10 @@ impl Selector {
 
     /// The answers, in the order of the queries (call when [`done`](Self::done)).
     pub fn answers(&self) -> Vec<Answer> {
-        self.states.iter().map(|s| s.answer.expect("all queries answered")).collect()
+        self.states
+            .iter()
+            .map(|s| s.answer.expect("all queries answered"))
+            .collect()
     }
 }
 
@@ -226,7 +263,19 @@ mod tests {
 
     #[test]
     fn keys_preserve_order() {
-        let xs = [f64::NEG_INFINITY, -1e300, -1.0, -1e-300, -0.0, 0.0, 1e-300, 1.0, 2.0, 1e300, f64::INFINITY];
+        let xs = [
+            f64::NEG_INFINITY,
+            -1e300,
+            -1.0,
+            -1e-300,
+            -0.0,
+            0.0,
+            1e-300,
+            1.0,
+            2.0,
+            1e300,
+            f64::INFINITY,
+        ];
         for w in xs.windows(2) {
             assert!(ordered_key(w[0]) < ordered_key(w[1]), "{} {}", w[0], w[1]);
         }
@@ -239,7 +288,10 @@ mod tests {
         let keys: Vec<u64> = values.iter().map(|&v| ordered_key(v)).collect();
         let lo = *keys.iter().min().unwrap();
         let hi = *keys.iter().max().unwrap();
-        let queries: Vec<Query> = ranks.iter().map(|&rank| Query { column: 0, rank }).collect();
+        let queries: Vec<Query> = ranks
+            .iter()
+            .map(|&rank| Query { column: 0, rank })
+            .collect();
         let mut s = Selector::new(&[(lo, hi, values.len() as u64)], &queries);
         let mut passes = 0;
         while !s.done() {
@@ -256,13 +308,17 @@ mod tests {
     #[test]
     fn exact_ranks_with_ties_and_outliers() {
         // Many distinct values in a narrow band, heavy ties, a far outlier.
-        let mut values: Vec<f64> = (0..50_000).map(|i| 1.0 + ((i * 7919) % 50_000) as f64 * 1e-12).collect();
+        let mut values: Vec<f64> = (0..50_000)
+            .map(|i| 1.0 + ((i * 7919) % 50_000) as f64 * 1e-12)
+            .collect();
         values.extend(std::iter::repeat_n(3.0, 20_000));
         values.push(1e200);
         values.push(-5.0);
         let mut sorted = values.clone();
         sorted.sort_by(f64::total_cmp);
-        let ranks: Vec<u64> = vec![0, 1, 17, 25_000, 49_999, 50_000, 50_001, 60_000, 70_000, 70_001];
+        let ranks: Vec<u64> = vec![
+            0, 1, 17, 25_000, 49_999, 50_000, 50_001, 60_000, 70_000, 70_001,
+        ];
         let (answers, passes) = select(&values, &ranks);
         assert!(passes <= 6, "{passes}");
         for (a, &r) in answers.iter().zip(&ranks) {

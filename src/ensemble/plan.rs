@@ -60,7 +60,9 @@ impl Study {
     /// base config.
     pub fn new(config: Config, ensemble: StudyConfig) -> Result<Study, StudyError> {
         if ensemble.members == 0 {
-            return Err(input("[ensemble] members = 0: a study needs at least one member"));
+            return Err(input(
+                "[ensemble] members = 0: a study needs at least one member",
+            ));
         }
         config.validate().map_err(|e| input(e.to_string()))?;
         let mut vary = Vec::new();
@@ -75,7 +77,12 @@ impl Study {
                 )));
             }
             dist.validate(key).map_err(|e| input(e.to_string()))?;
-            vary.push(Varied { key: VARY_KEYS[pos], param, param_index: pos as u32, dist: dist.clone() });
+            vary.push(Varied {
+                key: VARY_KEYS[pos],
+                param,
+                param_index: pos as u32,
+                dist: dist.clone(),
+            });
         }
         vary.sort_by_key(|v| v.param_index);
         let tolerances = match &ensemble.tolerances {
@@ -84,8 +91,12 @@ impl Study {
                 let [s1, s2] = t.thickness_reduction_mm.clone();
                 let d = [t.centre_distance_deviation_mm.clone(), s1, s2];
                 for (dist, key) in d.iter().zip(TOLERANCE_KEYS) {
-                    dist.validate(&format!("ensemble.{key}"))
-                        .map_err(|e| input(e.to_string().replace("[ensemble.vary] ", "[ensemble.tolerances] ")))?;
+                    dist.validate(&format!("ensemble.{key}")).map_err(|e| {
+                        input(
+                            e.to_string()
+                                .replace("[ensemble.vary] ", "[ensemble.tolerances] "),
+                        )
+                    })?;
                 }
                 Some(d)
             }
@@ -98,7 +109,15 @@ impl Study {
         // Studies record no trajectories: one sample at the end at most.
         sim.output_every_steps = sim.steps.max(1);
         let a0 = keys::pressure_angle_deg(&config).to_radians();
-        let study = Study { config, ensemble, vary, tolerances, columns, sim, sin_cos_a0: a0.sin_cos() };
+        let study = Study {
+            config,
+            ensemble,
+            vary,
+            tolerances,
+            columns,
+            sim,
+            sin_cos_a0: a0.sin_cos(),
+        };
         Ok(study)
     }
 
@@ -188,9 +207,14 @@ impl Study {
         if let Some(t) = &self.tolerances {
             let mut d = [0.0; 3];
             for (j, (dist, slot)) in t.iter().zip(d.iter_mut()).enumerate() {
-                *slot = dist.sample(seed, i, total, TOLERANCE_INDEX_BASE + j as u32).map_err(|e| {
-                    input(format!("member {i}: {}", e.with_key(&format!("ensemble.{}", TOLERANCE_KEYS[j]))))
-                })?;
+                *slot = dist
+                    .sample(seed, i, total, TOLERANCE_INDEX_BASE + j as u32)
+                    .map_err(|e| {
+                        input(format!(
+                            "member {i}: {}",
+                            e.with_key(&format!("ensemble.{}", TOLERANCE_KEYS[j]))
+                        ))
+                    })?;
             }
             values.extend_from_slice(&d);
             let (sin, cos) = self.sin_cos_a0;
@@ -199,13 +223,22 @@ impl Study {
         let jammed = !(b_mm > 0.0);
         // A jammed member is validated with the base backlash (its other
         // parameters must still make sense), and not simulated.
-        let check_b = if jammed { keys::backlash_mm(&self.config).abs().max(1e-3) } else { b_mm };
+        let check_b = if jammed {
+            keys::backlash_mm(&self.config).abs().max(1e-3)
+        } else {
+            b_mm
+        };
         keys::apply(&mut cfg, Param::Backlash, check_b);
         if let Err(e) = cfg.validate() {
             return Err(self.invalid_member(i, &values, &e.to_string()));
         }
         let params = (!jammed).then(|| cfg.pair_params());
-        Ok(Member { index: i, values, backlash_m: b_mm * 1e-3, params })
+        Ok(Member {
+            index: i,
+            values,
+            backlash_m: b_mm * 1e-3,
+            params,
+        })
     }
 
     /// The error for an invalid member: names the key whose value alone makes
@@ -218,7 +251,13 @@ impl Study {
         });
         let what = match culprit {
             Some((v, x)) => format!("{} = {x} (drawn from {})", v.key, v.dist),
-            None => self.columns.iter().zip(values).map(|(k, x)| format!("{k} = {x}")).collect::<Vec<_>>().join(", "),
+            None => self
+                .columns
+                .iter()
+                .zip(values)
+                .map(|(k, x)| format!("{k} = {x}"))
+                .collect::<Vec<_>>()
+                .join(", "),
         };
         input(format!(
             "member {i} of the study is invalid with {what}: {why}. Bound the distribution with min/max \

@@ -40,7 +40,11 @@ pub struct StudyOptions {
 impl StudyOptions {
     /// The whole study into `out_dir`, chunks of the runner's choice.
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
-        StudyOptions { out_dir: out_dir.into(), shard: Shard::WHOLE, chunk_size: None }
+        StudyOptions {
+            out_dir: out_dir.into(),
+            shard: Shard::WHOLE,
+            chunk_size: None,
+        }
     }
 }
 
@@ -102,10 +106,16 @@ pub fn run_study(
     let total = range.end - range.start;
     let info = runner.describe();
     let precision = info.precision.name();
-    let chunk = options.chunk_size.unwrap_or_else(|| runner.preferred_chunk()).max(1) as u64;
+    let chunk = options
+        .chunk_size
+        .unwrap_or_else(|| runner.preferred_chunk())
+        .max(1) as u64;
 
     // Check every member first: a bad distribution tail fails now, not hours in.
-    range.clone().into_par_iter().try_for_each(|i| study.member(i).map(drop))?;
+    range
+        .clone()
+        .into_par_iter()
+        .try_for_each(|i| study.member(i).map(drop))?;
 
     let dir = &options.out_dir;
     fs::create_dir_all(dir).map_err(|e| io_error("create the directory", dir, e))?;
@@ -128,9 +138,16 @@ pub fn run_study(
     let mut start = range.start;
     while start < range.end {
         let end = (start + chunk).min(range.end);
-        let sampled: Vec<_> = (start..end).into_par_iter().map(|i| study.member(i)).collect::<Result<_, _>>()?;
+        let sampled: Vec<_> = (start..end)
+            .into_par_iter()
+            .map(|i| study.member(i))
+            .collect::<Result<_, _>>()?;
         let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
-        let results = if to_run.is_empty() { Vec::new() } else { runner.run(&to_run, &sim).map_err(StudyError::Run)? };
+        let results = if to_run.is_empty() {
+            Vec::new()
+        } else {
+            runner.run(&to_run, &sim).map_err(StudyError::Run)?
+        };
         if results.len() != to_run.len() {
             return Err(StudyError::Run(format!(
                 "the {} runner returned {} results for {} members",
@@ -148,7 +165,8 @@ pub fn run_study(
             };
             members::push_row(&mut text, m.index, &m.values, m.backlash_m, &metrics);
         }
-        out.write_all(text.as_bytes()).map_err(|e| io_error("write", &partial, e))?;
+        out.write_all(text.as_bytes())
+            .map_err(|e| io_error("write", &partial, e))?;
         start = end;
         progress(end - range.start, total);
     }
@@ -169,8 +187,18 @@ pub fn run_study(
         study_hash: study_hash.clone(),
         wall_time_s,
     };
-    write_file(&dir.join(STUDY_TOML), &study_toml(&study.resolved_toml(), &provenance))?;
-    Ok(StudyReport { out_dir: dir.clone(), members: range, summary, runner: info, study_hash, wall_time_s })
+    write_file(
+        &dir.join(STUDY_TOML),
+        &study_toml(&study.resolved_toml(), &provenance),
+    )?;
+    Ok(StudyReport {
+        out_dir: dir.clone(),
+        members: range,
+        summary,
+        runner: info,
+        study_hash,
+        wall_time_s,
+    })
 }
 
 /// The separator between the resolved study and its provenance in study.toml.

@@ -50,7 +50,10 @@ pub struct CpuRunner {
 impl CpuRunner {
     /// On rayon's global pool (all cores unless `RAYON_NUM_THREADS` says otherwise).
     pub fn new(precision: Precision) -> Self {
-        CpuRunner { precision, pool: None }
+        CpuRunner {
+            precision,
+            pool: None,
+        }
     }
 
     /// On a pool of its own with `threads` threads.
@@ -59,11 +62,16 @@ impl CpuRunner {
             .num_threads(threads)
             .build()
             .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
-        Ok(CpuRunner { precision, pool: Some(pool) })
+        Ok(CpuRunner {
+            precision,
+            pool: Some(pool),
+        })
     }
 
     fn threads(&self) -> usize {
-        self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 }
 

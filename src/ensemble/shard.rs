@@ -49,7 +49,9 @@ impl FromStr for Shard {
 
     /// `I/N`, e.g. `3/8`.
     fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("--shard {s:?}: expected I/N with whole numbers, zero-based, e.g. 0/4 (the first of four)");
+        let bad = || {
+            format!("--shard {s:?}: expected I/N with whole numbers, zero-based, e.g. 0/4 (the first of four)")
+        };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let i: u64 = i.trim().parse().map_err(|_| bad())?;
         let n: u64 = n.trim().parse().map_err(|_| bad())?;
@@ -75,7 +77,10 @@ mod tests {
             }
         }
         assert_eq!(Shard::new(1, 3).unwrap().range(10), 3..6);
-        assert_eq!("2/4".parse::<Shard>().unwrap(), Shard { index: 2, count: 4 });
+        assert_eq!(
+            "2/4".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 4 }
+        );
         assert!("4/4".parse::<Shard>().unwrap_err().contains("zero-based"));
         assert!("1-4".parse::<Shard>().is_err());
     }

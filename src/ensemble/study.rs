@@ -67,7 +67,10 @@ fn zeros() -> [Distribution; 2] {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { centre_distance_deviation_mm: zero(), thickness_reduction_mm: zeros() }
+        Tolerances {
+            centre_distance_deviation_mm: zero(),
+            thickness_reduction_mm: zeros(),
+        }
     }
 }
 
@@ -95,7 +98,10 @@ pub struct Provenance {
 
 /// A TOML key, quoted when needed.
 fn toml_key(key: &str) -> String {
-    let bare = !key.is_empty() && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    let bare = !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
     if bare {
         key.to_owned()
     } else {
@@ -110,7 +116,11 @@ impl StudyConfig {
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
         match table.get("ensemble") {
             None => Ok(None),
-            Some(v) => v.clone().try_into::<StudyConfig>().map(Some).map_err(|e| format!("[ensemble]: {e}")),
+            Some(v) => v
+                .clone()
+                .try_into::<StudyConfig>()
+                .map(Some)
+                .map_err(|e| format!("[ensemble]: {e}")),
         }
     }
 
@@ -118,7 +128,11 @@ impl StudyConfig {
     /// distributions in the forms of [`Distribution`]'s `Display`.
     pub fn to_toml_string(&self) -> String {
         let mut out = String::new();
-        let _ = writeln!(out, "[ensemble]\nmembers = {}\nseed = {}", self.members, self.seed);
+        let _ = writeln!(
+            out,
+            "[ensemble]\nmembers = {}\nseed = {}",
+            self.members, self.seed
+        );
         out.push_str("\n[ensemble.vary]\n");
         for (k, d) in &self.vary {
             let _ = writeln!(out, "{} = {d}", toml_key(k));
@@ -168,7 +182,9 @@ thickness_reduction_mm = [{ normal = { mean = 0.01, sd = 0.002 } }, 0.01]
         assert_eq!(s.vary.len(), 3);
         let t = s.tolerances.as_ref().unwrap();
         assert_eq!(t.centre_distance_deviation_mm, Distribution::fixed(0.0));
-        let again = StudyConfig::from_toml_str(&s.to_toml_string()).unwrap().unwrap();
+        let again = StudyConfig::from_toml_str(&s.to_toml_string())
+            .unwrap()
+            .unwrap();
         assert_eq!(again, s);
     }
 

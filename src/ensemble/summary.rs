@@ -43,13 +43,28 @@ pub const SENSITIVITY_BINS: u64 = 20;
 pub const WILSON_Z95: f64 = 1.959963984540054;
 
 /// The percentile rule, as recorded in summary.json.
-pub const PERCENTILE_RULE: &str = "numpy.percentile default (method 'linear'): h = (n - 1) p / 100, \
+pub const PERCENTILE_RULE: &str =
+    "numpy.percentile default (method 'linear'): h = (n - 1) p / 100, \
      x[floor(h)] + (h - floor(h)) (x[floor(h) + 1] - x[floor(h)]) over the sorted ok members";
 
 /// The columns of summary.csv (see [`Summary::to_csv`]).
 pub const SUMMARY_CSV_HEADER: [&str; 16] = [
-    "section", "name", "parameter", "bin", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max",
-    "ci95_low", "ci95_high",
+    "section",
+    "name",
+    "parameter",
+    "bin",
+    "count",
+    "mean",
+    "sd",
+    "min",
+    "p1",
+    "p5",
+    "p50",
+    "p95",
+    "p99",
+    "max",
+    "ci95_low",
+    "ci95_high",
 ];
 
 /// Member counts by status.
@@ -204,7 +219,11 @@ struct Column {
 
 impl Default for Column {
     fn default() -> Self {
-        Column { min: u64::MAX, max: 0, sum: Sum::default() }
+        Column {
+            min: u64::MAX,
+            max: 0,
+            sum: Sum::default(),
+        }
     }
 }
 
@@ -302,13 +321,22 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
         for m in 0..nm {
             for p in PERCENTILES {
                 let (lo, hi, _) = percentile_ranks(n, p);
-                queries.push(Query { column: m, rank: lo });
-                queries.push(Query { column: m, rank: hi });
+                queries.push(Query {
+                    column: m,
+                    rank: lo,
+                });
+                queries.push(Query {
+                    column: m,
+                    rank: hi,
+                });
             }
         }
         for s in 0..sens_names.len() {
             for b in 1..SENSITIVITY_BINS {
-                queries.push(Query { column: nm + s, rank: bin_start(b, n) });
+                queries.push(Query {
+                    column: nm + s,
+                    rank: bin_start(b, n),
+                });
             }
         }
     }
@@ -338,7 +366,11 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
         selector.end_pass();
         first = false;
     }
-    let answers = if queries.is_empty() { Vec::new() } else { selector.answers() };
+    let answers = if queries.is_empty() {
+        Vec::new()
+    } else {
+        selector.answers()
+    };
 
     let opt = |x: f64| (n > 0).then_some(x);
     let mut metrics = Vec::with_capacity(nm);
@@ -449,9 +481,15 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
                         parameter_min: value(bin_min[i]),
                         parameter_max: value(bin_max[i]),
                         parameter_mean: mean(&bin_psum[i]),
-                        metric_means: MetricMeans((0..nm).map(|m| mean(&bin_msum[i * nm + m])).collect()),
-                        metric_min: MetricMeans((0..nm).map(|m| value(bin_mmin[i * nm + m])).collect()),
-                        metric_max: MetricMeans((0..nm).map(|m| value(bin_mmax[i * nm + m])).collect()),
+                        metric_means: MetricMeans(
+                            (0..nm).map(|m| mean(&bin_msum[i * nm + m])).collect(),
+                        ),
+                        metric_min: MetricMeans(
+                            (0..nm).map(|m| value(bin_mmin[i * nm + m])).collect(),
+                        ),
+                        metric_max: MetricMeans(
+                            (0..nm).map(|m| value(bin_mmax[i * nm + m])).collect(),
+                        ),
                     }
                 })
                 .collect(),
@@ -502,7 +540,12 @@ impl Summary {
     pub fn to_csv(&self) -> String {
         let mut out = SUMMARY_CSV_HEADER.join(",");
         out.push('\n');
-        let mut row = |section: &str, name: &str, parameter: &str, bin: Option<u64>, count: u64, cells: [Option<f64>; 11]| {
+        let mut row = |section: &str,
+                       name: &str,
+                       parameter: &str,
+                       bin: Option<u64>,
+                       count: u64,
+                       cells: [Option<f64>; 11]| {
             let _ = write!(out, "{section},{name},{parameter},");
             if let Some(b) = bin {
                 let _ = write!(out, "{b}");
@@ -515,7 +558,12 @@ impl Summary {
             out.push('\n');
         };
         let c = &self.members;
-        for (name, v) in [("total", c.total), ("ok", c.ok), ("jammed", c.jammed), ("diverged", c.diverged)] {
+        for (name, v) in [
+            ("total", c.total),
+            ("ok", c.ok),
+            ("jammed", c.jammed),
+            ("diverged", c.diverged),
+        ] {
             row("members", name, "", None, v, [None; 11]);
         }
         for m in &self.metrics {
@@ -525,7 +573,9 @@ impl Summary {
                 "",
                 None,
                 m.count,
-                [m.mean, m.sd, m.min, m.p1, m.p5, m.p50, m.p95, m.p99, m.max, None, None],
+                [
+                    m.mean, m.sd, m.min, m.p1, m.p5, m.p50, m.p95, m.p99, m.max, None, None,
+                ],
             );
         }
         let r = &self.rattle;
@@ -533,8 +583,22 @@ impl Summary {
         cells[0] = r.share;
         cells[9] = r.ci95_low;
         cells[10] = r.ci95_high;
-        row("rattle", "back_flank_impacts", "", None, r.of_members, cells);
-        row("rattle", "members_with_back_impacts", "", None, r.members_with_back_impacts, [None; 11]);
+        row(
+            "rattle",
+            "back_flank_impacts",
+            "",
+            None,
+            r.of_members,
+            cells,
+        );
+        row(
+            "rattle",
+            "members_with_back_impacts",
+            "",
+            None,
+            r.members_with_back_impacts,
+            [None; 11],
+        );
         let stat = |mean, min, max| {
             let mut cells = [None; 11];
             cells[0] = mean;
@@ -545,7 +609,14 @@ impl Summary {
         for s in &self.sensitivity {
             for b in &s.bins {
                 let p = &s.parameter;
-                row("sensitivity", p, p, Some(b.bin), b.count, stat(b.parameter_mean, b.parameter_min, b.parameter_max));
+                row(
+                    "sensitivity",
+                    p,
+                    p,
+                    Some(b.bin),
+                    b.count,
+                    stat(b.parameter_mean, b.parameter_min, b.parameter_max),
+                );
                 for (k, name) in Metrics::NAMES.iter().enumerate() {
                     let cells = stat(b.metric_means.0[k], b.metric_min.0[k], b.metric_max.0[k]);
                     row("sensitivity", name, p, Some(b.bin), b.count, cells);
@@ -565,7 +636,9 @@ impl Summary {
     /// The aligned table printed after a study: one line per metric, then the
     /// member counts and the rattle probability.
     pub fn table(&self) -> String {
-        let head = ["metric", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max"];
+        let head = [
+            "metric", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max",
+        ];
         let mut rows: Vec<Vec<String>> = vec![head.iter().map(|s| s.to_string()).collect()];
         for m in &self.metrics {
             let mut r = vec![m.metric.clone(), m.count.to_string()];
@@ -574,7 +647,9 @@ impl Summary {
             }
             rows.push(r);
         }
-        let widths: Vec<usize> = (0..head.len()).map(|c| rows.iter().map(|r| r[c].len()).max().unwrap_or(0)).collect();
+        let widths: Vec<usize> = (0..head.len())
+            .map(|c| rows.iter().map(|r| r[c].len()).max().unwrap_or(0))
+            .collect();
         let mut out = String::new();
         for r in &rows {
             let mut line = String::new();
@@ -589,7 +664,11 @@ impl Summary {
             out.push('\n');
         }
         let c = &self.members;
-        let _ = writeln!(out, "\nmembers: {} (ok {}, jammed {}, diverged {})", c.total, c.ok, c.jammed, c.diverged);
+        let _ = writeln!(
+            out,
+            "\nmembers: {} (ok {}, jammed {}, diverged {})",
+            c.total, c.ok, c.jammed, c.diverged
+        );
         let r = &self.rattle;
         match (r.share, r.ci95_low, r.ci95_high) {
             (Some(p), Some(lo), Some(hi)) => {

@@ -77,7 +77,10 @@ pub fn enumerate_adapters(backends: wgpu::Backends) -> Vec<wgpu::Adapter> {
 
 /// Every adapter of the backends `WGPU_BACKEND` allows (all by default).
 pub fn list_adapters() -> Vec<AdapterReport> {
-    enumerate_adapters(env_backends()).iter().map(AdapterReport::of).collect()
+    enumerate_adapters(env_backends())
+        .iter()
+        .map(AdapterReport::of)
+        .collect()
 }
 
 /// Whether `filter` picks `report`: a case-insensitive substring of its name,
@@ -123,7 +126,9 @@ pub(crate) fn pick(
     let reports: Vec<AdapterReport> = adapters.iter().map(AdapterReport::of).collect();
     let available: Vec<String> = reports.iter().map(AdapterReport::label).collect();
     if adapters.is_empty() {
-        return Err(GpuError::NoAdapter { backends: format!("{:?}", env_backends()) });
+        return Err(GpuError::NoAdapter {
+            backends: format!("{:?}", env_backends()),
+        });
     }
     let mut candidates: Vec<(AdapterReport, wgpu::Adapter)> = reports
         .into_iter()
@@ -158,7 +163,9 @@ impl DeviceSelection {
     pub fn describe(&self) -> String {
         match self {
             DeviceSelection::Gpu(r) => format!("device auto: GPU {}", r.label()),
-            DeviceSelection::Cpu { reason } => format!("device auto: CPU (multi-threaded): {reason}"),
+            DeviceSelection::Cpu { reason } => {
+                format!("device auto: CPU (multi-threaded): {reason}")
+            }
         }
     }
 }
@@ -168,7 +175,9 @@ impl DeviceSelection {
 /// allows; None when there is none (auto then runs on the CPU).
 pub fn auto_adapter(filter: Option<&str>) -> Option<AdapterReport> {
     let adapters = enumerate_adapters(env_backends());
-    pick(adapters, filter, false, true).ok().map(|a| AdapterReport::of(&a))
+    pick(adapters, filter, false, true)
+        .ok()
+        .map(|a| AdapterReport::of(&a))
 }
 
 /// What `auto` takes, with the reason when it is the CPU.
@@ -183,7 +192,9 @@ pub fn select_auto(filter: Option<&str>) -> DeviceSelection {
                 let names: Vec<String> = all.iter().map(AdapterReport::label).collect();
                 format!(
                     "no hardware GPU{} (only: {}; use --device gpu to run on one of them)",
-                    filter.map(|f| format!(" matching {f:?}")).unwrap_or_default(),
+                    filter
+                        .map(|f| format!(" matching {f:?}"))
+                        .unwrap_or_default(),
                     names.join("; ")
                 )
             };

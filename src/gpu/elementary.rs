@@ -42,10 +42,15 @@ pub fn sin<T: Real>(x: T) -> T {
     let z = r * r;
     let quadrant = (k.to_f64() as i32) & 3;
     let result = if quadrant == 0 || quadrant == 2 {
-        r + r * z * (c(S[0]) + z * (c(S[1]) + z * (c(S[2]) + z * (c(S[3]) + z * (c(S[4]) + z * c(S[5]))))))
+        r + r
+            * z
+            * (c(S[0])
+                + z * (c(S[1]) + z * (c(S[2]) + z * (c(S[3]) + z * (c(S[4]) + z * c(S[5]))))))
     } else {
         T::one() - c(0.5) * z
-            + z * z * (c(C[0]) + z * (c(C[1]) + z * (c(C[2]) + z * (c(C[3]) + z * (c(C[4]) + z * c(C[5]))))))
+            + z * z
+                * (c(C[0])
+                    + z * (c(C[1]) + z * (c(C[2]) + z * (c(C[3]) + z * (c(C[4]) + z * c(C[5]))))))
     };
     if quadrant >= 2 {
         -result
@@ -97,7 +102,8 @@ pub fn ln<T: Real>(x: T) -> T {
                     + z * (inv(9.0)
                         + z * (inv(11.0)
                             + z * (inv(13.0)
-                                + z * (inv(15.0) + z * (inv(17.0) + z * (inv(19.0) + z * inv(21.0))))))))));
+                                + z * (inv(15.0)
+                                    + z * (inv(17.0) + z * (inv(19.0) + z * inv(21.0))))))))));
     T::c(e as f64) * c(LN2) + c(2.0) * f * series
 }
 

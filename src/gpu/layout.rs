@@ -262,7 +262,12 @@ pub fn shared_layouts<R: GpuReal>() -> Vec<StructLayout> {
 
 impl<R: GpuReal> Torque<R> {
     fn from_model(t: &ModelTorque<R>) -> Self {
-        Torque { mean: t.mean, amplitude: t.amplitude, frequency: t.frequency, phase: t.phase }
+        Torque {
+            mean: t.mean,
+            amplitude: t.amplitude,
+            frequency: t.frequency,
+            phase: t.phase,
+        }
     }
 }
 

@@ -141,11 +141,13 @@ impl Default for GpuOptions {
 /// Most steps one dispatch takes when they adapt.
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 
-/// Loop iterations one step may take in the kernel, at most: the step loop,
-/// the event loop (MAX_EVENTS_PER_STEP + 1 passes) and one locate loop in
-/// each pass (MAX_LOCATE_ITERATIONS).
+/// Loop iterations one step may take in the kernel, at most: the step loop
+/// (1), the event loop (MAX_EVENTS_PER_STEP + 1 passes) and one locate loop
+/// in each pass (MAX_LOCATE_ITERATIONS; llvmpipe counts the loop once even
+/// in the pass without an event, where no lane enters it).
 pub const LOOP_ITERATIONS_PER_STEP: u32 = 1
-    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 1) * (1 + crate::integrate::rk4::MAX_LOCATE_ITERATIONS);
+    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 1)
+        * (1 + crate::integrate::rk4::MAX_LOCATE_ITERATIONS);
 
 /// Mesa's llvmpipe and lavapipe stop all loops of a shader invocation after
 /// 65535 iterations in total (LP_MAX_TGSI_LOOP_ITERATIONS, counting loops no
@@ -253,7 +255,9 @@ pub enum GpuError {
         reason: String,
     },
     /// Mapping a read-back buffer failed.
-    #[error("adapter {adapter}: reading back {what} failed: {message}; retry, or use another adapter")]
+    #[error(
+        "adapter {adapter}: reading back {what} failed: {message}; retry, or use another adapter"
+    )]
     Map {
         /// The adapter.
         adapter: String,
@@ -351,7 +355,10 @@ impl GpuEngine {
     }
 
     /// Builds the engine on `adapter` (ignores `options.adapter`).
-    pub fn from_adapter(adapter: wgpu::Adapter, options: &GpuOptions) -> Result<GpuEngine, GpuError> {
+    pub fn from_adapter(
+        adapter: wgpu::Adapter,
+        options: &GpuOptions,
+    ) -> Result<GpuEngine, GpuError> {
         let info = adapter.get_info();
         let label = AdapterReport::of(&adapter).label();
         let mut features = wgpu::Features::empty();
@@ -371,7 +378,9 @@ impl GpuEngine {
                 adapter: label,
                 message: format!(
                     "workgroup size {wg} is outside 1..={}; choose a smaller one",
-                    limits.max_compute_workgroup_size_x.min(limits.max_compute_invocations_per_workgroup)
+                    limits
+                        .max_compute_workgroup_size_x
+                        .min(limits.max_compute_invocations_per_workgroup)
                 ),
             });
         }
@@ -381,12 +390,18 @@ impl GpuEngine {
             required_limits: limits.clone(),
             ..Default::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&descriptor))
-            .map_err(|e| GpuError::RequestDevice { adapter: label.clone(), message: e.to_string() })?;
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| {
+                GpuError::RequestDevice {
+                    adapter: label.clone(),
+                    message: e.to_string(),
+                }
+            })?;
         let lost = Arc::new(Mutex::new(None));
         let lost_slot = lost.clone();
         device.set_device_lost_callback(move |reason, message| {
-            *lost_slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(format!("{reason:?}: {message}"));
+            *lost_slot.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(format!("{reason:?}: {message}"));
         });
         let uncaptured = Arc::new(Mutex::new(None));
         let uncaptured_slot = uncaptured.clone();
@@ -491,7 +506,11 @@ impl GpuEngine {
 
     /// Metrics of every member (B <= 0 members: [`Metrics::jammed`], not
     /// simulated), in order.
-    pub fn run_members(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, GpuError> {
+    pub fn run_members(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, GpuError> {
         self.run_traced(members, sim, &[], &mut |_, _| {})
     }
 
@@ -503,7 +522,10 @@ impl GpuEngine {
         sim: &SimSettings,
         sink: &mut dyn FnMut(&TrajectoryPoint),
     ) -> Result<Metrics, GpuError> {
-        let metrics = self.run_traced(std::slice::from_ref(member), sim, &[0], &mut |_, point| sink(point))?;
+        let metrics =
+            self.run_traced(std::slice::from_ref(member), sim, &[0], &mut |_, point| {
+                sink(point)
+            })?;
         Ok(metrics[0])
     }
 
@@ -526,7 +548,10 @@ impl GpuEngine {
         let oom = pollster::block_on(oom.pop());
         let validation = pollster::block_on(scope.pop());
         if let Some(e) = oom {
-            return Err(GpuError::OutOfMemory { adapter: self.label.clone(), what: e.to_string() });
+            return Err(GpuError::OutOfMemory {
+                adapter: self.label.clone(),
+                what: e.to_string(),
+            });
         }
         if let Some(e) = validation {
             return Err(GpuError::Validation {
@@ -539,7 +564,10 @@ impl GpuEngine {
     }
 
     fn settings_error(&self, message: String) -> GpuError {
-        GpuError::Settings { adapter: self.label.clone(), message }
+        GpuError::Settings {
+            adapter: self.label.clone(),
+            message,
+        }
     }
 
     fn run_typed<R: GpuReal>(
@@ -560,7 +588,9 @@ impl GpuEngine {
             return Err(self.settings_error(format!("dt {} s is not positive", sim.dt_s)));
         }
         let mut out = vec![Metrics::jammed(); members.len()];
-        let active: Vec<usize> = (0..members.len()).filter(|&i| members[i].backlash_m > 0.0).collect();
+        let active: Vec<usize> = (0..members.len())
+            .filter(|&i| members[i].backlash_m > 0.0)
+            .collect();
         let Some(&first) = active.first() else {
             return Ok(out);
         };
@@ -575,11 +605,16 @@ impl GpuEngine {
         let per_member = size_of::<MemberParams<R>>()
             .max(size_of::<MemberState<R>>())
             .max(size_of::<MemberMetrics<R>>()) as u64;
-        let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+        let binding = self
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size);
         let dispatch_members = self.limits.max_compute_workgroups_per_dimension as u64
             * self.limits.max_compute_workgroups_per_dimension as u64
             * self.options.workgroup_size as u64;
-        let chunk = (self.options.chunk_members.max(1) as u64).min(binding / per_member).min(dispatch_members);
+        let chunk = (self.options.chunk_members.max(1) as u64)
+            .min(binding / per_member)
+            .min(dispatch_members);
         let chunk = chunk.min(u32::MAX as u64) as usize;
         for part in active.chunks(chunk) {
             let traced_here: Vec<usize> = part.iter().copied().filter(|&i| is_traced(i)).collect();
@@ -602,16 +637,23 @@ impl GpuEngine {
             } else {
                 continue;
             };
-            return Err(GpuError::MixedMembers { adapter: self.label.clone(), first, index, what });
+            return Err(GpuError::MixedMembers {
+                adapter: self.label.clone(),
+                first,
+                index,
+                what,
+            });
         }
         Ok(())
     }
 
     fn uniforms<R: GpuReal>(&self, p: &PairParams, sim: &SimSettings) -> Uniforms<R> {
         let c = p.consts::<R>();
-        let output_every = match sim.output_every_steps {
-            0 => u32::MAX,
-            n => n.min(u32::MAX as u64) as u32,
+        // an interval longer than the run gives no rows after t = 0, as 0 does
+        let output_every = if sim.output_every_steps > sim.steps {
+            0
+        } else {
+            sim.output_every_steps as u32
         };
         Uniforms {
             rb1: c.rb1,
@@ -642,7 +684,11 @@ impl GpuEngine {
     }
 
     /// Makes sure the buffers hold `members` members and `sample_rows` trajectory rows.
-    fn ensure_buffers<R: GpuReal>(&mut self, members: u32, sample_rows: u64) -> Result<(), GpuError> {
+    fn ensure_buffers<R: GpuReal>(
+        &mut self,
+        members: u32,
+        sample_rows: u64,
+    ) -> Result<(), GpuError> {
         if let Some(b) = &self.buffers {
             if b.members >= members && b.sample_rows >= sample_rows {
                 return Ok(());
@@ -654,7 +700,9 @@ impl GpuEngine {
         };
         self.buffers = None;
         let n = members as u64;
-        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let storage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
         let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
         let make = |label: &str, size: u64, usage: wgpu::BufferUsages| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -683,11 +731,26 @@ impl GpuEngine {
             label: Some("gearsim"),
             layout: &self.bind_group_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: states.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: metrics.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: samples.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: states.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: metrics.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: samples.as_entire_binding(),
+                },
             ],
         });
         self.buffers = Some(Buffers {
@@ -736,8 +799,13 @@ impl GpuEngine {
             max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
         }
         let row_bytes = size_of::<Sample<R>>() as u64;
+        // no rows after t = 0 without an interval
+        let traced = if every == 0 { &[][..] } else { traced };
         if !traced.is_empty() {
-            let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+            let binding = self
+                .limits
+                .max_storage_buffer_binding_size
+                .min(self.limits.max_buffer_size);
             let rows_per_member = binding / row_bytes / traced.len() as u64;
             if rows_per_member < 2 {
                 return Err(self.settings_error(format!(
@@ -745,26 +813,40 @@ impl GpuEngine {
                     traced.len()
                 )));
             }
-            let cap = (rows_per_member - 1).saturating_mul(every as u64).min(u32::MAX as u64) as u32;
+            let cap = (rows_per_member - 1)
+                .saturating_mul(every as u64)
+                .min(u32::MAX as u64) as u32;
             max_steps = max_steps.min(cap.max(1));
         }
-        let capacity = if traced.is_empty() { 0 } else { max_steps / every.max(1) + 1 };
+        let capacity = if traced.is_empty() {
+            0
+        } else {
+            max_steps / every.max(1) + 1
+        };
         let sample_rows = traced.len() as u64 * capacity as u64;
         self.ensure_buffers::<R>(n, sample_rows)?;
         let mut slots = vec![-1i32; part.len()];
         for (slot, &i) in traced.iter().enumerate() {
-            let at = part.iter().position(|&m| m == i).expect("traced member in its chunk");
+            let at = part
+                .iter()
+                .position(|&m| m == i)
+                .expect("traced member in its chunk");
             slots[at] = slot as i32;
         }
-        let params: Vec<MemberParams<R>> =
-            part.iter().zip(&slots).map(|(&i, &slot)| MemberParams::<R>::from_pair(&members[i], slot)).collect();
+        let params: Vec<MemberParams<R>> = part
+            .iter()
+            .zip(&slots)
+            .map(|(&i, &slot)| MemberParams::<R>::from_pair(&members[i], slot))
+            .collect();
         let consts: Vec<_> = traced.iter().map(|&i| members[i].consts::<R>()).collect();
         uniforms.member_count = n;
         uniforms.sample_capacity = capacity;
         let (gx, gy) = self.dispatch_size(n);
         let buffers = self.buffers.as_ref().expect("buffers");
-        self.queue.write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
-        self.queue.write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        self.queue
+            .write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
+        self.queue
+            .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
         let mut encoder = self.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -778,12 +860,17 @@ impl GpuEngine {
         let mut begin = 0u32;
         let mut adaptive = self.adaptive_steps;
         while begin < steps {
-            let slice = if self.options.steps_per_dispatch == 0 { adaptive } else { max_steps };
+            let slice = if self.options.steps_per_dispatch == 0 {
+                adaptive
+            } else {
+                max_steps
+            };
             let end = begin.saturating_add(slice.min(max_steps).max(1)).min(steps);
             uniforms.step_begin = begin;
             uniforms.step_end = end;
             let buffers = self.buffers.as_ref().expect("buffers");
-            self.queue.write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
+            self.queue
+                .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
             let mut encoder = self.device.create_command_encoder(&Default::default());
             let sample_bytes = sample_rows * row_bytes;
             if sample_rows > 0 {
@@ -796,14 +883,24 @@ impl GpuEngine {
                 pass.dispatch_workgroups(gx, gy, 1);
             }
             if sample_rows > 0 {
-                encoder.copy_buffer_to_buffer(&buffers.samples, 0, &buffers.read_samples, 0, sample_bytes);
+                encoder.copy_buffer_to_buffer(
+                    &buffers.samples,
+                    0,
+                    &buffers.read_samples,
+                    0,
+                    sample_bytes,
+                );
             }
             let started = Instant::now();
             self.queue.submit([encoder.finish()]);
             self.wait("a dispatch of steps")?;
             let elapsed = started.elapsed();
             if sample_rows > 0 {
-                let rows: Vec<Sample<R>> = self.read_back(&buffers_of(&self.buffers).read_samples, sample_rows, "trajectory rows")?;
+                let rows: Vec<Sample<R>> = self.read_back(
+                    &buffers_of(&self.buffers).read_samples,
+                    sample_rows,
+                    "trajectory rows",
+                )?;
                 let first = begin / every + 1;
                 for (slot, &i) in traced.iter().enumerate() {
                     let c = &consts[slot];
@@ -812,13 +909,36 @@ impl GpuEngine {
                         let step = k * every;
                         let row = &rows[slot * capacity as usize + (k - first) as usize];
                         if row.step != step {
-                            if std::env::var("GEARSIM_GPU_DEBUG").is_ok() { eprintln!("slice {begin}..{end}: row {k} step {} expected {step}", row.step); }
+                            if std::env::var("GEARSIM_GPU_DEBUG").is_ok() {
+                                eprintln!(
+                                    "slice {begin}..{end}: row {k} step {} expected {step}",
+                                    row.step
+                                );
+                            }
                             break;
                         }
-                        let mode = Mode { side: side_of(row.side), pairs: row.pairs, lambda: row.lambda };
-                        let state = State { s: row.y.s, v: row.y.v, q: row.y.q, omega1: row.y.omega1 };
+                        let mode = Mode {
+                            side: side_of(row.side),
+                            pairs: row.pairs,
+                            lambda: row.lambda,
+                        };
+                        let state = State {
+                            s: row.y.s,
+                            v: row.y.v,
+                            q: row.y.q,
+                            omega1: row.y.omega1,
+                        };
                         let t_s = step as f64 * sim.dt_s;
-                        sink(i, &TrajectoryPoint::observe(c, &mode, &state, row.mesh_cycles as i64, t_s));
+                        sink(
+                            i,
+                            &TrajectoryPoint::observe(
+                                c,
+                                &mode,
+                                &state,
+                                row.mesh_cycles as i64,
+                                t_s,
+                            ),
+                        );
                         k += 1;
                     }
                 }
@@ -838,11 +958,17 @@ impl GpuEngine {
         encoder.copy_buffer_to_buffer(&buffers.metrics, 0, &buffers.read_metrics, 0, metric_bytes);
         self.queue.submit([encoder.finish()]);
         self.wait("copying the results")?;
-        let states: Vec<MemberState<R>> = self.read_back(&buffers.read_states, n as u64, "member states")?;
-        let metrics: Vec<MemberMetrics<R>> = self.read_back(&buffers.read_metrics, n as u64, "member metrics")?;
+        let states: Vec<MemberState<R>> =
+            self.read_back(&buffers.read_states, n as u64, "member states")?;
+        let metrics: Vec<MemberMetrics<R>> =
+            self.read_back(&buffers.read_metrics, n as u64, "member metrics")?;
         let dt = R::c(sim.dt_s).to_f64();
-        if std::env::var("GEARSIM_GPU_DEBUG").is_ok() {
-            eprintln!("dte_count {:?} status {:?}", metrics.iter().map(|m| m.dte_count).collect::<Vec<_>>(), states.iter().map(|s| s.status).collect::<Vec<_>>());
+        if let Ok(k) = std::env::var("GEARSIM_GPU_DEBUG") {
+            if let Ok(k) = k.parse::<usize>() {
+                if k < states.len() {
+                    eprintln!("state[{k}] = {:?}", states[k]);
+                }
+            }
         }
         for ((&i, st), m) in part.iter().zip(&states).zip(&metrics) {
             out[i] = finish(st, m, dt);
@@ -852,12 +978,27 @@ impl GpuEngine {
 
     /// Waits for all submitted work, at most `poll_timeout`.
     fn wait(&self, what: &str) -> Result<(), GpuError> {
-        let result = self.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(self.options.poll_timeout) });
+        let result = self.device.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(self.options.poll_timeout),
+        });
         if let Some(reason) = self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone() {
-            return Err(GpuError::DeviceLost { adapter: self.label.clone(), reason });
+            return Err(GpuError::DeviceLost {
+                adapter: self.label.clone(),
+                reason,
+            });
         }
-        if let Some(message) = self.uncaptured.lock().unwrap_or_else(|e| e.into_inner()).take() {
-            return Err(GpuError::Validation { adapter: self.label.clone(), what: what.to_string(), message });
+        if let Some(message) = self
+            .uncaptured
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+        {
+            return Err(GpuError::Validation {
+                adapter: self.label.clone(),
+                what: what.to_string(),
+                message,
+            });
         }
         match result {
             Ok(_) => Ok(()),
@@ -866,12 +1007,21 @@ impl GpuEngine {
                 what: what.to_string(),
                 timeout: self.options.poll_timeout,
             }),
-            Err(e) => Err(GpuError::Validation { adapter: self.label.clone(), what: what.to_string(), message: e.to_string() }),
+            Err(e) => Err(GpuError::Validation {
+                adapter: self.label.clone(),
+                what: what.to_string(),
+                message: e.to_string(),
+            }),
         }
     }
 
     /// Maps the first `count` elements of `buffer` and copies them out.
-    fn read_back<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, count: u64, what: &str) -> Result<Vec<T>, GpuError> {
+    fn read_back<T: bytemuck::Pod>(
+        &self,
+        buffer: &wgpu::Buffer,
+        count: u64,
+        what: &str,
+    ) -> Result<Vec<T>, GpuError> {
         let bytes = (count * size_of::<T>() as u64).max(4).next_multiple_of(4);
         let slice = buffer.slice(0..bytes);
         let (sender, receiver) = std::sync::mpsc::channel();
@@ -879,13 +1029,19 @@ impl GpuEngine {
             let _ = sender.send(r);
         });
         self.wait(what)?;
-        let map_error = |message: String| GpuError::Map { adapter: self.label.clone(), what: what.to_string(), message };
+        let map_error = |message: String| GpuError::Map {
+            adapter: self.label.clone(),
+            what: what.to_string(),
+            message,
+        };
         match receiver.try_recv() {
             Ok(Ok(())) => {}
             Ok(Err(e)) => return Err(map_error(e.to_string())),
             Err(_) => return Err(map_error("the mapping did not complete".into())),
         }
-        let data = slice.get_mapped_range().map_err(|e| map_error(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| map_error(e.to_string()))?;
         let values: Vec<T> = bytemuck::pod_collect_to_vec(&data[..count as usize * size_of::<T>()]);
         drop(data);
         buffer.unmap();
@@ -931,6 +1087,16 @@ fn finish<R: GpuReal>(st: &MemberState<R>, m: &MemberMetrics<R>, dt: f64) -> Met
         dissipated: m.dissipated,
         dissipated_carry: m.dissipated_carry,
     };
-    let status = if st.status == 0 { Status::Ok } else { Status::Diverged { time_s: st.diverged_step as f64 * dt } };
-    Metrics { status, diverged_at_s: status.diverged_at_s(), ..step_metrics.finish() }
+    let status = if st.status == 0 {
+        Status::Ok
+    } else {
+        Status::Diverged {
+            time_s: st.diverged_step as f64 * dt,
+        }
+    };
+    Metrics {
+        status,
+        diverged_at_s: status.diverged_at_s(),
+        ..step_metrics.finish()
+    }
 }

@@ -45,7 +45,13 @@ enum Event<T> {
 /// One RK4 step of length `h` [s] from time `t` [s] in a frozen `mode`:
 /// the increment of the state and the energy dissipated on the way [J].
 #[inline(always)]
-pub fn rk4_increment<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, y: &State<T>, t: T, h: T) -> (State<T>, T) {
+pub fn rk4_increment<T: Real>(
+    c: &MemberConsts<T>,
+    mode: &Mode<T>,
+    y: &State<T>,
+    t: T,
+    h: T,
+) -> (State<T>, T) {
     let half = h * T::c(0.5);
     let t_mid = t + half;
     let t_end = t + h;
@@ -76,9 +82,23 @@ pub fn rk4_increment<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, y: &State<T>,
 
 /// The state one RK4 step of length `h` [s] on, and the energy dissipated [J].
 #[inline(always)]
-pub fn rk4_step<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, y: &State<T>, t: T, h: T) -> (State<T>, T) {
+pub fn rk4_step<T: Real>(
+    c: &MemberConsts<T>,
+    mode: &Mode<T>,
+    y: &State<T>,
+    t: T,
+    h: T,
+) -> (State<T>, T) {
     let (d, energy) = rk4_increment(c, mode, y, t, h);
-    (State { s: y.s + d.s, v: y.v + d.v, q: y.q + d.q, omega1: y.omega1 + d.omega1 }, energy)
+    (
+        State {
+            s: y.s + d.s,
+            v: y.v + d.v,
+            q: y.q + d.q,
+            omega1: y.omega1 + d.omega1,
+        },
+        energy,
+    )
 }
 
 /// Adds `increment` to `y` with Kahan compensation held in `carry`.
@@ -130,7 +150,12 @@ fn detect<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, end: &State<T>) -> Optio
 
 /// The event function g (zero on the boundary) and its rate along the flow.
 #[inline(always)]
-fn event_function<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, event: &Event<T>, y: &State<T>) -> (T, T) {
+fn event_function<T: Real>(
+    c: &MemberConsts<T>,
+    mode: &Mode<T>,
+    event: &Event<T>,
+    y: &State<T>,
+) -> (T, T) {
     match *event {
         Event::Onset(side) => {
             let sigma = T::c(side.sigma() as f64);
@@ -148,7 +173,13 @@ fn event_function<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, event: &Event<T>
 /// compensation), so that round-off cannot make the next trial step see the
 /// event again.
 #[inline(always)]
-fn snap<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, event: &Event<T>, y: &mut State<T>, carry: &mut State<T>) {
+fn snap<T: Real>(
+    c: &MemberConsts<T>,
+    mode: &Mode<T>,
+    event: &Event<T>,
+    y: &mut State<T>,
+    carry: &mut State<T>,
+) {
     match *event {
         Event::Onset(side) => {
             y.s = T::c(side.sigma() as f64) * c.backlash;
@@ -191,7 +222,12 @@ fn locate<T: Real>(
     for iteration in 0..MAX_LOCATE_ITERATIONS {
         sub = rk4_increment(c, mode, y, t, h);
         let d = &sub.0;
-        let end = State { s: y.s + d.s, v: y.v + d.v, q: y.q + d.q, omega1: y.omega1 + d.omega1 };
+        let end = State {
+            s: y.s + d.s,
+            v: y.v + d.v,
+            q: y.q + d.q,
+            omega1: y.omega1 + d.omega1,
+        };
         let (g, rate) = event_function(c, mode, event, &end);
         if g == T::zero() || iteration + 1 == MAX_LOCATE_ITERATIONS {
             break;
@@ -264,13 +300,33 @@ impl<T: Real> Rk4Member<T> {
         let consts = params.consts::<T>();
         let [w1, w2] = params.initial_omega_rad_s;
         let rb = params.mesh.base_radius_m;
-        let state = State { s: T::zero(), v: T::c(rb[0] * w1 - rb[1] * w2), q: T::zero(), omega1: T::c(w1) };
-        Rk4Member { consts, state, carry: State::default(), mode: Mode::gap(), mesh_cycles: 0, metrics: StepMetrics::default(), status: Status::Ok, step: 0 }
+        let state = State {
+            s: T::zero(),
+            v: T::c(rb[0] * w1 - rb[1] * w2),
+            q: T::zero(),
+            omega1: T::c(w1),
+        };
+        Rk4Member {
+            consts,
+            state,
+            carry: State::default(),
+            mode: Mode::gap(),
+            mesh_cycles: 0,
+            metrics: StepMetrics::default(),
+            status: Status::Ok,
+            step: 0,
+        }
     }
 
     /// The observable row at the current state.
     pub fn observe(&self, dt_s: f64) -> TrajectoryPoint {
-        TrajectoryPoint::observe(&self.consts, &self.mode, &self.state, self.mesh_cycles, self.step as f64 * dt_s)
+        TrajectoryPoint::observe(
+            &self.consts,
+            &self.mode,
+            &self.state,
+            self.mesh_cycles,
+            self.step as f64 * dt_s,
+        )
     }
 
     /// Takes step number `self.step` (from t = n dt to (n + 1) dt).
@@ -284,8 +340,17 @@ impl<T: Real> Rk4Member<T> {
         loop {
             let (increment, energy) = rk4_increment(c, &self.mode, &self.state, t, left);
             let y = &self.state;
-            let trial_end = State { s: y.s + increment.s, v: y.v + increment.v, q: y.q + increment.q, omega1: y.omega1 + increment.omega1 };
-            let event = if events < MAX_EVENTS_PER_STEP { detect(c, &self.mode, &trial_end) } else { None };
+            let trial_end = State {
+                s: y.s + increment.s,
+                v: y.v + increment.v,
+                q: y.q + increment.q,
+                omega1: y.omega1 + increment.omega1,
+            };
+            let event = if events < MAX_EVENTS_PER_STEP {
+                detect(c, &self.mode, &trial_end)
+            } else {
+                None
+            };
             let Some(event) = event else {
                 add_compensated(&mut self.state, &mut self.carry, &increment);
                 if in_window {
@@ -299,7 +364,8 @@ impl<T: Real> Rk4Member<T> {
                 break;
             };
             events += 1;
-            let (h, (increment, energy)) = locate(c, &self.mode, &event, &self.state, t, left, &trial_end);
+            let (h, (increment, energy)) =
+                locate(c, &self.mode, &event, &self.state, t, left, &trial_end);
             add_compensated(&mut self.state, &mut self.carry, &increment);
             snap(c, &self.mode, &event, &mut self.state, &mut self.carry);
             if in_window {
@@ -314,7 +380,10 @@ impl<T: Real> Rk4Member<T> {
                     c.onset(side, &self.state)
                 }
                 Event::Separation => Mode::gap(),
-                Event::PairSwitch(_) => Mode { pairs: 3 - self.mode.pairs, ..self.mode },
+                Event::PairSwitch(_) => Mode {
+                    pairs: 3 - self.mode.pairs,
+                    ..self.mode
+                },
             };
             if in_window {
                 let contact = c.contact(&self.mode, &self.state);
@@ -336,13 +405,20 @@ impl<T: Real> Rk4Member<T> {
         let contact = c.contact(&self.mode, &self.state);
         if in_window {
             self.metrics.peak(contact.force, contact.penetration);
-            self.metrics.sample_dte(T::c(0.5) * (start.s + self.state.s));
+            self.metrics
+                .sample_dte(T::c(0.5) * (start.s + self.state.s));
             if events == 0 && self.mode.side != Side::Gap {
                 let sigma = self.mode.sigma();
                 let rate0 = sigma * start.v;
                 if rate0 > T::zero() && contact.penetration_rate <= T::zero() {
                     let delta0 = sigma * start.s - c.backlash;
-                    let peak = hermite_peak(delta0, rate0, contact.penetration, contact.penetration_rate, dt);
+                    let peak = hermite_peak(
+                        delta0,
+                        rate0,
+                        contact.penetration,
+                        contact.penetration_rate,
+                        dt,
+                    );
                     self.metrics.peak(contact.stiffness * peak, peak);
                 }
             }
@@ -350,7 +426,9 @@ impl<T: Real> Rk4Member<T> {
         let s = &self.state;
         let finite = s.s.is_finite() && s.v.is_finite() && s.q.is_finite() && s.omega1.is_finite();
         if !finite || contact.penetration > c.max_penetration {
-            self.status = Status::Diverged { time_s: self.step as f64 * dt.to_f64() };
+            self.status = Status::Diverged {
+                time_s: self.step as f64 * dt.to_f64(),
+            };
         }
     }
 
@@ -363,7 +441,10 @@ impl<T: Real> Rk4Member<T> {
         while self.step < sim.steps && self.status == Status::Ok {
             let in_window = self.step >= sim.record_from_step;
             self.step(dt, in_window);
-            if sim.output_every_steps > 0 && self.step % sim.output_every_steps == 0 && self.status == Status::Ok {
+            if sim.output_every_steps > 0
+                && self.step % sim.output_every_steps == 0
+                && self.status == Status::Ok
+            {
                 sink(&self.observe(sim.dt_s));
             }
         }
@@ -371,12 +452,20 @@ impl<T: Real> Rk4Member<T> {
 
     /// The metrics with the status.
     pub fn finish(&self) -> Metrics {
-        Metrics { status: self.status, diverged_at_s: self.status.diverged_at_s(), ..self.metrics.finish() }
+        Metrics {
+            status: self.status,
+            diverged_at_s: self.status.diverged_at_s(),
+            ..self.metrics.finish()
+        }
     }
 }
 
 /// Simulates one member with the fixed-step RK4 in precision `T`; B <= 0 is jammed.
-pub fn run_rk4<T: Real>(params: &PairParams, sim: &SimSettings, sink: &mut dyn FnMut(&TrajectoryPoint)) -> Metrics {
+pub fn run_rk4<T: Real>(
+    params: &PairParams,
+    sim: &SimSettings,
+    sink: &mut dyn FnMut(&TrajectoryPoint),
+) -> Metrics {
     if params.backlash_m.is_nan() || params.backlash_m <= 0.0 {
         return Metrics::jammed();
     }

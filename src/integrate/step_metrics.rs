@@ -115,7 +115,11 @@ impl<T: Real> StepMetrics<T> {
             back_contact_fraction: share(0),
             separated_fraction: share(1),
             dte_mean_m: self.dte_mean.to_f64(),
-            dte_rms_m: if n > 0.0 { (self.dte_m2.to_f64().max(0.0) / n).sqrt() } else { 0.0 },
+            dte_rms_m: if n > 0.0 {
+                (self.dte_m2.to_f64().max(0.0) / n).sqrt()
+            } else {
+                0.0
+            },
             dissipated_energy_j: self.dissipated.to_f64(),
             status: crate::metrics::Status::Ok,
             diverged_at_s: None,

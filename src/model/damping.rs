@@ -129,7 +129,10 @@ mod tests {
         let r = law();
         assert_eq!(r.lambda(1e-6), r.lambda(1e-3));
         assert!(r.lambda(2e-3) < r.lambda(1e-3));
-        let off = Restitution { mode: DampingMode::None, ..r };
+        let off = Restitution {
+            mode: DampingMode::None,
+            ..r
+        };
         assert_eq!(off.lambda(1.0), 0.0);
     }
 
@@ -142,7 +145,10 @@ mod tests {
             let e = r.coefficient_of_restitution(v0);
             let exact = exact_restitution(r.lambda(v0), v0);
             let rel = exact / e - 1.0;
-            assert!(rel > 0.0 && (rel - excess).abs() < 0.25 * excess, "v0 {v0}: {rel}");
+            assert!(
+                rel > 0.0 && (rel - excess).abs() < 0.25 * excess,
+                "v0 {v0}: {rel}"
+            );
         }
     }
 

@@ -51,7 +51,11 @@ pub struct Mode<T> {
 impl<T: Real> Mode<T> {
     /// Not in contact.
     pub fn gap() -> Self {
-        Mode { side: Side::Gap, pairs: 0, lambda: T::zero() }
+        Mode {
+            side: Side::Gap,
+            pairs: 0,
+            lambda: T::zero(),
+        }
     }
 
     /// sigma in precision `T`.
@@ -154,7 +158,12 @@ impl<T: Real> MemberConsts<T> {
         let delta = sigma * state.s - self.backlash;
         let delta_dot = sigma * state.v;
         let force = (k * delta * (T::one() + mode.lambda * delta_dot)).max(T::zero());
-        Contact { force, stiffness: k, penetration: delta, penetration_rate: delta_dot }
+        Contact {
+            force,
+            stiffness: k,
+            penetration: delta,
+            penetration_rate: delta_dot,
+        }
     }
 
     /// The right-hand side in `mode`, with the torques T1 = `t1`, T2 = `t2` [N m]

@@ -24,9 +24,25 @@ pub enum GeometryError {
          contact only; change gears.teeth, gears.pressure_angle_deg or gears.addendum_coefficient"
     )]
     ContactRatio { contact_ratio: f64 },
+    /// The contact path runs past a tangent point of the line of action: the
+    /// tip of one gear cuts into the other's flank below its base circle.
+    #[error(
+        "gear {gear} interferes: the contact path reaches {path_m:e} m from the pitch point on \
+         its side, past the tangent point of its base circle at {limit_m:e} m; use more teeth on \
+         gear {gear}, a larger pressure angle or a smaller addendum"
+    )]
+    Interference {
+        gear: usize,
+        path_m: f64,
+        limit_m: f64,
+    },
     /// A tip circle at or inside the base circle has no involute to contact on.
     #[error("gear {gear}: tip radius {tip_radius_m:e} m is not outside the base radius {base_radius_m:e} m")]
-    TipInsideBase { gear: usize, tip_radius_m: f64, base_radius_m: f64 },
+    TipInsideBase {
+        gear: usize,
+        tip_radius_m: f64,
+        base_radius_m: f64,
+    },
 }
 
 /// Values derived from [`GearGeometry`] that the dynamics need, SI.
@@ -77,6 +93,17 @@ impl GearGeometry {
         let contact_ratio = (gf + ga) / pb;
         if !(1.0..2.0).contains(&contact_ratio) {
             return Err(GeometryError::ContactRatio { contact_ratio });
+        }
+        // gear 2's tip must meet gear 1's involute above its base circle, and
+        // vice versa: gf <= Rb1 tan a0, ga <= Rb2 tan a0
+        for (gear, path_m, limit_m) in [(1, gf, rb[0] * a0.tan()), (2, ga, rb[1] * a0.tan())] {
+            if path_m > limit_m {
+                return Err(GeometryError::Interference {
+                    gear,
+                    path_m,
+                    limit_m,
+                });
+            }
         }
         Ok(MeshGeometry {
             pitch_radius_m: r,
@@ -140,18 +167,58 @@ mod tests {
     /// eq. 18-19 and the (gf + ga) / pb of MODEL.md §1 are the same number.
     #[test]
     fn contact_ratio_equals_eq18() {
-        for teeth in [[20, 80], [17, 17], [30, 45], [12, 100]] {
+        for teeth in [[20, 80], [17, 17], [30, 45], [18, 40]] {
             let geo = GearGeometry { teeth, ..paper() };
             let g = geo.derive().unwrap();
-            assert!(rel(g.contact_ratio, geo.contact_ratio_eq18()) < 1e-12, "{teeth:?}");
+            assert!(
+                rel(g.contact_ratio, geo.contact_ratio_eq18()) < 1e-12,
+                "{teeth:?}"
+            );
         }
+    }
+
+    /// Z1 = 10 against Z2 = 80 at 20 deg passes the contact-ratio test but
+    /// gear 2's tip cuts below gear 1's base circle (gf 5.39 mm > Rb1 tan a0 3.42 mm).
+    #[test]
+    fn refuses_interference() {
+        let geo = GearGeometry {
+            teeth: [10, 80],
+            ..paper()
+        };
+        assert!(
+            matches!(
+                geo.derive(),
+                Err(GeometryError::Interference { gear: 1, .. })
+            ),
+            "{:?}",
+            geo.derive()
+        );
+        assert!(GearGeometry {
+            teeth: [17, 17],
+            ..paper()
+        }
+        .derive()
+        .is_ok());
     }
 
     #[test]
     fn refuses_contact_ratio_out_of_range() {
-        let geo = GearGeometry { addendum_coefficient: 0.3, ..paper() };
-        assert!(matches!(geo.derive(), Err(GeometryError::ContactRatio { .. })));
-        let geo = GearGeometry { addendum_coefficient: 2.2, teeth: [60, 200], ..paper() };
-        assert!(matches!(geo.derive(), Err(GeometryError::ContactRatio { .. })));
+        let geo = GearGeometry {
+            addendum_coefficient: 0.3,
+            ..paper()
+        };
+        assert!(matches!(
+            geo.derive(),
+            Err(GeometryError::ContactRatio { .. })
+        ));
+        let geo = GearGeometry {
+            addendum_coefficient: 2.2,
+            teeth: [60, 200],
+            ..paper()
+        };
+        assert!(matches!(
+            geo.derive(),
+            Err(GeometryError::ContactRatio { .. })
+        ));
     }
 }

@@ -152,6 +152,11 @@ mod tests {
         let p = PairParams::paper_pair();
         let half = PI / p.contact_angular_frequency(2.0 * p.hertz_stiffness_n_m);
         assert!((half - 12e-6).abs() < 0.5e-6, "{half}");
-        assert!(rel(p.max_stable_dt_s() * p.contact_angular_frequency(2.0 * p.hertz_stiffness_n_m), 2.8) < 1e-12);
+        assert!(
+            rel(
+                p.max_stable_dt_s() * p.contact_angular_frequency(2.0 * p.hertz_stiffness_n_m),
+                2.8
+            ) < 1e-12
+        );
     }
 }

@@ -4,7 +4,9 @@
 use num_traits::Float;
 
 /// A floating-point type the integrators run in.
-pub trait Real: Float + Send + Sync + std::fmt::Debug + std::fmt::Display + Default + 'static {
+pub trait Real:
+    Float + Send + Sync + std::fmt::Debug + std::fmt::Display + Default + 'static
+{
     /// Name as used on the command line (`f32`, `f64`).
     const NAME: &'static str;
     /// Converts an `f64` constant (rounding to nearest).

@@ -9,7 +9,11 @@ use std::f64::consts::PI;
 /// eq. 15, K = pi E L / (4 (1 - v^2)).
 ///
 /// `face_width_m` is L [m], `youngs_modulus_pa` E_i [Pa], `poisson_ratio` v_i [-].
-pub fn hertz_line_stiffness(face_width_m: f64, youngs_modulus_pa: [f64; 2], poisson_ratio: [f64; 2]) -> f64 {
+pub fn hertz_line_stiffness(
+    face_width_m: f64,
+    youngs_modulus_pa: [f64; 2],
+    poisson_ratio: [f64; 2],
+) -> f64 {
     let compliance: f64 = (0..2)
         .map(|i| (1.0 - poisson_ratio[i] * poisson_ratio[i]) / youngs_modulus_pa[i])
         .sum();
@@ -163,7 +167,11 @@ mod tests {
             }
             assert_eq!(boundaries, 2 * 20 + 1, "sigma {sigma}");
             let share = two / revolution;
-            assert!((share - (eps - 1.0)).abs() < 1e-9, "sigma {sigma}: {share} vs {}", eps - 1.0);
+            assert!(
+                (share - (eps - 1.0)).abs() < 1e-9,
+                "sigma {sigma}: {share} vs {}",
+                eps - 1.0
+            );
         }
     }
 
@@ -185,7 +193,10 @@ mod tests {
         let (z, _) = zones();
         assert_eq!(z.pairs(0.0, 1.0), 2);
         assert_eq!(z.pairs(0.0, -1.0), 2);
-        let c = MeshZones { mode: MeshStiffnessMode::Constant, ..z };
+        let c = MeshZones {
+            mode: MeshStiffnessMode::Constant,
+            ..z
+        };
         assert_eq!(c.pairs(0.0, 1.0), 1);
     }
 }

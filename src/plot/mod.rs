@@ -21,6 +21,12 @@ use std::path::PathBuf;
 pub use study::{study, StudyFigure, StudyPlots, STUDY_SIZE};
 pub use trajectory::{trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE};
 
+/// Checks that `path` names a format the plots can be written in (.png, .svg),
+/// so that a long run can refuse a bad `--plot` before it starts.
+pub fn check_extension(path: &std::path::Path) -> Result<(), PlotError> {
+    figure::format_of(path).map(|_| ())
+}
+
 /// Why a plot could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {

@@ -12,7 +12,8 @@ pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
         3 => "paper_case3_sine",
         _ => panic!("no case {n}"),
     };
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
     let config = gearsim::config::Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
     (config.pair_params(), config.sim_settings())
 }
@@ -39,7 +40,15 @@ pub fn single_impact(v0: f64, damping: DampingMode, dt: f64) -> (PairParams, Sim
     // onset at B/v0, then the contact, then a little free flight
     let t_end = p.backlash_m / v0 + 1.5 * contact;
     let steps = (t_end / dt).ceil() as u64;
-    (p, SimSettings { dt_s: dt, steps, record_from_step: 0, output_every_steps: steps })
+    (
+        p,
+        SimSettings {
+            dt_s: dt,
+            steps,
+            record_from_step: 0,
+            output_every_steps: steps,
+        },
+    )
 }
 
 /// Line-of-action momentum J1 omega1/Rb1 + J2 omega2/Rb2 [N s].
@@ -53,7 +62,9 @@ pub fn momentum(p: &PairParams, x: &TrajectoryPoint) -> f64 {
 pub fn energy(p: &PairParams, x: &TrajectoryPoint) -> f64 {
     let j = p.inertia_kg_m2;
     let delta = (x.s_m.abs() - p.backlash_m).max(0.0);
-    0.5 * j[0] * x.omega1_rad_s.powi(2) + 0.5 * j[1] * x.omega2_rad_s.powi(2) + 0.5 * p.hertz_stiffness_n_m * delta * delta
+    0.5 * j[0] * x.omega1_rad_s.powi(2)
+        + 0.5 * j[1] * x.omega2_rad_s.powi(2)
+        + 0.5 * p.hertz_stiffness_n_m * delta * delta
 }
 
 /// Largest |S_a - S_b| over matching samples [m].
@@ -62,14 +73,21 @@ pub fn max_ds(a: &[TrajectoryPoint], b: &[TrajectoryPoint]) -> f64 {
     a.iter()
         .zip(b)
         .map(|(x, y)| {
-            assert!((x.t_s - y.t_s).abs() < 1e-12, "sample times differ: {} vs {}", x.t_s, y.t_s);
+            assert!(
+                (x.t_s - y.t_s).abs() < 1e-12,
+                "sample times differ: {} vs {}",
+                x.t_s,
+                y.t_s
+            );
             (x.s_m - y.s_m).abs()
         })
         .fold(0.0, f64::max)
 }
 
 /// Runs `f` collecting the trajectory.
-pub fn collect(f: impl FnOnce(&mut dyn FnMut(&TrajectoryPoint)) -> gearsim::metrics::Metrics) -> (gearsim::metrics::Metrics, Vec<TrajectoryPoint>) {
+pub fn collect(
+    f: impl FnOnce(&mut dyn FnMut(&TrajectoryPoint)) -> gearsim::metrics::Metrics,
+) -> (gearsim::metrics::Metrics, Vec<TrajectoryPoint>) {
     let mut v = Vec::new();
     let m = f(&mut |x| v.push(*x));
     (m, v)

@@ -34,7 +34,10 @@ pub fn adapters(f64: bool) -> Vec<wgpu::Adapter> {
     let backends: &[(wgpu::Backends, &str)] = if f64 {
         &[(wgpu::Backends::VULKAN, "Vulkan")]
     } else {
-        &[(wgpu::Backends::GL, "GL"), (wgpu::Backends::VULKAN, "Vulkan")]
+        &[
+            (wgpu::Backends::GL, "GL"),
+            (wgpu::Backends::VULKAN, "Vulkan"),
+        ]
     };
     for &(backends, name) in backends {
         let found = enumerate_adapters(backends);
@@ -57,7 +60,10 @@ pub fn adapters(f64: bool) -> Vec<wgpu::Adapter> {
 /// An engine on `adapter` in `precision` with otherwise default options.
 pub fn engine(adapter: wgpu::Adapter, precision: Precision) -> GpuEngine {
     let report = AdapterReport::of(&adapter);
-    let options = GpuOptions { precision, ..GpuOptions::default() };
+    let options = GpuOptions {
+        precision,
+        ..GpuOptions::default()
+    };
     GpuEngine::from_adapter(adapter, &options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
 }
 
@@ -77,6 +83,44 @@ pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
         }
         _ => panic!("no case {n}"),
     }
-    let sim = SimSettings { dt_s: 2e-7, steps: 100_000, record_from_step: 0, output_every_steps: 5 };
+    let sim = SimSettings {
+        dt_s: 2e-7,
+        steps: 100_000,
+        record_from_step: 0,
+        output_every_steps: 5,
+    };
     (p, sim)
+}
+
+/// A uniform number in [0, 1) from (member, key): splitmix64.
+pub fn uniform(member: usize, key: u64) -> f64 {
+    let mut z = (member as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ key.wrapping_mul(0xd1b5_4a32_d192_ed03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Member `i` of the rattle ensemble: the paper's pair with T1 = 0.02 +
+/// (0.1..1) sin((1000..3000) t) N m, T2 = 0, B = 0.02..0.08 mm and
+/// omega1(0) = 0..100 rad/s, drawn pseudo-randomly per member.
+pub fn rattle_member(i: usize) -> PairParams {
+    let mut p = PairParams::paper_pair();
+    p.torque[0].mean = 0.02;
+    p.torque[0].amplitude = 0.1 + 0.9 * uniform(i, 1);
+    p.torque[0].frequency = 1000.0 + 2000.0 * uniform(i, 2);
+    p.backlash_m = (0.02 + 0.06 * uniform(i, 3)) * 1e-3;
+    p.initial_omega_rad_s = [100.0 * uniform(i, 4), 0.0];
+    p
+}
+
+/// `steps` steps of 2e-7 s, metrics over the whole run, no trajectory.
+pub fn rattle_sim(steps: u64) -> SimSettings {
+    SimSettings {
+        dt_s: 2e-7,
+        steps,
+        record_from_step: 0,
+        output_every_steps: 0,
+    }
 }

@@ -1,0 +1,111 @@
+//! Measurements behind the defaults (ignored: run with
+//! `cargo test --test gpu_bench -- --ignored --nocapture --test-threads 1`).
+mod gpu_support;
+
+use gearsim::gpu::{AdapterReport, GpuEngine, GpuOptions};
+use gpu_support::{adapters, rattle_member, rattle_sim};
+use std::time::Instant;
+
+/// CPU time of this process so far [s] (Linux: /proc/self/stat, 100 ticks/s);
+/// on a shared machine a fairer measure of a software adapter than wall time.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// (member-steps per wall second, per CPU second of this process).
+fn member_steps_per_s(
+    adapter: &wgpu::Adapter,
+    workgroup_size: u32,
+    members: usize,
+    steps: u64,
+) -> (f64, f64) {
+    let options = GpuOptions {
+        workgroup_size,
+        ..GpuOptions::default()
+    };
+    let mut engine = GpuEngine::from_adapter(adapter.clone(), &options).unwrap();
+    let list: Vec<_> = (0..members).map(rattle_member).collect();
+    // warm up: the first dispatch compiles on some drivers
+    engine
+        .run_members(&list[..members.min(1024)], &rattle_sim(10))
+        .unwrap();
+    let started = Instant::now();
+    let cpu = cpu_seconds();
+    engine.run_members(&list, &rattle_sim(steps)).unwrap();
+    let work = members as f64 * steps as f64;
+    (
+        work / started.elapsed().as_secs_f64(),
+        work / (cpu_seconds() - cpu),
+    )
+}
+
+/// The 1-minute load average (other work on the machine skews wall times).
+fn load() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .unwrap_or_default()
+        .split_whitespace()
+        .next()
+        .unwrap_or("?")
+        .to_string()
+}
+
+/// Member-steps per second by workgroup size (the table in src/gpu/mod.rs).
+#[test]
+#[ignore]
+fn workgroup_sizes() {
+    let members = std::env::var("GEARSIM_BENCH_MEMBERS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(32768);
+    let steps = std::env::var("GEARSIM_BENCH_STEPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2000);
+    for adapter in adapters(false) {
+        let label = AdapterReport::of(&adapter).label();
+        for wg in [8, 16, 32, 64, 128, 256] {
+            let (wall, cpu) = member_steps_per_s(&adapter, wg, members, steps);
+            println!(
+                "{label}: workgroup {wg:4}: {wall:.3e} member-steps/s wall, {cpu:.3e} per CPU second \
+                 ({members} members x {steps} steps, load {})",
+                load()
+            );
+        }
+    }
+}
+
+/// Member-steps per second at 262144 members x 10000 steps.
+#[test]
+#[ignore]
+fn throughput() {
+    let members = std::env::var("GEARSIM_BENCH_MEMBERS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(262_144);
+    let steps = std::env::var("GEARSIM_BENCH_STEPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    for adapter in adapters(false) {
+        let label = AdapterReport::of(&adapter).label();
+        let (wall, cpu) = member_steps_per_s(
+            &adapter,
+            gearsim::gpu::DEFAULT_WORKGROUP_SIZE,
+            members,
+            steps,
+        );
+        println!(
+            "{label}: {wall:.3e} member-steps/s wall, {cpu:.3e} per CPU second ({members} members x {steps} steps, load {})",
+            load()
+        );
+    }
+}

@@ -1,0 +1,155 @@
+//! Chunking and slicing change nothing: one ensemble (with jammed members
+//! among them) run in chunks of different sizes and with different steps per
+//! dispatch gives the same metrics to the last bit, and traced members the
+//! same trajectory rows as a run of that member alone. Also the errors for
+//! members that do not share the geometry and for f64 without SHADER_F64.
+mod gpu_support;
+
+use gearsim::gpu::{AdapterReport, GpuEngine, GpuError, GpuOptions, Precision};
+use gearsim::integrate::TrajectoryPoint;
+use gearsim::metrics::{Metrics, Status};
+use gearsim::model::{MeshStiffnessMode, PairParams};
+use gpu_support::{adapters, rattle_member, rattle_sim};
+
+const MEMBERS: usize = 1000;
+
+fn members() -> Vec<PairParams> {
+    (0..MEMBERS)
+        .map(|i| {
+            let mut p = rattle_member(i);
+            match i % 250 {
+                17 => p.backlash_m = 0.0,
+                101 => p.backlash_m = -1e-6,
+                202 => p.backlash_m = f64::NAN,
+                _ => {}
+            }
+            p
+        })
+        .collect()
+}
+
+#[test]
+fn chunks_and_slices_give_the_same_bits() {
+    let members = members();
+    let mut sim = rattle_sim(5_000); // 1 ms
+    sim.record_from_step = 1_234;
+    sim.output_every_steps = 50;
+    let traced = [3usize, 499, 500, 998];
+    for adapter in adapters(false) {
+        let label = AdapterReport::of(&adapter).label();
+        let mut reference: Option<(Vec<Metrics>, Vec<Vec<TrajectoryPoint>>)> = None;
+        // (chunk members, steps per dispatch; 0: adaptive)
+        for (chunk, steps) in [
+            (1 << 20, 0),
+            (97, 333),
+            (256, 1000),
+            (1000, 7),
+            (333, 5_000),
+        ] {
+            let options = GpuOptions {
+                chunk_members: chunk,
+                steps_per_dispatch: steps,
+                ..GpuOptions::default()
+            };
+            let mut gpu = GpuEngine::from_adapter(adapter.clone(), &options).unwrap();
+            let mut rows = vec![Vec::new(); MEMBERS];
+            let metrics = gpu
+                .run_traced(&members, &sim, &traced, &mut |i, x| rows[i].push(*x))
+                .unwrap();
+            let rows: Vec<Vec<TrajectoryPoint>> = traced
+                .iter()
+                .map(|&i| std::mem::take(&mut rows[i]))
+                .collect();
+            for (k, m) in metrics.iter().enumerate() {
+                if !(members[k].backlash_m > 0.0) {
+                    assert_eq!(*m, Metrics::jammed(), "{label}: member {k}");
+                } else {
+                    assert_ne!(m.status, Status::Jammed);
+                }
+            }
+            for r in &rows {
+                assert_eq!(r.len(), 5_000 / 50 + 1, "{label}: rows of a traced member");
+            }
+            match &reference {
+                None => reference = Some((metrics, rows)),
+                Some((m0, r0)) => {
+                    let same = metrics.iter().zip(m0).filter(|(a, b)| a == b).count();
+                    assert_eq!(
+                        same, MEMBERS,
+                        "{label}: chunk {chunk}, {steps} steps per dispatch"
+                    );
+                    for (k, (a, b)) in rows.iter().zip(r0).enumerate() {
+                        let first = a.iter().zip(b).position(|(x, y)| x != y);
+                        assert!(
+                            a.len() == b.len() && first.is_none(),
+                            "{label}: chunk {chunk}, {steps} steps per dispatch: trajectory of member {}: \
+                             {} vs {} rows, first difference at {first:?}: {:?} vs {:?}",
+                            traced[k],
+                            a.len(),
+                            b.len(),
+                            first.map(|f| a[f]),
+                            first.map(|f| b[f])
+                        );
+                    }
+                }
+            }
+            println!("{label}: chunk {chunk}, steps per dispatch {steps}: same bits");
+        }
+        // a traced member alone gives the same rows and metrics
+        let (m0, r0) = reference.unwrap();
+        let mut gpu = GpuEngine::from_adapter(adapter.clone(), &GpuOptions::default()).unwrap();
+        for (k, &i) in traced.iter().enumerate() {
+            let mut rows = Vec::new();
+            let m = gpu
+                .run_single(&members[i], &sim, &mut |x| rows.push(*x))
+                .unwrap();
+            assert_eq!(m, m0[i], "{label}: member {i} alone");
+            assert_eq!(rows, r0[k], "{label}: member {i} alone: trajectory");
+        }
+    }
+}
+
+#[test]
+fn members_must_share_the_geometry() {
+    for adapter in adapters(false) {
+        let mut gpu = GpuEngine::from_adapter(adapter, &GpuOptions::default()).unwrap();
+        let mut list = vec![rattle_member(0), rattle_member(1), rattle_member(2)];
+        list[2].mesh_stiffness = MeshStiffnessMode::Constant;
+        let error = gpu.run_members(&list, &rattle_sim(10)).unwrap_err();
+        assert!(
+            matches!(error, GpuError::MixedMembers { index: 2, .. }),
+            "{error}"
+        );
+        println!("{error}");
+        list[2] = rattle_member(2);
+        list[2].geometry.teeth[1] = 81;
+        list[2].mesh = list[2].geometry.derive().unwrap();
+        assert!(matches!(
+            gpu.run_members(&list, &rattle_sim(10)),
+            Err(GpuError::MixedMembers { .. })
+        ));
+        // a jammed member does not count
+        list[2].backlash_m = 0.0;
+        assert!(gpu.run_members(&list, &rattle_sim(10)).is_ok());
+    }
+}
+
+#[test]
+fn f64_needs_shader_f64() {
+    for adapter in adapters(false) {
+        let label = AdapterReport::of(&adapter).label();
+        let has = adapter.features().contains(wgpu::Features::SHADER_F64);
+        let options = GpuOptions {
+            precision: Precision::F64,
+            ..GpuOptions::default()
+        };
+        match GpuEngine::from_adapter(adapter, &options) {
+            Ok(_) => assert!(has, "{label}"),
+            Err(e) => {
+                assert!(!has && matches!(e, GpuError::NoF64 { .. }), "{label}: {e}");
+                assert!(e.to_string().contains(&label), "{e}");
+                println!("{e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,168 @@
+//! The kernel's sin and pow (shaders/gearsim.wgsl) and their Rust twins in
+//! src/gpu/elementary.rs give the same bits, and both are accurate: what a
+//! shared sin/pow for the CPU path would rest on. Also how often each
+//! differs from libm, which is why GPU and CPU differ in the last bit in
+//! the paper's case 3 (sin) and at some impacts (pow).
+mod gpu_support;
+
+use gearsim::gpu::{elementary, shader, AdapterReport, GpuReal, Precision};
+use gearsim::model::Real;
+use wgpu::util::DeviceExt;
+
+const PROBE: &str = r#"
+@group(0) @binding(5) var<storage, read_write> probe: array<real>;
+
+@compute @workgroup_size(64)
+fn probe_elementary(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = arrayLength(&probe) / 5u;
+    let i = gid.x;
+    if (i >= n) {
+        return;
+    }
+    probe[3u * n + i] = sin_real(probe[i]);
+    probe[4u * n + i] = pow_real(probe[n + i], probe[2u * n + i]);
+}
+"#;
+
+/// Inputs: sin arguments over the torque range and beyond, pow over impact
+/// speeds 1 mm/s .. 100 m/s in mm/s with the exponents 1/4 (the fit's) and others.
+fn inputs<T: Real>(n: usize) -> (Vec<T>, Vec<T>, Vec<T>) {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut x = Vec::with_capacity(n);
+    let mut a = Vec::with_capacity(n);
+    let mut p = Vec::with_capacity(n);
+    for i in 0..n {
+        x.push(T::c(
+            (next() - 0.5) * 2.0 * if i % 2 == 0 { 70.0 } else { 3000.0 },
+        ));
+        a.push(T::c(10f64.powf(5.0 * next())));
+        p.push(T::c([0.25, 0.25, 0.3, 0.5, 0.125, 1.0 / 3.0][i % 6]));
+    }
+    (x, a, p)
+}
+
+fn check<T: GpuReal>() {
+    for adapter in gpu_support::adapters(T::PRECISION == Precision::F64) {
+        let label = AdapterReport::of(&adapter).label();
+        let mut features = wgpu::Features::empty();
+        if T::PRECISION == Precision::F64 {
+            features |= wgpu::Features::SHADER_F64;
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            required_features: features,
+            ..Default::default()
+        }))
+        .unwrap();
+        let n = 1 << 14;
+        let (x, a, p) = inputs::<T>(n);
+        let mut data = Vec::with_capacity(5 * n);
+        data.extend(&x);
+        data.extend(&a);
+        data.extend(&p);
+        data.extend(std::iter::repeat_n(T::zero(), 2 * n));
+        let bytes = std::mem::size_of_val(&data[..]) as u64;
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents: bytemuck::cast_slice(&data),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        });
+        let read = device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let source = shader::source(T::PRECISION) + PROBE;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: None,
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: None,
+            layout: None,
+            module: &module,
+            entry_point: Some("probe_elementary"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 5,
+                resource: buffer.as_entire_binding(),
+            }],
+        });
+        let mut encoder = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.dispatch_workgroups((n as u32).div_ceil(64), 1, 1);
+        }
+        encoder.copy_buffer_to_buffer(&buffer, 0, &read, 0, bytes);
+        queue.submit([encoder.finish()]);
+        read.slice(..)
+            .map_async(wgpu::MapMode::Read, |r| r.unwrap());
+        device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(std::time::Duration::from_secs(60)),
+            })
+            .unwrap();
+        let out: Vec<T> = bytemuck::pod_collect_to_vec(&read.slice(..).get_mapped_range().unwrap());
+        let (gpu_sin, gpu_pow) = (&out[3 * n..4 * n], &out[4 * n..]);
+        let mut sin_twin = 0;
+        let mut pow_twin = 0;
+        let mut sin_libm = 0;
+        let mut pow_libm = 0;
+        let mut sin_err: f64 = 0.0;
+        let mut pow_err: f64 = 0.0;
+        for i in 0..n {
+            let s = elementary::sin(x[i]);
+            let q = elementary::pow(a[i], p[i]);
+            sin_twin += (s.to_f64().to_bits() != gpu_sin[i].to_f64().to_bits()) as usize;
+            pow_twin += (q.to_f64().to_bits() != gpu_pow[i].to_f64().to_bits()) as usize;
+            sin_libm += (s != x[i].sin()) as usize;
+            pow_libm += (q != a[i].powf(p[i])) as usize;
+            // error in units of the type's epsilon, against f64 libm
+            let exact_sin = x[i].to_f64().sin();
+            let exact_pow = a[i].to_f64().powf(p[i].to_f64());
+            sin_err = sin_err.max((s.to_f64() - exact_sin).abs() / T::epsilon().to_f64());
+            pow_err =
+                pow_err.max(((q.to_f64() - exact_pow) / exact_pow).abs() / T::epsilon().to_f64());
+        }
+        println!(
+            "{label} {}: kernel vs twin: sin {sin_twin}, pow {pow_twin} of {n} differ; twin vs libm: \
+             sin {sin_libm}, pow {pow_libm} differ; twin error: sin {sin_err:.2} eps (absolute), pow {pow_err:.2} eps",
+            T::PRECISION.name()
+        );
+        assert_eq!(
+            (sin_twin, pow_twin),
+            (0, 0),
+            "{label}: kernel and twin differ"
+        );
+        // sin to about 1 eps (absolute, |x| < 3000); pow to |p ln x| eps, as
+        // exp(p ln x) must (about 4 eps for x < 1e5)
+        assert!(
+            sin_err < 2.0 && pow_err < 8.0,
+            "{label}: {sin_err} {pow_err}"
+        );
+    }
+}
+
+#[test]
+fn f32_kernel_functions_equal_their_twins() {
+    check::<f32>();
+}
+
+#[test]
+fn f64_kernel_functions_equal_their_twins() {
+    check::<f64>();
+}
