@@ -35,13 +35,22 @@ const STATUS_CUT_SHORT: u32 = 2u;
 
 // The loop budget: Mesa's llvmpipe and lavapipe end every loop of a shader
 // invocation once all loops together have run 65535 iterations
-// (LP_MAX_TGSI_LOOP_ITERATIONS), counting loops that no lane enters. So the
-// kernel keeps its loops few: per step the step loop (1), the event loop
-// (at most MAX_EVENTS_PER_STEP + 1) and in each of those at most one locate
-// loop (at most MAX_LOCATE_ITERATIONS), i.e. at most 46 iterations; the host
-// gives software adapters at most 65535 / 46 steps per dispatch
+// (LP_MAX_TGSI_LOOP_ITERATIONS), counting loops that no lane enters and the
+// pass that only finds the loop condition false. So the kernel keeps its
+// loops few: per step the step loop (1), the event loop (at most
+// MAX_EVENTS_PER_STEP + 2 passes) and in each pass at most one locate loop
+// (at most MAX_LOCATE_ITERATIONS + 1), i.e. at most 52 iterations; the host
+// gives software adapters at most 65535 / 52 steps per dispatch
 // (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and `steps_done` catches a
 // dispatch that was cut short all the same.
+//
+// No break: every loop exits only at its top, through its condition. On
+// llvmpipe through GL (naga's GLSL, Mesa's GLSL compiler), stores to the
+// private state in a later pass of a loop leaked into lanes that had left it
+// by a `break` in an earlier pass (found as 1-ulp differences of the mesh
+// phase that depended on the other members of the SIMD group; lavapipe
+// through SPIR-V is not affected). With the exits at the top that is gone,
+// and every member's numbers are its own.
 
 const EVENT_NONE: u32 = 0u;
 const EVENT_ONSET: u32 = 1u;
@@ -538,26 +547,30 @@ fn locate(md: Mode, ev: Event, y: Motion, t: real, left: real, trial_end: Motion
     var hi = left;
     var h = left * g0 / (g0 - g1);
     var sub = out.inc;
-    for (var iteration = 0u; iteration < MAX_LOCATE_ITERATIONS; iteration = iteration + 1u) {
+    // exits only at the top of the loop: see "No break" at the head of this file
+    var searching = true;
+    for (var iteration = 0u; iteration < MAX_LOCATE_ITERATIONS && searching; iteration = iteration + 1u) {
         sub = rk4_increment(md, y, t, h);
         let end = plus(y, sub.d);
         let gv = event_function(md, ev, end);
         if (gv.g == 0.0 || iteration + 1u == MAX_LOCATE_ITERATIONS) {
-            break;
-        }
-        if ((gv.g > 0.0) == (g0 > 0.0)) {
-            lo = h;
+            searching = false;
         } else {
-            hi = h;
+            if ((gv.g > 0.0) == (g0 > 0.0)) {
+                lo = h;
+            } else {
+                hi = h;
+            }
+            var next = h - gv.g / gv.rate;
+            if (!(next >= lo && next <= hi)) {
+                next = (lo + hi) * 0.5;
+            }
+            if (abs(next - h) <= tol) {
+                searching = false;
+            } else {
+                h = next;
+            }
         }
-        var next = h - gv.g / gv.rate;
-        if (!(next >= lo && next <= hi)) {
-            next = (lo + hi) * 0.5;
-        }
-        if (abs(next - h) <= tol) {
-            break;
-        }
-        h = next;
     }
     out.h = h;
     out.inc = sub;
@@ -639,7 +652,9 @@ fn take_step(n: u32, in_window: bool) {
     var t = real(n) * u.dt;
     var left = u.dt;
     var events = 0u;
-    loop {
+    // at most MAX_EVENTS_PER_STEP + 1 passes; exits only at the top (see "No break")
+    var done = false;
+    for (var piece = 0u; piece <= MAX_EVENTS_PER_STEP && !done; piece = piece + 1u) {
         let md = current_mode();
         let inc = rk4_increment(md, ST.y, t, left);
         let trial_end = plus(ST.y, inc.d);
@@ -658,32 +673,33 @@ fn take_step(n: u32, in_window: bool) {
                     metrics_partial_step(md.side, left / u.dt);
                 }
             }
-            break;
-        }
-        events = events + 1u;
-        let loc = locate(md, ev, ST.y, t, left, trial_end);
-        add_compensated(loc.inc.d);
-        snap(md, ev);
-        if (in_window) {
-            metrics_dissipate(loc.inc.energy);
-            metrics_partial_step(md.side, loc.h / u.dt);
-        }
-        if (ev.kind == EVENT_ONSET) {
-            if (in_window) {
-                metrics_impact(ev.side, abs(ST.y.v));
-            }
-            set_mode(onset_mode(ev.side, ST.y));
-        } else if (ev.kind == EVENT_SEPARATION) {
-            set_mode(Mode(0, 0u, 0.0));
+            done = true;
         } else {
-            ST.pairs = 3u - ST.pairs;
+            events = events + 1u;
+            let loc = locate(md, ev, ST.y, t, left, trial_end);
+            add_compensated(loc.inc.d);
+            snap(md, ev);
+            if (in_window) {
+                metrics_dissipate(loc.inc.energy);
+                metrics_partial_step(md.side, loc.h / u.dt);
+            }
+            if (ev.kind == EVENT_ONSET) {
+                if (in_window) {
+                    metrics_impact(ev.side, abs(ST.y.v));
+                }
+                set_mode(onset_mode(ev.side, ST.y));
+            } else if (ev.kind == EVENT_SEPARATION) {
+                set_mode(Mode(0, 0u, 0.0));
+            } else {
+                ST.pairs = 3u - ST.pairs;
+            }
+            if (in_window) {
+                let c = contact(current_mode(), ST.y);
+                metrics_peak(c.force, c.penetration);
+            }
+            t = t + loc.h;
+            left = left - loc.h;
         }
-        if (in_window) {
-            let c = contact(current_mode(), ST.y);
-            metrics_peak(c.force, c.penetration);
-        }
-        t = t + loc.h;
-        left = left - loc.h;
     }
     // keep the mesh phase in [0, pb): whole pitches go to the counter
     let pb = u.base_pitch;
@@ -774,14 +790,13 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     M = metrics[i];
     let traced = P.trace_slot >= 0;
     let first_sample = u.step_begin / max(u.output_every_steps, 1u) + 1u;
-    for (var n = u.step_begin; n < u.step_end; n = n + 1u) {
+    // exits only at the top (see "No break"), after the last step or at a divergence
+    for (var n = u.step_begin; n < u.step_end && ST.status == STATUS_OK; n = n + 1u) {
         take_step(n, n >= u.record_from_step);
-        ST.steps_done = n + 1u;
-        if (ST.status != STATUS_OK) {
-            break;
-        }
         let done = n + 1u;
-        if (traced && u.output_every_steps != 0u && done % u.output_every_steps == 0u) {
+        ST.steps_done = done;
+        let sample_due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
+        if (traced && sample_due && ST.status == STATUS_OK) {
             let row = u32(P.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
             samples[row] = Sample(ST.y, ST.lambda, done, ST.side, ST.pairs, ST.mesh_cycles);
         }

@@ -145,7 +145,14 @@ fn plot_error(e: crate::plot::PlotError) -> CliError {
 }
 
 fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
-    Config::load(path).map_err(|e| CliError::Input(e.to_string()))
+    Config::load(path).map_err(|e| {
+        let hint = if e.key() == Some("ensemble") {
+            "\nhint: this is a study config; run it with `gearsim ensemble`, or drop its [ensemble] tables for a single run"
+        } else {
+            ""
+        };
+        CliError::Input(format!("{e}{hint}"))
+    })
 }
 
 /// `gearsim run`: simulates one member; exit 1 if it diverged.

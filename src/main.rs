@@ -19,6 +19,10 @@ struct Cli {
 enum Command {
     /// Simulate one gear pair from a config; print or write its metrics and trajectory.
     Run(cli::RunArgs),
+    /// Run a Monte-Carlo study (or one shard): members.csv, summary.csv/json, study.toml.
+    Ensemble(gearsim::ensemble::command::EnsembleArgs),
+    /// Join the shard directories of one study into one.
+    Merge(gearsim::ensemble::command::MergeArgs),
     /// Draw a trajectory (the paper's figures 8-10) or a study's plots.
     #[command(subcommand)]
     Plot(cli::PlotCommand),
@@ -29,6 +33,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cli::run(&args),
         Command::Plot(command) => cli::plot(&command),
+        Command::Ensemble(args) => gearsim::ensemble::command::ensemble(&args),
+        Command::Merge(args) => gearsim::ensemble::command::merge(&args),
     };
     match result {
         Ok(code) => code,

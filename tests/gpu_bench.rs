@@ -58,43 +58,45 @@ fn load() -> String {
         .to_string()
 }
 
-/// Member-steps per second by workgroup size (the table in src/gpu/mod.rs).
+/// Member-steps per second by workgroup size (the table in src/gpu/mod.rs):
+/// the best of `GEARSIM_BENCH_REPEAT` runs (default 3) each.
 #[test]
 #[ignore]
 fn workgroup_sizes() {
-    let members = std::env::var("GEARSIM_BENCH_MEMBERS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(32768);
-    let steps = std::env::var("GEARSIM_BENCH_STEPS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2000);
+    let members = env_or("GEARSIM_BENCH_MEMBERS", 16384);
+    let steps = env_or("GEARSIM_BENCH_STEPS", 1000) as u64;
+    let repeat = env_or("GEARSIM_BENCH_REPEAT", 3);
     for adapter in adapters(false) {
         let label = AdapterReport::of(&adapter).label();
         for wg in [8, 16, 32, 64, 128, 256] {
-            let (wall, cpu) = member_steps_per_s(&adapter, wg, members, steps);
+            let (mut wall, mut cpu) = (0.0f64, 0.0f64);
+            for _ in 0..repeat {
+                let (w, c) = member_steps_per_s(&adapter, wg, members, steps);
+                wall = wall.max(w);
+                cpu = cpu.max(c);
+            }
             println!(
                 "{label}: workgroup {wg:4}: {wall:.3e} member-steps/s wall, {cpu:.3e} per CPU second \
-                 ({members} members x {steps} steps, load {})",
+                 (best of {repeat}, {members} members x {steps} steps, load {})",
                 load()
             );
         }
     }
 }
 
+fn env_or(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// Member-steps per second at 262144 members x 10000 steps.
 #[test]
 #[ignore]
 fn throughput() {
-    let members = std::env::var("GEARSIM_BENCH_MEMBERS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(262_144);
-    let steps = std::env::var("GEARSIM_BENCH_STEPS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10_000);
+    let members = env_or("GEARSIM_BENCH_MEMBERS", 262_144);
+    let steps = env_or("GEARSIM_BENCH_STEPS", 10_000) as u64;
     for adapter in adapters(false) {
         let label = AdapterReport::of(&adapter).label();
         let (wall, cpu) = member_steps_per_s(

@@ -153,3 +153,36 @@ fn f64_needs_shader_f64() {
         }
     }
 }
+
+/// A member that diverges (a torque far beyond what the mesh holds) stops
+/// where the CPU path stops, with the same time, and its trajectory ends
+/// with the last step before it; the others are not disturbed.
+#[test]
+fn divergence_as_on_the_cpu() {
+    let mut wild = rattle_member(7);
+    wild.torque[0].mean = 1e6;
+    let calm = rattle_member(8);
+    let mut sim = rattle_sim(10_000);
+    sim.output_every_steps = 10;
+    let mut cpu_rows = Vec::new();
+    let cpu = gearsim::integrate::rk4::run_rk4::<f32>(&wild, &sim, &mut |x| cpu_rows.push(*x));
+    let cpu_calm = gearsim::integrate::rk4::run_rk4::<f32>(&calm, &sim, &mut |_| {});
+    assert!(matches!(cpu.status, Status::Diverged { .. }), "{cpu:?}");
+    for adapter in adapters(false) {
+        let label = AdapterReport::of(&adapter).label();
+        let mut gpu = GpuEngine::from_adapter(adapter, &GpuOptions::default()).unwrap();
+        let mut rows = Vec::new();
+        let m = gpu
+            .run_traced(&[calm, wild], &sim, &[1], &mut |_, x| rows.push(*x))
+            .unwrap();
+        assert_eq!(m[1].status, cpu.status, "{label}");
+        assert_eq!(m[1].diverged_at_s, cpu.diverged_at_s, "{label}");
+        assert_eq!(rows.len(), cpu_rows.len(), "{label}");
+        assert_eq!(m[0].status, cpu_calm.status, "{label}");
+        println!(
+            "{label}: diverged at {:?} s as on the CPU, {} rows",
+            m[1].diverged_at_s,
+            rows.len()
+        );
+    }
+}

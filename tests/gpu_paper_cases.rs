@@ -78,6 +78,76 @@ fn compare(precision: Precision) {
     }
 }
 
+/// The configs are the cases as the brief states them (to round-off of the
+/// unit conversions).
+#[test]
+fn configs_are_the_paper_cases() {
+    for case in 1..=3 {
+        let (p, sim) = paper_case(case);
+        let (q, sim_q) = gpu_support::paper_case_built(case);
+        assert_eq!(sim, sim_q, "case {case}");
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+        assert!(
+            close(p.hertz_stiffness_n_m, q.hertz_stiffness_n_m),
+            "case {case}"
+        );
+        assert!(close(p.backlash_m, q.backlash_m), "case {case}");
+        for g in 0..2 {
+            assert!(close(p.inertia_kg_m2[g], q.inertia_kg_m2[g]), "case {case}");
+            assert!(
+                close(p.initial_omega_rad_s[g], q.initial_omega_rad_s[g]),
+                "case {case}"
+            );
+            assert_eq!(p.torque[g], q.torque[g], "case {case}");
+        }
+        assert_eq!(
+            (p.geometry, p.mesh_stiffness),
+            (q.geometry, q.mesh_stiffness),
+            "case {case}"
+        );
+    }
+}
+
+/// With damping "none" (no pow) in cases 1 and 2 (no sin) the kernel uses
+/// only +, -, *, / and comparisons: on the software adapters it then rounds
+/// exactly as the CPU path, so every trajectory row and metric is the same
+/// to the bit, in f32 and f64. (A hardware GPU that contracts a*b + c into
+/// an FMA would not: this checks the kernel and its guards against the
+/// shader compilers' rewrites, see the head of shaders/gearsim.wgsl.)
+#[test]
+fn bit_for_bit_without_sin_and_pow() {
+    for precision in [Precision::F32, Precision::F64] {
+        for adapter in adapters(precision == Precision::F64) {
+            let label = AdapterReport::of(&adapter).label();
+            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+            let mut gpu = engine(adapter, precision);
+            for case in [1, 2] {
+                let (mut p, sim) = paper_case(case);
+                p.restitution.mode = gearsim::model::DampingMode::None;
+                let mut rows = Vec::new();
+                let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
+                let mut cpu_rows = Vec::new();
+                let cpu_m = match precision {
+                    Precision::F32 => run_rk4::<f32>(&p, &sim, &mut |x| cpu_rows.push(*x)),
+                    Precision::F64 => run_rk4::<f64>(&p, &sim, &mut |x| cpu_rows.push(*x)),
+                };
+                let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
+                println!(
+                    "{label} {} case {case}, damping none: {differing} of {} rows differ from the CPU path, metrics {}",
+                    precision.name(),
+                    rows.len(),
+                    if m == cpu_m { "equal" } else { "differ" }
+                );
+                if software {
+                    assert_eq!(rows.len(), cpu_rows.len(), "{label}");
+                    assert_eq!(differing, 0, "{label} case {case}");
+                    assert_eq!(m, cpu_m, "{label} case {case}");
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn paper_cases_f32() {
     compare(Precision::F32);

@@ -91,7 +91,15 @@ pub fn make_runner(
         let precision = precision.unwrap_or(Precision::F64);
         Ok(match threads {
             Some(0) => return Err(CliError::Input("--threads must be at least 1".into())),
-            Some(n) => Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?),
+            // The global pool, when this process has not started it yet, so
+            // that sampling keeps to the same threads as the simulation.
+            Some(n) => match rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global()
+            {
+                Ok(()) => Box::new(CpuRunner::new(precision)),
+                Err(_) => Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?),
+            },
             None => Box::new(CpuRunner::new(precision)),
         })
     };

@@ -90,13 +90,9 @@ impl Study {
             Some(t) => {
                 let [s1, s2] = t.thickness_reduction_mm.clone();
                 let d = [t.centre_distance_deviation_mm.clone(), s1, s2];
-                for (dist, key) in d.iter().zip(TOLERANCE_KEYS) {
-                    dist.validate(&format!("ensemble.{key}")).map_err(|e| {
-                        input(
-                            e.to_string()
-                                .replace("[ensemble.vary] ", "[ensemble.tolerances] "),
-                        )
-                    })?;
+                for (dist, field) in d.iter().zip(TOLERANCE_FIELDS) {
+                    dist.validate(field)
+                        .map_err(|e| input(tolerance_message(e)))?;
                 }
                 Some(d)
             }
@@ -212,7 +208,7 @@ impl Study {
                     .map_err(|e| {
                         input(format!(
                             "member {i}: {}",
-                            e.with_key(&format!("ensemble.{}", TOLERANCE_KEYS[j]))
+                            tolerance_message(e.with_key(TOLERANCE_FIELDS[j]))
                         ))
                     })?;
             }
@@ -220,7 +216,7 @@ impl Study {
             let (sin, cos) = self.sin_cos_a0;
             b_mm += 2.0 * d[0] * sin + (d[1] + d[2]) * cos;
         }
-        let jammed = !(b_mm > 0.0);
+        let jammed = b_mm.is_nan() || b_mm <= 0.0;
         // A jammed member is validated with the base backlash (its other
         // parameters must still make sense), and not simulated.
         let check_b = if jammed {
@@ -266,6 +262,19 @@ impl Study {
     }
 }
 
+/// The entries of `[ensemble.tolerances]`, as error messages name them.
+const TOLERANCE_FIELDS: [&str; 3] = [
+    "centre_distance_deviation_mm",
+    "thickness_reduction_mm[0]",
+    "thickness_reduction_mm[1]",
+];
+
+/// A sampling error of a tolerance entry, naming its table.
+fn tolerance_message(e: super::sampling::SamplingError) -> String {
+    e.to_string()
+        .replacen("[ensemble.vary] ", "[ensemble.tolerances] ", 1)
+}
+
 /// SHA-256 (hex) of a resolved study text and a precision.
 pub fn study_hash(resolved_toml: &str, precision: &str) -> String {
     let mut h = Sha256::new();
@@ -273,4 +282,14 @@ pub fn study_hash(resolved_toml: &str, precision: &str) -> String {
     h.update(b"\nprecision = ");
     h.update(precision.as_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl StudyConfig {
+    /// Every check [`Study::new`] makes of this table against `config` (the
+    /// config without its `[ensemble]` table): `members > 0`, keys that are
+    /// per-member parameters, sampleable distributions. For
+    /// [`Config::validate`] once the config carries the table.
+    pub fn check(&self, config: &Config) -> Result<(), StudyError> {
+        Study::new(config.clone(), self.clone()).map(drop)
+    }
 }

@@ -119,7 +119,10 @@ pub fn run_study(
 
     let dir = &options.out_dir;
     fs::create_dir_all(dir).map_err(|e| io_error("create the directory", dir, e))?;
-    for name in [MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON, STUDY_TOML] {
+    // Old results go first, so that a failed run leaves no stale summary
+    // beside a missing members.csv (study.toml is replaced at the end: it may
+    // be the config being run).
+    for name in [MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON] {
         let p = dir.join(name);
         if p.exists() {
             fs::remove_file(&p).map_err(|e| io_error("replace", &p, e))?;
@@ -213,5 +216,5 @@ pub(crate) fn study_toml(resolved: &str, provenance: &Provenance) -> String {
 /// Splits a study.toml into the resolved study and its provenance.
 pub(crate) fn split_study_toml(text: &str) -> Option<(&str, &str)> {
     let at = text.find(PROVENANCE_HEADER)?;
-    Some((&text[..at + 1], &text[at + 1..]))
+    Some((&text[..at], &text[at + 1..]))
 }

@@ -23,7 +23,8 @@
 //!   ok members sorted by that column (ties in member order) are cut into 20
 //!   equal-count bins, bin b holding the sorted positions
 //!   [floor(b n / 20), floor((b + 1) n / 20)); each bin gives its count, the
-//!   parameter's min, max and mean, and the mean of every metric.
+//!   parameter's min, max and mean, and every metric's mean (the sensitivity
+//!   curve), min and max.
 
 use super::members::{self, MemberRow, MembersReader};
 use super::order_stats::{key_value, ordered_key, Answer, Query, Selector};
@@ -277,16 +278,18 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
     let mut rattle_k = 0u64;
     let mut cols = vec![Column::default(); ncol];
     let mut vals = Vec::with_capacity(ncol);
-    let mut expected = 0u64;
+    // Members are consecutive (a shard starts where its range does).
+    let mut expected: Option<u64> = None;
     pass(members_csv, |row| {
-        if row.member != expected {
+        if expected.is_some_and(|e| row.member != e) {
+            let expected = expected.unwrap_or_default();
             return Err(format!(
                 "{}: expected member {expected}, found {} (members must be listed in order)",
                 members_csv.display(),
                 row.member
             ));
         }
-        expected += 1;
+        expected = Some(row.member + 1);
         counts.total += 1;
         match row.status {
             Status::Ok => counts.ok += 1,

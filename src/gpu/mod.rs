@@ -138,16 +138,22 @@ impl Default for GpuOptions {
     }
 }
 
+/// `MemberState::status` values (shaders/gearsim.wgsl).
+const STATUS_OK: u32 = 0;
+const STATUS_CUT_SHORT: u32 = 2;
+
 /// Most steps one dispatch takes when they adapt.
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 
 /// Loop iterations one step may take in the kernel, at most: the step loop
-/// (1), the event loop (MAX_EVENTS_PER_STEP + 1 passes) and one locate loop
-/// in each pass (MAX_LOCATE_ITERATIONS; llvmpipe counts the loop once even
-/// in the pass without an event, where no lane enters it).
+/// (1), the event loop (MAX_EVENTS_PER_STEP + 1 passes and the pass that
+/// ends it) and one locate loop in each pass (MAX_LOCATE_ITERATIONS and the
+/// pass that ends it; llvmpipe counts the loop even in the pass without an
+/// event, where no lane enters it).
 pub const LOOP_ITERATIONS_PER_STEP: u32 = 1
+    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 2)
     + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 1)
-        * (1 + crate::integrate::rk4::MAX_LOCATE_ITERATIONS);
+        * (crate::integrate::rk4::MAX_LOCATE_ITERATIONS + 1);
 
 /// Mesa's llvmpipe and lavapipe stop all loops of a shader invocation after
 /// 65535 iterations in total (LP_MAX_TGSI_LOOP_ITERATIONS, counting loops no
@@ -909,12 +915,6 @@ impl GpuEngine {
                         let step = k * every;
                         let row = &rows[slot * capacity as usize + (k - first) as usize];
                         if row.step != step {
-                            if std::env::var("GEARSIM_GPU_DEBUG").is_ok() {
-                                eprintln!(
-                                    "slice {begin}..{end}: row {k} step {} expected {step}",
-                                    row.step
-                                );
-                            }
                             break;
                         }
                         let mode = Mode {
@@ -962,14 +962,17 @@ impl GpuEngine {
             self.read_back(&buffers.read_states, n as u64, "member states")?;
         let metrics: Vec<MemberMetrics<R>> =
             self.read_back(&buffers.read_metrics, n as u64, "member metrics")?;
-        let dt = R::c(sim.dt_s).to_f64();
-        if let Ok(k) = std::env::var("GEARSIM_GPU_DEBUG") {
-            if let Ok(k) = k.parse::<usize>() {
-                if k < states.len() {
-                    eprintln!("state[{k}] = {:?}", states[k]);
-                }
-            }
+        let cut = states.iter().position(|s| {
+            s.status == STATUS_CUT_SHORT || (s.status == STATUS_OK && s.steps_done != steps)
+        });
+        if let Some(k) = cut {
+            return Err(GpuError::CutShort {
+                adapter: self.label.clone(),
+                member: part[k],
+                steps: states[k].steps_done,
+            });
         }
+        let dt = R::c(sim.dt_s).to_f64();
         for ((&i, st), m) in part.iter().zip(&states).zip(&metrics) {
             out[i] = finish(st, m, dt);
         }
@@ -1087,7 +1090,7 @@ fn finish<R: GpuReal>(st: &MemberState<R>, m: &MemberMetrics<R>, dt: f64) -> Met
         dissipated: m.dissipated,
         dissipated_carry: m.dissipated_carry,
     };
-    let status = if st.status == 0 {
+    let status = if st.status == STATUS_OK {
         Status::Ok
     } else {
         Status::Diverged {

@@ -12,14 +12,6 @@ pub const PRECISION_LINE: &str = "alias real = f32;";
 /// [`PRECISION_LINE`] turned into `alias real = f64;` (naga 30 needs no
 /// `enable` directive for f64, only the device feature SHADER_F64).
 pub fn source(precision: Precision) -> String {
-    if let Ok(path) = std::env::var("GEARSIM_SHADER_DEBUG") {
-        let t = std::fs::read_to_string(path).unwrap();
-        return if precision == Precision::F64 {
-            t.replace(PRECISION_LINE, "alias real = f64;")
-        } else {
-            t
-        };
-    }
     let lines = SOURCE
         .lines()
         .filter(|l| l.trim() == PRECISION_LINE)

@@ -67,8 +67,11 @@ pub fn engine(adapter: wgpu::Adapter, precision: Precision) -> GpuEngine {
     GpuEngine::from_adapter(adapter, &options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
 }
 
-/// The paper's case `n` of MODEL.md §8 over 0-20 ms at dt = 2e-7 s, rows every 1 us.
-pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
+/// The paper's case `n` of MODEL.md §8 as the brief builds it: the paper's
+/// pair with case 1 omega1(0) = 50 rad/s; case 2 the same plus T1 = +10,
+/// T2 = -10 N m; case 3 at rest with T1 = 0.1 sin(1000 t) N m; 0-20 ms at
+/// dt = 2e-7 s, rows every 1 us.
+pub fn paper_case_built(n: u32) -> (PairParams, SimSettings) {
     let mut p = PairParams::paper_pair();
     match n {
         1 => p.initial_omega_rad_s = [50.0, 0.0],
@@ -90,6 +93,21 @@ pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
         output_every_steps: 5,
     };
     (p, sim)
+}
+
+/// The paper's case `n` from configs/paper_case{n}_*.toml.
+pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
+    let name = match n {
+        1 => "paper_case1_free",
+        2 => "paper_case2_load",
+        3 => "paper_case3_sine",
+        _ => panic!("no case {n}"),
+    };
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
+    let config =
+        gearsim::config::Config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    (config.pair_params(), config.sim_settings())
 }
 
 /// A uniform number in [0, 1) from (member, key): splitmix64.

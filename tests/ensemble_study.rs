@@ -1,0 +1,731 @@
+//! Monte-Carlo studies: reproducibility across chunks and shards, merging,
+//! jammed and diverged members, summaries checked from members.csv, refusals.
+
+use gearsim::ensemble::summary::{bin_start, wilson_interval, PERCENTILES, SENSITIVITY_BINS};
+use gearsim::ensemble::{
+    merge_studies, run_study, CpuRunner, Shard, Study, StudyError, StudyOptions, StudyReport,
+};
+use gearsim::integrate::rk4::run_rk4;
+use gearsim::metrics::Metrics;
+use gearsim::simulate::Precision;
+use std::path::{Path, PathBuf};
+
+/// The paper's pair (MODEL.md §8) with a fluctuating drive torque, 2 ms.
+const BASE: &str = r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
+torque2_nm = { mean = -2.0 }
+
+[simulation]
+dt_s = 4e-7
+duration_s = 0.002
+"#;
+
+fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, format!("{BASE}\n{ensemble}")).unwrap();
+    path
+}
+
+fn load(path: &Path) -> Study {
+    Study::load(path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(
+    study: &Study,
+    out: &Path,
+    shard: Shard,
+    chunk: Option<usize>,
+    threads: usize,
+) -> StudyReport {
+    let options = StudyOptions {
+        out_dir: out.to_owned(),
+        shard,
+        chunk_size: chunk,
+    };
+    let mut runner = CpuRunner::with_threads(Precision::F64, threads).unwrap();
+    run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+const STUDY: &str = r#"
+[ensemble]
+members = 60
+seed = 11
+[ensemble.vary]
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"load.initial_omega_rad_s.0" = { grid = [0.0, 20.0] }
+"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
+[ensemble.tolerances]
+centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
+thickness_reduction_mm = [{ normal = { mean = 0.01, sd = 0.003 }, min = 0.0, max = 0.02 }, 0.01]
+"#;
+
+#[test]
+fn shards_merge_to_the_unsharded_study_and_bad_merges_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = load(&write_config(t, "study.toml", STUDY));
+    let whole = run(&study, &t.join("whole"), Shard::WHOLE, None, 2);
+    assert_eq!(whole.members, 0..60);
+    let mut shard_dirs = Vec::new();
+    for (i, chunk) in [(0u64, 5usize), (1, 64), (2, 1)] {
+        let dir = t.join(format!("shard{i}"));
+        let r = run(&study, &dir, Shard::new(i, 3).unwrap(), Some(chunk), 1);
+        assert_eq!(r.members, Shard::new(i, 3).unwrap().range(60));
+        assert_eq!(r.study_hash, whole.study_hash);
+        shard_dirs.push(dir);
+    }
+    // Any order of the shard directories.
+    let order = vec![
+        shard_dirs[2].clone(),
+        shard_dirs[0].clone(),
+        shard_dirs[1].clone(),
+    ];
+    let merged = merge_studies(&order, &t.join("merged")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(merged.members, 60);
+    assert_eq!(merged.shards, 3);
+    for f in ["members.csv", "summary.csv", "summary.json"] {
+        assert!(
+            read(&t.join("merged").join(f)) == read(&t.join("whole").join(f)),
+            "{f} differs"
+        );
+    }
+    assert_eq!(merged.summary, whole.summary);
+    let members_csv = read(&t.join("whole/members.csv"));
+    assert_eq!(members_csv.lines().count(), 61);
+
+    // study.toml reruns the same study: same hash, same members.
+    let rerun = load(&t.join("merged/study.toml"));
+    assert_eq!(rerun.hash("f64"), whole.study_hash);
+    let again = run(&rerun, &t.join("rerun"), Shard::new(1, 3).unwrap(), None, 2);
+    assert_eq!(
+        read(&t.join("rerun/members.csv")),
+        read(&shard_dirs[1].join("members.csv"))
+    );
+    assert_eq!(again.study_hash, whole.study_hash);
+
+    // Overlapping (a shard twice) and missing shards are refused.
+    let twice = vec![
+        shard_dirs[0].clone(),
+        shard_dirs[1].clone(),
+        shard_dirs[1].clone(),
+        shard_dirs[2].clone(),
+    ];
+    let e = merge_studies(&twice, &t.join("bad")).unwrap_err();
+    assert!(
+        matches!(&e, StudyError::Input(m) if m.contains("shards overlap") && m.contains("20..40")),
+        "{e}"
+    );
+    let gap = vec![shard_dirs[0].clone(), shard_dirs[2].clone()];
+    let e = merge_studies(&gap, &t.join("bad")).unwrap_err();
+    assert!(
+        matches!(&e, StudyError::Input(m) if m.contains("members 20..40 of the 60 are missing")),
+        "{e}"
+    );
+    let tail = vec![shard_dirs[0].clone(), shard_dirs[1].clone()];
+    let e = merge_studies(&tail, &t.join("bad")).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("members 40..60 of the 60 are missing"),
+        "{e}"
+    );
+
+    // A shard of another study (another seed) is refused.
+    let other = Study::load(&t.join("study.toml"), None, Some(12)).unwrap();
+    run(
+        &other,
+        &t.join("other1"),
+        Shard::new(1, 3).unwrap(),
+        None,
+        2,
+    );
+    let mixed = vec![
+        shard_dirs[0].clone(),
+        t.join("other1"),
+        shard_dirs[2].clone(),
+    ];
+    let e = merge_studies(&mixed, &t.join("bad")).unwrap_err();
+    assert!(e.to_string().contains("shards of different studies"), "{e}");
+    // ... and so is one of another precision.
+    let options = StudyOptions {
+        out_dir: t.join("f32"),
+        shard: Shard::new(1, 3).unwrap(),
+        chunk_size: None,
+    };
+    run_study(
+        &study,
+        &options,
+        &mut CpuRunner::new(Precision::F32),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let mixed = vec![shard_dirs[0].clone(), t.join("f32"), shard_dirs[2].clone()];
+    assert!(merge_studies(&mixed, &t.join("bad"))
+        .unwrap_err()
+        .to_string()
+        .contains("different studies"));
+    assert!(!t.join("bad/members.csv").exists());
+}
+
+#[test]
+fn members_depend_on_seed_and_index_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = load(&write_config(t, "study.toml", STUDY));
+    run(&study, &t.join("a"), Shard::WHOLE, Some(7), 2);
+    run(&study, &t.join("b"), Shard::WHOLE, Some(1000), 1);
+    let a = read(&t.join("a/members.csv"));
+    assert!(
+        a == read(&t.join("b/members.csv")),
+        "members.csv depends on the chunk size or thread count"
+    );
+    // Every member's row is a function of (seed, i): member 17 alone is the same.
+    let m17 = study.member(17).unwrap();
+    assert_eq!(m17, study.member(17).unwrap());
+    let row17 = a.lines().nth(18).unwrap();
+    assert!(row17.starts_with("17,"), "{row17}");
+    let cols: Vec<&str> = row17.split(',').collect();
+    for (j, v) in m17.values.iter().enumerate() {
+        assert_eq!(cols[1 + j].parse::<f64>().unwrap(), *v, "column {}", j + 1);
+    }
+    // Another member count keeps the random columns (the grid column moves).
+    let bigger = Study::load(&t.join("study.toml"), Some(100), None).unwrap();
+    let b17 = bigger.member(17).unwrap();
+    assert_eq!(b17.values[0], m17.values[0], "phase");
+    assert_ne!(b17.values[1], m17.values[1], "grid");
+    assert_eq!(b17.values[2..], m17.values[2..]);
+    // The header: member, the varied keys in the fixed key order, the tolerance columns, then the metrics.
+    let header = a.lines().next().unwrap();
+    let mut expected = vec![
+        "member",
+        "load.torque1_nm.phase_rad",
+        "load.initial_omega_rad_s.0",
+        "gears.face_width_mm",
+        "tolerances.centre_distance_deviation_mm",
+        "tolerances.thickness_reduction_mm.0",
+        "tolerances.thickness_reduction_mm.1",
+        "backlash_m",
+    ];
+    expected.extend(Metrics::NAMES);
+    expected.extend(["status", "diverged_at_s"]);
+    assert_eq!(header, expected.join(","));
+    // Grid: member 0 at 0, the last at 20.
+    assert_eq!(study.member(0).unwrap().values[1], 0.0);
+    assert_eq!(study.member(59).unwrap().values[1], 20.0);
+}
+
+/// numpy.percentile(x, p), method "linear", on sorted `x`.
+fn numpy_percentile(x: &[f64], p: f64) -> f64 {
+    let n = x.len();
+    let h = (n - 1) as f64 * (p / 100.0);
+    let i = h.floor() as usize;
+    let g = h - h.floor();
+    let (a, b) = (x[i], x[(i + 1).min(n - 1)]);
+    if g >= 0.5 {
+        b - (b - a) * (1.0 - g)
+    } else {
+        a + (b - a) * g
+    }
+}
+
+#[test]
+fn summary_matches_statistics_computed_from_members_csv() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let ensemble = r#"
+[ensemble]
+members = 150
+seed = 3
+[ensemble.vary]
+"load.torque1_nm.amplitude" = { uniform = [0.2, 1.2] }
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"contact.backlash_mm" = { lognormal = { median = 0.05, sigma = 0.2 }, max = 0.09 }
+"#;
+    let study = load(&write_config(t, "s.toml", ensemble));
+    let report = run(&study, &t.join("out"), Shard::WHOLE, None, 2);
+    let s = &report.summary;
+
+    // Read members.csv fully, independently of the library's reader.
+    let mut reader = csv::Reader::from_path(t.join("out/members.csv")).unwrap();
+    let header: Vec<String> = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<Vec<String>> = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
+        .collect();
+    assert_eq!(rows.len(), 150);
+    let ok: Vec<&Vec<String>> = rows.iter().filter(|r| r[col("status")] == "ok").collect();
+    assert_eq!(s.members.ok as usize, ok.len());
+    assert!(ok.len() > 100);
+    let num = |r: &Vec<String>, name: &str| r[col(name)].parse::<f64>().unwrap();
+
+    for (m, name) in Metrics::NAMES.iter().enumerate() {
+        let mut x: Vec<f64> = ok.iter().map(|r| num(r, name)).collect();
+        x.sort_by(f64::total_cmp);
+        let st = &s.metrics[m];
+        assert_eq!(st.metric, *name);
+        assert_eq!(st.count as usize, x.len());
+        assert_eq!(st.min, Some(x[0]), "{name} min");
+        assert_eq!(st.max, Some(*x.last().unwrap()), "{name} max");
+        let got = [st.p1, st.p5, st.p50, st.p95, st.p99];
+        for (p, g) in PERCENTILES.iter().zip(got) {
+            assert_eq!(g, Some(numpy_percentile(&x, *p)), "{name} p{p}");
+        }
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300) + 1e-300;
+        assert!(
+            close(st.mean.unwrap(), mean),
+            "{name} mean {:?} vs {mean}",
+            st.mean
+        );
+        assert!(
+            close(st.sd.unwrap(), sd) || sd == 0.0 && st.sd.unwrap() < 1e-12,
+            "{name} sd {:?} vs {sd}",
+            st.sd
+        );
+    }
+
+    // Rattle: share of ok members with a back-flank impact, Wilson 95 % interval.
+    let k = ok.iter().filter(|r| num(r, "impacts_back") > 0.0).count() as u64;
+    let n = ok.len() as u64;
+    assert_eq!(s.rattle.members_with_back_impacts, k);
+    assert_eq!(s.rattle.share, Some(k as f64 / n as f64));
+    assert!(k > 0 && k < n, "want a mixed study: {k} of {n} rattle");
+    let (lo, hi) = wilson_interval(k, n).unwrap();
+    let p = k as f64 / n as f64;
+    let z = 1.959963984540054f64;
+    let nf = n as f64;
+    let centre = (p + z * z / (2.0 * nf)) / (1.0 + z * z / nf);
+    let half = z / (1.0 + z * z / nf) * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt();
+    assert!((lo - (centre - half)).abs() < 1e-15 && (hi - (centre + half)).abs() < 1e-15);
+    assert_eq!(s.rattle.ci95_low, Some(lo));
+    assert!(lo < p && p < hi);
+
+    // Sensitivity to the backlash: 20 equal-count bins of the ok members
+    // sorted by contact.backlash_mm (ties in member order).
+    let sens = s
+        .sensitivity
+        .iter()
+        .find(|c| c.parameter == "contact.backlash_mm")
+        .unwrap();
+    let mut by_b: Vec<(f64, f64)> = ok
+        .iter()
+        .map(|r| (num(r, "contact.backlash_mm"), num(r, "max_force_n")))
+        .collect();
+    by_b.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for b in 0..SENSITIVITY_BINS {
+        let (a, e) = (bin_start(b, n) as usize, bin_start(b + 1, n) as usize);
+        let bin = &sens.bins[b as usize];
+        assert_eq!(bin.count as usize, e - a);
+        assert_eq!(bin.parameter_min, Some(by_b[a].0));
+        assert_eq!(bin.parameter_max, Some(by_b[e - 1].0));
+        let mean = by_b[a..e].iter().map(|v| v.1).sum::<f64>() / (e - a) as f64;
+        assert!((bin.metric_means.0[3].unwrap() - mean).abs() < 1e-9 * mean);
+    }
+    // Every varied column and backlash_m get a curve.
+    let names: Vec<&str> = s.sensitivity.iter().map(|c| c.parameter.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "contact.backlash_mm",
+            "load.torque1_nm.amplitude",
+            "load.torque1_nm.phase_rad",
+            "backlash_m"
+        ]
+    );
+
+    // summary.json and summary.csv carry the same numbers.
+    let json: serde_json::Value = serde_json::from_str(&read(&t.join("out/summary.json"))).unwrap();
+    assert_eq!(json["rattle"]["members_with_back_impacts"], k);
+    assert_eq!(json["metrics"][3]["metric"], "max_force_n");
+    assert_eq!(json["metrics"][3]["p95"].as_f64(), s.metrics[3].p95);
+    let csv_text = read(&t.join("out/summary.csv"));
+    assert!(csv_text.starts_with(
+        "section,name,parameter,bin,count,mean,sd,min,p1,p5,p50,p95,p99,max,ci95_low,ci95_high\n"
+    ));
+    let line = csv_text
+        .lines()
+        .find(|l| l.starts_with("metric,max_force_n,"))
+        .unwrap();
+    let cells: Vec<&str> = line.split(',').collect();
+    assert_eq!(cells[11].parse::<f64>().ok(), s.metrics[3].p95);
+    assert!(csv_text.contains(&format!("rattle,members_with_back_impacts,,,{k},")));
+}
+
+#[test]
+fn jammed_and_diverged_members_are_reported_and_the_study_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    // B0 = 0.01 mm and a wide centre-distance spread: B <= 0 for some members.
+    let jam = r#"
+[ensemble]
+members = 40
+seed = 5
+[ensemble.tolerances]
+centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
+"#;
+    let path = t.join("jam.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "{}\n{jam}",
+            BASE.replace("backlash_mm = 0.05", "backlash_mm = 0.01")
+        ),
+    )
+    .unwrap();
+    let study = load(&path);
+    let report = run(&study, &t.join("jam"), Shard::WHOLE, Some(8), 2);
+    let text = read(&t.join("jam/members.csv"));
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 40, "no member dropped");
+    let ncol = rows[0].len();
+    // member, the three tolerance columns, backlash_m, the metrics, status, diverged_at_s
+    let (status, backlash) = (ncol - 2, 4);
+    let jammed: Vec<&Vec<&str>> = rows.iter().filter(|r| r[status] == "jammed").collect();
+    assert!(
+        !jammed.is_empty() && jammed.len() < 40,
+        "{} jammed",
+        jammed.len()
+    );
+    for r in &rows {
+        let b: f64 = r[backlash].parse().unwrap();
+        let da: f64 = r[1].parse().unwrap();
+        // B = B0 + 2 da sin a0 (s1 = s2 = 0), in m
+        let want = (0.01 + 2.0 * da * 20f64.to_radians().sin()) * 1e-3;
+        assert!((b - want).abs() < 1e-15, "{b} {want}");
+        if r[status] == "jammed" {
+            assert!(b <= 0.0);
+            assert!(
+                r[5..status]
+                    .iter()
+                    .all(|v| v.parse::<f64>().unwrap() == 0.0),
+                "{r:?}"
+            );
+            assert_eq!(r[ncol - 1], "");
+        } else {
+            assert!(b > 0.0);
+            assert_eq!(r[status], "ok");
+        }
+    }
+    assert_eq!(report.summary.members.jammed as usize, jammed.len());
+    assert_eq!(report.summary.members.ok as usize, 40 - jammed.len());
+
+    // A huge drive torque on some members: penetration beyond ha m = 2 mm.
+    let diverge = r#"
+[ensemble]
+members = 16
+seed = 9
+[ensemble.vary]
+"load.torque1_nm.mean" = { uniform = [0.0, 2e5] }
+"#;
+    let study = load(&write_config(t, "div.toml", diverge));
+    let report = run(&study, &t.join("div"), Shard::WHOLE, Some(3), 2);
+    let text = read(&t.join("div/members.csv"));
+    let sim = study.sim_settings();
+    let (mut n_div, mut n_ok) = (0, 0);
+    for (i, line) in text.lines().skip(1).enumerate() {
+        let r: Vec<&str> = line.split(',').collect();
+        let torque: f64 = r[1].parse().unwrap();
+        let member = study.member(i as u64).unwrap();
+        let alone = run_rk4::<f64>(&member.params.unwrap(), sim, &mut |_| {});
+        match r[r.len() - 2] {
+            "diverged" => {
+                n_div += 1;
+                let at: f64 = r[r.len() - 1].parse().unwrap();
+                assert!(at > 0.0 && at <= sim.duration_s(), "{at}");
+                assert_eq!(alone.diverged_at_s, Some(at));
+                assert!(torque > 1e4, "{torque}");
+            }
+            "ok" => {
+                n_ok += 1;
+                assert_eq!(r[r.len() - 1], "");
+                // Unaffected by its diverging neighbours in the chunk.
+                assert_eq!(r[3].parse::<u64>().unwrap(), alone.impacts_drive);
+                assert_eq!(r[6].parse::<f64>().unwrap(), alone.max_force_n);
+                assert_eq!(r[12].parse::<f64>().unwrap(), alone.dte_rms_m);
+            }
+            other => panic!("status {other}"),
+        }
+    }
+    assert!(n_div > 0 && n_ok > 0, "{n_div} diverged, {n_ok} ok");
+    assert_eq!(report.summary.members.diverged, n_div);
+    assert_eq!(report.summary.metrics[0].count, n_ok);
+}
+
+#[test]
+fn bad_keys_distributions_and_members_are_refused_with_clear_messages() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let err = |ensemble: &str| -> String {
+        let path = write_config(t, "bad.toml", ensemble);
+        match Study::load(&path, None, None) {
+            Err(StudyError::Input(m)) => m,
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    };
+    let m = err(
+        "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.teeth\" = { uniform = [18.0, 22.0] }\n",
+    );
+    assert!(
+        m.contains("\"gears.teeth\" is not a per-member parameter"),
+        "{m}"
+    );
+    assert!(
+        m.contains("contact.backlash_mm, load.torque1_nm.mean"),
+        "{m}"
+    );
+    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.inertia_kg_m2.0\" = 1e-5\n");
+    assert!(m.contains("gives no gears.inertia_kg_m2"), "{m}");
+    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"contact.backlash_mm\" = { normal = { mean = 0.05, sd = 0.001 }, min = 0.1, max = 0.2 }\n");
+    assert!(
+        m.contains("\"contact.backlash_mm\"") && m.contains("keeps only"),
+        "{m}"
+    );
+    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"load.torque1_nm.amplitude\" = { uniform = [2.0, 1.0] }\n");
+    assert!(m.contains("needs low < high"), "{m}");
+    let m = err("[ensemble]\nmembers = 5\n[ensemble.tolerances]\ncentre_distance_deviation_mm = { normal = { mean = 0.0, sd = -1.0 } }\n");
+    assert!(
+        m.contains("[ensemble.tolerances]") && m.contains("sd = -1 must be > 0"),
+        "{m}"
+    );
+    let m = err("[ensemble]\nmembers = 5\nsed = 1\n");
+    assert!(m.contains("sed"), "{m}");
+    let m = err("[ensemble]\nmembers = 0\n");
+    assert!(m.contains("members = 0"), "{m}");
+
+    // A member whose config is invalid: the study names member, key and value.
+    let path = write_config(
+        t,
+        "poisson.toml",
+        "[ensemble]\nmembers = 50\nseed = 2\n[ensemble.vary]\n\"gears.poisson_ratio\" = { normal = { mean = 0.3, sd = 0.2 } }\n",
+    );
+    let study = load(&path);
+    let options = StudyOptions::new(t.join("poisson"));
+    let e = run_study(
+        &study,
+        &options,
+        &mut CpuRunner::new(Precision::F64),
+        &mut |_, _| {},
+    )
+    .unwrap_err();
+    let StudyError::Input(m) = e else {
+        panic!("{e:?}")
+    };
+    assert!(
+        m.contains("member ") && m.contains("gears.poisson_ratio = ") && m.contains("min/max"),
+        "{m}"
+    );
+    assert!(
+        !t.join("poisson/members.csv").exists(),
+        "nothing runs before every member is checked"
+    );
+}
+
+#[test]
+fn a_study_on_a_gpu_adapter_samples_the_same_members_and_agrees_with_the_cpu() {
+    use gearsim::ensemble::gpu_runner::GpuRunner;
+    let mut gpu = match GpuRunner::new(Precision::F32, None) {
+        Ok(r) => r,
+        Err(e) => {
+            let msg = format!("no GPU adapter ({e})");
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI=true and {msg}"
+            );
+            println!("\n********** SKIPPED: {msg} **********\n");
+            return;
+        }
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = load(&write_config(t, "study.toml", STUDY));
+    let options = StudyOptions {
+        out_dir: t.join("gpu"),
+        shard: Shard::WHOLE,
+        chunk_size: Some(25),
+    };
+    let on_gpu =
+        run_study(&study, &options, &mut gpu, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(on_gpu.runner.device, "gpu");
+    let options = StudyOptions {
+        out_dir: t.join("cpu"),
+        shard: Shard::WHOLE,
+        chunk_size: None,
+    };
+    let on_cpu = run_study(
+        &study,
+        &options,
+        &mut CpuRunner::new(Precision::F32),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(
+        on_gpu.study_hash, on_cpu.study_hash,
+        "same study, same precision"
+    );
+    let (g, c) = (
+        read(&t.join("gpu/members.csv")),
+        read(&t.join("cpu/members.csv")),
+    );
+    let mut differ = 0;
+    for (lg, lc) in g.lines().zip(c.lines()).skip(1) {
+        let (rg, rc): (Vec<&str>, Vec<&str>) = (lg.split(',').collect(), lc.split(',').collect());
+        // member, 6 parameter columns, backlash_m: sampled identically.
+        assert_eq!(rg[..8], rc[..8]);
+        assert_eq!(rg[rg.len() - 2], rc[rc.len() - 2], "status");
+        let force = |r: &[&str]| r[11].parse::<f64>().unwrap();
+        let close = (force(&rg) - force(&rc)).abs() <= 1e-3 * force(&rc);
+        differ += usize::from(rg[8..10] != rc[8..10] || !close);
+    }
+    assert!(
+        differ <= 3,
+        "{differ} of 60 members differ between GPU and CPU f32"
+    );
+    assert!(read(&t.join("gpu/study.toml")).contains("device = \"gpu\""));
+}
+
+#[test]
+fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
+    use gearsim::cli::{CliError, DeviceChoice};
+    use gearsim::ensemble::command::{ensemble, merge, EnsembleArgs, MergeArgs};
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let config = write_config(t, "cli.toml", STUDY);
+    let args = |shard: Option<Shard>, out: &str| EnsembleArgs {
+        config: config.clone(),
+        device: DeviceChoice::Auto,
+        adapter: None,
+        precision: None,
+        members: Some(30),
+        seed: None,
+        shard,
+        out: Some(t.join(out)),
+        chunk: Some(4),
+        threads: Some(2),
+        quiet: true,
+    };
+    ensemble(&args(None, "whole")).unwrap_or_else(|e| panic!("{e}"));
+    for f in ["members.csv", "summary.csv", "summary.json", "study.toml"] {
+        assert!(t.join("whole").join(f).is_file(), "{f}");
+    }
+    let study_toml = read(&t.join("whole/study.toml"));
+    println!("{study_toml}");
+    for want in [
+        "members = 30",
+        "seed = 11",
+        "[ensemble.provenance]",
+        &format!("gearsim_version = \"{}\"", env!("CARGO_PKG_VERSION")),
+        "device = \"cpu\"",
+        "precision = \"f64\"",
+        "shard = \"0/1\"",
+        "member_range = [0, 30]",
+        "study_hash = \"",
+        "wall_time_s = ",
+    ] {
+        assert!(study_toml.contains(want), "study.toml lacks {want:?}");
+    }
+    ensemble(&args(Some(Shard::new(0, 2).unwrap()), "s0")).unwrap();
+    ensemble(&args(Some(Shard::new(1, 2).unwrap()), "s1")).unwrap();
+    assert!(read(&t.join("s1/study.toml")).contains("member_range = [15, 30]"));
+    let m = MergeArgs {
+        dirs: vec![t.join("s1"), t.join("s0")],
+        out: t.join("merged"),
+        quiet: true,
+    };
+    merge(&m).unwrap_or_else(|e| panic!("{e}"));
+    assert!(read(&t.join("merged/members.csv")) == read(&t.join("whole/members.csv")));
+
+    // Bad input exits 2, with the message.
+    let mut bad = args(None, "bad");
+    bad.config = write_config(
+        t,
+        "bad.toml",
+        "[ensemble]\nmembers = 3\n[ensemble.vary]\n\"simulation.dt_s\" = 1e-7\n",
+    );
+    let e = ensemble(&bad).unwrap_err();
+    assert!(
+        matches!(&e, CliError::Input(m) if m.contains("not a per-member parameter")),
+        "{e}"
+    );
+    assert_eq!(e.exit_code(), std::process::ExitCode::from(2));
+    let e = merge(&MergeArgs {
+        dirs: vec![t.join("s0")],
+        out: t.join("m2"),
+        quiet: true,
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&e, CliError::Input(m) if m.contains("members 15..30 of the 30 are missing")),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_command_lines_parse() {
+    use clap::{Args, FromArgMatches};
+    use gearsim::ensemble::command::{EnsembleArgs, MergeArgs};
+    let cmd = EnsembleArgs::augment_args(clap::Command::new("ensemble"));
+    cmd.clone().debug_assert();
+    let m = cmd
+        .clone()
+        .try_get_matches_from([
+            "ensemble",
+            "c.toml",
+            "--device",
+            "cpu",
+            "--members",
+            "100",
+            "--seed",
+            "7",
+            "--shard",
+            "2/8",
+            "--out",
+            "o",
+            "--precision",
+            "f32",
+            "-q",
+        ])
+        .unwrap();
+    let a = EnsembleArgs::from_arg_matches(&m).unwrap();
+    assert_eq!(a.shard, Some(Shard::new(2, 8).unwrap()));
+    assert_eq!(
+        (a.members, a.seed, a.quiet, a.precision),
+        (Some(100), Some(7), true, Some(Precision::F32))
+    );
+    let e = cmd
+        .try_get_matches_from(["ensemble", "c.toml", "--shard", "8/8"])
+        .unwrap_err();
+    assert!(e.to_string().contains("zero-based"), "{e}");
+    let cmd = MergeArgs::augment_args(clap::Command::new("merge"));
+    cmd.clone().debug_assert();
+    let m = cmd
+        .try_get_matches_from(["merge", "a", "b", "--out", "all"])
+        .unwrap();
+    assert_eq!(MergeArgs::from_arg_matches(&m).unwrap().dirs.len(), 2);
+}

@@ -1,0 +1,40 @@
+//! The README's figures are what the documented commands draw today: each is
+//! regenerated here and compared with the committed image (same size, and all
+//! but a sliver of pixels identical), so a change to the physics or the plots
+//! that leaves them stale fails.
+
+use std::path::{Path, PathBuf};
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// Share of pixels that differ between two RGB images of the same size.
+fn differing_share(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
+    let differ = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+    differ as f64 / (a.width() * a.height()) as f64
+}
+
+fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
+    let old = image::open(committed).unwrap_or_else(|e| panic!("{}: {e}", committed.display())).to_rgb8();
+    let new = image::open(regenerated).unwrap().to_rgb8();
+    assert_eq!(old.dimensions(), new.dimensions(), "{} changed size; regenerate it with: {regenerate_with}", committed.display());
+    let share = differing_share(&old, &new);
+    assert!(share < 0.005, "{} is stale ({:.2} % of pixels differ); regenerate it with: {regenerate_with}", committed.display(), share * 100.0);
+}
+
+/// docs/figures/paper_case*.png: `gearsim run configs/paper_caseN.toml --plot ...`.
+#[test]
+fn paper_case_figures_are_fresh() {
+    let dir = tempfile::tempdir().unwrap();
+    for case in ["paper_case1_free", "paper_case2_load", "paper_case3_sine"] {
+        let config = gearsim::config::Config::load(&repo(&format!("configs/{case}.toml"))).unwrap();
+        let params = config.pair_params();
+        let mut points = Vec::new();
+        gearsim::integrate::rk4::run_rk4::<f64>(&params, &config.sim_settings(), &mut |p| points.push(*p));
+        let out = dir.path().join(format!("{case}.png"));
+        gearsim::plot::trajectory(&points, Some(&params), &out).unwrap();
+        let command = format!("cargo run --release -- run configs/{case}.toml --plot docs/figures/{case}.png");
+        assert_fresh(&repo(&format!("docs/figures/{case}.png")), &out, &command);
+    }
+}
