@@ -61,10 +61,11 @@ fn chunks_and_slices_give_the_same_bits() {
                 .map(|&i| std::mem::take(&mut rows[i]))
                 .collect();
             for (k, m) in metrics.iter().enumerate() {
-                if !(members[k].backlash_m > 0.0) {
-                    assert_eq!(*m, Metrics::jammed(), "{label}: member {k}");
-                } else {
+                let simulated = members[k].backlash_m > 0.0; // false for NaN too
+                if simulated {
                     assert_ne!(m.status, Status::Jammed);
+                } else {
+                    assert_eq!(*m, Metrics::jammed(), "{label}: member {k}");
                 }
             }
             for r in &rows {

@@ -38,3 +38,18 @@ fn paper_case_figures_are_fresh() {
         assert_fresh(&repo(&format!("docs/figures/{case}.png")), &out, &command);
     }
 }
+
+/// docs/figures/study/*.png: `gearsim plot study` on the default study
+/// (`gearsim ensemble configs/backlash_mc.toml`), whose members.csv and
+/// summary.csv are kept in docs/figures/study/data.
+#[test]
+fn study_figures_are_fresh() {
+    let dir = tempfile::tempdir().unwrap();
+    gearsim::plot::study(&repo("docs/figures/study/data"), dir.path()).unwrap();
+    let command = "cargo run --release -- ensemble configs/backlash_mc.toml --out out/backlash_mc && \
+                   cargo run --release -- plot study out/backlash_mc --out out/backlash_mc/plots \
+                   (then copy members.csv, summary.csv to docs/figures/study/data and the four PNGs to docs/figures/study)";
+    for name in ["rattle_vs_backlash_m", "hist_max_force_n", "scatter_max_force_n_vs_backlash_m", "scatter_impacts_back_vs_backlash_m"] {
+        assert_fresh(&repo(&format!("docs/figures/study/{name}.png")), &dir.path().join(format!("{name}.png")), command);
+    }
+}

@@ -1,10 +1,20 @@
 //! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`] and
 //! [`merge_studies`].
+//!
+//! `gearsim ensemble` installs SIGINT/SIGTERM handlers that set the study's
+//! [`StopFlag`]: the study stops after (CPU: abandons) the chunk in flight,
+//! keeps everything finished, prints
+//! `interrupted: N of M members done; resume with: gearsim ensemble CONFIG --out DIR --resume ...`
+//! and exits 130. A second signal exits at once (also with 130; the finished
+//! chunks are durable either way). A failed run (a device that failed twice,
+//! I/O) exits 1 with the same resume hint.
 
+use super::durable::MANIFEST_JSON;
+use super::gpu_runner::{FaultPlan, GpuChoice};
 use super::merge::merge_studies;
 use super::plan::Study;
-use super::run::{run_study, StudyOptions};
-use super::runner::{CpuRunner, MemberRunner};
+use super::run::{run_study_with_notes, Existing, StudyOptions};
+use super::runner::{CpuRunner, MemberRunner, StopFlag};
 use super::shard::Shard;
 use super::StudyError;
 use crate::cli::{CliError, DeviceChoice};
@@ -13,6 +23,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 /// `gearsim ensemble`.
@@ -54,6 +65,20 @@ pub struct EnsembleArgs {
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Continue the interrupted study in --out DIR (refused if DIR holds
+    /// another study or was started by another gearsim version); the result
+    /// is byte for byte that of an uninterrupted run.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Start anew even if --out DIR holds files (gearsim's files there are
+    /// removed; without --resume or --force a non-empty DIR is refused).
+    #[arg(long)]
+    pub force: bool,
+    /// With --device gpu/auto: when a chunk fails on the GPU and again on a
+    /// fresh device, finish the study on the CPU at the same precision
+    /// (recorded in study.toml) instead of stopping.
+    #[arg(long)]
+    pub fallback_cpu: bool,
 }
 
 /// `gearsim merge`.
@@ -75,32 +100,49 @@ impl From<StudyError> for CliError {
         match e {
             StudyError::Input(m) => CliError::Input(m),
             StudyError::Run(m) => CliError::Run(m),
+            e @ StudyError::Interrupted { .. } => CliError::Run(e.to_string()),
         }
     }
 }
 
-/// The runner for `--device`, `--precision`, `--threads`, `--adapter`, and
-/// for `auto` on the CPU the line saying why (for stderr).
+/// The runner for `--device`, `--precision`, `--threads`, `--adapter`,
+/// `--fallback-cpu`, and for `auto` on the CPU the line saying why (for
+/// stderr). A GPU runner retries a failed chunk once on a fresh device (see
+/// [`super::runner::RetryingRunner`]); [`FaultPlan::from_env`] is its testing hook.
 pub fn make_runner(
     device: DeviceChoice,
     precision: Option<Precision>,
     threads: Option<usize>,
     adapter: Option<&str>,
+    fallback_cpu: bool,
 ) -> Result<(Box<dyn MemberRunner>, Option<String>), CliError> {
+    if threads == Some(0) {
+        return Err(CliError::Input("--threads must be at least 1".into()));
+    }
+    // The global pool, when this process has not started it yet, so that
+    // sampling keeps to the same threads as the simulation.
+    let own_pool = match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .is_err(),
+        None => false,
+    };
     let cpu = |precision: Option<Precision>| -> Result<Box<dyn MemberRunner>, CliError> {
         let precision = precision.unwrap_or(Precision::F64);
         Ok(match threads {
-            Some(0) => return Err(CliError::Input("--threads must be at least 1".into())),
-            // The global pool, when this process has not started it yet, so
-            // that sampling keeps to the same threads as the simulation.
-            Some(n) => match rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build_global()
-            {
-                Ok(()) => Box::new(CpuRunner::new(precision)),
-                Err(_) => Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?),
-            },
-            None => Box::new(CpuRunner::new(precision)),
+            Some(n) if own_pool => {
+                Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?)
+            }
+            _ => Box::new(CpuRunner::new(precision)),
+        })
+    };
+    let gpu = || -> Result<GpuChoice, CliError> {
+        Ok(GpuChoice {
+            precision,
+            adapter: adapter.map(str::to_owned),
+            fallback_cpu: fallback_cpu.then_some(threads.filter(|_| own_pool)),
+            faults: FaultPlan::from_env().map_err(CliError::Input)?,
         })
     };
     match device {
@@ -110,14 +152,96 @@ pub fn make_runner(
                     "--adapter selects a GPU adapter; it needs --device gpu or auto".into(),
                 ));
             }
+            if fallback_cpu {
+                return Err(CliError::Input(
+                    "--fallback-cpu is for a GPU run (--device gpu or auto)".into(),
+                ));
+            }
             Ok((cpu(precision)?, None))
         }
-        DeviceChoice::Auto => match super::gpu_runner::hardware_runner(precision, adapter)? {
+        DeviceChoice::Auto => match super::gpu_runner::hardware_runner(&gpu()?)? {
             Ok(r) => Ok((r, None)),
             Err(why) => Ok((cpu(precision)?, Some(why))),
         },
-        DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(precision, adapter)?, None)),
+        DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(&gpu()?)?, None)),
     }
+}
+
+/// The process's stop flag, set by SIGINT and SIGTERM (installed once; a
+/// second signal exits at once with 130).
+pub fn signal_stop_flag() -> Result<StopFlag, CliError> {
+    static FLAG: OnceLock<Result<StopFlag, String>> = OnceLock::new();
+    let r = FLAG.get_or_init(|| {
+        let flag = StopFlag::new();
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            let install = || -> std::io::Result<()> {
+                // Order matters: the first handler exits if the flag is
+                // already set (a second signal), the second sets it.
+                signal_hook::flag::register_conditional_shutdown(sig, 130, flag.as_arc().clone())?;
+                signal_hook::flag::register(sig, flag.as_arc().clone())?;
+                Ok(())
+            };
+            install().map_err(|e| format!("cannot install the signal handlers: {e}"))?;
+        }
+        Ok(flag)
+    });
+    match r {
+        Ok(f) => {
+            f.clear();
+            Ok(f.clone())
+        }
+        Err(e) => Err(CliError::Run(e.clone())),
+    }
+}
+
+/// `word` quoted for a POSIX shell where needed.
+fn shell_word(word: &str) -> String {
+    let plain = !word.is_empty()
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./:=@%+,".contains(c));
+    if plain {
+        word.to_owned()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}
+
+/// The command that resumes the study of `args` in `out_dir`: the config,
+/// --out, --resume and every flag that the study (its hash) or the device
+/// depends on.
+pub fn resume_command(args: &EnsembleArgs, out_dir: &Path) -> String {
+    let mut w: Vec<String> = vec![
+        "gearsim".into(),
+        "ensemble".into(),
+        shell_word(&args.config.to_string_lossy()),
+        "--out".into(),
+        shell_word(&out_dir.to_string_lossy()),
+        "--resume".into(),
+    ];
+    let mut flag = |name: &str, value: Option<String>| {
+        if let Some(v) = value {
+            w.push(format!("--{name}"));
+            w.push(shell_word(&v));
+        }
+    };
+    if args.device != DeviceChoice::Auto {
+        let d = match args.device {
+            DeviceChoice::Cpu => "cpu",
+            _ => "gpu",
+        };
+        flag("device", Some(d.to_owned()));
+    }
+    flag("adapter", args.adapter.clone());
+    flag("precision", args.precision.map(|p| p.name().to_owned()));
+    flag("members", args.members.map(|m| m.to_string()));
+    flag("seed", args.seed.map(|s| s.to_string()));
+    flag("shard", args.shard.map(|s| s.to_string()));
+    flag("threads", args.threads.map(|t| t.to_string()));
+    if args.fallback_cpu {
+        w.push("--fallback-cpu".into());
+    }
+    w.join(" ")
 }
 
 /// Progress on stderr: a bar on a terminal, a line every few seconds
@@ -201,17 +325,21 @@ fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
 /// `gearsim ensemble`: runs the study (or one shard), writes its directory,
 /// prints the summary table on stdout. Exit 0 even when members diverged or
 /// jammed (they are results; stderr says how many); 2 for a bad config or
-/// flags; 1 when the device or writing fails.
+/// flags (an existing directory without --resume/--force, a --resume of
+/// another study); 1 when the device or writing fails; 130 when stopped by
+/// SIGINT/SIGTERM. After 1 and 130 stderr says how to resume.
 pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let study = Study::load(&args.config, args.members, args.seed)?;
     if args.chunk == Some(0) {
         return Err(CliError::Input("--chunk must be at least 1".into()));
     }
+    let stop = signal_stop_flag()?;
     let (mut runner, note) = make_runner(
         args.device,
         args.precision,
         args.threads,
         args.adapter.as_deref(),
+        args.fallback_cpu,
     )?;
     if let (Some(note), false) = (note, args.quiet) {
         eprintln!("{note}");
@@ -222,23 +350,57 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         .clone()
         .unwrap_or_else(|| default_out(&args.config, args.shard));
     let options = StudyOptions {
-        out_dir,
+        out_dir: out_dir.clone(),
         shard,
         chunk_size: args.chunk,
+        existing: if args.resume {
+            Existing::Resume
+        } else if args.force {
+            Existing::Overwrite
+        } else {
+            Existing::Refuse
+        },
+        stop,
     };
     let mut progress = Progress::new(args.quiet);
-    let result = run_study(&study, &options, runner.as_mut(), &mut |d, t| {
-        progress.update(d, t)
-    });
+    let result = run_study_with_notes(
+        &study,
+        &options,
+        runner.as_mut(),
+        &mut |d, t| progress.update(d, t),
+        &mut |m| eprintln!("note: {m}"),
+    );
     progress.finish();
-    let report = result?;
+    let report = match result {
+        Ok(r) => r,
+        Err(StudyError::Interrupted { done, total }) => {
+            eprintln!(
+                "interrupted: {done} of {total} members done; resume with: {}",
+                resume_command(args, &out_dir)
+            );
+            return Ok(ExitCode::from(130));
+        }
+        Err(StudyError::Run(m)) if out_dir.join(MANIFEST_JSON).is_file() => {
+            return Err(CliError::Run(format!(
+                "{m}\nresume with: {}",
+                resume_command(args, &out_dir)
+            )));
+        }
+        Err(e) => return Err(e.into()),
+    };
     print!("{}", report.summary.table());
     if !args.quiet {
         let n = report.members.end - report.members.start;
         let info = &report.runner;
+        let found = n - report.computed_members;
+        let resumed = if found > 0 {
+            format!(" ({found} found done)")
+        } else {
+            String::new()
+        };
         eprintln!(
-            "wrote {}/{{members.csv,summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}) in {:.1} s, \
-             {:.0} members/s on {} ({}), {}",
+            "wrote {}/{{members.csv,summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
+             in {:.1} s, {:.0} members/s on {} ({}), {}",
             report.out_dir.display(),
             report.members.start,
             report.members.end,
@@ -248,6 +410,17 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
             info.device,
             info.adapter,
             info.precision.name()
+        );
+    }
+    if let Some(f) = &report.fallback {
+        let from = f
+            .chunk
+            .map_or_else(|| "the start".to_owned(), |[a, b]| format!("chunk [{a}, {b})"));
+        eprintln!(
+            "warning: the {} failed twice and the study was finished on the CPU from {from} (--fallback-cpu; \
+             fallback_cpu = true in study.toml): {}",
+            f.device.to_uppercase(),
+            f.error
         );
     }
     let c = &report.summary.members;

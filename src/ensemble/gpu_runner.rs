@@ -1,22 +1,82 @@
 //! The GPU as a [`MemberRunner`]: [`crate::gpu::GpuEngine`] behind the
-//! trait, for `--device gpu` and `--device auto`.
+//! trait, for `--device gpu` and `--device auto`, wrapped in a
+//! [`RetryingRunner`] so that a lost device, a failed map or a poll that
+//! times out costs one retry of the chunk on a fresh device (and, with
+//! `--fallback-cpu`, a move to the CPU) instead of the study.
+//!
+//! # Testing hook: injected device faults
+//!
+//! `GEARSIM_INJECT_GPU_FAULT=K` (or `K:COUNT`) makes the GPU runners of this
+//! process fail chunk number `K` (0 = the first chunk of the shard) `COUNT`
+//! times (default 1) with an injected "device lost" error, before touching
+//! the device. `K:1` shows the retry succeeding, `K:2` the chunk failing on
+//! the fresh device too. [`FaultPlan`] is the same from Rust. It exists for
+//! tests only; it is read by [`FaultPlan::from_env`] in the `ensemble` command.
 
-use super::runner::{MemberRunner, RunnerInfo};
+use super::runner::{ChunkContext, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo};
 use crate::cli::CliError;
-use crate::gpu::{self, GpuEngine, GpuOptions};
+use crate::gpu::{self, GpuEngine, GpuError, GpuOptions};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;
 use crate::simulate::Precision;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::Arc;
 
 /// Most members handed to the GPU at once (bounds the study's memory per
 /// chunk; a hardware GPU is kept busy well below it).
 pub const GPU_CHUNK_MEMBERS: usize = 1 << 18;
 
+/// The environment variable of the fault-injection testing hook.
+pub const INJECT_FAULT_ENV: &str = "GEARSIM_INJECT_GPU_FAULT";
+
+/// Injected device failures (a testing hook): chunk `chunk` fails `count`
+/// times, counted across all runners that share the plan (clones share it).
+#[derive(Clone, Debug)]
+pub struct FaultPlan {
+    /// The chunk number that fails.
+    pub chunk: u64,
+    remaining: Arc<AtomicU32>,
+}
+
+impl FaultPlan {
+    /// Chunk `chunk` fails `count` times.
+    pub fn new(chunk: u64, count: u32) -> Self {
+        FaultPlan {
+            chunk,
+            remaining: Arc::new(AtomicU32::new(count)),
+        }
+    }
+
+    /// The plan of [`INJECT_FAULT_ENV`] (`K` or `K:COUNT`), if set.
+    pub fn from_env() -> Result<Option<FaultPlan>, String> {
+        let Ok(v) = std::env::var(INJECT_FAULT_ENV) else {
+            return Ok(None);
+        };
+        let bad = || format!("{INJECT_FAULT_ENV}={v:?}: expected CHUNK or CHUNK:COUNT (a testing hook)");
+        let (k, n) = match v.split_once(':') {
+            Some((k, n)) => (k, n.trim().parse::<u32>().map_err(|_| bad())?),
+            None => (v.as_str(), 1),
+        };
+        let k = k.trim().parse::<u64>().map_err(|_| bad())?;
+        Ok(Some(FaultPlan::new(k, n)))
+    }
+
+    /// Whether chunk `index` fails now (and one failure fewer is left).
+    fn strikes(&self, index: u64) -> bool {
+        index == self.chunk
+            && self
+                .remaining
+                .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| n.checked_sub(1))
+                .is_ok()
+    }
+}
+
 /// Members simulated by the GPU kernel (f32 unless asked for f64).
 pub struct GpuRunner {
     engine: GpuEngine,
     precision: Precision,
+    faults: Option<FaultPlan>,
 }
 
 fn gpu_precision(p: Precision) -> gpu::Precision {
@@ -36,7 +96,17 @@ impl GpuRunner {
             ..GpuOptions::default()
         };
         let engine = GpuEngine::new(&options).map_err(|e| e.to_string())?;
-        Ok(GpuRunner { engine, precision })
+        Ok(GpuRunner {
+            engine,
+            precision,
+            faults: None,
+        })
+    }
+
+    /// With injected faults (a testing hook, see the module docs).
+    pub fn with_faults(mut self, faults: Option<FaultPlan>) -> Self {
+        self.faults = faults;
+        self
     }
 }
 
@@ -45,6 +115,22 @@ impl MemberRunner for GpuRunner {
         self.engine
             .run_members(members, sim)
             .map_err(|e| e.to_string())
+    }
+
+    fn run_chunk(
+        &mut self,
+        chunk: &ChunkContext,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, String> {
+        if self.faults.as_ref().is_some_and(|f| f.strikes(chunk.index)) {
+            return Err(GpuError::DeviceLost {
+                adapter: self.engine.adapter_label().to_owned(),
+                reason: format!("injected by {INJECT_FAULT_ENV}, a testing hook"),
+            }
+            .to_string());
+        }
+        self.run(members, sim)
     }
 
     fn describe(&self) -> RunnerInfo {
@@ -60,17 +146,55 @@ impl MemberRunner for GpuRunner {
     }
 }
 
+/// How the GPU runner of a study is built and what happens when it fails.
+#[derive(Clone, Debug, Default)]
+pub struct GpuChoice {
+    /// The precision [default f32].
+    pub precision: Option<Precision>,
+    /// The adapter filter.
+    pub adapter: Option<String>,
+    /// After a chunk failed on a fresh device too: finish on the CPU at the
+    /// same precision (`--fallback-cpu`) with this many threads (`None`: the
+    /// global pool).
+    pub fallback_cpu: Option<Option<usize>>,
+    /// Injected faults (testing hook).
+    pub faults: Option<FaultPlan>,
+}
+
+impl GpuChoice {
+    /// A [`RetryingRunner`] over fresh [`GpuRunner`]s, notices to stderr.
+    pub fn retrying(&self) -> Result<RetryingRunner, String> {
+        let precision = self.precision.unwrap_or(Precision::F32);
+        let adapter = self.adapter.clone();
+        let faults = self.faults.clone();
+        let make: RunnerFactory = Box::new(move || {
+            let r = GpuRunner::new(precision, adapter.as_deref())?.with_faults(faults.clone());
+            Ok(Box::new(r) as Box<dyn MemberRunner>)
+        });
+        let notify: Box<dyn FnMut(&str)> = Box::new(|m| eprintln!("warning: {m}"));
+        match self.fallback_cpu {
+            None => Ok(RetryingRunner::new(make)?.on_notice(notify)),
+            Some(threads) => {
+                let fallback: RunnerFactory = Box::new(move || {
+                    let cpu = match threads {
+                        Some(n) => super::runner::CpuRunner::with_threads(precision, n)?,
+                        None => super::runner::CpuRunner::new(precision),
+                    };
+                    Ok(Box::new(cpu) as Box<dyn MemberRunner>)
+                });
+                RetryingRunner::with_fallback_from_start(make, fallback, notify)
+            }
+        }
+    }
+}
+
 /// For `--device auto`: a runner on the best hardware GPU (matching
-/// `adapter` where given), or `None` and the reason when there is none
-/// (the study then runs on the CPU).
-pub fn hardware_runner(
-    precision: Option<Precision>,
-    adapter: Option<&str>,
-) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
-    match gpu::select_auto(adapter) {
+/// `choice.adapter` where given), or `None` and the reason when there is
+/// none (the study then runs on the CPU).
+pub fn hardware_runner(choice: &GpuChoice) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
+    match gpu::select_auto(choice.adapter.as_deref()) {
         gpu::DeviceSelection::Gpu(_) => {
-            let r = GpuRunner::new(precision.unwrap_or(Precision::F32), adapter)
-                .map_err(CliError::Run)?;
+            let r = choice.retrying().map_err(CliError::Run)?;
             Ok(Ok(Box::new(r)))
         }
         sel @ gpu::DeviceSelection::Cpu { .. } => Ok(Err(sel.describe())),
@@ -78,10 +202,7 @@ pub fn hardware_runner(
 }
 
 /// For `--device gpu`: a runner on any adapter, software ones included.
-pub fn any_runner(
-    precision: Option<Precision>,
-    adapter: Option<&str>,
-) -> Result<Box<dyn MemberRunner>, CliError> {
-    let r = GpuRunner::new(precision.unwrap_or(Precision::F32), adapter).map_err(CliError::Run)?;
+pub fn any_runner(choice: &GpuChoice) -> Result<Box<dyn MemberRunner>, CliError> {
+    let r = choice.retrying().map_err(CliError::Run)?;
     Ok(Box::new(r))
 }

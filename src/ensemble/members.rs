@@ -164,53 +164,105 @@ impl MembersReader {
             return Ok(false);
         }
         self.line += 1;
-        let line = self.line;
-        let path = &self.path;
-        let rec = &self.record;
-        let bad = |col: usize, what: &str| {
-            format!(
-                "{path}: line {line}, column {}: {what}: {:?}",
-                col + 1,
-                String::from_utf8_lossy(rec.get(col).unwrap_or_default())
-            )
-        };
-        let field =
-            |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
-        let num = |col: usize| {
-            field(col)
-                .parse::<f64>()
-                .map_err(|_| bad(col, "not a number"))
-        };
-        let p = self.params.len();
-        if rec.len() != p + 15 {
-            return Err(format!(
-                "{path}: line {line} has {} fields, the header {}",
-                rec.len(),
-                p + 15
-            ));
-        }
-        row.member = field(0)
-            .parse::<u64>()
-            .map_err(|_| bad(0, "not a member number"))?;
-        row.params.clear();
-        for j in 0..p {
-            row.params.push(num(1 + j)?);
-        }
-        row.backlash_m = num(1 + p)?;
-        for k in 0..11 {
-            row.metrics[k] = num(2 + p + k)?;
-        }
-        let status_col = 13 + p;
-        row.status = match field(status_col) {
-            "ok" => Status::Ok,
-            "jammed" => Status::Jammed,
-            "diverged" => Status::Diverged {
-                time_s: num(status_col + 1)?,
-            },
-            _ => return Err(bad(status_col, "not a status (ok, jammed, diverged)")),
-        };
+        parse_record(&self.record, self.params.len(), &self.path, self.line, row)?;
         Ok(true)
     }
+}
+
+/// Parses one record of a members.csv with `p` varied columns into `row`;
+/// errors name `path` and the 1-based `line`.
+pub fn parse_record(
+    rec: &csv::ByteRecord,
+    p: usize,
+    path: &str,
+    line: u64,
+    row: &mut MemberRow,
+) -> Result<(), String> {
+    let bad = |col: usize, what: &str| {
+        format!(
+            "{path}: line {line}, column {}: {what}: {:?}",
+            col + 1,
+            String::from_utf8_lossy(rec.get(col).unwrap_or_default())
+        )
+    };
+    let field = |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
+    let num = |col: usize| {
+        field(col)
+            .parse::<f64>()
+            .map_err(|_| bad(col, "not a number"))
+    };
+    if rec.len() != p + 15 {
+        return Err(format!(
+            "{path}: line {line} has {} fields, the header {}",
+            rec.len(),
+            p + 15
+        ));
+    }
+    row.member = field(0)
+        .parse::<u64>()
+        .map_err(|_| bad(0, "not a member number"))?;
+    row.params.clear();
+    for j in 0..p {
+        row.params.push(num(1 + j)?);
+    }
+    row.backlash_m = num(1 + p)?;
+    for k in 0..11 {
+        row.metrics[k] = num(2 + p + k)?;
+    }
+    let status_col = 13 + p;
+    row.status = match field(status_col) {
+        "ok" => Status::Ok,
+        "jammed" => Status::Jammed,
+        "diverged" => Status::Diverged {
+            time_s: num(status_col + 1)?,
+        },
+        _ => return Err(bad(status_col, "not a status (ok, jammed, diverged)")),
+    };
+    Ok(())
+}
+
+/// Checks that `bytes` are the rows (no header) of members `members`, in
+/// order, of a members.csv with `p` varied columns, each ending in a newline.
+pub fn check_rows(bytes: &[u8], p: usize, members: std::ops::Range<u64>, name: &str) -> Result<(), String> {
+    if members.is_empty() {
+        return if bytes.is_empty() {
+            Ok(())
+        } else {
+            Err(format!("{name}: holds rows, none expected"))
+        };
+    }
+    if bytes.last() != Some(&b'\n') {
+        return Err(format!("{name}: does not end in a newline (cut short)"));
+    }
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(bytes);
+    let mut rec = csv::ByteRecord::new();
+    let mut row = MemberRow::default();
+    let mut expected = members.start;
+    let mut line = 0;
+    while reader
+        .read_byte_record(&mut rec)
+        .map_err(|e| format!("{name}: {e}"))?
+    {
+        line += 1;
+        parse_record(&rec, p, name, line, &mut row)?;
+        if row.member != expected || expected >= members.end {
+            return Err(format!(
+                "{name}: line {line} is member {}, expected member {expected} of {}..{}",
+                row.member, members.start, members.end
+            ));
+        }
+        expected += 1;
+    }
+    if expected != members.end {
+        return Err(format!(
+            "{name}: holds members {}..{expected}, expected {}..{}",
+            members.start, members.start, members.end
+        ));
+    }
+    Ok(())
 }
 
 /// The varied parameter columns of a members.csv header, or why it is not one.

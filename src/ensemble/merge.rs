@@ -171,6 +171,8 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
     concatenate(&shards, &partial)?;
     fs::rename(&partial, &out_path)
         .map_err(|e| StudyError::Run(format!("cannot write {}: {e}", out_path.display())))?;
+    super::durable::sync_dir(out_dir)
+        .map_err(|e| StudyError::Run(format!("cannot sync {}: {e}", out_dir.display())))?;
     let summary = write_summaries(out_dir)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {
@@ -193,6 +195,12 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         member_range: [0, members],
         study_hash: p0.study_hash.clone(),
         wall_time_s: shards.iter().map(|s| s.provenance.wall_time_s).sum(),
+        resumed: shards.iter().map(|s| s.provenance.resumed).sum(),
+        fallback_cpu: shards.iter().any(|s| s.provenance.fallback_cpu),
+        fallback_from_chunk: shards.iter().find_map(|s| s.provenance.fallback_from_chunk),
+        fallback_error: shards
+            .iter()
+            .find_map(|s| s.provenance.fallback_error.clone()),
     };
     write_file(
         &out_dir.join(STUDY_TOML),
@@ -264,5 +272,6 @@ fn concatenate(shards: &[ShardDir], path: &Path) -> Result<(), StudyError> {
             )));
         }
     }
-    out.flush().map_err(|e| run(e, path))
+    out.flush().map_err(|e| run(e, path))?;
+    out.get_ref().sync_all().map_err(|e| run(e, path))
 }

@@ -27,6 +27,7 @@
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
 pub mod command;
+pub mod durable;
 pub mod gpu_runner;
 pub mod keys;
 pub mod members;
@@ -42,8 +43,11 @@ pub mod summary;
 
 pub use merge::{merge_studies, MergeReport};
 pub use plan::{Member, Study};
-pub use run::{run_study, StudyOptions, StudyReport};
-pub use runner::{CpuRunner, MemberRunner, RunnerInfo};
+pub use run::{run_study, run_study_with_notes, Existing, StudyOptions, StudyReport};
+pub use runner::{
+    ChunkContext, CpuRunner, Fallback, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo,
+    StopFlag,
+};
 pub use shard::Shard;
 pub use study::{Provenance, StudyConfig, Tolerances};
 pub use summary::{summarize, Summary};
@@ -55,7 +59,16 @@ pub enum StudyError {
     /// Bad input (the command line exits 2).
     #[error("{0}")]
     Input(String),
-    /// The run failed (exit 1).
+    /// The run failed (exit 1); the finished chunks are kept.
     #[error("{0}")]
     Run(String),
+    /// Stopped by its [`StopFlag`] (SIGINT/SIGTERM) between chunks; the
+    /// finished chunks are kept (the command line exits 130).
+    #[error("interrupted: {done} of {total} members done")]
+    Interrupted {
+        /// Members of the shard finished and kept.
+        done: u64,
+        /// Members of the shard.
+        total: u64,
+    },
 }

@@ -1,19 +1,62 @@
-//! Running a study (or one shard of it) into a directory.
+//! Running a study (or one shard of it) into a directory, durably: chunk by
+//! chunk, resumable after an interruption or a kill (see [`super::durable`]
+//! for the directory's layout and its guarantees).
+//!
+//! A run
+//! 1. looks at the directory: an existing non-empty one is refused unless
+//!    [`Existing::Resume`] (`--resume`: it must hold a manifest of the same
+//!    study hash, gearsim version and shard) or [`Existing::Overwrite`]
+//!    (`--force`: gearsim's files in it are removed; other files are left);
+//! 2. samples and checks every member (an invalid one stops it before
+//!    anything is written);
+//! 3. verifies the chunks a resumed directory holds (a listed chunk whose
+//!    length or SHA-256 differs, or an unlisted one whose rows are not whole,
+//!    is removed and recomputed);
+//! 4. computes the missing chunks in member order, each written durably to
+//!    `chunks/`, the manifest following at most every second;
+//! 5. assembles members.csv (header + chunks in order, each checked against
+//!    its SHA-256 again), writes summary.csv, summary.json and study.toml,
+//!    marks the manifest complete (with members.csv's SHA-256) and removes
+//!    `chunks/`. A complete directory resumes as a no-op.
+//!
+//! Between chunks the run checks its [`StopFlag`] (SIGINT/SIGTERM from the
+//! command line): when set it writes the manifest and returns
+//! [`StudyError::Interrupted`]; the CPU runner abandons the chunk in flight,
+//! a GPU finishes it.
+//!
+//! # Byte-identity
+//!
+//! members.csv, summary.csv and summary.json of a study that was stopped,
+//! killed, or had damaged chunks, and was resumed until done, are byte for
+//! byte those of an uninterrupted run on the same device and precision (the
+//! chunk boundaries are fixed by the recorded chunk size, each chunk's bytes
+//! are a function of its members, and the summaries a function of
+//! members.csv). study.toml is identical but for `wall_time_s` (the summed
+//! wall time of the kept work) and `resumed` (how many times the run was
+//! resumed, absent when never). A study that fell back to the CPU
+//! (`--fallback-cpu`) or was resumed on another device holds that device's
+//! results from there on, and says so in study.toml (`fallback_cpu`,
+//! `device`).
 
+use super::durable::{
+    self, check_file, chunk_file_name, parse_chunk_file_name, ChunkPlan, ChunkRecord,
+    DurableFile, FallbackRecord, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT,
+    MANIFEST_INTERVAL, MANIFEST_JSON, PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV,
+};
 use super::members;
 use super::plan::Study;
-use super::runner::{MemberRunner, RunnerInfo};
+use super::runner::{ChunkContext, MemberRunner, RunnerInfo, StopFlag};
 use super::shard::Shard;
 use super::study::Provenance;
 use super::summary::{summarize, Summary};
 use super::StudyError;
 use crate::metrics::Metrics;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::fs;
-use std::io::Write;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// The files a study writes into its directory.
 pub const MEMBERS_CSV: &str = "members.csv";
@@ -24,26 +67,51 @@ pub const SUMMARY_JSON: &str = "summary.json";
 /// See [`MEMBERS_CSV`].
 pub const STUDY_TOML: &str = "study.toml";
 
+/// What a run does with an output directory that exists and is not empty.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse it (the default), so that no study is mixed with or overwrites
+    /// old files by accident.
+    #[default]
+    Refuse,
+    /// Continue the study it holds (`--resume`): refused unless its manifest
+    /// has the same study hash, gearsim version and shard. An empty or
+    /// missing directory starts the study.
+    Resume,
+    /// Start anew (`--force`): gearsim's files in it (manifest.json,
+    /// chunks/, members.csv, summary.csv, summary.json, `*.partial`) are
+    /// removed; study.toml is replaced at the end; other files are left.
+    Overwrite,
+}
+
 /// How to run a study.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct StudyOptions {
-    /// Where members.csv, summary.csv, summary.json and study.toml go
-    /// (created if missing; those four files are replaced).
+    /// Where members.csv, summary.csv, summary.json, study.toml, and while the
+    /// study runs manifest.json and chunks/, go (created if missing).
     pub out_dir: PathBuf,
     /// Which members to run.
     pub shard: Shard,
-    /// Members per chunk handed to the runner (`None`: the runner's choice).
-    /// Results do not depend on it; memory grows with it.
+    /// Members per chunk (`None`: the runner's choice). Results do not depend
+    /// on it; memory grows with it, and a stop loses at most one chunk. A
+    /// resumed study keeps the chunk size it was started with.
     pub chunk_size: Option<usize>,
+    /// What to do with an existing, non-empty `out_dir`.
+    pub existing: Existing,
+    /// Set it to stop the study between chunks ([`StudyError::Interrupted`]).
+    pub stop: StopFlag,
 }
 
 impl StudyOptions {
-    /// The whole study into `out_dir`, chunks of the runner's choice.
+    /// The whole study into `out_dir`, chunks of the runner's choice, an
+    /// existing non-empty directory refused.
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
         StudyOptions {
             out_dir: out_dir.into(),
             shard: Shard::WHOLE,
             chunk_size: None,
+            existing: Existing::Refuse,
+            stop: StopFlag::new(),
         }
     }
 }
@@ -57,23 +125,32 @@ pub struct StudyReport {
     pub members: Range<u64>,
     /// The summary of those members (as in summary.csv / summary.json).
     pub summary: Summary,
-    /// Where it ran.
+    /// Where it ran (the last device; see study.toml for all of them).
     pub runner: RunnerInfo,
     /// The study hash of study.toml.
     pub study_hash: String,
-    /// Wall time [s], sampling, simulation and writing included.
+    /// Wall time [s] of the kept work, summed over the runs of a resumed study.
     pub wall_time_s: f64,
+    /// Members computed by this run (the rest were found done).
+    pub computed_members: u64,
+    /// Chunks of the directory found damaged and recomputed.
+    pub recomputed_chunks: u64,
+    /// Where the study moved to the CPU after a device failed twice.
+    pub fallback: Option<FallbackRecord>,
 }
 
 fn io_error(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
     StudyError::Run(format!("cannot {what} {}: {e}", path.display()))
 }
 
-/// Writes `text` to `path` (via a temporary file, so a reader never sees half of it).
+fn input(msg: impl Into<String>) -> StudyError {
+    StudyError::Input(msg.into())
+}
+
+/// Writes `text` to `path` durably (a temporary file, fsync, rename, so a
+/// reader never sees half of it).
 pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), StudyError> {
-    let tmp = path.with_extension("partial");
-    fs::write(&tmp, text).map_err(|e| io_error("write", &tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| io_error("write", path, e))
+    durable::write_durable(path, text.as_bytes())
 }
 
 /// Writes summary.csv and summary.json for the members.csv in `dir`.
@@ -84,74 +161,160 @@ pub(crate) fn write_summaries(dir: &Path) -> Result<Summary, StudyError> {
     Ok(summary)
 }
 
-/// Runs the members of `options.shard` of `study` on `runner` and writes
-/// members.csv (row by row as chunks complete, so memory is bounded by the
-/// chunk size), summary.csv, summary.json and study.toml into
-/// `options.out_dir`. `progress(done, total)` is called after each chunk
-/// (members of this shard).
+/// Runs the members of `options.shard` of `study` on `runner` into
+/// `options.out_dir` (see the module docs), notes on stderr-worthy events
+/// (damaged chunks, a chunk size ignored) dropped. `progress(done, total)` is
+/// called after each chunk (members of this shard, those found done included).
 ///
 /// Every member of the shard is sampled and checked before any is
 /// simulated: an invalid member is an [`StudyError::Input`] and nothing is
 /// run. Jammed members (B <= 0) are written, not simulated; diverged members
 /// are written with their time. Device and I/O failures are
-/// [`StudyError::Run`].
+/// [`StudyError::Run`]; a stop is [`StudyError::Interrupted`]. Either way the
+/// finished chunks are kept and [`Existing::Resume`] continues the study.
 pub fn run_study(
     study: &Study,
     options: &StudyOptions,
     runner: &mut dyn MemberRunner,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<StudyReport, StudyError> {
+    run_study_with_notes(study, options, runner, progress, &mut |_| {})
+}
+
+/// [`run_study`], handing `note` one line for each thing worth telling the
+/// user: chunks found damaged and recomputed, unlisted chunks adopted, a
+/// chunk size ignored on resume, a study found complete.
+pub fn run_study_with_notes(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    progress: &mut dyn FnMut(u64, u64),
+    note: &mut dyn FnMut(&str),
+) -> Result<StudyReport, StudyError> {
     let started = Instant::now();
     let range = options.shard.range(study.members());
     let total = range.end - range.start;
     let info = runner.describe();
     let precision = info.precision.name();
-    let chunk = options
-        .chunk_size
-        .unwrap_or_else(|| runner.preferred_chunk())
-        .max(1) as u64;
+    let study_hash = study.hash(precision);
+    let dir = options.out_dir.clone();
 
-    // Check every member first: a bad distribution tail fails now, not hours in.
+    // 1. The directory, read only.
+    let prior = inspect(&dir, options, &study_hash, precision, &range)?;
+
+    // 2. Every member, before anything is written: a bad distribution tail
+    // fails now, not hours in.
     range
         .clone()
         .into_par_iter()
         .try_for_each(|i| study.member(i).map(drop))?;
 
-    let dir = &options.out_dir;
-    fs::create_dir_all(dir).map_err(|e| io_error("create the directory", dir, e))?;
-    // Old results go first, so that a failed run leaves no stale summary
-    // beside a missing members.csv (study.toml is replaced at the end: it may
-    // be the config being run).
-    for name in [MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON] {
-        let p = dir.join(name);
-        if p.exists() {
-            fs::remove_file(&p).map_err(|e| io_error("replace", &p, e))?;
+    // 3. Set up or verify.
+    let mut session = match prior {
+        Prior::Fresh { clean } => {
+            fs::create_dir_all(&dir).map_err(|e| io_error("create the directory", &dir, e))?;
+            if clean {
+                remove_study_files(&dir)?;
+            }
+            let chunk = options
+                .chunk_size
+                .unwrap_or_else(|| runner.preferred_chunk())
+                .max(1) as u64;
+            let manifest = Manifest {
+                format: MANIFEST_FORMAT.to_owned(),
+                gearsim_version: env!("CARGO_PKG_VERSION").to_owned(),
+                study_hash: study_hash.clone(),
+                precision: precision.to_owned(),
+                shard: options.shard.to_string(),
+                member_range: [range.start, range.end],
+                chunk_size: chunk,
+                sessions: 1,
+                wall_time_s: 0.0,
+                fallback: None,
+                chunks: Vec::new(),
+                complete: None,
+            };
+            let chunks_dir = dir.join(CHUNKS_DIR);
+            fs::create_dir_all(&chunks_dir)
+                .map_err(|e| io_error("create the directory", &chunks_dir, e))?;
+            manifest.write(&dir)?;
+            Session::new(&dir, manifest, started)
         }
-    }
-    let members_path = dir.join(MEMBERS_CSV);
-    let partial = members_path.with_extension("csv.partial");
-    let file = fs::File::create(&partial).map_err(|e| io_error("create", &partial, e))?;
-    let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
-    out.write_all(members::header_line(study.columns()).as_bytes())
-        .map_err(|e| io_error("write", &partial, e))?;
+        Prior::Resume(mut manifest) => {
+            manifest.sessions += 1;
+            if let Some(c) = options.chunk_size {
+                if c as u64 != manifest.chunk_size {
+                    note(&format!(
+                        "--chunk {c} ignored: the study in {} was started with chunks of {} members, and a resumed \
+                         study keeps them",
+                        dir.display(),
+                        manifest.chunk_size
+                    ));
+                }
+            }
+            if let Some(done) = finished(study, &dir, &mut manifest, &info, note)? {
+                return Ok(done);
+            }
+            let mut session = Session::new(&dir, manifest, started);
+            session.verify(study.columns().len(), note)?;
+            session.save()?;
+            session
+        }
+    };
+    let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
 
+    // 4. The missing chunks.
     let sim = *study.sim_settings();
-    progress(0, total);
+    let pause_at: Option<u64> = std::env::var(PAUSE_MID_WRITE_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse().ok());
+    let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
+    let found_done = done;
+    progress(done, total);
     let mut text = String::new();
-    let mut start = range.start;
-    while start < range.end {
-        let end = (start + chunk).min(range.end);
-        let sampled: Vec<_> = (start..end)
+    for k in 0..plan.count() {
+        let members = plan.chunk(k);
+        if session.done.contains_key(&members.start) {
+            continue;
+        }
+        if options.stop.is_set() {
+            session.save()?;
+            return Err(StudyError::Interrupted { done, total });
+        }
+        let sampled: Vec<_> = members
+            .clone()
             .into_par_iter()
             .map(|i| study.member(i))
             .collect::<Result<_, _>>()?;
         let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
+        let ctx = ChunkContext {
+            index: k,
+            members: members.clone(),
+            stop: options.stop.clone(),
+        };
         let results = if to_run.is_empty() {
-            Vec::new()
+            Ok(Vec::new())
         } else {
-            runner.run(&to_run, &sim).map_err(StudyError::Run)?
+            runner.run_chunk(&ctx, &to_run, &sim)
+        };
+        session.note_fallback(runner);
+        let results = match results {
+            Ok(r) => r,
+            Err(e) => {
+                session.save()?;
+                if options.stop.is_set() {
+                    return Err(StudyError::Interrupted { done, total });
+                }
+                return Err(StudyError::Run(format!(
+                    "chunk {k} (members [{}, {})) failed: {e}\n{done} of {total} members are done and kept in {}",
+                    members.start,
+                    members.end,
+                    dir.display()
+                )));
+            }
         };
         if results.len() != to_run.len() {
+            session.save()?;
             return Err(StudyError::Run(format!(
                 "the {} runner returned {} results for {} members",
                 info.device,
@@ -168,40 +331,555 @@ pub fn run_study(
             };
             members::push_row(&mut text, m.index, &m.values, m.backlash_m, &metrics);
         }
-        out.write_all(text.as_bytes())
-            .map_err(|e| io_error("write", &partial, e))?;
-        start = end;
-        progress(end - range.start, total);
+        let now = runner.describe();
+        let record = session.write_chunk(k, &members, text.as_bytes(), pause_at, &now)?;
+        session.done.insert(members.start, record);
+        done += members.end - members.start;
+        session.save_if_due()?;
+        progress(done, total);
     }
-    out.flush().map_err(|e| io_error("write", &partial, e))?;
-    drop(out);
-    fs::rename(&partial, &members_path).map_err(|e| io_error("write", &members_path, e))?;
+    session.save()?;
 
-    let summary = write_summaries(dir)?;
-    let study_hash = study.hash(precision);
-    let wall_time_s = started.elapsed().as_secs_f64();
-    let provenance = Provenance {
-        gearsim_version: env!("CARGO_PKG_VERSION").to_owned(),
-        device: info.device.clone(),
-        adapter: info.adapter.clone(),
-        precision: precision.to_owned(),
-        shard: options.shard.to_string(),
-        member_range: [range.start, range.end],
-        study_hash: study_hash.clone(),
-        wall_time_s,
-    };
+    // 5. The study's files.
+    let computed_members = done - found_done;
+    let members_record = session.assemble(study)?;
+    let summary = write_summaries(&dir)?;
+    session.manifest.wall_time_s = session.wall_time();
+    let provenance = provenance(&session.manifest, &info, &study_hash);
     write_file(
         &dir.join(STUDY_TOML),
         &study_toml(&study.resolved_toml(), &provenance),
     )?;
+    session.manifest.complete = Some(members_record);
+    session.save()?;
+    remove_chunks_dir(&dir)?;
     Ok(StudyReport {
-        out_dir: dir.clone(),
+        out_dir: dir,
         members: range,
         summary,
-        runner: info,
+        runner: runner.describe(),
         study_hash,
-        wall_time_s,
+        wall_time_s: session.manifest.wall_time_s,
+        computed_members,
+        recomputed_chunks: session.recomputed,
+        fallback: session.manifest.fallback.clone(),
     })
+}
+
+/// Damaged chunks named one by one in the notes of a resume.
+const MAX_CHUNK_NOTES: u64 = 10;
+
+/// What the directory holds.
+enum Prior {
+    /// Nothing to keep; `clean`: remove gearsim's old files first.
+    Fresh { clean: bool },
+    /// A study to continue.
+    Resume(Manifest),
+}
+
+fn listing(dir: &Path) -> Result<Vec<String>, StudyError> {
+    match fs::read_dir(dir) {
+        Ok(rd) => {
+            let mut names = Vec::new();
+            for e in rd {
+                let e = e.map_err(|e| io_error("read the directory", dir, e))?;
+                names.push(e.file_name().to_string_lossy().into_owned());
+            }
+            names.sort();
+            Ok(names)
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(io_error("read the directory", dir, e)),
+    }
+}
+
+fn inspect(
+    dir: &Path,
+    options: &StudyOptions,
+    study_hash: &str,
+    precision: &str,
+    range: &Range<u64>,
+) -> Result<Prior, StudyError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(input(format!(
+            "--out {}: exists and is not a directory",
+            dir.display()
+        )));
+    }
+    let names = listing(dir)?;
+    let shown = || {
+        let mut s = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+        if names.len() > 5 {
+            s.push_str(", ...");
+        }
+        s
+    };
+    match options.existing {
+        Existing::Refuse if !names.is_empty() => Err(input(format!(
+            "--out {} already holds files ({}); to continue the study it holds use --resume, to start anew in it \
+             use --force (which removes gearsim's files there), or choose another directory",
+            dir.display(),
+            shown()
+        ))),
+        Existing::Refuse => Ok(Prior::Fresh { clean: false }),
+        Existing::Overwrite => Ok(Prior::Fresh { clean: true }),
+        Existing::Resume => {
+            let Some(m) = Manifest::read(dir)? else {
+                // A run killed before its first manifest leaves at most
+                // chunks/ (empty) and partial files.
+                let mut debris = true;
+                for n in &names {
+                    debris &= n.ends_with(PARTIAL_SUFFIX)
+                        || (n == CHUNKS_DIR
+                            && listing(&dir.join(CHUNKS_DIR))?
+                                .iter()
+                                .all(|c| c.ends_with(PARTIAL_SUFFIX)));
+                }
+                if debris {
+                    return Ok(Prior::Fresh { clean: true });
+                }
+                return Err(input(format!(
+                    "--resume: {} holds files ({}) but no {MANIFEST_JSON}, so it is not a resumable study directory \
+                     (it may have been written by an older gearsim); use --force to start anew in it",
+                    dir.display(),
+                    shown()
+                )));
+            };
+            let mpath = dir.join(MANIFEST_JSON);
+            let version = env!("CARGO_PKG_VERSION");
+            if m.gearsim_version != version {
+                return Err(input(format!(
+                    "--resume: the study in {} was started by gearsim {}, this is gearsim {version}; resume it with \
+                     gearsim {}, or use --force to start anew",
+                    dir.display(),
+                    m.gearsim_version,
+                    m.gearsim_version
+                )));
+            }
+            if m.study_hash != study_hash {
+                let why = if m.precision != precision {
+                    format!(
+                        "it was started in precision {}, this run is {precision} (give --precision {})",
+                        m.precision, m.precision
+                    )
+                } else {
+                    "its config, members or seed differ from this one".to_owned()
+                };
+                return Err(input(format!(
+                    "--resume: {} belongs to another study (study hash {}... in {}, this config gives {}...): {why}; \
+                     resume it with its own config (its study.toml once it finishes), or use another --out",
+                    dir.display(),
+                    &m.study_hash[..m.study_hash.len().min(12)],
+                    mpath.display(),
+                    &study_hash[..12]
+                )));
+            }
+            if m.shard != options.shard.to_string() || m.member_range != [range.start, range.end] {
+                return Err(input(format!(
+                    "--resume: {} holds shard {} (members {}..{}), this run is shard {}; give --shard {}",
+                    dir.display(),
+                    m.shard,
+                    m.member_range[0],
+                    m.member_range[1],
+                    options.shard,
+                    m.shard
+                )));
+            }
+            if m.chunk_size == 0 {
+                return Err(input(format!(
+                    "{}: chunk_size 0; the manifest is damaged, use --force to start anew",
+                    mpath.display()
+                )));
+            }
+            Ok(Prior::Resume(m))
+        }
+    }
+}
+
+fn remove_if_exists(path: &Path) -> Result<(), StudyError> {
+    match fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(io_error("remove", path, e)),
+    }
+}
+
+/// Removes manifest.json, members.csv, summary.csv, summary.json, the
+/// `*.partial` files and chunks/ (study.toml is replaced at the end: it may
+/// be the config being run).
+fn remove_study_files(dir: &Path) -> Result<(), StudyError> {
+    for name in [MANIFEST_JSON, MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON] {
+        remove_if_exists(&dir.join(name))?;
+    }
+    for name in listing(dir)? {
+        if name.ends_with(PARTIAL_SUFFIX) {
+            remove_if_exists(&dir.join(name))?;
+        }
+    }
+    remove_chunks_dir(dir)
+}
+
+/// Removes chunks/: its chunk and partial files, then the directory (left
+/// when it holds anything else).
+fn remove_chunks_dir(dir: &Path) -> Result<(), StudyError> {
+    let chunks = dir.join(CHUNKS_DIR);
+    if !chunks.is_dir() {
+        return Ok(());
+    }
+    for name in listing(&chunks)? {
+        if name.ends_with(PARTIAL_SUFFIX) || parse_chunk_file_name(&name).is_some() {
+            remove_if_exists(&chunks.join(name))?;
+        }
+    }
+    let _ = fs::remove_dir(&chunks);
+    durable::sync_dir(dir).map_err(|e| io_error("sync", dir, e))
+}
+
+/// A resumed directory whose manifest says complete: the report when
+/// members.csv still matches (summaries and study.toml rewritten where
+/// missing), else `None` with the manifest made incomplete (the chunks are
+/// then recomputed).
+fn finished(
+    study: &Study,
+    dir: &Path,
+    manifest: &mut Manifest,
+    info: &RunnerInfo,
+    note: &mut dyn FnMut(&str),
+) -> Result<Option<StudyReport>, StudyError> {
+    let Some(rec) = manifest.complete.clone() else {
+        return Ok(None);
+    };
+    let path = dir.join(MEMBERS_CSV);
+    let matches = durable::hash_file(&path).is_ok_and(|r| r == rec);
+    if !matches {
+        note(&format!(
+            "{} does not match the manifest (missing or changed since the study finished); recomputing the study's \
+             chunks",
+            path.display()
+        ));
+        manifest.complete = None;
+        // The chunk files went when the study finished.
+        manifest.chunks.clear();
+        remove_if_exists(&path)?;
+        return Ok(None);
+    }
+    manifest.sessions -= 1;
+    note(&format!(
+        "the study in {} is already complete; nothing to compute",
+        dir.display()
+    ));
+    remove_chunks_dir(dir)?;
+    let summary = if dir.join(SUMMARY_CSV).is_file() && dir.join(SUMMARY_JSON).is_file() {
+        summarize(&path).map_err(StudyError::Run)?
+    } else {
+        write_summaries(dir)?
+    };
+    let study_hash = manifest.study_hash.clone();
+    if !dir.join(STUDY_TOML).is_file() {
+        let p = provenance(manifest, info, &study_hash);
+        write_file(&dir.join(STUDY_TOML), &study_toml(&study.resolved_toml(), &p))?;
+    }
+    let [a, b] = manifest.member_range;
+    Ok(Some(StudyReport {
+        out_dir: dir.to_owned(),
+        members: a..b,
+        summary,
+        runner: info.clone(),
+        study_hash,
+        wall_time_s: manifest.wall_time_s,
+        computed_members: 0,
+        recomputed_chunks: 0,
+        fallback: manifest.fallback.clone(),
+    }))
+}
+
+/// study.toml's provenance from the manifest: the devices and adapters of the
+/// chunks (in order of first use), the fallback, the summed wall time.
+fn provenance(m: &Manifest, info: &RunnerInfo, study_hash: &str) -> Provenance {
+    let unique = |f: &dyn Fn(&ChunkRecord) -> &str| {
+        let mut v: Vec<&str> = Vec::new();
+        for c in &m.chunks {
+            let x = f(c);
+            if !v.contains(&x) {
+                v.push(x);
+            }
+        }
+        v.join(", ")
+    };
+    let mut device = unique(&|c| &c.device);
+    let mut adapter = unique(&|c| &c.adapter);
+    if device.is_empty() {
+        device = info.device.clone();
+        adapter = info.adapter.clone();
+    }
+    Provenance {
+        gearsim_version: m.gearsim_version.clone(),
+        device,
+        adapter,
+        precision: m.precision.clone(),
+        shard: m.shard.clone(),
+        member_range: m.member_range,
+        study_hash: study_hash.to_owned(),
+        wall_time_s: m.wall_time_s,
+        resumed: m.sessions.saturating_sub(1),
+        fallback_cpu: m.fallback.is_some(),
+        fallback_from_chunk: m.fallback.as_ref().and_then(|f| f.chunk),
+        fallback_error: m.fallback.as_ref().map(|f| f.error.clone()),
+    }
+}
+
+/// One run's work on a directory.
+struct Session {
+    dir: PathBuf,
+    chunks_dir: PathBuf,
+    manifest: Manifest,
+    /// The finished chunks by first member.
+    done: BTreeMap<u64, ChunkRecord>,
+    started: Instant,
+    base_wall_s: f64,
+    last_save: Instant,
+    recomputed: u64,
+}
+
+impl Session {
+    fn new(dir: &Path, mut manifest: Manifest, started: Instant) -> Self {
+        let done = std::mem::take(&mut manifest.chunks)
+            .into_iter()
+            .map(|c| (c.first, c))
+            .collect();
+        Session {
+            dir: dir.to_owned(),
+            chunks_dir: dir.join(CHUNKS_DIR),
+            base_wall_s: manifest.wall_time_s,
+            manifest,
+            done,
+            started,
+            last_save: Instant::now(),
+            recomputed: 0,
+        }
+    }
+
+    fn wall_time(&self) -> f64 {
+        self.base_wall_s + self.started.elapsed().as_secs_f64()
+    }
+
+    fn plan(&self) -> ChunkPlan {
+        let [a, b] = self.manifest.member_range;
+        ChunkPlan::new(a..b, self.manifest.chunk_size)
+    }
+
+    /// Writes the manifest with the chunks done so far.
+    fn save(&mut self) -> Result<(), StudyError> {
+        self.manifest.wall_time_s = self.wall_time();
+        self.manifest.chunks = self.done.values().cloned().collect();
+        let r = self.manifest.write(&self.dir);
+        self.manifest.chunks.clear();
+        self.last_save = Instant::now();
+        r
+    }
+
+    fn save_if_due(&mut self) -> Result<(), StudyError> {
+        if self.last_save.elapsed() >= MANIFEST_INTERVAL {
+            self.save()?;
+        }
+        Ok(())
+    }
+
+    fn note_fallback(&mut self, runner: &dyn MemberRunner) {
+        if self.manifest.fallback.is_none() {
+            if let Some(f) = runner.fallback() {
+                self.manifest.fallback = Some(FallbackRecord {
+                    chunk: f.chunk,
+                    device: f.failed_device.clone(),
+                    adapter: f.failed_adapter.clone(),
+                    error: f.error.clone(),
+                });
+            }
+        }
+    }
+
+    /// Checks the chunks of a resumed directory: listed ones against their
+    /// length and SHA-256, unlisted ones row by row; removes what fails and
+    /// the debris of killed writes.
+    fn verify(&mut self, params: usize, note: &mut dyn FnMut(&str)) -> Result<(), StudyError> {
+        let plan = self.plan();
+        fs::create_dir_all(&self.chunks_dir)
+            .map_err(|e| io_error("create the directory", &self.chunks_dir, e))?;
+        for name in listing(&self.dir)? {
+            if name.ends_with(PARTIAL_SUFFIX) {
+                remove_if_exists(&self.dir.join(name))?;
+            }
+        }
+        // Any members.csv of an incomplete study is stale.
+        remove_if_exists(&self.dir.join(MEMBERS_CSV))?;
+        let mut on_disk = BTreeMap::new();
+        for name in listing(&self.chunks_dir)? {
+            let path = self.chunks_dir.join(&name);
+            if name.ends_with(PARTIAL_SUFFIX) {
+                remove_if_exists(&path)?;
+                continue;
+            }
+            match parse_chunk_file_name(&name) {
+                Some((a, b)) if plan.index_of(a, b).is_some() => {
+                    on_disk.insert(a, (b, path));
+                }
+                Some(_) => {
+                    note(&format!(
+                        "{}: not a chunk of this study's chunking; removed",
+                        path.display()
+                    ));
+                    remove_if_exists(&path)?;
+                }
+                None => {}
+            }
+        }
+        let mut damaged = 0u64;
+        let mut report = |note: &mut dyn FnMut(&str), msg: String| {
+            damaged += 1;
+            if damaged <= MAX_CHUNK_NOTES {
+                note(&msg);
+            }
+        };
+        let listed = std::mem::take(&mut self.done);
+        for (first, rec) in listed {
+            let name = chunk_file_name(rec.first, rec.end);
+            let path = self.chunks_dir.join(&name);
+            let ok = plan.index_of(rec.first, rec.end).is_some();
+            let verdict = if !ok {
+                Err("not a chunk of this study's chunking".to_owned())
+            } else if on_disk.remove(&first).is_none() {
+                Err("missing".to_owned())
+            } else {
+                check_file(&path, rec.bytes, &rec.sha256).map(drop)
+            };
+            match verdict {
+                Ok(()) => {
+                    self.done.insert(first, rec);
+                }
+                Err(why) => {
+                    report(
+                        note,
+                        format!(
+                            "chunk [{}, {}) ({}) is damaged: {why}; recomputing it",
+                            rec.first,
+                            rec.end,
+                            path.display()
+                        ),
+                    );
+                    self.recomputed += 1;
+                    remove_if_exists(&path)?;
+                }
+            }
+        }
+        // Files renamed into place but not listed yet: whole rows of the
+        // members expected are adopted, anything else is recomputed.
+        for (first, (end, path)) in on_disk {
+            let data = fs::read(&path).map_err(|e| io_error("read", &path, e))?;
+            let name = path.display().to_string();
+            match members::check_rows(&data, params, first..end, &name) {
+                Ok(()) => {
+                    let mut h = Hasher::default();
+                    h.update(&data);
+                    let FileRecord { bytes, sha256 } = h.finish();
+                    self.done.insert(
+                        first,
+                        ChunkRecord {
+                            first,
+                            end,
+                            bytes,
+                            sha256,
+                            device: "unrecorded".to_owned(),
+                            adapter: "unrecorded".to_owned(),
+                        },
+                    );
+                }
+                Err(why) => {
+                    report(note, format!("{why}; recomputing that chunk"));
+                    self.recomputed += 1;
+                    remove_if_exists(&path)?;
+                }
+            }
+        }
+        if damaged > MAX_CHUNK_NOTES {
+            note(&format!(
+                "... and {} more damaged chunks, recomputed too",
+                damaged - MAX_CHUNK_NOTES
+            ));
+        }
+        durable::sync_dir(&self.chunks_dir).map_err(|e| io_error("sync", &self.chunks_dir, e))
+    }
+
+    /// Writes chunk `k` durably and returns its record.
+    fn write_chunk(
+        &mut self,
+        k: u64,
+        members: &Range<u64>,
+        bytes: &[u8],
+        pause_at: Option<u64>,
+        info: &RunnerInfo,
+    ) -> Result<ChunkRecord, StudyError> {
+        let path = self.chunks_dir.join(chunk_file_name(members.start, members.end));
+        let mut f = DurableFile::create(&path)?;
+        if pause_at == Some(k) {
+            // Testing hook (see PAUSE_MID_WRITE_ENV).
+            let half = bytes.len() / 2;
+            f.write(&bytes[..half])?;
+            f.sync()?;
+            eprintln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}");
+            std::thread::sleep(Duration::from_secs(600));
+            f.write(&bytes[half..])?;
+        } else {
+            f.write(bytes)?;
+        }
+        f.commit()?;
+        let mut h = Hasher::default();
+        h.update(bytes);
+        let FileRecord { bytes, sha256 } = h.finish();
+        Ok(ChunkRecord {
+            first: members.start,
+            end: members.end,
+            bytes,
+            sha256,
+            device: info.device.clone(),
+            adapter: info.adapter.clone(),
+        })
+    }
+
+    /// members.csv: the header and the chunks in order, each checked against
+    /// its record once more. A chunk damaged since is dropped from the
+    /// manifest (a resume recomputes it) and the run fails.
+    fn assemble(&mut self, study: &Study) -> Result<FileRecord, StudyError> {
+        let path = self.dir.join(MEMBERS_CSV);
+        let mut out = DurableFile::create(&path)?;
+        let mut hash = Hasher::default();
+        let header = members::header_line(study.columns());
+        out.write(header.as_bytes())?;
+        hash.update(header.as_bytes());
+        let plan = self.plan();
+        for k in 0..plan.count() {
+            let r = plan.chunk(k);
+            let rec = self.done.get(&r.start).cloned().ok_or_else(|| {
+                StudyError::Run(format!("internal: chunk [{}, {}) is not done", r.start, r.end))
+            })?;
+            let cpath = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
+            match check_file(&cpath, rec.bytes, &rec.sha256) {
+                Ok(data) => {
+                    out.write(&data)?;
+                    hash.update(&data);
+                }
+                Err(why) => {
+                    self.done.remove(&r.start);
+                    self.save()?;
+                    return Err(StudyError::Run(format!(
+                        "{} changed while the study ran: {why}; run again with --resume to recompute it",
+                        cpath.display()
+                    )));
+                }
+            }
+        }
+        out.commit()?;
+        Ok(hash.finish())
+    }
 }
 
 /// The separator between the resolved study and its provenance in study.toml.

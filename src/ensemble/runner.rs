@@ -1,11 +1,28 @@
-//! Who simulates the members of a study: the [`MemberRunner`] trait and its
-//! CPU implementation.
+//! Who simulates the members of a study: the [`MemberRunner`] trait, its
+//! CPU implementation, and [`RetryingRunner`], which survives device faults.
 //!
 //! A study hands a runner chunks of members that need simulating (jammed
 //! members, B <= 0, are never handed over) and writes what comes back in
 //! member order. A runner must return one [`Metrics`] per member, in the
 //! order given, and its results must not depend on how the members are
 //! chunked. Adding a device is one `impl MemberRunner`.
+//!
+//! # Faults and stopping
+//!
+//! The study calls [`MemberRunner::run_chunk`] with a [`ChunkContext`]: the
+//! chunk's number and member range (for messages and fault injection) and the
+//! study's [`StopFlag`] (set by SIGINT/SIGTERM). [`CpuRunner`] checks the flag
+//! before each member and abandons the chunk when it is set; a GPU finishes
+//! the chunk in flight.
+//!
+//! [`RetryingRunner`] wraps a factory of runners (a GPU: each call builds a
+//! fresh device). When a chunk fails it reports
+//! `GPU error on adapter <name> in chunk [a, b): <error>; retrying on a fresh device`,
+//! drops the runner, builds a fresh one and runs the chunk again, once. A
+//! second failure is the chunk's error (the study stops, keeping every
+//! finished chunk), or, with a fallback factory (`--fallback-cpu`), the rest
+//! of the study runs on the fallback (the CPU at the same precision) and
+//! [`MemberRunner::fallback`] says from which chunk and why.
 
 use crate::integrate::rk4::run_rk4;
 use crate::integrate::SimSettings;
@@ -13,6 +30,9 @@ use crate::metrics::Metrics;
 use crate::model::PairParams;
 use crate::simulate::Precision;
 use rayon::prelude::*;
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// What a runner computes on, for study.toml and the progress line.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -25,18 +45,109 @@ pub struct RunnerInfo {
     pub precision: Precision,
 }
 
+/// Set when the study should stop (SIGINT/SIGTERM, or a caller's request):
+/// the study stops between chunks, and a runner may abandon the chunk in
+/// flight. Clones share the flag.
+#[derive(Clone, Debug, Default)]
+pub struct StopFlag(Arc<AtomicBool>);
+
+impl StopFlag {
+    /// A flag not set.
+    pub fn new() -> Self {
+        StopFlag::default()
+    }
+
+    /// Asks the study to stop.
+    pub fn stop(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    /// Clears the flag.
+    pub fn clear(&self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+
+    /// Whether a stop was asked for.
+    pub fn is_set(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+
+    /// The flag itself (for signal handlers).
+    pub fn as_arc(&self) -> &Arc<AtomicBool> {
+        &self.0
+    }
+}
+
+/// The chunk of the study a [`MemberRunner::run_chunk`] call computes.
+#[derive(Clone, Debug)]
+pub struct ChunkContext {
+    /// The chunk's number in the study directory (0 for the first chunk of
+    /// the shard).
+    pub index: u64,
+    /// Its members in the study, [start, end) (jammed ones are not handed over).
+    pub members: Range<u64>,
+    /// The study's stop flag.
+    pub stop: StopFlag,
+}
+
+impl ChunkContext {
+    /// A context for `n` members outside a study (chunk 0, members [0, n),
+    /// a flag nobody sets).
+    pub fn standalone(n: usize) -> Self {
+        ChunkContext {
+            index: 0,
+            members: 0..n as u64,
+            stop: StopFlag::new(),
+        }
+    }
+}
+
+/// The message of a chunk abandoned because the stop flag was set.
+pub const INTERRUPTED: &str = "interrupted";
+
+/// A move to the fallback runner after a device failed twice.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fallback {
+    /// The chunk that failed twice, [start, end) (`None`: the device could not
+    /// even be started).
+    pub chunk: Option<[u64; 2]>,
+    /// The device and adapter that failed.
+    pub failed_device: String,
+    /// See `failed_device`.
+    pub failed_adapter: String,
+    /// The last error.
+    pub error: String,
+}
+
 /// Simulates chunks of members.
 pub trait MemberRunner {
     /// Simulates `members` over `sim`; one result per member, in order.
     fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String>;
 
-    /// The device, adapter and precision.
+    /// [`MemberRunner::run`] for one chunk of a study (which calls this one).
+    /// A runner may return early with an error when `chunk.stop` is set.
+    fn run_chunk(
+        &mut self,
+        chunk: &ChunkContext,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, String> {
+        let _ = chunk;
+        self.run(members, sim)
+    }
+
+    /// The device, adapter and precision (after a fallback: the fallback's).
     fn describe(&self) -> RunnerInfo;
 
     /// A good number of members per chunk (enough to keep the device busy;
     /// the study's results do not depend on it).
     fn preferred_chunk(&self) -> usize {
         1024
+    }
+
+    /// Whether this runner moved to a fallback device, and why.
+    fn fallback(&self) -> Option<&Fallback> {
+        None
     }
 }
 
@@ -73,25 +184,51 @@ impl CpuRunner {
             .as_ref()
             .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
+
+    fn simulate(
+        &self,
+        members: &[PairParams],
+        sim: &SimSettings,
+        stop: Option<&StopFlag>,
+    ) -> Result<Vec<Metrics>, String> {
+        let precision = self.precision;
+        let work = || -> Option<Vec<Metrics>> {
+            members
+                .par_iter()
+                .with_max_len(1)
+                .map(|p| {
+                    if stop.is_some_and(StopFlag::is_set) {
+                        return None;
+                    }
+                    Some(match precision {
+                        Precision::F64 => run_rk4::<f64>(p, sim, &mut |_| {}),
+                        Precision::F32 => run_rk4::<f32>(p, sim, &mut |_| {}),
+                    })
+                })
+                .collect()
+        };
+        let out = match &self.pool {
+            Some(pool) => pool.install(work),
+            None => work(),
+        };
+        out.ok_or_else(|| INTERRUPTED.to_owned())
+    }
 }
 
 impl MemberRunner for CpuRunner {
     fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
-        let precision = self.precision;
-        let work = || -> Vec<Metrics> {
-            members
-                .par_iter()
-                .with_max_len(1)
-                .map(|p| match precision {
-                    Precision::F64 => run_rk4::<f64>(p, sim, &mut |_| {}),
-                    Precision::F32 => run_rk4::<f32>(p, sim, &mut |_| {}),
-                })
-                .collect()
-        };
-        Ok(match &self.pool {
-            Some(pool) => pool.install(work),
-            None => work(),
-        })
+        self.simulate(members, sim, None)
+    }
+
+    /// Abandons the chunk (an error) as soon as `chunk.stop` is set: the
+    /// members in flight finish, no new one starts.
+    fn run_chunk(
+        &mut self,
+        chunk: &ChunkContext,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, String> {
+        self.simulate(members, sim, Some(&chunk.stop))
     }
 
     fn describe(&self) -> RunnerInfo {
@@ -104,5 +241,192 @@ impl MemberRunner for CpuRunner {
 
     fn preferred_chunk(&self) -> usize {
         (64 * self.threads()).max(256)
+    }
+}
+
+/// Builds a runner: for [`RetryingRunner`], each call a fresh device.
+pub type RunnerFactory = Box<dyn FnMut() -> Result<Box<dyn MemberRunner>, String>>;
+
+/// A runner that retries a failed chunk once on a fresh runner from its
+/// factory, and then stops or moves to a fallback (see the module docs).
+pub struct RetryingRunner {
+    make: RunnerFactory,
+    current: Option<Box<dyn MemberRunner>>,
+    info: RunnerInfo,
+    preferred: usize,
+    fallback_make: Option<RunnerFactory>,
+    fallen_back: Option<(Box<dyn MemberRunner>, Fallback)>,
+    notify: Box<dyn FnMut(&str)>,
+}
+
+impl RetryingRunner {
+    /// Builds the first runner from `make`; its error is returned as it is.
+    /// Notices go to stderr (see [`RetryingRunner::on_notice`]).
+    pub fn new(mut make: RunnerFactory) -> Result<Self, String> {
+        let first = make()?;
+        Ok(RetryingRunner {
+            info: first.describe(),
+            preferred: first.preferred_chunk(),
+            current: Some(first),
+            make,
+            fallback_make: None,
+            fallen_back: None,
+            notify: Box::new(|m| eprintln!("{m}")),
+        })
+    }
+
+    /// Like [`RetryingRunner::new`] with a fallback; when the first runner
+    /// cannot be built, starts on the fallback (and says so).
+    pub fn with_fallback_from_start(
+        make: RunnerFactory,
+        mut fallback: RunnerFactory,
+        notify: Box<dyn FnMut(&str)>,
+    ) -> Result<Self, String> {
+        match RetryingRunner::new(make) {
+            Ok(r) => Ok(r.with_fallback(fallback).on_notice(notify)),
+            Err(e) => {
+                let mut notify = notify;
+                let cpu = fallback()?;
+                let info = cpu.describe();
+                notify(&format!(
+                    "the device could not be started: {e}; running on the {} instead (--fallback-cpu)",
+                    info.device.to_uppercase()
+                ));
+                let record = Fallback {
+                    chunk: None,
+                    failed_device: "gpu".to_owned(),
+                    failed_adapter: String::new(),
+                    error: e,
+                };
+                Ok(RetryingRunner {
+                    preferred: cpu.preferred_chunk(),
+                    info,
+                    current: None,
+                    make: Box::new(|| Err("not used".to_owned())),
+                    fallback_make: None,
+                    fallen_back: Some((cpu, record)),
+                    notify,
+                })
+            }
+        }
+    }
+
+    /// After a second failure of a chunk, go on with a runner from
+    /// `fallback` instead of failing.
+    pub fn with_fallback(mut self, fallback: RunnerFactory) -> Self {
+        self.fallback_make = Some(fallback);
+        self
+    }
+
+    /// Where the failure and retry notices go (default: stderr).
+    pub fn on_notice(mut self, notify: Box<dyn FnMut(&str)>) -> Self {
+        self.notify = notify;
+        self
+    }
+
+    fn device_name(info: &RunnerInfo) -> String {
+        info.device.to_uppercase()
+    }
+}
+
+impl MemberRunner for RetryingRunner {
+    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+        self.run_chunk(&ChunkContext::standalone(members.len()), members, sim)
+    }
+
+    fn run_chunk(
+        &mut self,
+        chunk: &ChunkContext,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, String> {
+        if let Some((fb, _)) = &mut self.fallen_back {
+            return fb.run_chunk(chunk, members, sim);
+        }
+        let first = match self.current.as_mut() {
+            Some(r) => r.run_chunk(chunk, members, sim),
+            None => Err("no device (the last fresh one could not be started)".to_owned()),
+        };
+        let e1 = match first {
+            Ok(m) => return Ok(m),
+            Err(e) => e,
+        };
+        if chunk.stop.is_set() {
+            return Err(e1);
+        }
+        let range = format!("[{}, {})", chunk.members.start, chunk.members.end);
+        let failed = self.info.clone();
+        (self.notify)(&format!(
+            "{} error on adapter {} in chunk {range}: {e1}; retrying on a fresh device",
+            Self::device_name(&failed),
+            failed.adapter
+        ));
+        // The old device goes before the fresh one is made.
+        drop(self.current.take());
+        let second = match (self.make)() {
+            Ok(mut fresh) => {
+                self.info = fresh.describe();
+                let r = fresh.run_chunk(chunk, members, sim);
+                self.current = Some(fresh);
+                r
+            }
+            Err(e) => Err(format!("a fresh device could not be started: {e}")),
+        };
+        let e2 = match second {
+            Ok(m) => {
+                (self.notify)(&format!(
+                    "chunk {range} succeeded on a fresh device (adapter {})",
+                    self.info.adapter
+                ));
+                return Ok(m);
+            }
+            Err(e) => e,
+        };
+        if chunk.stop.is_set() {
+            return Err(e2);
+        }
+        let Some(make_fallback) = self.fallback_make.as_mut() else {
+            return Err(format!(
+                "{} error on adapter {} in chunk {range}, again on a fresh device: {e2} (first: {e1})",
+                Self::device_name(&self.info),
+                self.info.adapter
+            ));
+        };
+        let mut fb = make_fallback()
+            .map_err(|e| format!("{e2}; and the fallback could not be started: {e}"))?;
+        let fb_info = fb.describe();
+        (self.notify)(&format!(
+            "{} error on adapter {} in chunk {range}, again on a fresh device: {e2}; finishing the study on the {} \
+             ({}, --fallback-cpu)",
+            Self::device_name(&self.info),
+            self.info.adapter,
+            Self::device_name(&fb_info),
+            fb_info.adapter
+        ));
+        drop(self.current.take());
+        let record = Fallback {
+            chunk: Some([chunk.members.start, chunk.members.end]),
+            failed_device: self.info.device.clone(),
+            failed_adapter: self.info.adapter.clone(),
+            error: e2,
+        };
+        let result = fb.run_chunk(chunk, members, sim);
+        self.fallen_back = Some((fb, record));
+        result
+    }
+
+    fn describe(&self) -> RunnerInfo {
+        match &self.fallen_back {
+            Some((fb, _)) => fb.describe(),
+            None => self.info.clone(),
+        }
+    }
+
+    fn preferred_chunk(&self) -> usize {
+        self.preferred
+    }
+
+    fn fallback(&self) -> Option<&Fallback> {
+        self.fallen_back.as_ref().map(|(_, f)| f)
     }
 }

@@ -92,8 +92,29 @@ pub struct Provenance {
     /// SHA-256 of the resolved study text (everything above this table) and
     /// the precision: equal for every shard of one study.
     pub study_hash: String,
-    /// Wall time of the run [s] (a merge: the sum over its shards).
+    /// Wall time of the run [s] (a merge: the sum over its shards; a
+    /// resumed study: the sum over its runs, of the work kept).
     pub wall_time_s: f64,
+    /// How many times the study was resumed (absent: never).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub resumed: u32,
+    /// The study moved to the CPU after a device failed twice (`--fallback-cpu`).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub fallback_cpu: bool,
+    /// The chunk [first, end) that failed twice before the fallback.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback_from_chunk: Option<[u64; 2]>,
+    /// The device's last error before the fallback.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback_error: Option<String>,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// A TOML key, quoted when needed.

@@ -10,6 +10,10 @@
 //! numbers on adapters that round like the CPU (llvmpipe, lavapipe);
 //! tests/gpu_elementary.rs checks that the kernel and these agree to the bit.
 
+// The constants are written as in fdlibm and in the shader, the same decimal
+// text on both sides, so that both round them to the same binary value.
+#![allow(clippy::excessive_precision, clippy::approx_constant)]
+
 use crate::model::Real;
 
 // pi/2 split in three (12 + 12 + rest significant bits).

@@ -28,13 +28,24 @@
 //!   trajectory rows are read back after each dispatch.
 //!
 //! # Agreement with the CPU path
-//! On llvmpipe (GL) and lavapipe (Vulkan) the kernel's arithmetic rounds
-//! exactly as Rust's (no FMA contraction, correctly rounded division and
-//! sqrt; measured), so GPU f32 equals `run_rk4::<f32>` to the last bit except
-//! where the two evaluate sin or pow differently: the kernel has its own
-//! (shaders/gearsim.wgsl, [`elementary`]), the CPU calls libm. Hardware GPUs
-//! contract a*b+c into FMA, which changes the last bits; the tests' tolerances
-//! cover that. See [`elementary`] for the shared-function option.
+//! The kernel is written to round exactly as `run_rk4` does, and on llvmpipe
+//! (GL) and lavapipe (Vulkan) it does: no FMA contraction, correctly rounded
+//! division and sqrt (measured), and guards against the shader compiler's
+//! algebraic rewrites (see the head of shaders/gearsim.wgsl). What is left is
+//! sin (the torques) and pow (the restitution law), which the kernel computes
+//! itself ([`elementary`] is its Rust twin, equal to the bit) and the CPU
+//! path takes from libm; they differ in the last bit now and then. Measured
+//! (tests/gpu_paper_cases.rs): cases 1 and 2 without damping are equal to
+//! the bit in f32 and f64; with the CPU path calling [`elementary`] instead
+//! of libm all three cases are. Hardware GPUs contract a*b + c into FMA,
+//! which changes last bits too; the tests' tolerances allow for that.
+//!
+//! # Software adapters
+//! llvmpipe and lavapipe end all loops of an invocation after 65535
+//! iterations in total, so a dispatch there takes at most
+//! [`SOFTWARE_MAX_STEPS_PER_DISPATCH`] steps; and the kernel leaves loops only
+//! through their condition, as a `break` let stores leak between SIMD lanes
+//! on llvmpipe through GL (both found here; see shaders/gearsim.wgsl).
 
 pub mod adapter;
 pub mod elementary;
@@ -95,12 +106,24 @@ mod sealed {
     impl Sealed for f64 {}
 }
 
-/// Workgroup size measured fastest on the software adapters (members per
-/// workgroup; `advance`, paper pair, 5 ms of rattle, 32768 members, 2 cores):
+/// Members per workgroup: 64, chosen by measurement on the software
+/// adapters (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of
+/// tests/gpu_support, 16384 members x 1000 steps, f32, best of 3 runs, on a
+/// shared 2-core machine, so wall times carry the load of other work; the
+/// rate per CPU second of the process is the steadier figure):
 ///
-/// | workgroup size | llvmpipe GL | lavapipe Vulkan |
+/// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
 /// | --- | --- | --- |
-/// | (filled in by measurement) | | |
+/// | 8   | 4.9e6 / 5.2e6 | 1.50e7 / 7.6e6 |
+/// | 16  | 6.9e6 / 6.9e6 | 1.51e7 / 7.7e6 |
+/// | 32  | 1.37e7 / 7.3e6 | 1.48e7 / 7.5e6 |
+/// | 64  | 1.44e7 / 7.4e6 | 1.50e7 / 7.6e6 |
+/// | 128 | 1.45e7 / 7.4e6 | 1.33e7 / 7.1e6 |
+/// | 256 | 1.51e7 / 7.7e6 | 1.05e7 / 5.4e6 |
+///
+/// (member-steps per second). Below 32 llvmpipe through GL loses up to a
+/// third, above 128 lavapipe loses as much; 32..128 are within the noise on
+/// both, and 64 is also a whole number of warps and wavefronts on hardware.
 pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
 /// How the engine picks its adapter and slices its work.
@@ -590,7 +613,7 @@ impl GpuEngine {
                 u32::MAX
             )));
         }
-        if !(sim.dt_s > 0.0) {
+        if sim.dt_s.is_nan() || sim.dt_s <= 0.0 {
             return Err(self.settings_error(format!("dt {} s is not positive", sim.dt_s)));
         }
         let mut out = vec![Metrics::jammed(); members.len()];

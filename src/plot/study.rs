@@ -750,7 +750,16 @@ fn summary_table(path: &Path) -> String {
         let _ = write!(s, "<th>{}</th>", escape(h));
     }
     s.push_str("</tr></thead>\n<tbody>\n");
+    // gearsim's summary.csv also holds the sensitivity curves, one row per
+    // bin: they are the binned lines of the scatter plots, so the table
+    // keeps the member counts, metric statistics and rattle rows.
+    let section = head.iter().position(|h| h == "section");
+    let mut omitted = 0;
     for row in body {
+        if section.and_then(|i| row.get(i)).is_some_and(|v| v == "sensitivity") {
+            omitted += 1;
+            continue;
+        }
         s.push_str("<tr>");
         for (j, v) in row.iter().enumerate() {
             let tag = if j == 0 { "th" } else { "td" };
@@ -759,6 +768,12 @@ fn summary_table(path: &Path) -> String {
         s.push_str("</tr>\n");
     }
     s.push_str("</tbody>\n</table>\n");
+    if omitted > 0 {
+        let _ = writeln!(
+            s,
+            "<p class=\"note\">{omitted} sensitivity rows (metric means in bins of each parameter) are in summary.csv and drawn as the binned lines below.</p>"
+        );
+    }
     s
 }
 

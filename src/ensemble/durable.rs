@@ -1,0 +1,422 @@
+//! The durable study directory: chunk files, the manifest, and writes that a
+//! kill (SIGKILL, a lost node, a power cut) at any instant cannot leave half
+//! done.
+//!
+//! ```text
+//! DIR/manifest.json                 what is done: study hash, version, shard, chunk size, chunks
+//! DIR/chunks/members-A-B.csv        the members.csv rows of members [A, B), no header
+//! DIR/members.csv, summary.csv, summary.json, study.toml    written at the end
+//! ```
+//!
+//! Every file is written by [`write_durable`] (or [`DurableFile`]): to
+//! `NAME.partial` in the same directory, fsync'd, renamed onto `NAME`, and
+//! the directory fsync'd. So a file under its final name is always whole;
+//! a `.partial` file is debris of a killed run, and removed on resume.
+//!
+//! The chunks of a study (or shard) of members [start, end) with chunk size
+//! `c` are [start + k c, min(start + (k + 1) c, end)), k = 0, 1, ...: a pure
+//! function of the shard and the chunk size, which the manifest records and a
+//! resumed run reuses. A chunk is done iff the manifest lists it and its file
+//! has the recorded length and SHA-256. The manifest is rewritten (durably)
+//! at most every [`MANIFEST_INTERVAL`] while chunks complete, and whenever the
+//! run stops, so that its cost stays small for studies of many chunks; a
+//! chunk file that exists but is not listed yet (the run was killed after the
+//! chunk's rename, before the manifest caught up) is re-verified row by row
+//! (whole rows, the members expected, in order) on resume and then listed.
+
+use super::StudyError;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::fs::{self, File};
+use std::io::{self, Write};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The manifest's file name.
+pub const MANIFEST_JSON: &str = "manifest.json";
+/// The directory of the chunk files.
+pub const CHUNKS_DIR: &str = "chunks";
+/// The `format` field of a manifest this version reads and writes.
+pub const MANIFEST_FORMAT: &str = "gearsim-study-manifest/1";
+/// Suffix of a file being written.
+pub const PARTIAL_SUFFIX: &str = ".partial";
+/// Longest time between manifest updates while chunks complete.
+pub const MANIFEST_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Testing hook: `GEARSIM_TEST_PAUSE_MID_WRITE=K` makes the run write half of
+/// chunk K's temporary file, fsync it, print a line on stderr and sleep (for
+/// up to 10 minutes) before finishing it, so that a test can kill it
+/// mid-write deterministically.
+pub const PAUSE_MID_WRITE_ENV: &str = "GEARSIM_TEST_PAUSE_MID_WRITE";
+
+/// A finished chunk, as the manifest lists it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChunkRecord {
+    /// Its members [first, end).
+    pub first: u64,
+    /// See `first`.
+    pub end: u64,
+    /// Length of its file [bytes].
+    pub bytes: u64,
+    /// SHA-256 (hex) of its file.
+    pub sha256: String,
+    /// The device that computed it (`cpu`, `gpu`).
+    pub device: String,
+    /// The adapter that computed it.
+    pub adapter: String,
+}
+
+/// A whole file's length and SHA-256.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileRecord {
+    /// Length [bytes].
+    pub bytes: u64,
+    /// SHA-256 (hex).
+    pub sha256: String,
+}
+
+/// The move to the CPU after a device failed twice (`--fallback-cpu`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FallbackRecord {
+    /// The chunk that failed twice (`None`: the device did not start).
+    pub chunk: Option<[u64; 2]>,
+    /// The device that failed.
+    pub device: String,
+    /// Its adapter.
+    pub adapter: String,
+    /// The error.
+    pub error: String,
+}
+
+/// DIR/manifest.json.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// [`MANIFEST_FORMAT`].
+    pub format: String,
+    /// `CARGO_PKG_VERSION` of the gearsim that started the study.
+    pub gearsim_version: String,
+    /// The study hash (resolved study and precision).
+    pub study_hash: String,
+    /// `f32` or `f64`.
+    pub precision: String,
+    /// `I/N`.
+    pub shard: String,
+    /// The members of this directory, [first, end).
+    pub member_range: [u64; 2],
+    /// Members per chunk.
+    pub chunk_size: u64,
+    /// Runs that worked on this directory (1 + resumes).
+    pub sessions: u32,
+    /// Wall time of the kept work [s], summed over the sessions.
+    pub wall_time_s: f64,
+    /// Where the study moved to the CPU, if it did.
+    #[serde(default)]
+    pub fallback: Option<FallbackRecord>,
+    /// The finished chunks, in member order.
+    pub chunks: Vec<ChunkRecord>,
+    /// members.csv once the study is complete (the chunk files are then removed).
+    #[serde(default)]
+    pub complete: Option<FileRecord>,
+}
+
+fn io_err(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
+    StudyError::Run(format!("cannot {what} {}: {e}", path.display()))
+}
+
+/// SHA-256 (hex) of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `path` with [`PARTIAL_SUFFIX`] appended.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(PARTIAL_SUFFIX);
+    PathBuf::from(s)
+}
+
+/// fsyncs the directory `dir` (so that a rename in it survives a crash).
+/// Filesystems that cannot sync a directory are let be.
+pub fn sync_dir(dir: &Path) -> io::Result<()> {
+    let d = File::open(dir)?;
+    match d.sync_all() {
+        Err(e) if e.kind() == io::ErrorKind::InvalidInput => Ok(()),
+        other => other,
+    }
+}
+
+fn parent(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// A file written durably: to `NAME.partial`, then [`DurableFile::commit`]
+/// fsyncs it, renames it onto `NAME` and fsyncs the directory. Dropped
+/// without commit, the partial file is removed.
+pub struct DurableFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<io::BufWriter<File>>,
+}
+
+impl DurableFile {
+    /// Starts writing `path`.
+    pub fn create(path: &Path) -> Result<Self, StudyError> {
+        let tmp = partial_path(path);
+        let file = File::create(&tmp).map_err(|e| io_err("create", &tmp, e))?;
+        Ok(DurableFile {
+            path: path.to_owned(),
+            tmp,
+            out: Some(io::BufWriter::with_capacity(1 << 20, file)),
+        })
+    }
+
+    /// Appends `bytes`.
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), StudyError> {
+        let out = self.out.as_mut().expect("not committed");
+        out.write_all(bytes)
+            .map_err(|e| io_err("write", &self.tmp, e))
+    }
+
+    /// Flushes and fsyncs what was written so far (the file keeps its
+    /// temporary name).
+    pub fn sync(&mut self) -> Result<(), StudyError> {
+        let out = self.out.as_mut().expect("not committed");
+        out.flush().map_err(|e| io_err("write", &self.tmp, e))?;
+        out.get_ref()
+            .sync_all()
+            .map_err(|e| io_err("sync", &self.tmp, e))
+    }
+
+    /// fsync, rename onto the final name, fsync the directory.
+    pub fn commit(mut self) -> Result<(), StudyError> {
+        self.sync()?;
+        drop(self.out.take());
+        fs::rename(&self.tmp, &self.path).map_err(|e| io_err("write", &self.path, e))?;
+        sync_dir(parent(&self.path)).map_err(|e| io_err("sync", parent(&self.path), e))
+    }
+}
+
+impl Drop for DurableFile {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes `bytes` to `path` durably (see [`DurableFile`]).
+pub fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
+    let mut f = DurableFile::create(path)?;
+    f.write(bytes)?;
+    f.commit()
+}
+
+/// The chunks of members `range` with `size` members each (the last shorter).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ChunkPlan {
+    /// The members of the directory.
+    pub range: Range<u64>,
+    /// Members per chunk (>= 1).
+    pub size: u64,
+}
+
+impl ChunkPlan {
+    /// Chunks of `size` (>= 1) over `range`.
+    pub fn new(range: Range<u64>, size: u64) -> Self {
+        ChunkPlan {
+            range,
+            size: size.max(1),
+        }
+    }
+
+    /// Number of chunks.
+    pub fn count(&self) -> u64 {
+        (self.range.end - self.range.start).div_ceil(self.size)
+    }
+
+    /// Chunk `k`'s members.
+    pub fn chunk(&self, k: u64) -> Range<u64> {
+        let a = self.range.start + k * self.size;
+        a..(a + self.size).min(self.range.end)
+    }
+
+    /// The chunk number of members [first, end), if that is one of the plan's chunks.
+    pub fn index_of(&self, first: u64, end: u64) -> Option<u64> {
+        if first < self.range.start || first >= self.range.end {
+            return None;
+        }
+        let off = first - self.range.start;
+        let k = off / self.size;
+        (off % self.size == 0 && self.chunk(k).end == end).then_some(k)
+    }
+}
+
+/// The file name of the chunk of members [first, end).
+pub fn chunk_file_name(first: u64, end: u64) -> String {
+    format!("members-{first:012}-{end:012}.csv")
+}
+
+/// The members [first, end) of a chunk file name.
+pub fn parse_chunk_file_name(name: &str) -> Option<(u64, u64)> {
+    let rest = name.strip_prefix("members-")?.strip_suffix(".csv")?;
+    let (a, b) = rest.split_once('-')?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|c| c.is_ascii_digit());
+    if !digits(a) || !digits(b) {
+        return None;
+    }
+    Some((a.parse().ok()?, b.parse().ok()?))
+}
+
+impl Manifest {
+    /// Reads DIR/manifest.json; `Ok(None)` when there is none.
+    pub fn read(dir: &Path) -> Result<Option<Manifest>, StudyError> {
+        let path = dir.join(MANIFEST_JSON);
+        let text = match fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io_err("read", &path, e)),
+        };
+        let m: Manifest = serde_json::from_str(&text).map_err(|e| {
+            StudyError::Input(format!(
+                "{}: not a gearsim study manifest ({e}); use --force to start the study in {} anew",
+                path.display(),
+                dir.display()
+            ))
+        })?;
+        if m.format != MANIFEST_FORMAT {
+            return Err(StudyError::Input(format!(
+                "{}: format {:?}, this gearsim reads {MANIFEST_FORMAT:?}; resume with the gearsim that started it, \
+                 or use --force to start anew",
+                path.display(),
+                m.format
+            )));
+        }
+        Ok(Some(m))
+    }
+
+    /// Writes DIR/manifest.json durably.
+    pub fn write(&self, dir: &Path) -> Result<(), StudyError> {
+        let mut text = serde_json::to_string_pretty(self).expect("a manifest serialises");
+        text.push('\n');
+        write_durable(&dir.join(MANIFEST_JSON), text.as_bytes())
+    }
+}
+
+/// Why the file at `path` does not match `record` (length, then SHA-256),
+/// or `None` when it matches. The file's bytes come back on a match.
+pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, String> {
+    let data = fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+    if data.len() as u64 != bytes {
+        return Err(format!(
+            "{} bytes, the manifest says {bytes} (truncated or overwritten)",
+            data.len()
+        ));
+    }
+    let got = sha256_hex(&data);
+    if got != sha256 {
+        return Err(format!(
+            "its SHA-256 is {}..., the manifest says {}... (corrupted)",
+            &got[..12],
+            &sha256[..sha256.len().min(12)]
+        ));
+    }
+    Ok(data)
+}
+
+/// Streams `path` through SHA-256: its length and hash.
+pub fn hash_file(path: &Path) -> io::Result<FileRecord> {
+    let mut f = File::open(path)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    let mut bytes = 0u64;
+    loop {
+        let n = io::Read::read(&mut f, &mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+        bytes += n as u64;
+    }
+    Ok(FileRecord {
+        bytes,
+        sha256: hex(&h.finalize()),
+    })
+}
+
+/// A running SHA-256 with a byte count.
+#[derive(Default)]
+pub struct Hasher {
+    h: Sha256,
+    bytes: u64,
+}
+
+impl Hasher {
+    /// Adds `data`.
+    pub fn update(&mut self, data: &[u8]) {
+        self.h.update(data);
+        self.bytes += data.len() as u64;
+    }
+
+    /// The length and hash.
+    pub fn finish(self) -> FileRecord {
+        FileRecord {
+            bytes: self.bytes,
+            sha256: hex(&self.h.finalize()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunk_plans_and_names() {
+        let p = ChunkPlan::new(10..35, 10);
+        assert_eq!(p.count(), 3);
+        assert_eq!(p.chunk(0), 10..20);
+        assert_eq!(p.chunk(2), 30..35);
+        assert_eq!(p.index_of(20, 30), Some(1));
+        assert_eq!(p.index_of(30, 35), Some(2));
+        assert_eq!(p.index_of(30, 40), None);
+        assert_eq!(p.index_of(25, 35), None);
+        assert_eq!(p.index_of(0, 10), None);
+        assert_eq!(ChunkPlan::new(5..5, 3).count(), 0);
+        let n = chunk_file_name(0, 65536);
+        assert_eq!(n, "members-000000000000-000000065536.csv");
+        assert_eq!(parse_chunk_file_name(&n), Some((0, 65536)));
+        assert_eq!(parse_chunk_file_name("members-1-2.csv.partial"), None);
+        assert_eq!(parse_chunk_file_name("members--2.csv"), None);
+    }
+
+    #[test]
+    fn durable_writes_leave_no_partial_file() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("a.txt");
+        write_durable(&p, b"hello").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"hello");
+        assert!(!partial_path(&p).exists());
+        {
+            let mut f = DurableFile::create(&t.path().join("b.txt")).unwrap();
+            f.write(b"half").unwrap();
+            assert!(partial_path(&t.path().join("b.txt")).exists());
+        }
+        assert!(!partial_path(&t.path().join("b.txt")).exists());
+        assert!(!t.path().join("b.txt").exists());
+        let r = hash_file(&p).unwrap();
+        assert_eq!(r.bytes, 5);
+        assert_eq!(r.sha256, sha256_hex(b"hello"));
+        assert!(check_file(&p, 5, &r.sha256).is_ok());
+        assert!(check_file(&p, 4, &r.sha256).unwrap_err().contains("truncated"));
+        assert!(check_file(&p, 5, &sha256_hex(b"x")).unwrap_err().contains("corrupted"));
+    }
+}
