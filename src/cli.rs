@@ -198,9 +198,41 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 .map_err(CliError::Input)?
         }
         DeviceChoice::Gpu | DeviceChoice::Auto => {
-            return Err(CliError::Input(
-                "--device gpu is not available in this build yet".into(),
-            ));
+            let on_gpu = args.device == DeviceChoice::Gpu || {
+                let selection = crate::gpu::select_auto(args.adapter.as_deref());
+                eprintln!("{}", selection.describe());
+                matches!(selection, crate::gpu::DeviceSelection::Gpu(_))
+            };
+            if on_gpu {
+                if args.integrator == Integrator::Adaptive {
+                    return Err(CliError::Input(
+                        "--integrator adaptive runs on the CPU only; use --device cpu, or --integrator rk4 on the GPU".into(),
+                    ));
+                }
+                let precision = match args.precision.unwrap_or(Precision::F32) {
+                    Precision::F32 => crate::gpu::Precision::F32,
+                    Precision::F64 => crate::gpu::Precision::F64,
+                };
+                let options = crate::gpu::GpuOptions {
+                    adapter: args.adapter.clone(),
+                    precision,
+                    ..Default::default()
+                };
+                let mut engine = crate::gpu::GpuEngine::new(&options)
+                    .map_err(|e| CliError::Run(e.to_string()))?;
+                eprintln!(
+                    "running on {} in {}",
+                    engine.adapter_label(),
+                    precision.name()
+                );
+                engine
+                    .run_single(&params, &sim, &mut sink)
+                    .map_err(|e| CliError::Run(e.to_string()))?
+            } else {
+                let precision = args.precision.unwrap_or(Precision::F64);
+                run_cpu(&params, &sim, args.integrator, precision, &mut sink)
+                    .map_err(CliError::Input)?
+            }
         }
     };
     if let Some(e) = write_error {
@@ -227,5 +259,58 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         eprintln!("error: the member diverged at t = {t:.6e} s (a non-finite value or a penetration beyond the addendum); reduce simulation.dt_s");
         return Ok(ExitCode::from(1));
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `gearsim info`.
+#[derive(clap::Args, Debug)]
+pub struct InfoArgs {
+    /// Print the adapters as a JSON array instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `gearsim info`: every adapter wgpu finds (the backends WGPU_BACKEND
+/// allows), what each offers, and what `--device auto` would take.
+pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
+    let adapters = crate::gpu::list_adapters();
+    let selection = crate::gpu::select_auto(None);
+    if args.json {
+        let auto = match &selection {
+            crate::gpu::DeviceSelection::Gpu(r) => {
+                serde_json::json!({ "device": "gpu", "adapter": r.label() })
+            }
+            crate::gpu::DeviceSelection::Cpu { reason } => {
+                serde_json::json!({ "device": "cpu", "reason": reason })
+            }
+        };
+        let out = serde_json::json!({ "adapters": adapters, "auto": auto });
+        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "gearsim {}; CPU reference: {} threads",
+        env!("CARGO_PKG_VERSION"),
+        rayon::current_num_threads()
+    );
+    if adapters.is_empty() {
+        println!("no GPU adapter found");
+    }
+    for (i, a) in adapters.iter().enumerate() {
+        println!("adapter {i}: {}", a.name);
+        println!(
+            "  backend {}, device type {}, driver {} {}",
+            a.backend, a.device_type, a.driver, a.driver_info
+        );
+        println!(
+            "  f64 kernel (SHADER_F64): {}; max storage buffer {} MiB; workgroup size x <= {}, invocations <= {}, workgroups/dim <= {}",
+            if a.shader_f64 { "yes" } else { "no" },
+            a.max_storage_buffer_binding_size >> 20,
+            a.max_compute_workgroup_size_x,
+            a.max_compute_invocations_per_workgroup,
+            a.max_compute_workgroups_per_dimension
+        );
+    }
+    println!("{}", selection.describe());
     Ok(ExitCode::SUCCESS)
 }

@@ -19,6 +19,8 @@ struct Cli {
 enum Command {
     /// Simulate one gear pair from a config; print or write its metrics and trajectory.
     Run(cli::RunArgs),
+    /// List the GPU adapters, what each offers, and what --device auto would take.
+    Info(cli::InfoArgs),
     /// Run a Monte-Carlo study (or one shard): members.csv, summary.csv/json, study.toml.
     Ensemble(gearsim::ensemble::command::EnsembleArgs),
     /// Join the shard directories of one study into one.
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cli::run(&args),
         Command::Plot(command) => cli::plot(&command),
+        Command::Info(args) => cli::info(&args),
         Command::Ensemble(args) => gearsim::ensemble::command::ensemble(&args),
         Command::Merge(args) => gearsim::ensemble::command::merge(&args),
     };

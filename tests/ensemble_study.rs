@@ -50,9 +50,9 @@ fn run(
     threads: usize,
 ) -> StudyReport {
     let options = StudyOptions {
-        out_dir: out.to_owned(),
         shard,
         chunk_size: chunk,
+        ..StudyOptions::new(out)
     };
     let mut runner = CpuRunner::with_threads(Precision::F64, threads).unwrap();
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
@@ -166,6 +166,7 @@ fn shards_merge_to_the_unsharded_study_and_bad_merges_are_refused() {
         out_dir: t.join("f32"),
         shard: Shard::new(1, 3).unwrap(),
         chunk_size: None,
+        ..StudyOptions::new(t.join("f32"))
     };
     run_study(
         &study,
@@ -454,6 +455,17 @@ seed = 9
         let torque: f64 = r[1].parse().unwrap();
         let member = study.member(i as u64).unwrap();
         let alone = run_rk4::<f64>(&member.params.unwrap(), sim, &mut |_| {});
+        // The whole row, diverged or ok, is that of the member run alone:
+        // its neighbours in the chunk neither poison nor change it.
+        let mut row = String::new();
+        gearsim::ensemble::members::push_row(
+            &mut row,
+            member.index,
+            &member.values,
+            member.backlash_m,
+            &alone,
+        );
+        assert_eq!(row.trim_end(), line, "member {i}");
         match r[r.len() - 2] {
             "diverged" => {
                 n_div += 1;
@@ -569,6 +581,7 @@ fn a_study_on_a_gpu_adapter_samples_the_same_members_and_agrees_with_the_cpu() {
         out_dir: t.join("gpu"),
         shard: Shard::WHOLE,
         chunk_size: Some(25),
+        ..StudyOptions::new(t.join("gpu"))
     };
     let on_gpu =
         run_study(&study, &options, &mut gpu, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
@@ -577,6 +590,7 @@ fn a_study_on_a_gpu_adapter_samples_the_same_members_and_agrees_with_the_cpu() {
         out_dir: t.join("cpu"),
         shard: Shard::WHOLE,
         chunk_size: None,
+        ..StudyOptions::new(t.join("cpu"))
     };
     let on_cpu = run_study(
         &study,
@@ -629,6 +643,9 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         chunk: Some(4),
         threads: Some(2),
         quiet: true,
+        resume: false,
+        force: false,
+        fallback_cpu: false,
     };
     ensemble(&args(None, "whole")).unwrap_or_else(|e| panic!("{e}"));
     for f in ["members.csv", "summary.csv", "summary.json", "study.toml"] {

@@ -16,11 +16,23 @@ fn differing_share(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
 }
 
 fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
-    let old = image::open(committed).unwrap_or_else(|e| panic!("{}: {e}", committed.display())).to_rgb8();
+    let old = image::open(committed)
+        .unwrap_or_else(|e| panic!("{}: {e}", committed.display()))
+        .to_rgb8();
     let new = image::open(regenerated).unwrap().to_rgb8();
-    assert_eq!(old.dimensions(), new.dimensions(), "{} changed size; regenerate it with: {regenerate_with}", committed.display());
+    assert_eq!(
+        old.dimensions(),
+        new.dimensions(),
+        "{} changed size; regenerate it with: {regenerate_with}",
+        committed.display()
+    );
     let share = differing_share(&old, &new);
-    assert!(share < 0.005, "{} is stale ({:.2} % of pixels differ); regenerate it with: {regenerate_with}", committed.display(), share * 100.0);
+    assert!(
+        share < 0.005,
+        "{} is stale ({:.2} % of pixels differ); regenerate it with: {regenerate_with}",
+        committed.display(),
+        share * 100.0
+    );
 }
 
 /// docs/figures/paper_case*.png: `gearsim run configs/paper_caseN.toml --plot ...`.
@@ -31,10 +43,14 @@ fn paper_case_figures_are_fresh() {
         let config = gearsim::config::Config::load(&repo(&format!("configs/{case}.toml"))).unwrap();
         let params = config.pair_params();
         let mut points = Vec::new();
-        gearsim::integrate::rk4::run_rk4::<f64>(&params, &config.sim_settings(), &mut |p| points.push(*p));
+        gearsim::integrate::rk4::run_rk4::<f64>(&params, &config.sim_settings(), &mut |p| {
+            points.push(*p)
+        });
         let out = dir.path().join(format!("{case}.png"));
         gearsim::plot::trajectory(&points, Some(&params), &out).unwrap();
-        let command = format!("cargo run --release -- run configs/{case}.toml --plot docs/figures/{case}.png");
+        let command = format!(
+            "cargo run --release -- run configs/{case}.toml --plot docs/figures/{case}.png"
+        );
         assert_fresh(&repo(&format!("docs/figures/{case}.png")), &out, &command);
     }
 }
@@ -49,7 +65,16 @@ fn study_figures_are_fresh() {
     let command = "cargo run --release -- ensemble configs/backlash_mc.toml --out out/backlash_mc && \
                    cargo run --release -- plot study out/backlash_mc --out out/backlash_mc/plots \
                    (then copy members.csv, summary.csv to docs/figures/study/data and the four PNGs to docs/figures/study)";
-    for name in ["rattle_vs_backlash_m", "hist_max_force_n", "scatter_max_force_n_vs_backlash_m", "scatter_impacts_back_vs_backlash_m"] {
-        assert_fresh(&repo(&format!("docs/figures/study/{name}.png")), &dir.path().join(format!("{name}.png")), command);
+    for name in [
+        "rattle_vs_backlash_m",
+        "hist_max_force_n",
+        "scatter_max_force_n_vs_backlash_m",
+        "scatter_impacts_back_vs_backlash_m",
+    ] {
+        assert_fresh(
+            &repo(&format!("docs/figures/study/{name}.png")),
+            &dir.path().join(format!("{name}.png")),
+            command,
+        );
     }
 }

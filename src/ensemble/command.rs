@@ -413,9 +413,10 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         );
     }
     if let Some(f) = &report.fallback {
-        let from = f
-            .chunk
-            .map_or_else(|| "the start".to_owned(), |[a, b]| format!("chunk [{a}, {b})"));
+        let from = f.chunk.map_or_else(
+            || "the start".to_owned(),
+            |[a, b]| format!("chunk [{a}, {b})"),
+        );
         eprintln!(
             "warning: the {} failed twice and the study was finished on the CPU from {from} (--fallback-cpu; \
              fallback_cpu = true in study.toml): {}",

@@ -311,8 +311,8 @@ impl Manifest {
     }
 }
 
-/// Why the file at `path` does not match `record` (length, then SHA-256),
-/// or `None` when it matches. The file's bytes come back on a match.
+/// The bytes of the file at `path` when it has length `bytes` and SHA-256
+/// `sha256`, else why not (unreadable, length, then checksum).
 pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, String> {
     let data = fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
     if data.len() as u64 != bytes {
@@ -416,7 +416,11 @@ mod tests {
         assert_eq!(r.bytes, 5);
         assert_eq!(r.sha256, sha256_hex(b"hello"));
         assert!(check_file(&p, 5, &r.sha256).is_ok());
-        assert!(check_file(&p, 4, &r.sha256).unwrap_err().contains("truncated"));
-        assert!(check_file(&p, 5, &sha256_hex(b"x")).unwrap_err().contains("corrupted"));
+        assert!(check_file(&p, 4, &r.sha256)
+            .unwrap_err()
+            .contains("truncated"));
+        assert!(check_file(&p, 5, &sha256_hex(b"x"))
+            .unwrap_err()
+            .contains("corrupted"));
     }
 }

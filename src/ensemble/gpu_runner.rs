@@ -50,10 +50,12 @@ impl FaultPlan {
 
     /// The plan of [`INJECT_FAULT_ENV`] (`K` or `K:COUNT`), if set.
     pub fn from_env() -> Result<Option<FaultPlan>, String> {
-        let Ok(v) = std::env::var(INJECT_FAULT_ENV) else {
-            return Ok(None);
+        let v = match std::env::var(INJECT_FAULT_ENV) {
+            Ok(v) if !v.trim().is_empty() => v,
+            _ => return Ok(None),
         };
-        let bad = || format!("{INJECT_FAULT_ENV}={v:?}: expected CHUNK or CHUNK:COUNT (a testing hook)");
+        let bad =
+            || format!("{INJECT_FAULT_ENV}={v:?}: expected CHUNK or CHUNK:COUNT (a testing hook)");
         let (k, n) = match v.split_once(':') {
             Some((k, n)) => (k, n.trim().parse::<u32>().map_err(|_| bad())?),
             None => (v.as_str(), 1),
@@ -63,7 +65,7 @@ impl FaultPlan {
     }
 
     /// Whether chunk `index` fails now (and one failure fewer is left).
-    fn strikes(&self, index: u64) -> bool {
+    pub fn strikes(&self, index: u64) -> bool {
         index == self.chunk
             && self
                 .remaining
@@ -191,7 +193,9 @@ impl GpuChoice {
 /// For `--device auto`: a runner on the best hardware GPU (matching
 /// `choice.adapter` where given), or `None` and the reason when there is
 /// none (the study then runs on the CPU).
-pub fn hardware_runner(choice: &GpuChoice) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
+pub fn hardware_runner(
+    choice: &GpuChoice,
+) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
     match gpu::select_auto(choice.adapter.as_deref()) {
         gpu::DeviceSelection::Gpu(_) => {
             let r = choice.retrying().map_err(CliError::Run)?;

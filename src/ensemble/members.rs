@@ -223,7 +223,12 @@ pub fn parse_record(
 
 /// Checks that `bytes` are the rows (no header) of members `members`, in
 /// order, of a members.csv with `p` varied columns, each ending in a newline.
-pub fn check_rows(bytes: &[u8], p: usize, members: std::ops::Range<u64>, name: &str) -> Result<(), String> {
+pub fn check_rows(
+    bytes: &[u8],
+    p: usize,
+    members: std::ops::Range<u64>,
+    name: &str,
+) -> Result<(), String> {
     if members.is_empty() {
         return if bytes.is_empty() {
             Ok(())

@@ -19,8 +19,15 @@
 //! * [`keys`]: the per-member parameters and their fixed random-stream indices;
 //! * [`sampling`]: the distributions and the per-member streams;
 //! * [`plan`]: a checked [`Study`] and its members as functions of (seed, i);
-//! * [`runner`]: [`MemberRunner`], who simulates chunks of members ([`CpuRunner`]);
-//! * [`run`]: [`run_study`], one study or shard into a directory;
+//! * [`runner`]: [`MemberRunner`], who simulates chunks of members
+//!   ([`CpuRunner`]; [`RetryingRunner`]: one retry on a fresh device, then
+//!   stop or fall back to the CPU);
+//! * [`gpu_runner`]: the GPU behind the trait, and its fault-injection hook;
+//! * [`run`]: [`run_study`], one study or shard into a directory, chunk by
+//!   chunk, stoppable ([`StopFlag`]) and resumable ([`Existing::Resume`]) to
+//!   the bytes of an uninterrupted run;
+//! * [`durable`]: the study directory's chunk files and manifest, written so
+//!   that a kill at any instant leaves only whole, checksummed chunks;
 //! * [`members`]: the members.csv format;
 //! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
 //! * [`merge`]: [`merge_studies`], shards back into one study;

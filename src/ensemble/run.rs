@@ -39,9 +39,9 @@
 //! `device`).
 
 use super::durable::{
-    self, check_file, chunk_file_name, parse_chunk_file_name, ChunkPlan, ChunkRecord,
-    DurableFile, FallbackRecord, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT,
-    MANIFEST_INTERVAL, MANIFEST_JSON, PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV,
+    self, check_file, chunk_file_name, parse_chunk_file_name, ChunkPlan, ChunkRecord, DurableFile,
+    FallbackRecord, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL,
+    MANIFEST_JSON, PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV,
 };
 use super::members;
 use super::plan::Study;
@@ -255,8 +255,8 @@ pub fn run_study_with_notes(
             if let Some(done) = finished(study, &dir, &mut manifest, &info, note)? {
                 return Ok(done);
             }
-            let mut session = Session::new(&dir, manifest, started);
-            session.verify(study.columns().len(), note)?;
+            let mut session = Session::new(&dir, *manifest, started);
+            session.verify(study.columns().len(), &info, note)?;
             session.save()?;
             session
         }
@@ -345,7 +345,7 @@ pub fn run_study_with_notes(
     let members_record = session.assemble(study)?;
     let summary = write_summaries(&dir)?;
     session.manifest.wall_time_s = session.wall_time();
-    let provenance = provenance(&session.manifest, &info, &study_hash);
+    let provenance = provenance(&session.manifest, session.done.values(), &info, &study_hash);
     write_file(
         &dir.join(STUDY_TOML),
         &study_toml(&study.resolved_toml(), &provenance),
@@ -374,7 +374,7 @@ enum Prior {
     /// Nothing to keep; `clean`: remove gearsim's old files first.
     Fresh { clean: bool },
     /// A study to continue.
-    Resume(Manifest),
+    Resume(Box<Manifest>),
 }
 
 fn listing(dir: &Path) -> Result<Vec<String>, StudyError> {
@@ -491,7 +491,7 @@ fn inspect(
                     mpath.display()
                 )));
             }
-            Ok(Prior::Resume(m))
+            Ok(Prior::Resume(Box::new(m)))
         }
     }
 }
@@ -576,8 +576,11 @@ fn finished(
     };
     let study_hash = manifest.study_hash.clone();
     if !dir.join(STUDY_TOML).is_file() {
-        let p = provenance(manifest, info, &study_hash);
-        write_file(&dir.join(STUDY_TOML), &study_toml(&study.resolved_toml(), &p))?;
+        let p = provenance(manifest, manifest.chunks.iter(), info, &study_hash);
+        write_file(
+            &dir.join(STUDY_TOML),
+            &study_toml(&study.resolved_toml(), &p),
+        )?;
     }
     let [a, b] = manifest.member_range;
     Ok(Some(StudyReport {
@@ -595,10 +598,15 @@ fn finished(
 
 /// study.toml's provenance from the manifest: the devices and adapters of the
 /// chunks (in order of first use), the fallback, the summed wall time.
-fn provenance(m: &Manifest, info: &RunnerInfo, study_hash: &str) -> Provenance {
+fn provenance<'a>(
+    m: &Manifest,
+    chunks: impl Iterator<Item = &'a ChunkRecord> + Clone,
+    info: &RunnerInfo,
+    study_hash: &str,
+) -> Provenance {
     let unique = |f: &dyn Fn(&ChunkRecord) -> &str| {
         let mut v: Vec<&str> = Vec::new();
-        for c in &m.chunks {
+        for c in chunks.clone() {
             let x = f(c);
             if !v.contains(&x) {
                 v.push(x);
@@ -701,7 +709,14 @@ impl Session {
     /// Checks the chunks of a resumed directory: listed ones against their
     /// length and SHA-256, unlisted ones row by row; removes what fails and
     /// the debris of killed writes.
-    fn verify(&mut self, params: usize, note: &mut dyn FnMut(&str)) -> Result<(), StudyError> {
+    /// Adopted chunks are recorded as computed by `info` (the manifest could
+    /// not record who did).
+    fn verify(
+        &mut self,
+        params: usize,
+        info: &RunnerInfo,
+        note: &mut dyn FnMut(&str),
+    ) -> Result<(), StudyError> {
         let plan = self.plan();
         fs::create_dir_all(&self.chunks_dir)
             .map_err(|e| io_error("create the directory", &self.chunks_dir, e))?;
@@ -788,8 +803,8 @@ impl Session {
                             end,
                             bytes,
                             sha256,
-                            device: "unrecorded".to_owned(),
-                            adapter: "unrecorded".to_owned(),
+                            device: info.device.clone(),
+                            adapter: info.adapter.clone(),
                         },
                     );
                 }
@@ -818,7 +833,9 @@ impl Session {
         pause_at: Option<u64>,
         info: &RunnerInfo,
     ) -> Result<ChunkRecord, StudyError> {
-        let path = self.chunks_dir.join(chunk_file_name(members.start, members.end));
+        let path = self
+            .chunks_dir
+            .join(chunk_file_name(members.start, members.end));
         let mut f = DurableFile::create(&path)?;
         if pause_at == Some(k) {
             // Testing hook (see PAUSE_MID_WRITE_ENV).
@@ -859,7 +876,10 @@ impl Session {
         for k in 0..plan.count() {
             let r = plan.chunk(k);
             let rec = self.done.get(&r.start).cloned().ok_or_else(|| {
-                StudyError::Run(format!("internal: chunk [{}, {}) is not done", r.start, r.end))
+                StudyError::Run(format!(
+                    "internal: chunk [{}, {}) is not done",
+                    r.start, r.end
+                ))
             })?;
             let cpath = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
             match check_file(&cpath, rec.bytes, &rec.sha256) {

@@ -756,7 +756,10 @@ fn summary_table(path: &Path) -> String {
     let section = head.iter().position(|h| h == "section");
     let mut omitted = 0;
     for row in body {
-        if section.and_then(|i| row.get(i)).is_some_and(|v| v == "sensitivity") {
+        if section
+            .and_then(|i| row.get(i))
+            .is_some_and(|v| v == "sensitivity")
+        {
             omitted += 1;
             continue;
         }

@@ -1,0 +1,426 @@
+//! Device faults: a failed chunk is retried once on a fresh device and
+//! reported with the adapter and the chunk; a second failure stops the study
+//! with everything finished kept, or with a fallback finishes it on the CPU
+//! and says so in study.toml. First with a fake failing runner (no GPU
+//! needed), then with the real GPU runner and its fault-injection hook.
+
+use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
+use gearsim::ensemble::{
+    run_study, ChunkContext, CpuRunner, Existing, MemberRunner, RetryingRunner, RunnerFactory,
+    RunnerInfo, Study, StudyError, StudyOptions,
+};
+use gearsim::integrate::SimSettings;
+use gearsim::metrics::Metrics;
+use gearsim::model::PairParams;
+use gearsim::simulate::Precision;
+use std::cell::RefCell;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+const BASE: &str = r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
+torque2_nm = { mean = -2.0 }
+
+[simulation]
+dt_s = 4e-7
+duration_s = DURATION
+"#;
+
+fn study(dir: &Path, members: u64, duration: &str) -> Study {
+    let path = dir.join("study.toml");
+    let text = format!(
+        "{}\n[ensemble]\nmembers = {members}\nseed = 8\n[ensemble.vary]\n\
+         \"load.torque1_nm.phase_rad\" = {{ uniform = [0.0, 6.283185307179586] }}\n\
+         \"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}\n",
+        BASE.replace("DURATION", duration)
+    );
+    std::fs::write(&path, text).unwrap();
+    Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn options(out: &Path, chunk: usize, existing: Existing) -> StudyOptions {
+    StudyOptions {
+        chunk_size: Some(chunk),
+        existing,
+        ..StudyOptions::new(out)
+    }
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn assert_same_results(a: &Path, b: &Path) {
+    for f in ["members.csv", "summary.csv", "summary.json"] {
+        assert!(read(&a.join(f)) == read(&b.join(f)), "{f} differs");
+    }
+}
+
+/// A CPU runner posing as device "fake", adapter "fake-N" (the Nth built),
+/// failing the chunks `plan` says.
+struct Faulty {
+    cpu: CpuRunner,
+    serial: u32,
+    plan: FaultPlan,
+}
+
+impl MemberRunner for Faulty {
+    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+        self.cpu.run(members, sim)
+    }
+    fn run_chunk(
+        &mut self,
+        chunk: &ChunkContext,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, String> {
+        if self.plan.strikes(chunk.index) {
+            return Err(format!("boom on fake-{}", self.serial));
+        }
+        self.cpu.run_chunk(chunk, members, sim)
+    }
+    fn describe(&self) -> RunnerInfo {
+        RunnerInfo {
+            device: "fake".into(),
+            adapter: format!("fake-{}", self.serial),
+            precision: Precision::F64,
+        }
+    }
+}
+
+/// A factory of [`Faulty`] runners sharing `plan`, counting how many it built.
+fn faulty_factory(plan: FaultPlan, built: Rc<RefCell<u32>>) -> RunnerFactory {
+    Box::new(move || {
+        *built.borrow_mut() += 1;
+        let serial = *built.borrow();
+        Ok(Box::new(Faulty {
+            cpu: CpuRunner::with_threads(Precision::F64, 2)?,
+            serial,
+            plan: plan.clone(),
+        }) as Box<dyn MemberRunner>)
+    })
+}
+
+fn cpu_factory(precision: Precision) -> RunnerFactory {
+    Box::new(move || Ok(Box::new(CpuRunner::with_threads(precision, 2)?) as Box<dyn MemberRunner>))
+}
+
+type Notes = Rc<RefCell<Vec<String>>>;
+
+fn collector() -> (Notes, Box<dyn FnMut(&str)>) {
+    let notes: Notes = Rc::default();
+    let n = notes.clone();
+    (
+        notes,
+        Box::new(move |m: &str| n.borrow_mut().push(m.to_owned())),
+    )
+}
+
+fn reference(study: &Study, dir: &Path, chunk: usize, precision: Precision) -> PathBuf {
+    let mut cpu = CpuRunner::with_threads(precision, 2).unwrap();
+    run_study(
+        study,
+        &options(dir, chunk, Existing::Refuse),
+        &mut cpu,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    dir.to_owned()
+}
+
+#[test]
+fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t, 50, "0.002");
+    let whole = reference(&study, &t.join("reference"), 10, Precision::F64);
+
+    // One failure of chunk 2: reported, retried on a fresh runner, same bytes.
+    let built = Rc::new(RefCell::new(0));
+    let (notes, notify) = collector();
+    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 1), built.clone()))
+        .unwrap()
+        .on_notice(notify);
+    let dir = t.join("retried");
+    let report = run_study(
+        &study,
+        &options(&dir, 10, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(*built.borrow(), 2, "one fresh runner");
+    let notes = notes.borrow().clone();
+    assert_eq!(
+        notes[0],
+        "FAKE error on adapter fake-1 in chunk [20, 30): boom on fake-1; retrying on a fresh device"
+    );
+    assert!(
+        notes[1].contains("chunk [20, 30) succeeded on a fresh device (adapter fake-2)"),
+        "{notes:?}"
+    );
+    assert_eq!(notes.len(), 2);
+    assert!(report.fallback.is_none());
+    assert_same_results(&dir, &whole);
+    let toml = String::from_utf8(read(&dir.join("study.toml"))).unwrap();
+    assert!(
+        toml.contains("adapter = \"fake-1, fake-2\"") && !toml.contains("fallback"),
+        "{toml}"
+    );
+
+    // Two failures, no fallback: the study stops with chunks 0 and 1 kept,
+    // and a resume finishes it to the same bytes.
+    let built = Rc::new(RefCell::new(0));
+    let (notes, notify) = collector();
+    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 2), built.clone()))
+        .unwrap()
+        .on_notice(notify);
+    let dir = t.join("stopped");
+    let e = run_study(
+        &study,
+        &options(&dir, 10, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_err();
+    let StudyError::Run(m) = &e else {
+        panic!("{e:?}")
+    };
+    assert!(m.contains("chunk 2 (members [20, 30)) failed"), "{m}");
+    assert!(m.contains("FAKE error on adapter fake-2 in chunk [20, 30), again on a fresh device: boom on fake-2"), "{m}");
+    assert!(m.contains("20 of 50 members are done and kept in"), "{m}");
+    assert_eq!(notes.borrow().len(), 1, "{:?}", notes.borrow());
+    let manifest = gearsim::ensemble::durable::Manifest::read(&dir)
+        .unwrap()
+        .unwrap();
+    assert_eq!(manifest.chunks.len(), 2);
+    let mut cpu = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    let report = run_study(
+        &study,
+        &options(&dir, 10, Existing::Resume),
+        &mut cpu,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.computed_members, 30);
+    assert_same_results(&dir, &whole);
+
+    // Two failures with a fallback: finished on the CPU, recorded.
+    let built = Rc::new(RefCell::new(0));
+    let (notes, notify) = collector();
+    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(3, 2), built.clone()))
+        .unwrap()
+        .with_fallback(cpu_factory(Precision::F64))
+        .on_notice(notify);
+    let dir = t.join("fallback");
+    let report = run_study(
+        &study,
+        &options(&dir, 10, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let notes = notes.borrow().clone();
+    assert!(
+        notes[1]
+            .contains("again on a fresh device: boom on fake-2; finishing the study on the CPU"),
+        "{notes:?}"
+    );
+    let f = report.fallback.expect("a fallback");
+    assert_eq!(f.chunk, Some([30, 40]));
+    assert_eq!(report.runner.device, "cpu");
+    assert_same_results(&dir, &whole); // the fake is the CPU in disguise
+    let toml = String::from_utf8(read(&dir.join("study.toml"))).unwrap();
+    for want in [
+        "device = \"fake, cpu\"",
+        "fallback_cpu = true",
+        "fallback_from_chunk = [30, 40]",
+        "fallback_error = \"boom on fake-2\"",
+    ] {
+        assert!(toml.contains(want), "study.toml lacks {want}:\n{toml}");
+    }
+    // A merge of it reads the new provenance fields.
+    let merged = gearsim::ensemble::merge_studies(&[dir.clone()], &t.join("merged")).unwrap();
+    assert_eq!(merged.members, 50);
+    assert!(String::from_utf8(read(&t.join("merged/study.toml")))
+        .unwrap()
+        .contains("fallback_cpu = true"));
+}
+
+/// The GPU runner's own hook, on a real (software) adapter: under CI=true a
+/// missing adapter fails the test.
+#[test]
+fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
+    let probe = match GpuRunner::new(Precision::F32, None) {
+        Ok(r) => r,
+        Err(e) => {
+            let msg = format!("no GPU adapter ({e})");
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI=true and {msg}"
+            );
+            println!("\n********** SKIPPED: {msg} **********\n");
+            return;
+        }
+    };
+    let adapter = probe.describe().adapter;
+    drop(probe);
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t, 12, "0.0004");
+    let gpu = |plan: FaultPlan| -> RunnerFactory {
+        Box::new(move || {
+            let r = GpuRunner::new(Precision::F32, None)?.with_faults(Some(plan.clone()));
+            Ok(Box::new(r) as Box<dyn MemberRunner>)
+        })
+    };
+    // Uninterrupted, on the GPU.
+    let clean = t.join("clean");
+    let mut r = RetryingRunner::new(gpu(FaultPlan::new(99, 0))).unwrap();
+    run_study(
+        &study,
+        &options(&clean, 4, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+
+    // Chunk 1 fails once: retried on a fresh device, same bytes.
+    let (notes, notify) = collector();
+    let mut r = RetryingRunner::new(gpu(FaultPlan::new(1, 1)))
+        .unwrap()
+        .on_notice(notify);
+    let dir = t.join("retried");
+    run_study(
+        &study,
+        &options(&dir, 4, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let notes = notes.borrow().clone();
+    let want = format!(
+        "GPU error on adapter {adapter} in chunk [4, 8): adapter {adapter}: device lost (injected by \
+         GEARSIM_INJECT_GPU_FAULT, a testing hook)"
+    );
+    assert!(notes[0].starts_with(&want), "{notes:?}");
+    assert!(
+        notes[0].ends_with("; retrying on a fresh device"),
+        "{notes:?}"
+    );
+    assert_same_results(&dir, &clean);
+
+    // Twice, with the CPU fallback (same precision): finished on the CPU.
+    let (notes, notify) = collector();
+    let mut r = RetryingRunner::new(gpu(FaultPlan::new(1, 2)))
+        .unwrap()
+        .with_fallback(cpu_factory(Precision::F32))
+        .on_notice(notify);
+    let dir = t.join("fallback");
+    let report = run_study(
+        &study,
+        &options(&dir, 4, Existing::Refuse),
+        &mut r,
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.fallback.unwrap().chunk, Some([4, 8]));
+    assert!(
+        notes.borrow()[1].contains("finishing the study on the CPU"),
+        "{:?}",
+        notes.borrow()
+    );
+    let toml = String::from_utf8(read(&dir.join("study.toml"))).unwrap();
+    assert!(
+        toml.contains("fallback_cpu = true") && toml.contains("device = \"gpu, cpu\""),
+        "{toml}"
+    );
+    assert!(toml.contains("precision = \"f32\""), "{toml}");
+    // Members 0..4 are the GPU's, 4..12 the CPU's (f32 both).
+    let lines = |p: &Path| String::from_utf8(read(&p.join("members.csv"))).unwrap();
+    let (a, b) = (lines(&dir), lines(&clean));
+    assert_eq!(
+        a.lines().take(5).collect::<Vec<_>>(),
+        b.lines().take(5).collect::<Vec<_>>()
+    );
+    let cpu_dir = reference(&study, &t.join("cpu"), 4, Precision::F32);
+    assert_eq!(
+        a.lines().skip(5).collect::<Vec<_>>(),
+        lines(&cpu_dir).lines().skip(5).collect::<Vec<_>>()
+    );
+}
+
+/// The command line: `GEARSIM_INJECT_GPU_FAULT` on `--device gpu`; stops with
+/// exit 1 and the resume hint, then `--resume --fallback-cpu` finishes.
+#[test]
+fn the_command_reports_device_faults_and_resumes_with_the_cpu_fallback() {
+    if GpuRunner::new(Precision::F32, None).is_err() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true and no GPU adapter"
+        );
+        println!("\n********** SKIPPED: no GPU adapter **********\n");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    study(t, 12, "0.0004");
+    let config = t.join("study.toml");
+    let out = t.join("out");
+    let run = |extra: &[&str], fault: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+            .args([
+                "ensemble",
+                config.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--device", "gpu", "--chunk", "4", "-q"])
+            .args(extra)
+            .env("GEARSIM_INJECT_GPU_FAULT", fault)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[], "1:2");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("GPU error on adapter ") && err.contains(" in chunk [4, 8): "),
+        "{err}"
+    );
+    assert!(err.contains("; retrying on a fresh device"), "{err}");
+    assert!(err.contains("4 of 12 members are done and kept"), "{err}");
+    assert!(
+        err.contains("resume with: gearsim ensemble ") && err.contains("--resume --device gpu"),
+        "{err}"
+    );
+    // Refused without --resume or --force.
+    let o = run(&[], "");
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = run(&["--resume", "--fallback-cpu"], "1:2");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("finishing the study on the CPU"), "{err}");
+    let toml = String::from_utf8(read(&out.join("study.toml"))).unwrap();
+    assert!(
+        toml.contains("fallback_cpu = true") && toml.contains("resumed = 1"),
+        "{toml}"
+    );
+}

@@ -1,0 +1,306 @@
+//! The `gearsim` binary killed with SIGKILL at random points (right after
+//! the start, mid-write of a chunk by the test hook, and at random instants
+//! between and during chunk writes) and stopped once by SIGINT, resumed
+//! each time: the study directory only ever holds whole chunks, and the
+//! finished members.csv, summary.csv and summary.json are byte for byte those
+//! of an uninterrupted run.
+//!
+//! The kill instants are random (printed; set GEARSIM_KILL_SEED to replay).
+
+use gearsim::ensemble::durable::{parse_chunk_file_name, Manifest, CHUNKS_DIR};
+use gearsim::ensemble::members::check_rows;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BASE: &str = r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
+torque2_nm = { mean = -2.0 }
+
+[simulation]
+dt_s = 4e-7
+duration_s = 0.002
+
+[ensemble]
+members = 3000
+seed = 21
+[ensemble.vary]
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
+[ensemble.tolerances]
+centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
+"#;
+
+const CHUNK: u64 = 100;
+const CHUNKS: u64 = 3000 / CHUNK;
+/// Varied columns of the study (phase, face width, three tolerances).
+const PARAMS: usize = 5;
+
+struct Rng(u64);
+
+impl Rng {
+    fn below(&mut self, n: u64) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0 % n
+    }
+}
+
+fn gearsim(config: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
+    c.args([
+        "ensemble",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .args([
+        "--device",
+        "cpu",
+        "--threads",
+        "1",
+        "--chunk",
+        &CHUNK.to_string(),
+        "-q",
+    ])
+    .args(extra)
+    .env_remove("GEARSIM_TEST_PAUSE_MID_WRITE")
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
+    c
+}
+
+/// Chunk files under their final names, and partial files, in DIR/chunks.
+fn chunk_files(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
+    let (mut whole, mut partial) = (Vec::new(), Vec::new());
+    if let Ok(rd) = std::fs::read_dir(dir.join(CHUNKS_DIR)) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".partial") {
+                partial.push(e.path());
+            } else if parse_chunk_file_name(&name).is_some() {
+                whole.push(e.path());
+            }
+        }
+    }
+    (whole, partial)
+}
+
+/// After a kill: every chunk under its final name is whole (the rows of
+/// exactly its members), and a manifest, if any, parses and lists only
+/// files that are there with their recorded length.
+fn assert_only_whole_chunks(dir: &Path) {
+    let (whole, _) = chunk_files(dir);
+    for p in &whole {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let (a, b) = parse_chunk_file_name(&name).unwrap();
+        let bytes = std::fs::read(p).unwrap();
+        check_rows(&bytes, PARAMS, a..b, &name).unwrap_or_else(|e| panic!("{e}"));
+    }
+    if let Some(m) = Manifest::read(dir).unwrap_or_else(|e| panic!("{e}")) {
+        for c in &m.chunks {
+            let p = dir
+                .join(CHUNKS_DIR)
+                .join(format!("members-{:012}-{:012}.csv", c.first, c.end));
+            let len = std::fs::metadata(&p)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+                .len();
+            assert_eq!(len, c.bytes, "{}", p.display());
+        }
+    }
+}
+
+fn wait_until(child: &mut Child, what: &str, done: &mut dyn FnMut() -> bool) {
+    let t = Instant::now();
+    while !done() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("gearsim ended ({status}) before {what}");
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+fn kill(mut child: Child, dir: &Path, label: &str) {
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(
+        std::os::unix::process::ExitStatusExt::signal(&status),
+        Some(9),
+        "{label}"
+    );
+    let (whole, partial) = chunk_files(dir);
+    println!(
+        "{label}: killed with {} whole chunk(s), {} partial file(s)",
+        whole.len(),
+        partial.len()
+    );
+    assert_only_whole_chunks(dir);
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn study_toml_run_lines_removed(dir: &Path) -> String {
+    String::from_utf8(read(&dir.join("study.toml")))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("wall_time_s = ") && !l.starts_with("resumed = "))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte_for_byte() {
+    let seed = std::env::var("GEARSIM_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .as_nanos() as u64
+                | 1
+        });
+    println!("GEARSIM_KILL_SEED={seed}");
+    let mut rng = Rng(seed);
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let config = t.join("kill.toml");
+    std::fs::write(&config, BASE).unwrap();
+
+    let reference = t.join("reference");
+    let started = Instant::now();
+    let o = gearsim(&config, &reference, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!(
+        "uninterrupted run: {:.2} s",
+        started.elapsed().as_secs_f64()
+    );
+
+    let dir = t.join("killed");
+    let mut kills = 0;
+    // 1. At once, before or while it sets up.
+    let child = gearsim(&config, &dir, &[]).spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(rng.below(20)));
+    kill(child, &dir, "kill 1 (at the start)");
+    kills += 1;
+
+    // 2.-6. Mid-write (the test hook: half of a chunk's temporary file
+    // written and fsync'd) and at random instants after a few more chunks.
+    let mut target = 0;
+    for round in 0..5 {
+        let have = chunk_files(&dir).0.len() as u64;
+        if round % 2 == 0 {
+            let k = have + 1 + rng.below(3);
+            let mut c = gearsim(&config, &dir, &["--resume"]);
+            c.env("GEARSIM_TEST_PAUSE_MID_WRITE", k.to_string());
+            let mut child = c.spawn().unwrap();
+            let partial = dir.join(CHUNKS_DIR).join(format!(
+                "members-{:012}-{:012}.csv.partial",
+                k * CHUNK,
+                (k + 1) * CHUNK
+            ));
+            wait_until(&mut child, "the mid-write pause", &mut || {
+                std::fs::metadata(&partial).is_ok_and(|m| m.len() > 0)
+            });
+            kill(
+                child,
+                &dir,
+                &format!("kill {} (mid-write of chunk {k})", kills + 1),
+            );
+            assert!(partial.exists(), "the half-written chunk is there");
+        } else {
+            target = target.max(have) + 2 + rng.below(5);
+            let mut child = gearsim(&config, &dir, &["--resume"]).spawn().unwrap();
+            wait_until(&mut child, "more chunks", &mut || {
+                chunk_files(&dir).0.len() as u64 >= target
+            });
+            // Anywhere in the next chunk: computing, writing, renaming, or
+            // updating the manifest.
+            std::thread::sleep(Duration::from_micros(rng.below(60_000)));
+            kill(
+                child,
+                &dir,
+                &format!("kill {} (past {target} chunks)", kills + 1),
+            );
+        }
+        kills += 1;
+    }
+    assert!(kills >= 6);
+
+    // 7. SIGINT: a clean stop with the resume hint and exit 130.
+    let have = chunk_files(&dir).0.len() as u64;
+    assert!(have < CHUNKS, "the study is not done yet ({have} chunks)");
+    let mut child = gearsim(&config, &dir, &["--resume"]).spawn().unwrap();
+    let want = (have + 2).min(CHUNKS - 1);
+    wait_until(&mut child, "chunks before SIGINT", &mut || {
+        chunk_files(&dir).0.len() as u64 >= want
+    });
+    // SAFETY: a plain kill(2) of our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let hint = err
+        .lines()
+        .find(|l| l.starts_with("interrupted: "))
+        .unwrap_or_else(|| panic!("no interrupted line: {err}"));
+    println!("{hint}");
+    assert!(
+        hint.contains(" of 3000 members done; resume with: gearsim ensemble "),
+        "{hint}"
+    );
+    assert_only_whole_chunks(&dir);
+
+    // Resume with the command the hint gives, until done.
+    let command = hint.split("resume with: ").nth(1).unwrap();
+    let words: Vec<&str> = command.split_whitespace().collect();
+    assert_eq!(words[0], "gearsim");
+    assert!(
+        words.contains(&"--resume") && words.contains(&"--threads"),
+        "{command}"
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(&words[1..])
+        .env_remove("GEARSIM_TEST_PAUSE_MID_WRITE")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    for f in ["members.csv", "summary.csv", "summary.json"] {
+        assert!(
+            read(&dir.join(f)) == read(&reference.join(f)),
+            "{f} differs from the uninterrupted run"
+        );
+    }
+    assert_eq!(
+        study_toml_run_lines_removed(&dir),
+        study_toml_run_lines_removed(&reference)
+    );
+    assert!(String::from_utf8(read(&dir.join("study.toml")))
+        .unwrap()
+        .contains("resumed = "));
+    assert!(!dir.join(CHUNKS_DIR).exists());
+    println!(
+        "{kills} kills and a SIGINT: identical; {:.1} s in all",
+        started.elapsed().as_secs_f64()
+    );
+}

@@ -1,0 +1,432 @@
+//! Durable studies: a stopped study resumes to the bytes of an uninterrupted
+//! run; existing directories, other studies, damaged chunks and damaged
+//! manifests are refused or repaired as documented (src/ensemble/run.rs).
+
+use gearsim::ensemble::durable::{Manifest, CHUNKS_DIR, MANIFEST_JSON};
+use gearsim::ensemble::{
+    run_study, run_study_with_notes, CpuRunner, Existing, Shard, Study, StudyError, StudyOptions,
+    StudyReport,
+};
+use gearsim::simulate::Precision;
+use std::path::{Path, PathBuf};
+
+/// The paper's pair with a fluctuating drive torque, 2 ms at 4e-7 s.
+const BASE: &str = r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
+torque2_nm = { mean = -2.0 }
+
+[simulation]
+dt_s = 4e-7
+duration_s = 0.002
+"#;
+
+const STUDY: &str = r#"
+[ensemble]
+members = 90
+seed = 3
+[ensemble.vary]
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
+[ensemble.tolerances]
+centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
+"#;
+
+const CHUNK: usize = 10;
+
+fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, format!("{BASE}\n{ensemble}")).unwrap();
+    path
+}
+
+fn study(dir: &Path) -> Study {
+    Study::load(&write_config(dir, "study.toml", STUDY), None, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn options(out: &Path, existing: Existing) -> StudyOptions {
+    StudyOptions {
+        chunk_size: Some(CHUNK),
+        existing,
+        ..StudyOptions::new(out)
+    }
+}
+
+fn cpu() -> CpuRunner {
+    CpuRunner::with_threads(Precision::F64, 2).unwrap()
+}
+
+/// Runs until done, collecting the notes.
+fn run_notes(study: &Study, opts: &StudyOptions) -> (Result<StudyReport, StudyError>, Vec<String>) {
+    let mut notes = Vec::new();
+    let r = run_study_with_notes(study, opts, &mut cpu(), &mut |_, _| {}, &mut |m| {
+        notes.push(m.to_owned())
+    });
+    (r, notes)
+}
+
+/// Runs and stops (by the flag, from the progress callback) once `after`
+/// members are done.
+fn run_until(study: &Study, out: &Path, existing: Existing, after: u64) -> StudyError {
+    let opts = options(out, existing);
+    let stop = opts.stop.clone();
+    let r = run_study(study, &opts, &mut cpu(), &mut |done, _| {
+        if done >= after {
+            stop.stop();
+        }
+    });
+    r.expect_err("stopped")
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// study.toml without its run provenance lines (wall time, resume count).
+fn study_toml_without_run_lines(dir: &Path) -> String {
+    String::from_utf8(read(&dir.join("study.toml")))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("wall_time_s = ") && !l.starts_with("resumed = "))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The final files of `a` and `b` are byte-identical (study.toml up to its
+/// run lines), and neither holds chunks or partial files any more.
+fn assert_same_study(a: &Path, b: &Path) {
+    for f in ["members.csv", "summary.csv", "summary.json"] {
+        assert!(read(&a.join(f)) == read(&b.join(f)), "{f} differs");
+    }
+    assert_eq!(
+        study_toml_without_run_lines(a),
+        study_toml_without_run_lines(b)
+    );
+    for d in [a, b] {
+        assert!(
+            !d.join(CHUNKS_DIR).exists(),
+            "{}: chunks/ left",
+            d.display()
+        );
+        for e in std::fs::read_dir(d).unwrap() {
+            let n = e.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(!n.ends_with(".partial"), "{n} left in {}", d.display());
+        }
+    }
+}
+
+fn reference(study: &Study, t: &Path) -> PathBuf {
+    let dir = t.join("reference");
+    let r = run_study(
+        study,
+        &options(&dir, Existing::Refuse),
+        &mut cpu(),
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.computed_members, 90);
+    dir
+}
+
+fn manifest(dir: &Path) -> Manifest {
+    Manifest::read(dir).unwrap().expect("a manifest")
+}
+
+#[test]
+fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no_op() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t);
+    let whole = reference(&study, t);
+
+    let dir = t.join("stopped");
+    let e = run_until(&study, &dir, Existing::Refuse, 30);
+    assert_eq!(
+        e,
+        StudyError::Interrupted {
+            done: 30,
+            total: 90
+        }
+    );
+    assert_eq!(e.to_string(), "interrupted: 30 of 90 members done");
+    let m = manifest(&dir);
+    assert_eq!(
+        m.chunks.len(),
+        3,
+        "every finished chunk is listed at a stop"
+    );
+    assert_eq!(m.chunk_size, CHUNK as u64);
+    assert!(m.complete.is_none());
+    assert!(!dir.join("members.csv").exists());
+    // Stopped again during the resume, then resumed with another --chunk
+    // (ignored, with a note: the chunking is the study directory's).
+    let e = run_until(&study, &dir, Existing::Resume, 60);
+    assert_eq!(
+        e,
+        StudyError::Interrupted {
+            done: 60,
+            total: 90
+        }
+    );
+    let mut opts = options(&dir, Existing::Resume);
+    opts.chunk_size = Some(7);
+    let (r, notes) = run_notes(&study, &opts);
+    let r = r.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.computed_members, 30);
+    assert!(
+        notes.iter().any(|n| n.contains("--chunk 7 ignored")),
+        "{notes:?}"
+    );
+    assert_same_study(&dir, &whole);
+    let toml = String::from_utf8(read(&dir.join("study.toml"))).unwrap();
+    assert!(toml.contains("resumed = 2"), "{toml}");
+    assert!(!String::from_utf8(read(&whole.join("study.toml")))
+        .unwrap()
+        .contains("resumed"));
+
+    // A finished study resumes as a no-op: nothing computed, nothing changed.
+    let before: Vec<Vec<u8>> = ["members.csv", "summary.csv", "summary.json", "study.toml"]
+        .iter()
+        .map(|f| read(&dir.join(f)))
+        .collect();
+    let (r, notes) = run_notes(&study, &options(&dir, Existing::Resume));
+    let r = r.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.computed_members, 0);
+    assert!(
+        notes.iter().any(|n| n.contains("already complete")),
+        "{notes:?}"
+    );
+    for (f, b) in ["members.csv", "summary.csv", "summary.json", "study.toml"]
+        .iter()
+        .zip(&before)
+    {
+        assert!(read(&dir.join(f)) == *b, "{f} changed");
+    }
+
+    // A finished study whose members.csv was damaged is computed again.
+    let mut bytes = read(&dir.join("members.csv"));
+    let n = bytes.len();
+    bytes[n - 10] ^= 1;
+    std::fs::write(dir.join("members.csv"), &bytes).unwrap();
+    let (r, notes) = run_notes(&study, &options(&dir, Existing::Resume));
+    assert_eq!(r.unwrap().computed_members, 90);
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("does not match the manifest")),
+        "{notes:?}"
+    );
+    assert_same_study(&dir, &whole);
+}
+
+#[test]
+fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t);
+    let whole = reference(&study, t);
+    let input = |r: Result<StudyReport, StudyError>| match r {
+        Err(StudyError::Input(m)) => m,
+        other => panic!("expected a refusal, got {other:?}"),
+    };
+
+    // A finished study, or any non-empty directory, without --resume/--force.
+    let m = input(run_study(
+        &study,
+        &options(&whole, Existing::Refuse),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(
+        m.contains("already holds files") && m.contains("--resume") && m.contains("--force"),
+        "{m}"
+    );
+    let other = t.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), "mine").unwrap();
+    let m = input(run_study(
+        &study,
+        &options(&other, Existing::Refuse),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(m.contains("notes.txt"), "{m}");
+    // --resume of a directory that holds no study.
+    let m = input(run_study(
+        &study,
+        &options(&other, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(
+        m.contains("no manifest.json") && m.contains("--force"),
+        "{m}"
+    );
+    // --force runs there, leaving the file that is not gearsim's.
+    run_study(
+        &study,
+        &options(&other, Existing::Overwrite),
+        &mut cpu(),
+        &mut |_, _| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(read(&other.join("notes.txt")), b"mine");
+    assert_same_study(&other, &whole);
+    // --resume of an empty or missing directory just runs.
+    let fresh = t.join("fresh");
+    let r = run_study(
+        &study,
+        &options(&fresh, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(r.computed_members, 90);
+
+    // --resume against another config: another seed, other members, another
+    // precision, another shard, another gearsim version.
+    let dir = t.join("half");
+    run_until(&study, &dir, Existing::Refuse, 20);
+    let reseeded = Study::load(&write_config(t, "s2.toml", STUDY), None, Some(4)).unwrap();
+    let m = input(run_study(
+        &reseeded,
+        &options(&dir, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(
+        m.contains("belongs to another study") && m.contains("config, members or seed"),
+        "{m}"
+    );
+    let more = Study::load(&write_config(t, "s3.toml", STUDY), Some(91), None).unwrap();
+    let m = input(run_study(
+        &more,
+        &options(&dir, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(m.contains("belongs to another study"), "{m}");
+    let mut f32 = CpuRunner::new(Precision::F32);
+    let m = input(run_study(
+        &study,
+        &options(&dir, Existing::Resume),
+        &mut f32,
+        &mut |_, _| {},
+    ));
+    assert!(
+        m.contains("precision f64") && m.contains("--precision f64"),
+        "{m}"
+    );
+    let mut sharded = options(&dir, Existing::Resume);
+    sharded.shard = Shard::new(0, 2).unwrap();
+    let m = input(run_study(&study, &sharded, &mut cpu(), &mut |_, _| {}));
+    assert!(
+        m.contains("holds shard 0/1") && m.contains("--shard 0/1"),
+        "{m}"
+    );
+    let text = String::from_utf8(read(&dir.join(MANIFEST_JSON))).unwrap();
+    let version = format!("\"gearsim_version\": \"{}\"", env!("CARGO_PKG_VERSION"));
+    assert!(text.contains(&version), "{text}");
+    std::fs::write(
+        dir.join(MANIFEST_JSON),
+        text.replace(&version, "\"gearsim_version\": \"0.0.1\""),
+    )
+    .unwrap();
+    let m = input(run_study(
+        &study,
+        &options(&dir, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(m.contains("started by gearsim 0.0.1"), "{m}");
+    // A manifest that is not one.
+    std::fs::write(dir.join(MANIFEST_JSON), "{ half").unwrap();
+    let m = input(run_study(
+        &study,
+        &options(&dir, Existing::Resume),
+        &mut cpu(),
+        &mut |_, _| {},
+    ));
+    assert!(
+        m.contains("not a gearsim study manifest") && m.contains("--force"),
+        "{m}"
+    );
+    // Nothing was touched by the refusals; --force starts anew.
+    assert!(dir.join(CHUNKS_DIR).is_dir());
+    let r = run_study(
+        &study,
+        &options(&dir, Existing::Overwrite),
+        &mut cpu(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(r.computed_members, 90);
+    assert_same_study(&dir, &whole);
+}
+
+#[test]
+fn damaged_missing_and_unlisted_chunks_are_detected_and_recomputed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t);
+    let whole = reference(&study, t);
+    let dir = t.join("damaged");
+    run_until(&study, &dir, Existing::Refuse, 70);
+    let chunks = dir.join(CHUNKS_DIR);
+    let name = |a: u64| format!("members-{a:012}-{:012}.csv", a + CHUNK as u64);
+    // Truncated (a kill cannot do it, a full disk or a copy can).
+    let p = chunks.join(name(0));
+    let b = read(&p);
+    std::fs::write(&p, &b[..b.len() / 2]).unwrap();
+    // Same length, one digit changed: only the checksum sees it.
+    let p = chunks.join(name(20));
+    let mut b = read(&p);
+    let at = b
+        .iter()
+        .rposition(|c| c.is_ascii_digit() && *c != b'9')
+        .unwrap();
+    b[at] += 1;
+    std::fs::write(&p, &b).unwrap();
+    // Missing.
+    std::fs::remove_file(chunks.join(name(40))).unwrap();
+    // Debris of killed writes.
+    std::fs::write(chunks.join(format!("{}.partial", name(70))), "1,2,3").unwrap();
+    std::fs::write(dir.join("manifest.json.partial"), "{").unwrap();
+    // Unlisted (killed between the rename and the manifest update): chunk 50
+    // is taken off the manifest but kept, and adopted after a row check;
+    // chunk 60 is taken off and its file damaged, so it is recomputed; a
+    // chunk file of another chunking is removed.
+    let mut m = manifest(&dir);
+    m.chunks.retain(|c| c.first != 50 && c.first != 60);
+    m.write(&dir).unwrap();
+    let p = chunks.join(name(60));
+    let b = read(&p);
+    std::fs::write(&p, &b[..b.len() - 3]).unwrap();
+    std::fs::write(chunks.join("members-000000000005-000000000015.csv"), "x\n").unwrap();
+
+    let (r, notes) = run_notes(&study, &options(&dir, Existing::Resume));
+    let r = r.unwrap_or_else(|e| panic!("{e}"));
+    println!("{notes:#?}");
+    let has = |what: &str| notes.iter().any(|n| n.contains(what));
+    assert!(has("chunk [0, 10)") && has("truncated"), "{notes:?}");
+    assert!(has("chunk [20, 30)") && has("corrupted"), "{notes:?}");
+    assert!(has("chunk [40, 50)") && has("missing"), "{notes:?}");
+    assert!(has("members-000000000060-000000000070.csv"), "{notes:?}");
+    assert!(has("not a chunk of this study's chunking"), "{notes:?}");
+    assert_eq!(r.recomputed_chunks, 4);
+    // 90 members: 20 never done, 40 damaged, 30 kept (10, 30, 50 adopted).
+    assert_eq!(r.computed_members, 60);
+    assert_same_study(&dir, &whole);
+}
