@@ -6,8 +6,8 @@
 
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
-    run_study, ChunkContext, CpuRunner, Existing, MemberRunner, RetryingRunner, RunnerFactory,
-    RunnerInfo, Study, StudyError, StudyOptions,
+    run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
+    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions,
 };
 use gearsim::integrate::SimSettings;
 use gearsim::metrics::Metrics;
@@ -119,7 +119,7 @@ fn cpu_factory(precision: Precision) -> RunnerFactory {
 
 type Notes = Rc<RefCell<Vec<String>>>;
 
-fn collector() -> (Notes, Box<dyn FnMut(&str)>) {
+fn collector() -> (Notes, Notifier) {
     let notes: Notes = Rc::default();
     let n = notes.clone();
     (
@@ -252,7 +252,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         assert!(toml.contains(want), "study.toml lacks {want}:\n{toml}");
     }
     // A merge of it reads the new provenance fields.
-    let merged = gearsim::ensemble::merge_studies(&[dir.clone()], &t.join("merged")).unwrap();
+    let merged =
+        gearsim::ensemble::merge_studies(std::slice::from_ref(&dir), &t.join("merged")).unwrap();
     assert_eq!(merged.members, 50);
     assert!(String::from_utf8(read(&t.join("merged/study.toml")))
         .unwrap()

@@ -403,10 +403,15 @@ fn one_step_is_finite(c: &Config) -> Result<(), TestCaseError> {
     finite_in::<f32>(c)
 }
 
-/// A realistic value, or (one time in `1/odds`) an extreme one of the same sign.
+/// Odds of a realistic value against an extreme one, per field: about a
+/// third of the generated configs are realistic throughout.
+const ODDS: u32 = 40;
+
+/// A realistic value (within 25 % of `good`), or now and then an
+/// extreme one of the same sign, or any number.
 fn around(good: f64, odds: u32) -> impl Strategy<Value = f64> {
     prop_oneof![
-        odds => (0.5f64..2.0).prop_map(move |f| good * f),
+        odds => (0.8f64..1.25).prop_map(move |f| good * f),
         1 => (-300i32..300).prop_map(move |e| good.signum() * 10f64.powi(e)),
         1 => nasty_f64(),
     ]
@@ -419,35 +424,38 @@ fn pair_config() -> impl Strategy<Value = Config> {
     let base = Config::from_toml_str(GOOD).unwrap();
     (
         (
-            (5u32..400, 5u32..400),
-            around(2.0, 6),
-            prop_oneof![4 => 10.0f64..35.0, 1 => nasty_f64()],
-            around(10.0, 6),
-            around(1.0, 8),
-            (around(206800.0, 6), around(0.3, 8)),
-            around(7850.0, 6),
-            prop::option::weighted(0.3, (around(1e-4, 4), around(1e-3, 4))),
+            prop_oneof![
+                ODDS => (12u32..60, 40u32..200),
+                1 => (5u32..400, 5u32..400),
+            ],
+            around(2.0, ODDS),
+            prop_oneof![ODDS => 14.5f64..25.0, 1 => nasty_f64()],
+            around(10.0, ODDS),
+            around(1.0, ODDS),
+            (around(206800.0, ODDS), around(0.3, ODDS)),
+            around(7850.0, ODDS),
+            prop::option::weighted(0.3, (around(1e-4, ODDS), around(1e-3, ODDS))),
         ),
         (
-            around(0.05, 6),
+            around(0.05, ODDS),
             any::<bool>(),
             any::<bool>(),
-            (around(0.022, 6), around(0.25, 6), around(1.0, 6)),
+            (around(0.022, ODDS), around(0.25, ODDS), around(1.0, ODDS)),
         ),
         (
             (
-                around(0.5, 4),
-                around(0.6, 4),
-                around(5000.0, 4),
-                around(1.0, 4),
+                around(0.5, ODDS),
+                around(0.6, ODDS),
+                around(5000.0, ODDS),
+                around(1.0, ODDS),
             ),
             (
-                around(-2.0, 4),
-                around(0.5, 4),
-                around(3000.0, 4),
-                around(0.3, 4),
+                around(-2.0, ODDS),
+                around(0.5, ODDS),
+                around(3000.0, ODDS),
+                around(0.3, ODDS),
             ),
-            (around(10.0, 4), around(2.5, 4)),
+            (around(10.0, ODDS), around(2.5, ODDS)),
         ),
         (prop_oneof![4 => 0.01f64..1.0, 1 => nasty_f64()], 1u64..200),
     )

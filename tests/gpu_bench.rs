@@ -30,6 +30,7 @@ fn member_steps_per_s(
 ) -> (f64, f64) {
     let options = GpuOptions {
         workgroup_size,
+        steps_per_dispatch: env_or("GEARSIM_BENCH_STEPS_PER_DISPATCH", 0) as u32,
         ..GpuOptions::default()
     };
     let mut engine = GpuEngine::from_adapter(adapter.clone(), &options).unwrap();

@@ -173,7 +173,7 @@ impl GpuChoice {
             let r = GpuRunner::new(precision, adapter.as_deref())?.with_faults(faults.clone());
             Ok(Box::new(r) as Box<dyn MemberRunner>)
         });
-        let notify: Box<dyn FnMut(&str)> = Box::new(|m| eprintln!("warning: {m}"));
+        let notify: super::runner::Notifier = Box::new(|m| eprintln!("warning: {m}"));
         match self.fallback_cpu {
             None => Ok(RetryingRunner::new(make)?.on_notice(notify)),
             Some(threads) => {

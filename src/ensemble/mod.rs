@@ -52,8 +52,8 @@ pub use merge::{merge_studies, MergeReport};
 pub use plan::{Member, Study};
 pub use run::{run_study, run_study_with_notes, Existing, StudyOptions, StudyReport};
 pub use runner::{
-    ChunkContext, CpuRunner, Fallback, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo,
-    StopFlag,
+    ChunkContext, CpuRunner, Fallback, MemberRunner, Notifier, RetryingRunner, RunnerFactory,
+    RunnerInfo, StopFlag,
 };
 pub use shard::Shard;
 pub use study::{Provenance, StudyConfig, Tolerances};

@@ -247,6 +247,9 @@ impl MemberRunner for CpuRunner {
 /// Builds a runner: for [`RetryingRunner`], each call a fresh device.
 pub type RunnerFactory = Box<dyn FnMut() -> Result<Box<dyn MemberRunner>, String>>;
 
+/// Where [`RetryingRunner`]'s notices go (one line each).
+pub type Notifier = Box<dyn FnMut(&str)>;
+
 /// A runner that retries a failed chunk once on a fresh runner from its
 /// factory, and then stops or moves to a fallback (see the module docs).
 pub struct RetryingRunner {
@@ -256,7 +259,7 @@ pub struct RetryingRunner {
     preferred: usize,
     fallback_make: Option<RunnerFactory>,
     fallen_back: Option<(Box<dyn MemberRunner>, Fallback)>,
-    notify: Box<dyn FnMut(&str)>,
+    notify: Notifier,
 }
 
 impl RetryingRunner {
@@ -280,7 +283,7 @@ impl RetryingRunner {
     pub fn with_fallback_from_start(
         make: RunnerFactory,
         mut fallback: RunnerFactory,
-        notify: Box<dyn FnMut(&str)>,
+        notify: Notifier,
     ) -> Result<Self, String> {
         match RetryingRunner::new(make) {
             Ok(r) => Ok(r.with_fallback(fallback).on_notice(notify)),
@@ -319,7 +322,7 @@ impl RetryingRunner {
     }
 
     /// Where the failure and retry notices go (default: stderr).
-    pub fn on_notice(mut self, notify: Box<dyn FnMut(&str)>) -> Self {
+    pub fn on_notice(mut self, notify: Notifier) -> Self {
         self.notify = notify;
         self
     }

@@ -184,6 +184,16 @@ pub const LOOP_ITERATIONS_PER_STEP: u32 = 1
 /// software adapters (device type Cpu) a dispatch takes at most this many
 /// steps; the kernel's `steps_done` check reports a dispatch cut short anyway.
 pub const SOFTWARE_MAX_STEPS_PER_DISPATCH: u32 = 65535 / LOOP_ITERATIONS_PER_STEP;
+/// On software adapters (no watchdog) a dispatch may take this long at
+/// least when the steps adapt, and a chunk holds at most
+/// [`SOFTWARE_MAX_CHUNK_MEMBERS`] members: both keep the steps per dispatch
+/// many, since every dispatch loads and stores all members' state, which
+/// costs llvmpipe about as much as a step (262144 members in one chunk at a
+/// 200 ms target ran at half the speed of 32768-member chunks).
+pub const SOFTWARE_DISPATCH_TARGET: Duration = Duration::from_secs(2);
+/// See [`SOFTWARE_DISPATCH_TARGET`].
+pub const SOFTWARE_MAX_CHUNK_MEMBERS: u32 = 1 << 15;
+
 /// Steps of the first dispatch when they adapt.
 const FIRST_ADAPTIVE_STEPS: u32 = 16;
 
@@ -641,7 +651,13 @@ impl GpuEngine {
         let dispatch_members = self.limits.max_compute_workgroups_per_dimension as u64
             * self.limits.max_compute_workgroups_per_dimension as u64
             * self.options.workgroup_size as u64;
-        let chunk = (self.options.chunk_members.max(1) as u64)
+        let software = self.info.device_type == wgpu::DeviceType::Cpu;
+        let chunk_limit = if software {
+            self.options.chunk_members.min(SOFTWARE_MAX_CHUNK_MEMBERS)
+        } else {
+            self.options.chunk_members
+        };
+        let chunk = (chunk_limit.max(1) as u64)
             .min(binding / per_member)
             .min(dispatch_members);
         let chunk = chunk.min(u32::MAX as u64) as usize;
@@ -888,6 +904,11 @@ impl GpuEngine {
 
         let mut begin = 0u32;
         let mut adaptive = self.adaptive_steps;
+        let target = if self.info.device_type == wgpu::DeviceType::Cpu {
+            self.options.dispatch_target.max(SOFTWARE_DISPATCH_TARGET)
+        } else {
+            self.options.dispatch_target
+        };
         while begin < steps {
             let slice = if self.options.steps_per_dispatch == 0 {
                 adaptive
@@ -967,7 +988,7 @@ impl GpuEngine {
                 }
             }
             if self.options.steps_per_dispatch == 0 {
-                adaptive = adapt(adaptive, end - begin, elapsed, self.options.dispatch_target);
+                adaptive = adapt(adaptive, end - begin, elapsed, target);
             }
             begin = end;
         }
