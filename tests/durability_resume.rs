@@ -170,6 +170,13 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
     assert_eq!(m.chunk_size, CHUNK as u64);
     assert!(m.complete.is_none());
     assert!(!dir.join("members.csv").exists());
+    // An unfinished study does not merge.
+    let e = gearsim::ensemble::merge_studies(std::slice::from_ref(&dir), &t.join("merged"))
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("unfinished study") && e.to_string().contains("--resume"),
+        "{e}"
+    );
     // Stopped again during the resume, then resumed with another --chunk
     // (ignored, with a note: the chunking is the study directory's).
     let e = run_until(&study, &dir, Existing::Resume, 60);

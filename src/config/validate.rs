@@ -3,8 +3,11 @@
 
 use super::emit::float;
 use super::{Config, ConfigError, ContactConfig, GearsConfig, LoadConfig, PerGear};
+use crate::integrate::rk4::{rk4_step, Rk4Member};
 use crate::model::params::RK4_STABILITY_LIMIT;
-use crate::model::{GeometryError, MeshStiffnessMode, PairParams};
+use crate::model::{
+    Derivative, GeometryError, MeshStiffnessMode, PairParams, Real, Side, State, Torque,
+};
 use std::fmt::Display;
 
 /// The most steps (duration_s / dt_s) a run may have.
@@ -334,7 +337,108 @@ fn simulation(config: &Config, pair: &PairParams) -> Result<(), ConfigError> {
         );
         return Err(refuse("simulation.record_from_s", float(from), why));
     }
+    first_step(config, pair)
+}
+
+/// The motion of one step: the torques and initial speeds must not move the
+/// gears by more than the addendum h (a whole tooth depth) along the line of
+/// action in one step of dt (no contact could be resolved), and the first
+/// step, from the start and from a contact halfway into either flank, must
+/// stay finite in f64 and in f32 (the GPU's precision).
+fn first_step(config: &Config, pair: &PairParams) -> Result<(), ConfigError> {
+    let dt = config.simulation.dt_s;
+    let rb = pair.mesh.base_radius_m;
+    let j = pair.inertia_kg_m2;
+    let peak = |t: &Torque<f64>| t.mean.abs() + t.amplitude.abs();
+    let (p1, p2) = (peak(&pair.torque[0]), peak(&pair.torque[1]));
+    let accel = rb[0] / j[0] * p1 + rb[1] / j[1] * p2;
+    let [w1, w2] = pair.initial_omega_rad_s;
+    let speed = (rb[0] * w1 - rb[1] * w2).abs();
+    let travel = speed * dt + 0.5 * accel * dt * dt;
+    let h = pair.mesh.max_penetration_m;
+    if travel.is_nan() || travel > h {
+        let message = format!(
+            "load: the torques (|mean| + |amplitude| = {} and {} N m) and the initial relative speed ({} m/s) \
+             move the gears by {} m along the line of action in one step of simulation.dt_s = {}, more than the \
+             addendum h = {} m, so no contact can be resolved; bring load.torque1_nm, load.torque2_nm and \
+             load.initial_omega_rad_s to realistic values, or reduce simulation.dt_s",
+            float(p1),
+            float(p2),
+            float(speed),
+            float(travel),
+            float(dt),
+            float(h)
+        );
+        return Err(ConfigError::value("load", message));
+    }
+    for (ok, precision) in [
+        (steps_finitely::<f64>(pair, dt), "f64"),
+        (steps_finitely::<f32>(pair, dt), "f32"),
+    ] {
+        if !ok {
+            let message = format!(
+                "gears: the first RK4 step of this pair overflows in {precision} (a value beyond the floating-point \
+                 range); bring gears.youngs_modulus_mpa, gears.inertia_kg_m2, gears.density_kg_m3, \
+                 contact.min_impact_velocity_mm_s, contact.restitution_coefficient and the load to realistic \
+                 magnitudes"
+            );
+            return Err(ConfigError::value("gears", message));
+        }
+    }
     Ok(())
+}
+
+/// Whether, in precision `T`, the torques' peaks, the right-hand side at the
+/// start and in a contact halfway into either flank, and one RK4 step from
+/// each are finite.
+fn steps_finitely<T: Real>(pair: &PairParams, dt_s: f64) -> bool {
+    let state_ok = |s: &State<T>| {
+        s.s.is_finite() && s.v.is_finite() && s.q.is_finite() && s.omega1.is_finite()
+    };
+    let rhs_ok = |d: &Derivative<T>| {
+        d.ds.is_finite()
+            && d.dv.is_finite()
+            && d.dq.is_finite()
+            && d.domega1.is_finite()
+            && d.dissipation.is_finite()
+    };
+    let mut member = Rk4Member::<T>::new(pair);
+    let k = member.consts;
+    let dt = T::c(dt_s);
+    let peaks_ok = pair
+        .torque
+        .iter()
+        .all(|t| T::c(t.mean.abs() + t.amplitude.abs()).is_finite());
+    let (t1, t2) = (k.torque[0].at(T::zero()), k.torque[1].at(T::zero()));
+    if !(peaks_ok
+        && state_ok(&member.state)
+        && t1.is_finite()
+        && t2.is_finite()
+        && rhs_ok(&k.derivative(&member.mode, &member.state, t1, t2)))
+    {
+        return false;
+    }
+    for side in [Side::Drive, Side::Back] {
+        let sigma = T::c(side.sigma() as f64);
+        let state = State {
+            s: sigma * (k.backlash + T::c(0.5) * k.max_penetration),
+            ..member.state
+        };
+        let mode = k.onset(side, &state);
+        if !mode.lambda.is_finite() || !rhs_ok(&k.derivative(&mode, &state, t1, t2)) {
+            return false;
+        }
+        let (y, e) = rk4_step(&k, &mode, &state, T::zero(), dt);
+        if !(state_ok(&y) && e.is_finite()) {
+            return false;
+        }
+    }
+    let (y, e) = rk4_step(&k, &member.mode, &member.state, T::zero(), dt);
+    if !(state_ok(&y) && e.is_finite()) {
+        return false;
+    }
+    member.step(dt, true);
+    state_ok(&member.state)
 }
 
 /// `time` (> 0) as a whole number of steps of `dt` (> 0), at least 1 and at most [`MAX_STEPS`].

@@ -39,6 +39,20 @@ fn input(msg: impl Into<String>) -> StudyError {
 }
 
 fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
+    if let Some(m) = super::durable::Manifest::read(dir)? {
+        if m.complete.is_none() {
+            let done: u64 = m.chunks.iter().map(|c| c.end - c.first).sum();
+            let [a, b] = m.member_range;
+            return Err(input(format!(
+                "{} holds an unfinished study (shard {}, {done} of its {} members done); finish it with \
+                 `gearsim ensemble CONFIG --out {} --resume` (and the shard's other flags) and merge again",
+                dir.display(),
+                m.shard,
+                b - a,
+                dir.display()
+            )));
+        }
+    }
     let path = dir.join(STUDY_TOML);
     let text = fs::read_to_string(&path).map_err(|e| {
         input(format!(
