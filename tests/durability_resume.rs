@@ -10,27 +10,9 @@ use gearsim::ensemble::{
 use gearsim::simulate::Precision;
 use std::path::{Path, PathBuf};
 
-/// The paper's pair with a fluctuating drive torque, 2 ms at 4e-7 s.
-const BASE: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
+mod common;
 
-[contact]
-backlash_mm = 0.05
-
-[load]
-torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
-torque2_nm = { mean = -2.0 }
-
-[simulation]
-dt_s = 4e-7
-duration_s = 0.002
-"#;
+use common::STUDY_BASE as BASE;
 
 const STUDY: &str = r#"
 [ensemble]

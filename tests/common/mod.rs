@@ -117,3 +117,26 @@ pub fn contact_events(p: &PairParams, traj: &[TrajectoryPoint]) -> Vec<(i32, f64
     events.extend(current);
     events
 }
+
+/// The paper's pair (MODEL.md §8) with a fluctuating drive torque, 2 ms at
+/// 4e-7 s: the base config of the small studies in the study tests.
+pub const STUDY_BASE: &str = r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
+torque2_nm = { mean = -2.0 }
+
+[simulation]
+dt_s = 4e-7
+duration_s = 0.002
+"#;
