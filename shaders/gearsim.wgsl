@@ -35,12 +35,10 @@ const STATUS_CUT_SHORT: u32 = 2u;
 
 // The loop budget: Mesa's llvmpipe and lavapipe end every loop of a shader
 // invocation once all loops together have run 65535 iterations
-// (LP_MAX_TGSI_LOOP_ITERATIONS), counting loops that no lane enters and the
-// pass that only finds the loop condition false. So the kernel keeps its
-// loops few: per step the step loop (1), the event loop (at most
-// MAX_EVENTS_PER_STEP + 2 passes) and in each pass at most one locate loop
-// (at most MAX_LOCATE_ITERATIONS + 1), i.e. at most 52 iterations; the host
-// gives software adapters at most 65535 / 52 steps per dispatch
+// (LP_MAX_TGSI_LOOP_ITERATIONS), counting the pass that only finds the loop
+// condition false. So the kernel has one loop (in `advance`), one RK4
+// evaluation per pass, at most PASSES_PER_STEP = 37 passes per step; the
+// host gives software adapters at most (65535 - 1) / 37 steps per dispatch
 // (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and `steps_done` catches a
 // dispatch that was cut short all the same.
 //
@@ -181,9 +179,11 @@ struct Sample {
 @group(0) @binding(3) var<storage, read_write> metrics: array<MemberMetrics>;
 @group(0) @binding(4) var<storage, read_write> samples: array<Sample>;
 
-var<private> P: MemberParams;
-var<private> ST: MemberState;
-var<private> M: MemberMetrics;
+// No private variables: a member's parameters, state and metrics live in
+// function variables of `advance`, handed down by value or pointer. On
+// llvmpipe/lavapipe a `var<private>` struct is kept in memory and every
+// access is a masked load or store per SIMD group: the same kernel with
+// private variables ran 5x slower (tests/gpu_bench.rs, PERFORMANCE.md).
 
 // ---------------------------------------------------------------------------
 // Elementary functions from basic operations (the same in f32 and f64).
@@ -375,14 +375,14 @@ struct Derivative {
     dissipation: real,
 }
 
-fn contact(md: Mode, y: Motion) -> Contact {
+fn contact(p: MemberParams, md: Mode, y: Motion) -> Contact {
     var c = Contact(0.0, 0.0, 0.0, 0.0);
     if (md.side == 0) {
         return c;
     }
     let sigma = real(md.side);
-    let k = mesh_stiffness(P.hertz_stiffness, md.pairs);
-    let delta = sigma * y.s - P.backlash;
+    let k = mesh_stiffness(p.hertz_stiffness, md.pairs);
+    let delta = sigma * y.s - p.backlash;
     let delta_dot = sigma * y.v;
     c.force = max(k * delta * (1.0 + md.lambda * delta_dot), 0.0);
     c.stiffness = k;
@@ -391,14 +391,14 @@ fn contact(md: Mode, y: Motion) -> Contact {
     return c;
 }
 
-fn derivative(md: Mode, y: Motion, t1: real, t2: real) -> Derivative {
-    let c = contact(md, y);
+fn derivative(p: MemberParams, md: Mode, y: Motion, t1: real, t2: real) -> Derivative {
+    let c = contact(p, md, y);
     let sigma_p = real(md.side) * c.force;
     var d: Derivative;
     d.ds = y.v;
-    d.dv = P.rb1_over_j1 * t1 - P.rb2_over_j2 * t2 - sigma_p * P.inv_effective_mass;
+    d.dv = p.rb1_over_j1 * t1 - p.rb2_over_j2 * t2 - sigma_p * p.inv_effective_mass;
     d.dq = keep(u.rb1 * y.omega1);
-    d.domega1 = keep((t1 - u.rb1 * sigma_p) * P.inv_j1);
+    d.domega1 = keep((t1 - u.rb1 * sigma_p) * p.inv_j1);
     d.dissipation = (c.force - c.stiffness * c.penetration) * c.penetration_rate;
     return d;
 }
@@ -423,20 +423,20 @@ fn plus(y: Motion, d: Motion) -> Motion {
     return Motion(y.s + d.s, y.v + d.v, y.q + d.q, y.omega1 + d.omega1);
 }
 
-fn rk4_increment(md: Mode, y: Motion, t: real, h: real) -> Increment {
+fn rk4_increment(p: MemberParams, md: Mode, y: Motion, t: real, h: real) -> Increment {
     let half = h * 0.5;
     let t_mid = t + half;
     let t_end = t + h;
-    let a1 = torque_at(P.torque1, t);
-    let b1 = torque_at(P.torque2, t);
-    let a2 = torque_at(P.torque1, t_mid);
-    let b2 = torque_at(P.torque2, t_mid);
-    let a4 = torque_at(P.torque1, t_end);
-    let b4 = torque_at(P.torque2, t_end);
-    let k1 = derivative(md, y, a1, b1);
-    let k2 = derivative(md, stage(y, k1, half), a2, b2);
-    let k3 = derivative(md, stage(y, k2, half), a2, b2);
-    let k4 = derivative(md, stage(y, k3, h), a4, b4);
+    let a1 = torque_at(p.torque1, t);
+    let b1 = torque_at(p.torque2, t);
+    let a2 = torque_at(p.torque1, t_mid);
+    let b2 = torque_at(p.torque2, t_mid);
+    let a4 = torque_at(p.torque1, t_end);
+    let b4 = torque_at(p.torque2, t_end);
+    let k1 = derivative(p, md, y, a1, b1);
+    let k2 = derivative(p, md, stage(y, k1, half), a2, b2);
+    let k3 = derivative(p, md, stage(y, k2, half), a2, b2);
+    let k4 = derivative(p, md, stage(y, k3, h), a4, b4);
     let sixth = h / 6.0;
     var inc: Increment;
     inc.d.s = sixth * (k1.ds + 2.0 * (k2.ds + k3.ds) + k4.ds);
@@ -459,13 +459,13 @@ fn kahan(sum: real, carry: real, x: real) -> Compensated {
     return Compensated(t, (t - sum * u.one) - y);
 }
 
-fn add_compensated(d: Motion) {
-    let s = kahan(ST.y.s, ST.carry.s, d.s);
-    let v = kahan(ST.y.v, ST.carry.v, d.v);
-    let q = kahan(ST.y.q, ST.carry.q, d.q);
-    let w = kahan(ST.y.omega1, ST.carry.omega1, d.omega1);
-    ST.y = Motion(s.sum, v.sum, q.sum, w.sum);
-    ST.carry = Motion(s.carry, v.carry, q.carry, w.carry);
+fn add_compensated(st: ptr<function, MemberState>, d: Motion) {
+    let s = kahan((*st).y.s, (*st).carry.s, d.s);
+    let v = kahan((*st).y.v, (*st).carry.v, d.v);
+    let q = kahan((*st).y.q, (*st).carry.q, d.q);
+    let w = kahan((*st).y.omega1, (*st).carry.omega1, d.omega1);
+    (*st).y = Motion(s.sum, v.sum, q.sum, w.sum);
+    (*st).carry = Motion(s.carry, v.carry, q.carry, w.carry);
 }
 
 struct Event {
@@ -476,19 +476,19 @@ struct Event {
     q_b: real,
 }
 
-fn detect(md: Mode, end: Motion) -> Event {
+fn detect(p: MemberParams, md: Mode, end: Motion) -> Event {
     var ev = Event(EVENT_NONE, 0, 0.0);
     if (md.side == 0) {
-        if (end.s > P.backlash) {
+        if (end.s > p.backlash) {
             ev.kind = EVENT_ONSET;
             ev.side = 1;
-        } else if (end.s < -P.backlash) {
+        } else if (end.s < -p.backlash) {
             ev.kind = EVENT_ONSET;
             ev.side = -1;
         }
     } else {
         let sigma = real(md.side);
-        if (sigma * end.s < P.backlash) {
+        if (sigma * end.s < p.backlash) {
             ev.kind = EVENT_SEPARATION;
         } else if (zone_pairs(end.q, sigma) != md.pairs) {
             ev.kind = EVENT_PAIR_SWITCH;
@@ -504,7 +504,7 @@ struct EventValue {
     rate: real,
 }
 
-fn event_function(md: Mode, ev: Event, y: Motion) -> EventValue {
+fn event_function(p: MemberParams, md: Mode, ev: Event, y: Motion) -> EventValue {
     if (ev.kind == EVENT_PAIR_SWITCH) {
         return EventValue(y.q - ev.q_b, u.rb1 * y.omega1);
     }
@@ -512,69 +512,20 @@ fn event_function(md: Mode, ev: Event, y: Motion) -> EventValue {
     if (ev.kind == EVENT_ONSET) {
         sigma = real(ev.side);
     }
-    return EventValue(sigma * y.s - P.backlash, sigma * y.v);
+    return EventValue(sigma * y.s - p.backlash, sigma * y.v);
 }
 
-fn snap(md: Mode, ev: Event) {
+fn snap(p: MemberParams, st: ptr<function, MemberState>, md: Mode, ev: Event) {
     if (ev.kind == EVENT_ONSET) {
-        ST.y.s = real(ev.side) * P.backlash;
-        ST.carry.s = 0.0;
+        (*st).y.s = real(ev.side) * p.backlash;
+        (*st).carry.s = 0.0;
     } else if (ev.kind == EVENT_SEPARATION) {
-        ST.y.s = real(md.side) * P.backlash;
-        ST.carry.s = 0.0;
+        (*st).y.s = real(md.side) * p.backlash;
+        (*st).carry.s = 0.0;
     } else {
-        ST.y.q = ev.q_b;
-        ST.carry.q = 0.0;
+        (*st).y.q = ev.q_b;
+        (*st).carry.q = 0.0;
     }
-}
-
-struct Located {
-    h: real,
-    inc: Increment,
-}
-
-fn locate(md: Mode, ev: Event, y: Motion, t: real, left: real, trial_end: Motion) -> Located {
-    let g0 = event_function(md, ev, y).g;
-    let g1 = event_function(md, ev, trial_end).g;
-    var out: Located;
-    out.h = 0.0;
-    out.inc = Increment(Motion(0.0, 0.0, 0.0, 0.0), 0.0);
-    if (g0 == 0.0 || (g0 > 0.0) == (g1 > 0.0)) {
-        return out;
-    }
-    let tol = u.locate_tolerance * left;
-    var lo: real = 0.0;
-    var hi = left;
-    var h = left * g0 / (g0 - g1);
-    var sub = out.inc;
-    // exits only at the top of the loop: see "No break" at the head of this file
-    var searching = true;
-    for (var iteration = 0u; iteration < MAX_LOCATE_ITERATIONS && searching; iteration = iteration + 1u) {
-        sub = rk4_increment(md, y, t, h);
-        let end = plus(y, sub.d);
-        let gv = event_function(md, ev, end);
-        if (gv.g == 0.0 || iteration + 1u == MAX_LOCATE_ITERATIONS) {
-            searching = false;
-        } else {
-            if ((gv.g > 0.0) == (g0 > 0.0)) {
-                lo = h;
-            } else {
-                hi = h;
-            }
-            var next = h - gv.g / gv.rate;
-            if (!(next >= lo && next <= hi)) {
-                next = (lo + hi) * 0.5;
-            }
-            if (abs(next - h) <= tol) {
-                searching = false;
-            } else {
-                h = next;
-            }
-        }
-    }
-    out.h = h;
-    out.inc = sub;
-    return out;
 }
 
 /// hermite_peak in src/integrate/rk4.rs.
@@ -599,137 +550,227 @@ fn hermite_peak(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -
 }
 
 // --- metrics (src/integrate/step_metrics.rs) ---
+// Per-side counters are updated with selects, never by a computed index: an
+// indexed store would put the whole struct in memory (see the head).
 
-fn side_index(side: i32) -> u32 {
-    return u32(side + 1);
+fn metrics_impact(m: ptr<function, MemberMetrics>, side: i32, v_i: real) {
+    (*m).impacts[0] = (*m).impacts[0] + select(0u, 1u, side == 1);
+    (*m).impacts[1] = (*m).impacts[1] + select(0u, 1u, side != 1);
+    (*m).max_impact_velocity = max((*m).max_impact_velocity, v_i);
 }
 
-fn metrics_impact(side: i32, v_i: real) {
-    if (side == 1) {
-        M.impacts[0] = M.impacts[0] + 1u;
+fn metrics_peak(m: ptr<function, MemberMetrics>, force: real, delta: real) {
+    (*m).max_force = max((*m).max_force, force);
+    (*m).max_penetration = max((*m).max_penetration, delta);
+}
+
+fn metrics_whole_step(m: ptr<function, MemberMetrics>, side: i32) {
+    (*m).whole_steps[0] = (*m).whole_steps[0] + select(0u, 1u, side == -1);
+    (*m).whole_steps[1] = (*m).whole_steps[1] + select(0u, 1u, side == 0);
+    (*m).whole_steps[2] = (*m).whole_steps[2] + select(0u, 1u, side == 1);
+}
+
+fn metrics_partial_step(m: ptr<function, MemberMetrics>, side: i32, fraction: real) {
+    // only the side's own sum changes: x + 0 would turn -0 into +0 elsewhere
+    if (side == -1) {
+        (*m).partial_steps[0] = (*m).partial_steps[0] + fraction;
+    } else if (side == 0) {
+        (*m).partial_steps[1] = (*m).partial_steps[1] + fraction;
     } else {
-        M.impacts[1] = M.impacts[1] + 1u;
+        (*m).partial_steps[2] = (*m).partial_steps[2] + fraction;
     }
-    M.max_impact_velocity = max(M.max_impact_velocity, v_i);
 }
 
-fn metrics_peak(force: real, delta: real) {
-    M.max_force = max(M.max_force, force);
-    M.max_penetration = max(M.max_penetration, delta);
+fn metrics_sample_dte(m: ptr<function, MemberMetrics>, s: real) {
+    (*m).dte_count = (*m).dte_count + 1u;
+    let delta = s - (*m).dte_mean;
+    (*m).dte_mean = (*m).dte_mean + delta / real((*m).dte_count);
+    (*m).dte_m2 = (*m).dte_m2 + delta * (s - (*m).dte_mean);
 }
 
-fn metrics_partial_step(side: i32, fraction: real) {
-    let i = side_index(side);
-    M.partial_steps[i] = M.partial_steps[i] + fraction;
+fn metrics_dissipate(m: ptr<function, MemberMetrics>, joules: real) {
+    let k = kahan((*m).dissipated, (*m).dissipated_carry, joules);
+    (*m).dissipated = k.sum;
+    (*m).dissipated_carry = k.carry;
 }
 
-fn metrics_sample_dte(s: real) {
-    M.dte_count = M.dte_count + 1u;
-    let delta = s - M.dte_mean;
-    M.dte_mean = M.dte_mean + delta / real(M.dte_count);
-    M.dte_m2 = M.dte_m2 + delta * (s - M.dte_mean);
+fn current_mode(st: ptr<function, MemberState>) -> Mode {
+    return Mode((*st).side, (*st).pairs, (*st).lambda);
 }
 
-fn metrics_dissipate(joules: real) {
-    let k = kahan(M.dissipated, M.dissipated_carry, joules);
-    M.dissipated = k.sum;
-    M.dissipated_carry = k.carry;
+fn set_mode(st: ptr<function, MemberState>, md: Mode) {
+    (*st).side = md.side;
+    (*st).pairs = md.pairs;
+    (*st).lambda = md.lambda;
 }
 
-fn current_mode() -> Mode {
-    return Mode(ST.side, ST.pairs, ST.lambda);
+/// Most passes (RK4 evaluations) one step takes: MAX_EVENTS_PER_STEP + 1
+/// trial steps and MAX_LOCATE_ITERATIONS Newton iterates for each event.
+const PASSES_PER_STEP: u32 = MAX_EVENTS_PER_STEP + 1u + MAX_EVENTS_PER_STEP * MAX_LOCATE_ITERATIONS;
+
+/// Where a member is inside its step `n` (Rk4Member::step's locals).
+struct StepProgress {
+    n: u32,
+    // the state at the start of the step
+    start: Motion,
+    // start of the piece being taken [s] and what is left of the step [s]
+    t: real,
+    left: real,
+    events: u32,
+    // the next pass evaluates: a trial over `left` (!locating), or the iterate h
+    locating: bool,
+    h: real,
+    // the event being located, g at the piece start, the bracket, the tolerance
+    ev: Event,
+    g0: real,
+    lo: real,
+    hi: real,
+    tol: real,
+    iteration: u32,
 }
 
-fn set_mode(md: Mode) {
-    ST.side = md.side;
-    ST.pairs = md.pairs;
-    ST.lambda = md.lambda;
+fn begin_step(y: Motion, n: u32) -> StepProgress {
+    return StepProgress(n, y, real(n) * u.dt, u.dt, 0u, false, u.dt, Event(EVENT_NONE, 0, 0.0),
+        0.0, 0.0, 0.0, 0.0, 0u);
 }
 
-/// Rk4Member::step: takes step number `n` (from n dt to (n + 1) dt).
-fn take_step(n: u32, in_window: bool) {
-    let start = ST.y;
-    var t = real(n) * u.dt;
-    var left = u.dt;
-    var events = 0u;
-    // at most MAX_EVENTS_PER_STEP + 1 passes; exits only at the top (see "No break")
+/// One pass of Rk4Member::step's loop: exactly one RK4 evaluation, a trial
+/// over what is left of the step or one Newton iterate of the event being
+/// located (`locate` in src/integrate/rk4.rs), and what follows from it.
+/// Returns whether the step is complete. The arithmetic is the CPU's; only
+/// the control flow is arranged for SIMD lanes: every lane of a group runs
+/// this one call site in every pass of the one loop in `advance`, whatever
+/// its phase (no nested loops: on llvmpipe a nested loop cost 40 %).
+fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, sp: ptr<function, StepProgress>, in_window: bool) -> bool {
     var done = false;
-    for (var piece = 0u; piece <= MAX_EVENTS_PER_STEP && !done; piece = piece + 1u) {
-        let md = current_mode();
-        let inc = rk4_increment(md, ST.y, t, left);
-        let trial_end = plus(ST.y, inc.d);
-        var ev = Event(EVENT_NONE, 0, 0.0);
-        if (events < MAX_EVENTS_PER_STEP) {
-            ev = detect(md, trial_end);
+    let md = current_mode(st);
+    let y = (*st).y;
+    let inc = rk4_increment(p, md, y, (*sp).t, (*sp).h);
+    let end = plus(y, inc.d);
+    // an event piece to take in this pass: its length and increment
+    var accept = false;
+    var piece_h: real = 0.0;
+    var piece = Increment(Motion(0.0, 0.0, 0.0, 0.0), 0.0);
+    if (!(*sp).locating) {
+        (*sp).ev = Event(EVENT_NONE, 0, 0.0);
+        if ((*sp).events < MAX_EVENTS_PER_STEP) {
+            (*sp).ev = detect(p, md, end);
         }
-        if (ev.kind == EVENT_NONE) {
-            add_compensated(inc.d);
+        if ((*sp).ev.kind == EVENT_NONE) {
+            add_compensated(st, inc.d);
             if (in_window) {
-                metrics_dissipate(inc.energy);
-                if (events == 0u) {
-                    let i = side_index(md.side);
-                    M.whole_steps[i] = M.whole_steps[i] + 1u;
+                metrics_dissipate(m, inc.energy);
+                if ((*sp).events == 0u) {
+                    metrics_whole_step(m, md.side);
                 } else {
-                    metrics_partial_step(md.side, left / u.dt);
+                    metrics_partial_step(m, md.side, (*sp).left / u.dt);
                 }
             }
             done = true;
         } else {
-            events = events + 1u;
-            let loc = locate(md, ev, ST.y, t, left, trial_end);
-            add_compensated(loc.inc.d);
-            snap(md, ev);
-            if (in_window) {
-                metrics_dissipate(loc.inc.energy);
-                metrics_partial_step(md.side, loc.h / u.dt);
-            }
-            if (ev.kind == EVENT_ONSET) {
-                if (in_window) {
-                    metrics_impact(ev.side, abs(ST.y.v));
-                }
-                set_mode(onset_mode(ev.side, ST.y));
-            } else if (ev.kind == EVENT_SEPARATION) {
-                set_mode(Mode(0, 0u, 0.0));
+            (*sp).events = (*sp).events + 1u;
+            (*sp).g0 = event_function(p, md, (*sp).ev, y).g;
+            let g1 = event_function(p, md, (*sp).ev, end).g;
+            if ((*sp).g0 == 0.0 || ((*sp).g0 > 0.0) == (g1 > 0.0)) {
+                // no sign change (the start is on the boundary): switch at once
+                accept = true;
             } else {
-                ST.pairs = 3u - ST.pairs;
+                (*sp).tol = u.locate_tolerance * (*sp).left;
+                (*sp).lo = 0.0;
+                (*sp).hi = (*sp).left;
+                (*sp).h = (*sp).left * (*sp).g0 / ((*sp).g0 - g1);
+                (*sp).iteration = 0u;
+                (*sp).locating = true;
             }
-            if (in_window) {
-                let c = contact(current_mode(), ST.y);
-                metrics_peak(c.force, c.penetration);
+        }
+    } else {
+        // locate in src/integrate/rk4.rs: bracketed Newton on h
+        let gv = event_function(p, md, (*sp).ev, end);
+        if (gv.g == 0.0 || (*sp).iteration + 1u == MAX_LOCATE_ITERATIONS) {
+            accept = true;
+        } else {
+            if ((gv.g > 0.0) == ((*sp).g0 > 0.0)) {
+                (*sp).lo = (*sp).h;
+            } else {
+                (*sp).hi = (*sp).h;
             }
-            t = t + loc.h;
-            left = left - loc.h;
+            var next = (*sp).h - gv.g / gv.rate;
+            if (!(next >= (*sp).lo && next <= (*sp).hi)) {
+                next = ((*sp).lo + (*sp).hi) * 0.5;
+            }
+            if (abs(next - (*sp).h) <= (*sp).tol) {
+                accept = true;
+            } else {
+                (*sp).h = next;
+                (*sp).iteration = (*sp).iteration + 1u;
+            }
+        }
+        if (accept) {
+            piece_h = (*sp).h;
+            piece = inc;
         }
     }
+    if (accept) {
+        add_compensated(st, piece.d);
+        snap(p, st, md, (*sp).ev);
+        if (in_window) {
+            metrics_dissipate(m, piece.energy);
+            metrics_partial_step(m, md.side, piece_h / u.dt);
+        }
+        if ((*sp).ev.kind == EVENT_ONSET) {
+            if (in_window) {
+                metrics_impact(m, (*sp).ev.side, abs((*st).y.v));
+            }
+            set_mode(st, onset_mode((*sp).ev.side, (*st).y));
+        } else if ((*sp).ev.kind == EVENT_SEPARATION) {
+            set_mode(st, Mode(0, 0u, 0.0));
+        } else {
+            (*st).pairs = 3u - (*st).pairs;
+        }
+        if (in_window) {
+            let c = contact(p, current_mode(st), (*st).y);
+            metrics_peak(m, c.force, c.penetration);
+        }
+        (*sp).t = (*sp).t + piece_h;
+        (*sp).left = (*sp).left - piece_h;
+        (*sp).locating = false;
+        (*sp).h = (*sp).left;
+    }
+    return done;
+}
+
+/// The end of step `sp.n`: the mesh-phase wrap, the step-end metrics, the
+/// divergence check (the tail of Rk4Member::step).
+fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, sp: StepProgress, in_window: bool) {
     // keep the mesh phase in [0, pb): whole pitches go to the counter
     let pb = u.base_pitch;
-    if (ST.y.q >= pb) {
-        ST.y.q = ST.y.q - pb;
-        ST.mesh_cycles = ST.mesh_cycles + 1;
-    } else if (ST.y.q < 0.0) {
-        ST.y.q = ST.y.q + pb;
-        ST.mesh_cycles = ST.mesh_cycles - 1;
+    if ((*st).y.q >= pb) {
+        (*st).y.q = (*st).y.q - pb;
+        (*st).mesh_cycles = (*st).mesh_cycles + 1;
+    } else if ((*st).y.q < 0.0) {
+        (*st).y.q = (*st).y.q + pb;
+        (*st).mesh_cycles = (*st).mesh_cycles - 1;
     }
-    let md = current_mode();
-    let c = contact(md, ST.y);
+    let md = current_mode(st);
+    let c = contact(p, md, (*st).y);
     if (in_window) {
-        metrics_peak(c.force, c.penetration);
-        metrics_sample_dte(0.5 * (start.s + ST.y.s));
-        if (events == 0u && md.side != 0) {
+        metrics_peak(m, c.force, c.penetration);
+        metrics_sample_dte(m, 0.5 * (sp.start.s + (*st).y.s));
+        if (sp.events == 0u && md.side != 0) {
             let sigma = real(md.side);
-            let rate0 = sigma * start.v;
+            let rate0 = sigma * sp.start.v;
             if (rate0 > 0.0 && c.penetration_rate <= 0.0) {
-                let delta0 = sigma * start.s - P.backlash;
+                let delta0 = sigma * sp.start.s - p.backlash;
                 let peak = hermite_peak(delta0, rate0, c.penetration, c.penetration_rate, u.dt);
-                metrics_peak(c.stiffness * peak, peak);
+                metrics_peak(m, c.stiffness * peak, peak);
             }
         }
     }
-    let y = ST.y;
+    let y = (*st).y;
     let finite = is_finite(y.s) && is_finite(y.v) && is_finite(y.q) && is_finite(y.omega1);
     if (!finite || c.penetration > u.max_penetration) {
-        ST.status = STATUS_DIVERGED;
-        ST.diverged_step = n + 1u;
+        (*st).status = STATUS_DIVERGED;
+        (*st).diverged_step = sp.n + 1u;
     }
 }
 
@@ -778,29 +819,38 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     if (i >= u.member_count) {
         return;
     }
-    ST = states[i];
-    if (ST.status != STATUS_OK) {
+    var st = states[i];
+    if (st.status != STATUS_OK) {
         return;
     }
-    if (ST.steps_done != u.step_begin) {
+    if (st.steps_done != u.step_begin) {
         states[i].status = STATUS_CUT_SHORT;
         return;
     }
-    P = members[i];
-    M = metrics[i];
-    let traced = P.trace_slot >= 0;
+    let p = members[i];
+    var m = metrics[i];
+    let traced = p.trace_slot >= 0;
     let first_sample = u.step_begin / max(u.output_every_steps, 1u) + 1u;
-    // exits only at the top (see "No break"), after the last step or at a divergence
-    for (var n = u.step_begin; n < u.step_end && ST.status == STATUS_OK; n = n + 1u) {
-        take_step(n, n >= u.record_from_step);
-        let done = n + 1u;
-        ST.steps_done = done;
-        let sample_due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
-        if (traced && sample_due && ST.status == STATUS_OK) {
-            let row = u32(P.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
-            samples[row] = Sample(ST.y, ST.lambda, done, ST.side, ST.pairs, ST.mesh_cycles);
+    // One pass is one RK4 evaluation; a member's steps follow one another in
+    // the same loop, so a SIMD group runs about one pass per step. Exits only
+    // at the top (see "No break"): after the last step, at a divergence, or
+    // after the most passes the steps can take.
+    var sp = begin_step(st.y, u.step_begin);
+    let passes = (u.step_end - u.step_begin) * PASSES_PER_STEP;
+    for (var evaluation = 0u; evaluation < passes && sp.n < u.step_end && st.status == STATUS_OK; evaluation = evaluation + 1u) {
+        let in_window = sp.n >= u.record_from_step;
+        if (evaluate(p, &st, &m, &sp, in_window)) {
+            finish_step(p, &st, &m, sp, in_window);
+            let done = sp.n + 1u;
+            st.steps_done = done;
+            let sample_due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
+            if (traced && sample_due && st.status == STATUS_OK) {
+                let row = u32(p.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
+                samples[row] = Sample(st.y, st.lambda, done, st.side, st.pairs, st.mesh_cycles);
+            }
+            sp = begin_step(st.y, done);
         }
     }
-    states[i] = ST;
-    metrics[i] = M;
+    states[i] = st;
+    metrics[i] = m;
 }

@@ -168,22 +168,20 @@ const STATUS_CUT_SHORT: u32 = 2;
 /// Most steps one dispatch takes when they adapt.
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 
-/// Loop iterations one step may take in the kernel, at most: the step loop
-/// (1), the event loop (MAX_EVENTS_PER_STEP + 1 passes and the pass that
-/// ends it) and one locate loop in each pass (MAX_LOCATE_ITERATIONS and the
-/// pass that ends it; llvmpipe counts the loop even in the pass without an
-/// event, where no lane enters it).
-pub const LOOP_ITERATIONS_PER_STEP: u32 = 1
-    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 2)
-    + (crate::integrate::rk4::MAX_EVENTS_PER_STEP + 1)
-        * (crate::integrate::rk4::MAX_LOCATE_ITERATIONS + 1);
+/// Loop iterations one step may take in the kernel, at most: its passes of
+/// the kernel's one loop (`PASSES_PER_STEP` in the shader: one RK4
+/// evaluation each, a trial step for each of MAX_EVENTS_PER_STEP events and
+/// the last piece, and MAX_LOCATE_ITERATIONS Newton iterates per event).
+pub const LOOP_ITERATIONS_PER_STEP: u32 = crate::integrate::rk4::MAX_EVENTS_PER_STEP
+    + 1
+    + crate::integrate::rk4::MAX_EVENTS_PER_STEP * crate::integrate::rk4::MAX_LOCATE_ITERATIONS;
 
 /// Mesa's llvmpipe and lavapipe stop all loops of a shader invocation after
 /// 65535 iterations in total (LP_MAX_TGSI_LOOP_ITERATIONS, counting loops no
 /// lane enters), which would cut a long dispatch short in mid-step. So on
 /// software adapters (device type Cpu) a dispatch takes at most this many
 /// steps; the kernel's `steps_done` check reports a dispatch cut short anyway.
-pub const SOFTWARE_MAX_STEPS_PER_DISPATCH: u32 = 65535 / LOOP_ITERATIONS_PER_STEP;
+pub const SOFTWARE_MAX_STEPS_PER_DISPATCH: u32 = (65535 - 1) / LOOP_ITERATIONS_PER_STEP;
 /// On software adapters (no watchdog) a dispatch may take this long at
 /// least when the steps adapt, and a chunk holds at most
 /// [`SOFTWARE_MAX_CHUNK_MEMBERS`] members: both keep the steps per dispatch
