@@ -183,7 +183,7 @@ struct Sample {
 // function variables of `advance`, handed down by value or pointer. On
 // llvmpipe/lavapipe a `var<private>` struct is kept in memory and every
 // access is a masked load or store per SIMD group: the same kernel with
-// private variables ran 5x slower (tests/gpu_bench.rs, PERFORMANCE.md).
+// private variables ran 5x slower on lavapipe (measured with tests/gpu_bench.rs).
 
 // ---------------------------------------------------------------------------
 // Elementary functions from basic operations (the same in f32 and f64).

@@ -108,22 +108,25 @@ fn configs_are_the_paper_cases() {
     }
 }
 
-/// With damping "none" (no pow) in cases 1 and 2 (no sin) the kernel uses
-/// only +, -, *, / and comparisons: on the software adapters it then rounds
-/// exactly as the CPU path, so every trajectory row and metric is the same
-/// to the bit, in f32 and f64. (A hardware GPU that contracts a*b + c into
-/// an FMA would not: this checks the kernel and its guards against the
-/// shader compilers' rewrites, see the head of shaders/gearsim.wgsl.)
+/// The kernel and the CPU path compute sin and pow with the same functions
+/// (src/model/elementary.rs), so on the software adapters, which round like
+/// the CPU, every trajectory row and metric of all three paper cases is the
+/// same to the bit, in f32 and f64, with the configured damping and without
+/// it. (A hardware GPU that contracts a*b + c into an FMA would not: this
+/// checks the kernel and its guards against the shader compilers' rewrites,
+/// see the head of shaders/gearsim.wgsl.)
 #[test]
-fn bit_for_bit_without_sin_and_pow() {
+fn bit_for_bit_on_software_adapters() {
     for precision in [Precision::F32, Precision::F64] {
         for adapter in adapters(precision == Precision::F64) {
             let label = AdapterReport::of(&adapter).label();
             let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
             let mut gpu = engine(adapter, precision);
-            for case in [1, 2] {
+            for (case, damping) in [1, 2, 3].into_iter().flat_map(|c| [(c, true), (c, false)]) {
                 let (mut p, sim) = paper_case(case);
-                p.restitution.mode = gearsim::model::DampingMode::None;
+                if !damping {
+                    p.restitution.mode = gearsim::model::DampingMode::None;
+                }
                 let mut rows = Vec::new();
                 let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
                 let mut cpu_rows = Vec::new();
@@ -133,8 +136,9 @@ fn bit_for_bit_without_sin_and_pow() {
                 };
                 let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
                 println!(
-                    "{label} {} case {case}, damping none: {differing} of {} rows differ from the CPU path, metrics {}",
+                    "{label} {} case {case}, damping {}: {differing} of {} rows differ from the CPU path, metrics {}",
                     precision.name(),
+                    if damping { "restitution" } else { "none" },
                     rows.len(),
                     if m == cpu_m { "equal" } else { "differ" }
                 );

@@ -32,12 +32,10 @@
 //! (GL) and lavapipe (Vulkan) it does: no FMA contraction, correctly rounded
 //! division and sqrt (measured), and guards against the shader compiler's
 //! algebraic rewrites (see the head of shaders/gearsim.wgsl). What is left is
-//! sin (the torques) and pow (the restitution law), which the kernel computes
-//! itself ([`elementary`] is its Rust twin, equal to the bit) and the CPU
-//! path takes from libm; they differ in the last bit now and then. Measured
-//! (tests/gpu_paper_cases.rs): cases 1 and 2 without damping are equal to
-//! the bit in f32 and f64; with the CPU path calling [`elementary`] instead
-//! of libm all three cases are. Hardware GPUs contract a*b + c into FMA,
+//! sin (the torques) and pow (the restitution law): the kernel computes them
+//! from basic operations, and the CPU path calls the same functions
+//! ([`elementary`], its Rust twin, equal to the bit) instead of libm, so the
+//! two paths round alike there too. Hardware GPUs contract a*b + c into FMA,
 //! which changes last bits too; the tests' tolerances allow for that.
 //!
 //! # Software adapters
@@ -48,7 +46,7 @@
 //! on llvmpipe through GL (both found here; see shaders/gearsim.wgsl).
 
 pub mod adapter;
-pub mod elementary;
+pub use crate::model::elementary;
 pub mod layout;
 pub mod shader;
 

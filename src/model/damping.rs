@@ -36,7 +36,7 @@ impl<T: Real> Restitution<T> {
     #[inline(always)]
     pub fn coefficient_of_restitution(&self, v_m_s: T) -> T {
         let v_mm_s = v_m_s * T::c(1e3);
-        let e = T::one() - self.coefficient * v_mm_s.powf(self.exponent);
+        let e = T::one() - self.coefficient * super::elementary::pow(v_mm_s, self.exponent);
         e.max(T::zero()).min(T::one())
     }
 

@@ -8,6 +8,7 @@
 
 pub mod damping;
 pub mod dynamics;
+pub mod elementary;
 pub mod geometry;
 pub mod params;
 pub mod real;

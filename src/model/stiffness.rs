@@ -66,7 +66,7 @@ impl<T: Real> MeshZones<T> {
             return 1;
         }
         let w = self.cycle_position(q, sigma);
-        if w - w.floor() < self.two_pair_share {
+        if w - w.floor_fast() < self.two_pair_share {
             2
         } else {
             1

@@ -4,11 +4,11 @@
 //!
 //! The kernel cannot call libm, and SPIR-V has no 64-bit sin or pow, so it
 //! computes them from +, -, *, /, sqrt, floor and trunc. The CPU path calls
-//! libm (`Torque::at`, `Restitution::coefficient_of_restitution`), whose
-//! results differ from these in the last bit now and then. Were the CPU to
-//! call these functions instead, the two paths would compute the same
-//! numbers on adapters that round like the CPU (llvmpipe, lavapipe);
-//! tests/gpu_elementary.rs checks that the kernel and these agree to the bit.
+//! these same functions (`Torque::at`, `Restitution::coefficient_of_restitution`)
+//! instead of libm, whose results differ in the last bit now and then, so
+//! that the two paths compute the same numbers on adapters that round like
+//! the CPU (llvmpipe, lavapipe); tests/gpu_elementary.rs checks that the
+//! kernel and these agree to the bit, and that they are accurate.
 
 // The constants are written as in fdlibm and in the shader, the same decimal
 // text on both sides, so that both round them to the same binary value.
@@ -41,7 +41,7 @@ const C: [f64; 6] = [
 /// sin(x) as the kernel's `sin_real` computes it.
 pub fn sin<T: Real>(x: T) -> T {
     let c = T::c;
-    let k = (x * c(TWO_OVER_PI) + c(0.5)).floor();
+    let k = (x * c(TWO_OVER_PI) + c(0.5)).floor_fast();
     let r = ((x - k * c(PIO2_A)) - k * c(PIO2_B)) - k * c(PIO2_C);
     let z = r * r;
     let quadrant = (k.to_f64() as i32) & 3;
@@ -114,7 +114,7 @@ pub fn ln<T: Real>(x: T) -> T {
 /// exp(y) as the kernel's `exp_real` computes it.
 pub fn exp<T: Real>(y: T) -> T {
     let c = T::c;
-    let k = (y * c(LOG2E) + c(0.5)).floor();
+    let k = (y * c(LOG2E) + c(0.5)).floor_fast();
     let r = (y - k * c(LN2_HI)) - k * c(LN2_LO);
     let mut factorial = [1.0f64; 14];
     for n in 1..14 {
