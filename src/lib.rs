@@ -2,6 +2,7 @@
 //!
 //! See `../shared/MODEL.md` for the model; [`model`] implements it.
 
+pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod ensemble;

@@ -25,6 +25,8 @@ enum Command {
     Ensemble(gearsim::ensemble::command::EnsembleArgs),
     /// Join the shard directories of one study into one.
     Merge(gearsim::ensemble::command::MergeArgs),
+    /// Measure member-steps per second on the CPU and the GPU adapters (a table, or --json).
+    Bench(cli::BenchArgs),
     /// Draw a trajectory (the paper's figures 8-10) or a study's plots.
     #[command(subcommand)]
     Plot(cli::PlotCommand),
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::Info(args) => cli::info(&args),
         Command::Ensemble(args) => gearsim::ensemble::command::ensemble(&args),
         Command::Merge(args) => gearsim::ensemble::command::merge(&args),
+        Command::Bench(args) => cli::bench(&args),
     };
     match result {
         Ok(code) => code,

@@ -106,8 +106,9 @@ impl From<StudyError> for CliError {
 }
 
 /// The runner for `--device`, `--precision`, `--threads`, `--adapter`,
-/// `--fallback-cpu`, and for `auto` on the CPU the line saying why (for
-/// stderr). A GPU runner retries a failed chunk once on a fresh device (see
+/// `--fallback-cpu`, and for `auto` without a hardware GPU the line saying
+/// what it took and why (for stderr; [`super::auto`] decides from the
+/// study's `member_steps`). A GPU runner retries a failed chunk once on a fresh device (see
 /// [`super::runner::RetryingRunner`]); [`FaultPlan::from_env`] is its testing hook.
 pub fn make_runner(
     device: DeviceChoice,
@@ -115,6 +116,7 @@ pub fn make_runner(
     threads: Option<usize>,
     adapter: Option<&str>,
     fallback_cpu: bool,
+    member_steps: f64,
 ) -> Result<(Box<dyn MemberRunner>, Option<String>), CliError> {
     if threads == Some(0) {
         return Err(CliError::Input("--threads must be at least 1".into()));
@@ -161,7 +163,25 @@ pub fn make_runner(
         }
         DeviceChoice::Auto => match super::gpu_runner::hardware_runner(&gpu()?)? {
             Ok(r) => Ok((r, None)),
-            Err(why) => Ok((cpu(precision)?, Some(why))),
+            Err(why) => {
+                let cpu_threads = threads.unwrap_or_else(rayon::current_num_threads);
+                match super::auto::choose_without_hardware(
+                    member_steps,
+                    adapter,
+                    precision,
+                    cpu_threads,
+                    &why,
+                ) {
+                    super::auto::SoftwareChoice::Gpu { filter, note } => {
+                        let choice = GpuChoice {
+                            adapter: Some(filter),
+                            ..gpu()?
+                        };
+                        Ok((super::gpu_runner::any_runner(&choice)?, Some(note)))
+                    }
+                    super::auto::SoftwareChoice::Cpu { note } => Ok((cpu(precision)?, Some(note))),
+                }
+            }
         },
         DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(&gpu()?)?, None)),
     }
@@ -322,6 +342,12 @@ fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
     }
 }
 
+/// Members x steps of the shard (or study) to run.
+fn shard_member_steps(study: &Study, shard: Option<Shard>) -> f64 {
+    let members = study.members() as f64 / shard.map_or(1.0, |s| s.count as f64);
+    members * study.sim_settings().steps as f64
+}
+
 /// `gearsim ensemble`: runs the study (or one shard), writes its directory,
 /// prints the summary table on stdout. Exit 0 even when members diverged or
 /// jammed (they are results; stderr says how many); 2 for a bad config or
@@ -340,6 +366,7 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         args.threads,
         args.adapter.as_deref(),
         args.fallback_cpu,
+        shard_member_steps(&study, args.shard),
     )?;
     if let (Some(note), false) = (note, args.quiet) {
         eprintln!("{note}");

@@ -33,6 +33,7 @@
 //! * [`merge`]: [`merge_studies`], shards back into one study;
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
+pub mod auto;
 pub mod command;
 pub mod durable;
 pub mod gpu_runner;

@@ -20,7 +20,7 @@ pub trait Real:
     #[inline(always)]
     fn floor_fast(self) -> Self {
         // from 2^52 (f64) / 2^23 (f32) on, and for NaN/inf, x is its floor
-        if !(self.abs() < Self::c(Self::INTEGRAL_FROM)) {
+        if self.is_nan() || self.abs() >= Self::c(Self::INTEGRAL_FROM) {
             return self;
         }
         let t = Self::c(self.to_f64() as i64 as f64);
