@@ -58,6 +58,23 @@ const EVENT_PAIR_SWITCH: u32 = 3u;
 // Members per workgroup, set by the host (GpuOptions::workgroup_size).
 override WORKGROUP_SIZE: u32 = 64u;
 
+// Run-wide switches, set by the host for each run when it builds the
+// `advance` pipeline (src/gpu/specialize.rs): the shader compiler removes
+// the branch a run does not take. That matters on llvmpipe and lavapipe,
+// which run every instruction of a kernel whatever its branches and loops
+// (masked lanes, no skipping; measured: a block of 40 sin calls under an
+// `if` that no lane, or a uniform false, takes cost as much as running it).
+// Mesh stiffness "alternating" (else "constant").
+override ALTERNATING_MESH: bool = true;
+// Damping "restitution" (else "none").
+override RESTITUTION_DAMPING: bool = true;
+// The restitution exponent is 1/4: the power is two square roots (as
+// model::elementary::pow takes it), without the general exp/log.
+override QUARTER_POWER_LAW: bool = true;
+// Some member of the run has a torque amplitude on gear 1 / gear 2.
+override TORQUE1_VARIES: bool = true;
+override TORQUE2_VARIES: bool = true;
+
 /// T(t) = mean + amplitude sin(frequency t + phase) [N m].
 struct Torque {
     mean: real,
@@ -88,10 +105,6 @@ struct Uniforms {
     // exactly 0, opaque to the shader compiler (see `keep`).
     zero: real,
     _pad_real1: real,
-    // 1: mesh stiffness "alternating", 0: "constant".
-    alternating: u32,
-    // 1: damping "restitution", 0: "none".
-    restitution_damping: u32,
     member_count: u32,
     // This dispatch takes the steps step_begin .. step_end - 1.
     step_begin: u32,
@@ -100,6 +113,8 @@ struct Uniforms {
     output_every_steps: u32,
     // Trajectory samples per traced member in one dispatch.
     sample_capacity: u32,
+    _pad_u0: u32,
+    _pad_u1: u32,
 }
 
 /// One member's own parameters, already in the working precision.
@@ -302,7 +317,11 @@ fn is_finite(x: real) -> bool {
 // ---------------------------------------------------------------------------
 // The model (src/model): torque, mesh zones, restitution, contact, derivative.
 
-fn torque_at(tq: Torque, t: real) -> real {
+fn torque_at(tq: Torque, t: real, varies: bool) -> real {
+    if (!varies) {
+        // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
+        return tq.mean;
+    }
     // as Torque::at: the mean alone when the amplitude is 0 (a select, not a branch)
     let wave = tq.mean + tq.amplitude * sin_real(tq.frequency * t + tq.phase);
     return select(wave, tq.mean, tq.amplitude == 0.0);
@@ -313,7 +332,7 @@ fn cycle_position(q: real, sigma: real) -> real {
 }
 
 fn zone_pairs(q: real, sigma: real) -> u32 {
-    if (u.alternating == 0u) {
+    if (!ALTERNATING_MESH) {
         return 1u;
     }
     let w = cycle_position(q, sigma);
@@ -342,12 +361,18 @@ fn mesh_stiffness(k_hertz: real, pairs: u32) -> real {
 }
 
 fn lambda_at(impact_velocity: real) -> real {
-    if (u.restitution_damping == 0u) {
+    if (!RESTITUTION_DAMPING) {
         return 0.0;
     }
     let v = max(impact_velocity, u.min_impact_velocity);
     let v_mm_s = v * 1e3;
-    let e0 = 1.0 - u.restitution_coefficient * pow_real(v_mm_s, u.restitution_exponent);
+    var powered: real;
+    if (QUARTER_POWER_LAW) {
+        powered = sqrt(sqrt(v_mm_s));
+    } else {
+        powered = pow_real(v_mm_s, u.restitution_exponent);
+    }
+    let e0 = 1.0 - u.restitution_coefficient * powered;
     let e = min(max(e0, 0.0), 1.0);
     let two_e_minus_one = e + e - 1.0;
     return 6.0 * (1.0 - e) / ((two_e_minus_one * two_e_minus_one + 3.0) * v);
@@ -427,12 +452,12 @@ fn rk4_increment(p: MemberParams, md: Mode, y: Motion, t: real, h: real) -> Incr
     let half = h * 0.5;
     let t_mid = t + half;
     let t_end = t + h;
-    let a1 = torque_at(p.torque1, t);
-    let b1 = torque_at(p.torque2, t);
-    let a2 = torque_at(p.torque1, t_mid);
-    let b2 = torque_at(p.torque2, t_mid);
-    let a4 = torque_at(p.torque1, t_end);
-    let b4 = torque_at(p.torque2, t_end);
+    let a1 = torque_at(p.torque1, t, TORQUE1_VARIES);
+    let b1 = torque_at(p.torque2, t, TORQUE2_VARIES);
+    let a2 = torque_at(p.torque1, t_mid, TORQUE1_VARIES);
+    let b2 = torque_at(p.torque2, t_mid, TORQUE2_VARIES);
+    let a4 = torque_at(p.torque1, t_end, TORQUE1_VARIES);
+    let b4 = torque_at(p.torque2, t_end, TORQUE2_VARIES);
     let k1 = derivative(p, md, y, a1, b1);
     let k2 = derivative(p, md, stage(y, k1, half), a2, b2);
     let k3 = derivative(p, md, stage(y, k2, half), a2, b2);

@@ -33,6 +33,27 @@
 //! `cargo test --release --lib bench::tests::bench_study_rattles -- --nocapture`
 //! (which also checks that at least a third rattle; see [`study_shares`]).
 //!
+//! # What one step costs
+//! Counted from shaders/gearsim.wgsl (the CPU path does the same arithmetic),
+//! for the common step (no event in it), in floating-point operations:
+//! - the RK4 evaluation: six torque values (T1 and T2 at t, t + h/2, t + h),
+//!   each a Cody-Waite reduction and both fdlibm kernels of `sin_real`, about
+//!   44 flops, 264 in all; four right-hand sides with the contact force, about
+//!   24 each, 96; three stages, 24; the weighted sum of four components and
+//!   the dissipation, 34: about 420;
+//! - the Kahan-compensated update of four components, 20; event detection,
+//!   8; the step-end metrics (peak, Welford DTE with one division, the
+//!   dissipation sum, finiteness), about 35;
+//!
+//! so about 485 flops per member-step. On a SIMD adapter the branches for
+//! events and the Hermite peak run masked in every step as well, about 150
+//! more. At the 2.2e7 member-steps/s measured on llvmpipe on the 2-core
+//! development machine (Xeon at 2.1 GHz, 8 f32 lanes, two vector ports, no
+//! FMA contraction since the kernel must round like the CPU path: a peak of
+//! 2 x 2.1e9 x 8 x 2 = 67 Gflop/s) that is 1.1e10 flop/s, 16 % of that peak.
+//! An H100 (67 Tflop/s f32 with FMA) at the target of 1e11 member-steps/s
+//! would have to reach 72 % of its peak; it has not been measured.
+//!
 //! # Use
 //! ```no_run
 //! use gearsim::bench::{bench_devices, format_table, run_bench, DeviceChoice};

@@ -114,10 +114,6 @@ shared_struct! {
         pub zero: R,
         /// Padding.
         pub _pad_real1: R,
-        /// 1: mesh stiffness alternating, 0: constant.
-        pub alternating: u32,
-        /// 1: damping from restitution, 0: none.
-        pub restitution_damping: u32,
         /// Members in the buffers.
         pub member_count: u32,
         /// First step of this dispatch.
@@ -130,6 +126,10 @@ shared_struct! {
         pub output_every_steps: u32,
         /// Trajectory rows per traced member and dispatch.
         pub sample_capacity: u32,
+        /// Padding (to a multiple of 16 bytes in f32).
+        pub _pad_u0: u32,
+        /// Padding.
+        pub _pad_u1: u32,
     }
 }
 

@@ -49,6 +49,7 @@ pub mod adapter;
 pub use crate::model::elementary;
 pub mod layout;
 pub mod shader;
+pub mod specialize;
 
 pub use adapter::{
     auto_adapter, enumerate_adapters, list_adapters, matches_filter, select_auto, AdapterReport,
@@ -58,8 +59,10 @@ pub use adapter::{
 use crate::integrate::step_metrics::StepMetrics;
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
-use crate::model::{DampingMode, MeshStiffnessMode, Mode, PairParams, Real, Side, State};
+use crate::model::{Mode, PairParams, Real, Side, State};
 use layout::{MemberMetrics, MemberParams, MemberState, Sample, Uniforms};
+use specialize::Specialization;
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -364,7 +367,10 @@ pub struct GpuEngine {
     options: GpuOptions,
     bind_group_layout: wgpu::BindGroupLayout,
     init_pipeline: wgpu::ComputePipeline,
-    advance_pipeline: wgpu::ComputePipeline,
+    // Built on first use for each combination of the kernel's switches.
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    advance_pipelines: HashMap<Specialization, wgpu::ComputePipeline>,
     buffers: Option<Buffers>,
     lost: Arc<Mutex<Option<String>>>,
     uncaptured: Arc<Mutex<Option<String>>>,
@@ -484,22 +490,21 @@ impl GpuEngine {
             bind_group_layouts: &[Some(&bind_group_layout)],
             immediate_size: 0,
         });
-        let constants = [("WORKGROUP_SIZE", wg as f64)];
-        let pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &constants,
-                    zero_initialize_workgroup_memory: false,
-                },
-                cache: None,
-            })
-        };
-        let init_pipeline = pipeline("init");
-        let advance_pipeline = pipeline("advance");
+        let init_pipeline = build_pipeline(
+            &device,
+            &module,
+            &pipeline_layout,
+            "init",
+            &Specialization::GENERAL.constants(wg),
+        );
+        // the general kernel at once, so that a shader error shows here
+        let general = build_pipeline(
+            &device,
+            &module,
+            &pipeline_layout,
+            "advance",
+            &Specialization::GENERAL.constants(wg),
+        );
         if let Some(error) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader {
                 adapter: label,
@@ -516,7 +521,9 @@ impl GpuEngine {
             options: options.clone(),
             bind_group_layout,
             init_pipeline,
-            advance_pipeline,
+            module,
+            pipeline_layout,
+            advance_pipelines: HashMap::from([(Specialization::GENERAL, general)]),
             buffers: None,
             lost,
             uncaptured,
@@ -664,6 +671,25 @@ impl GpuEngine {
         Ok(out)
     }
 
+    /// The `advance` pipeline for the switches of the members `part`
+    /// (built on first use, then kept).
+    fn advance_pipeline<R: GpuReal>(
+        &mut self,
+        members: &[PairParams],
+        part: &[usize],
+    ) -> wgpu::ComputePipeline {
+        let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
+        let spec = Specialization::of::<R>(&chunk);
+        let wg = self.options.workgroup_size;
+        let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
+        self.advance_pipelines
+            .entry(spec)
+            .or_insert_with(|| {
+                build_pipeline(device, module, layout, "advance", &spec.constants(wg))
+            })
+            .clone()
+    }
+
     fn check_shared(&self, members: &[PairParams], active: &[usize]) -> Result<(), GpuError> {
         let first = active[0];
         let a = &members[first];
@@ -713,14 +739,14 @@ impl GpuEngine {
             max_finite: R::max_value(),
             zero: R::zero(),
             _pad_real1: R::zero(),
-            alternating: (c.zones.mode == MeshStiffnessMode::Alternating) as u32,
-            restitution_damping: (c.restitution.mode == DampingMode::Restitution) as u32,
             member_count: 0,
             step_begin: 0,
             step_end: 0,
             record_from_step: sim.record_from_step.min(u32::MAX as u64) as u32,
             output_every_steps: output_every,
             sample_capacity: 0,
+            _pad_u0: 0,
+            _pad_u1: 0,
         }
     }
 
@@ -898,6 +924,7 @@ impl GpuEngine {
         self.queue.submit([encoder.finish()]);
         self.wait("initialising the members")?;
 
+        let advance = self.advance_pipeline::<R>(members, part);
         let mut begin = 0u32;
         let mut adaptive = self.adaptive_steps;
         let target = if self.info.device_type == wgpu::DeviceType::Cpu {
@@ -924,7 +951,7 @@ impl GpuEngine {
             }
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.advance_pipeline);
+                pass.set_pipeline(&advance);
                 pass.set_bind_group(0, &buffers.bind_group, &[]);
                 pass.dispatch_workgroups(gx, gy, 1);
             }
@@ -1142,4 +1169,25 @@ fn finish<R: GpuReal>(st: &MemberState<R>, m: &MemberMetrics<R>, dt: f64) -> Met
         diverged_at_s: status.diverged_at_s(),
         ..step_metrics.finish()
     }
+}
+
+/// The compute pipeline of `entry` with the override `constants`.
+fn build_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    entry: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: Some(layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            zero_initialize_workgroup_memory: false,
+        },
+        cache: None,
+    })
 }
