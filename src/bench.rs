@@ -199,7 +199,7 @@ pub enum BenchDevice {
         /// The adapter.
         adapter: wgpu::Adapter,
         /// Working precision (f64 needs SHADER_F64).
-        precision: gpu::Precision,
+        precision: Precision,
     },
 }
 
@@ -484,11 +484,7 @@ pub fn bench_devices_with_notes(
             }
             seen.push(key);
             for &precision in &precisions {
-                let precision = match precision {
-                    Precision::F32 => gpu::Precision::F32,
-                    Precision::F64 => gpu::Precision::F64,
-                };
-                if precision == gpu::Precision::F64 && !report.shader_f64 {
+                if precision == Precision::F64 && !report.shader_f64 {
                     notes.push(format!(
                         "skipping gpu f64 on {}: the adapter does not offer SHADER_F64",
                         report.label()

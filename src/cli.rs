@@ -209,10 +209,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                         "--integrator adaptive runs on the CPU only; use --device cpu, or --integrator rk4 on the GPU".into(),
                     ));
                 }
-                let precision = match args.precision.unwrap_or(Precision::F32) {
-                    Precision::F32 => crate::gpu::Precision::F32,
-                    Precision::F64 => crate::gpu::Precision::F64,
-                };
+                let precision = args.precision.unwrap_or(Precision::F32);
                 let options = crate::gpu::GpuOptions {
                     adapter: args.adapter.clone(),
                     precision,

@@ -48,7 +48,7 @@ pub struct Calibration {
     /// Member-steps per second of the CPU path on all threads.
     pub cpu_member_steps_per_s: f64,
     /// Precision of each side.
-    pub gpu_precision: gpu::Precision,
+    pub gpu_precision: Precision,
     /// Precision of the CPU side.
     pub cpu_precision: Precision,
     /// CPU threads of the CPU side.
@@ -107,7 +107,7 @@ pub fn software_adapter(filter: Option<&str>, need_f64: bool) -> Option<wgpu::Ad
 /// `cpu_threads` threads.
 pub fn calibrate(
     adapter: &wgpu::Adapter,
-    gpu_precision: gpu::Precision,
+    gpu_precision: Precision,
     cpu_precision: Precision,
     cpu_threads: usize,
 ) -> Result<Calibration, String> {
@@ -177,12 +177,9 @@ pub fn choose_without_hardware(
             ),
         };
     }
-    let gpu_precision = match precision {
-        Some(Precision::F64) => gpu::Precision::F64,
-        _ => gpu::Precision::F32,
-    };
+    let gpu_precision = precision.unwrap_or(Precision::F32);
     let cpu_precision = precision.unwrap_or(Precision::F64);
-    let Some(adapter) = software_adapter(filter, gpu_precision == gpu::Precision::F64) else {
+    let Some(adapter) = software_adapter(filter, gpu_precision == Precision::F64) else {
         return SoftwareChoice::Cpu {
             note: format!("{no_hardware}; no software adapter to calibrate"),
         };
@@ -222,7 +219,7 @@ mod tests {
             backend: "vulkan".into(),
             gpu_member_steps_per_s: 3e7,
             cpu_member_steps_per_s: 2e7,
-            gpu_precision: gpu::Precision::F32,
+            gpu_precision: Precision::F32,
             cpu_precision: Precision::F64,
             cpu_threads: 2,
             took_s: 0.5,

@@ -81,20 +81,13 @@ pub struct GpuRunner {
     faults: Option<FaultPlan>,
 }
 
-fn gpu_precision(p: Precision) -> gpu::Precision {
-    match p {
-        Precision::F32 => gpu::Precision::F32,
-        Precision::F64 => gpu::Precision::F64,
-    }
-}
-
 impl GpuRunner {
     /// The engine on the adapter `adapter` names (a part of its name or a
     /// backend), or the best one (hardware first).
     pub fn new(precision: Precision, adapter: Option<&str>) -> Result<Self, String> {
         let options = GpuOptions {
             adapter: adapter.map(str::to_owned),
-            precision: gpu_precision(precision),
+            precision,
             ..GpuOptions::default()
         };
         let engine = GpuEngine::new(&options).map_err(|e| e.to_string())?;

@@ -66,26 +66,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// The working precision of the kernel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    /// f32 everywhere (any adapter).
-    #[default]
-    F32,
-    /// f64: the same shader with `alias real = f64;` (needs SHADER_F64).
-    F64,
-}
-
-impl Precision {
-    /// `f32` or `f64`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Precision::F32 => "f32",
-            Precision::F64 => "f64",
-        }
-    }
-}
+/// The working precision of the kernel: f32 (the GPU default) or f64 (the
+/// same shader with `alias real = f64;`, needs SHADER_F64).
+pub use crate::simulate::Precision;
 
 /// A precision the kernel runs in: f32 or f64 (sealed).
 pub trait GpuReal: Real + bytemuck::Pod + sealed::Sealed {
@@ -107,24 +90,23 @@ mod sealed {
     impl Sealed for f64 {}
 }
 
-/// Members per workgroup: 64, chosen by measurement on the software
-/// adapters (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of
-/// tests/gpu_support, 16384 members x 1000 steps, f32, best of 3 runs, on a
-/// shared 2-core machine, so wall times carry the load of other work; the
-/// rate per CPU second of the process is the steadier figure):
+/// Members per workgroup: 64. On the software adapters the size does not
+/// matter with the current kernel (tests/gpu_bench.rs `workgroup_sizes`: the
+/// rattle ensemble of tests/gpu_support, 32768 members x 1000 steps, f32, best
+/// of 2 runs, on the idle 2-core development machine):
 ///
 /// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
 /// | --- | --- | --- |
-/// | 8   | 4.9e6 / 5.2e6 | 1.50e7 / 7.6e6 |
-/// | 16  | 6.9e6 / 6.9e6 | 1.51e7 / 7.7e6 |
-/// | 32  | 1.37e7 / 7.3e6 | 1.48e7 / 7.5e6 |
-/// | 64  | 1.44e7 / 7.4e6 | 1.50e7 / 7.6e6 |
-/// | 128 | 1.45e7 / 7.4e6 | 1.33e7 / 7.1e6 |
-/// | 256 | 1.51e7 / 7.7e6 | 1.05e7 / 5.4e6 |
+/// | 8   | 3.90e7 / 2.07e7 | 3.35e7 / 1.81e7 |
+/// | 16  | 3.35e7 / 1.80e7 | 3.48e7 / 1.81e7 |
+/// | 32  | 3.37e7 / 1.80e7 | 3.22e7 / 1.67e7 |
+/// | 64  | 3.30e7 / 1.69e7 | 3.26e7 / 1.68e7 |
+/// | 128 | 3.63e7 / 1.86e7 | 3.46e7 / 1.84e7 |
+/// | 256 | 3.50e7 / 1.82e7 | 3.32e7 / 1.73e7 |
 ///
-/// (member-steps per second). Below 32 llvmpipe through GL loses up to a
-/// third, above 128 lavapipe loses as much; 32..128 are within the noise on
-/// both, and 64 is also a whole number of warps and wavefronts on hardware.
+/// (member-steps per second; all within the run-to-run noise of about 10 %).
+/// 64 is a whole number of warps (32) and wavefronts (64) on hardware GPUs,
+/// where a hardware measurement should set it; none was available.
 pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
 /// How the engine picks its adapter and slices its work.
