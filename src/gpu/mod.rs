@@ -13,8 +13,11 @@
 //! ```
 //!
 //! # How a run goes
-//! - The device, the two pipelines (`init`, `advance`) and the buffers are made
-//!   once per engine and reused; buffers grow when a larger chunk needs them.
+//! - The device, the pipelines and the buffers are made once per engine and
+//!   reused; buffers grow when a larger chunk needs them. `advance` has one
+//!   pipeline per combination of the run-wide switches a chunk needs
+//!   ([`specialize::Specialization`]: the branches no member takes are
+//!   compiled out), built on first use.
 //! - Members with B <= 0 are not simulated ([`Metrics::jammed`]). The others
 //!   run in chunks of at most [`GpuOptions::chunk_members`] (and what one
 //!   storage binding and one dispatch can hold). Members of one run share the
