@@ -111,8 +111,9 @@ fn configs_are_the_paper_cases() {
 /// The kernel and the CPU path compute sin and pow with the same functions
 /// (src/model/elementary.rs), so on the software adapters, which round like
 /// the CPU, every trajectory row and metric of all three paper cases is the
-/// same to the bit, in f32 and f64, with the configured damping and without
-/// it. (A hardware GPU that contracts a*b + c into an FMA would not: this
+/// same to the bit, in f32 and f64, with the configured damping, without
+/// it, and (case 3) with the kernel's other switches: constant mesh
+/// stiffness, a restitution exponent other than 1/4, a varying T2. (A hardware GPU that contracts a*b + c into an FMA would not: this
 /// checks the kernel and its guards against the shader compilers' rewrites,
 /// see the head of shaders/gearsim.wgsl.)
 #[test]
@@ -122,10 +123,23 @@ fn bit_for_bit_on_software_adapters() {
             let label = AdapterReport::of(&adapter).label();
             let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
             let mut gpu = engine(adapter, precision);
-            for (case, damping) in [1, 2, 3].into_iter().flat_map(|c| [(c, true), (c, false)]) {
+            let variants = [1, 2, 3]
+                .into_iter()
+                .flat_map(|c| [(c, "restitution"), (c, "none")])
+                .chain([(3, "switches")]);
+            for (case, variant) in variants {
                 let (mut p, sim) = paper_case(case);
-                if !damping {
-                    p.restitution.mode = gearsim::model::DampingMode::None;
+                match variant {
+                    "none" => p.restitution.mode = gearsim::model::DampingMode::None,
+                    // the kernel's other branches (src/gpu/specialize.rs):
+                    // constant mesh, the general pow, a varying T2
+                    "switches" => {
+                        p.mesh_stiffness = gearsim::model::MeshStiffnessMode::Constant;
+                        p.restitution.exponent = 0.3;
+                        p.torque[1].amplitude = 0.05;
+                        p.torque[1].frequency = 700.0;
+                    }
+                    _ => {}
                 }
                 let mut rows = Vec::new();
                 let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
@@ -136,9 +150,8 @@ fn bit_for_bit_on_software_adapters() {
                 };
                 let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
                 println!(
-                    "{label} {} case {case}, damping {}: {differing} of {} rows differ from the CPU path, metrics {}",
+                    "{label} {} case {case}, {variant}: {differing} of {} rows differ from the CPU path, metrics {}",
                     precision.name(),
-                    if damping { "restitution" } else { "none" },
                     rows.len(),
                     if m == cpu_m { "equal" } else { "differ" }
                 );
