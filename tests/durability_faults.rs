@@ -7,7 +7,7 @@
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
     run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
-    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions,
+    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
 };
 use gearsim::integrate::SimSettings;
 use gearsim::metrics::Metrics;
@@ -17,26 +17,16 @@ use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-const BASE: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
+mod common;
 
-[contact]
-backlash_mm = 0.05
+use common::read;
 
-[load]
-torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
-torque2_nm = { mean = -2.0 }
-
-[simulation]
-dt_s = 4e-7
-duration_s = DURATION
-"#;
+/// The study's base config with `duration` [s].
+fn base(duration: &str) -> String {
+    let fixed = "duration_s = 0.002";
+    assert!(common::STUDY_BASE.contains(fixed));
+    common::STUDY_BASE.replace(fixed, &format!("duration_s = {duration}"))
+}
 
 fn study(dir: &Path, members: u64, duration: &str) -> Study {
     let path = dir.join("study.toml");
@@ -44,7 +34,7 @@ fn study(dir: &Path, members: u64, duration: &str) -> Study {
         "{}\n[ensemble]\nmembers = {members}\nseed = 8\n[ensemble.vary]\n\
          \"load.torque1_nm.phase_rad\" = {{ uniform = [0.0, 6.283185307179586] }}\n\
          \"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}\n",
-        BASE.replace("DURATION", duration)
+        base(duration)
     );
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
@@ -58,8 +48,20 @@ fn options(out: &Path, chunk: usize, existing: Existing) -> StudyOptions {
     }
 }
 
-fn read(path: &Path) -> Vec<u8> {
-    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+/// The study into `dir` in chunks of `chunk` on `runner`.
+fn run_in(
+    study: &Study,
+    dir: &Path,
+    chunk: usize,
+    existing: Existing,
+    runner: &mut dyn MemberRunner,
+) -> Result<StudyReport, StudyError> {
+    run_study(
+        study,
+        &options(dir, chunk, existing),
+        runner,
+        &mut |_, _| {},
+    )
 }
 
 fn assert_same_results(a: &Path, b: &Path) {
@@ -130,13 +132,7 @@ fn collector() -> (Notes, Notifier) {
 
 fn reference(study: &Study, dir: &Path, chunk: usize, precision: Precision) -> PathBuf {
     let mut cpu = CpuRunner::with_threads(precision, 2).unwrap();
-    run_study(
-        study,
-        &options(dir, chunk, Existing::Refuse),
-        &mut cpu,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    run_in(study, dir, chunk, Existing::Refuse, &mut cpu).unwrap_or_else(|e| panic!("{e}"));
     dir.to_owned()
 }
 
@@ -154,13 +150,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .unwrap()
         .on_notice(notify);
     let dir = t.join("retried");
-    let report = run_study(
-        &study,
-        &options(&dir, 10, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let report =
+        run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(*built.borrow(), 2, "one fresh runner");
     let notes = notes.borrow().clone();
     assert_eq!(
@@ -188,13 +179,7 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .unwrap()
         .on_notice(notify);
     let dir = t.join("stopped");
-    let e = run_study(
-        &study,
-        &options(&dir, 10, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_err();
+    let e = run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_err();
     let StudyError::Run(m) = &e else {
         panic!("{e:?}")
     };
@@ -207,13 +192,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .unwrap();
     assert_eq!(manifest.chunks.len(), 2);
     let mut cpu = CpuRunner::with_threads(Precision::F64, 2).unwrap();
-    let report = run_study(
-        &study,
-        &options(&dir, 10, Existing::Resume),
-        &mut cpu,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let report =
+        run_in(&study, &dir, 10, Existing::Resume, &mut cpu).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(report.computed_members, 30);
     assert_same_results(&dir, &whole);
 
@@ -225,13 +205,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .with_fallback(cpu_factory(Precision::F64))
         .on_notice(notify);
     let dir = t.join("fallback");
-    let report = run_study(
-        &study,
-        &options(&dir, 10, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let report =
+        run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
     let notes = notes.borrow().clone();
     assert!(
         notes[1]
@@ -264,17 +239,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
 /// missing adapter fails the test.
 #[test]
 fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
-    let probe = match GpuRunner::new(Precision::F32, None) {
-        Ok(r) => r,
-        Err(e) => {
-            let msg = format!("no GPU adapter ({e})");
-            assert!(
-                std::env::var("CI").as_deref() != Ok("true"),
-                "CI=true and {msg}"
-            );
-            println!("\n********** SKIPPED: {msg} **********\n");
-            return;
-        }
+    let Some(probe) = common::gpu_runner_or_skip() else {
+        return;
     };
     let adapter = probe.describe().adapter;
     drop(probe);
@@ -290,13 +256,7 @@ fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
     // Uninterrupted, on the GPU.
     let clean = t.join("clean");
     let mut r = RetryingRunner::new(gpu(FaultPlan::new(99, 0))).unwrap();
-    run_study(
-        &study,
-        &options(&clean, 4, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    run_in(&study, &clean, 4, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
 
     // Chunk 1 fails once: retried on a fresh device, same bytes.
     let (notes, notify) = collector();
@@ -304,13 +264,7 @@ fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
         .unwrap()
         .on_notice(notify);
     let dir = t.join("retried");
-    run_study(
-        &study,
-        &options(&dir, 4, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    run_in(&study, &dir, 4, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
     let notes = notes.borrow().clone();
     let want = format!(
         "GPU error on adapter {adapter} in chunk [4, 8): adapter {adapter}: device lost (injected by \
@@ -330,13 +284,8 @@ fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
         .with_fallback(cpu_factory(Precision::F32))
         .on_notice(notify);
     let dir = t.join("fallback");
-    let report = run_study(
-        &study,
-        &options(&dir, 4, Existing::Refuse),
-        &mut r,
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let report =
+        run_in(&study, &dir, 4, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(report.fallback.unwrap().chunk, Some([4, 8]));
     assert!(
         notes.borrow()[1].contains("finishing the study on the CPU"),
@@ -367,12 +316,7 @@ fn an_injected_gpu_fault_is_retried_on_a_fresh_device_and_reported() {
 /// exit 1 and the resume hint, then `--resume --fallback-cpu` finishes.
 #[test]
 fn the_command_reports_device_faults_and_resumes_with_the_cpu_fallback() {
-    if GpuRunner::new(Precision::F32, None).is_err() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true and no GPU adapter"
-        );
-        println!("\n********** SKIPPED: no GPU adapter **********\n");
+    if common::gpu_runner_or_skip().is_none() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -13,35 +13,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-const BASE: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
+mod common;
 
-[contact]
-backlash_mm = 0.05
+use common::{read, study_toml_without_run_lines, STUDY_BASE, STUDY_VARY};
 
-[load]
-torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
-torque2_nm = { mean = -2.0 }
-
-[simulation]
-dt_s = 4e-7
-duration_s = 0.002
-
-[ensemble]
-members = 3000
-seed = 21
-[ensemble.vary]
-"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
-"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
-[ensemble.tolerances]
-centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
-"#;
+/// The study: 3000 members in chunks of [`CHUNK`].
+fn study_text() -> String {
+    format!("{STUDY_BASE}\n[ensemble]\nmembers = 3000\nseed = 21\n{STUDY_VARY}")
+}
 
 const CHUNK: u64 = 100;
 const CHUNKS: u64 = 3000 / CHUNK;
@@ -154,19 +133,6 @@ fn kill(mut child: Child, dir: &Path, label: &str) {
     assert_only_whole_chunks(dir);
 }
 
-fn read(path: &Path) -> Vec<u8> {
-    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-fn study_toml_run_lines_removed(dir: &Path) -> String {
-    String::from_utf8(read(&dir.join("study.toml")))
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with("wall_time_s = ") && !l.starts_with("resumed = "))
-        .collect::<Vec<_>>()
-        .join("\n")
-}
-
 #[test]
 fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte_for_byte() {
     let seed = std::env::var("GEARSIM_KILL_SEED")
@@ -184,7 +150,7 @@ fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     let config = t.join("kill.toml");
-    std::fs::write(&config, BASE).unwrap();
+    std::fs::write(&config, study_text()).unwrap();
 
     let reference = t.join("reference");
     let started = Instant::now();
@@ -292,8 +258,8 @@ fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte
         );
     }
     assert_eq!(
-        study_toml_run_lines_removed(&dir),
-        study_toml_run_lines_removed(&reference)
+        study_toml_without_run_lines(&dir),
+        study_toml_without_run_lines(&reference)
     );
     assert!(String::from_utf8(read(&dir.join("study.toml")))
         .unwrap()

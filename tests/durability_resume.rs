@@ -12,18 +12,12 @@ use std::path::{Path, PathBuf};
 
 mod common;
 
-use common::STUDY_BASE as BASE;
+use common::{read, study_toml_without_run_lines, STUDY_BASE as BASE};
 
-const STUDY: &str = r#"
-[ensemble]
-members = 90
-seed = 3
-[ensemble.vary]
-"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
-"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
-[ensemble.tolerances]
-centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
-"#;
+/// The study: 90 members.
+fn study_text() -> String {
+    format!("[ensemble]\nmembers = 90\nseed = 3\n{}", common::STUDY_VARY)
+}
 
 const CHUNK: usize = 10;
 
@@ -34,7 +28,7 @@ fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
 }
 
 fn study(dir: &Path) -> Study {
-    Study::load(&write_config(dir, "study.toml", STUDY), None, None)
+    Study::load(&write_config(dir, "study.toml", &study_text()), None, None)
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -70,20 +64,6 @@ fn run_until(study: &Study, out: &Path, existing: Existing, after: u64) -> Study
         }
     });
     r.expect_err("stopped")
-}
-
-fn read(path: &Path) -> Vec<u8> {
-    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-/// study.toml without its run provenance lines (wall time, resume count).
-fn study_toml_without_run_lines(dir: &Path) -> String {
-    String::from_utf8(read(&dir.join("study.toml")))
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with("wall_time_s = ") && !l.starts_with("resumed = "))
-        .collect::<Vec<_>>()
-        .join("\n")
 }
 
 /// The final files of `a` and `b` are byte-identical (study.toml up to its
@@ -288,7 +268,7 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     // precision, another shard, another gearsim version.
     let dir = t.join("half");
     run_until(&study, &dir, Existing::Refuse, 20);
-    let reseeded = Study::load(&write_config(t, "s2.toml", STUDY), None, Some(4)).unwrap();
+    let reseeded = Study::load(&write_config(t, "s2.toml", &study_text()), None, Some(4)).unwrap();
     let m = input(run_study(
         &reseeded,
         &options(&dir, Existing::Resume),
@@ -299,7 +279,7 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
         m.contains("belongs to another study") && m.contains("config, members or seed"),
         "{m}"
     );
-    let more = Study::load(&write_config(t, "s3.toml", STUDY), Some(91), None).unwrap();
+    let more = Study::load(&write_config(t, "s3.toml", &study_text()), Some(91), None).unwrap();
     let m = input(run_study(
         &more,
         &options(&dir, Existing::Resume),

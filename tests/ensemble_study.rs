@@ -543,18 +543,8 @@ fn bad_keys_distributions_and_members_are_refused_with_clear_messages() {
 
 #[test]
 fn a_study_on_a_gpu_adapter_samples_the_same_members_and_agrees_with_the_cpu() {
-    use gearsim::ensemble::gpu_runner::GpuRunner;
-    let mut gpu = match GpuRunner::new(Precision::F32, None) {
-        Ok(r) => r,
-        Err(e) => {
-            let msg = format!("no GPU adapter ({e})");
-            assert!(
-                std::env::var("CI").as_deref() != Ok("true"),
-                "CI=true and {msg}"
-            );
-            println!("\n********** SKIPPED: {msg} **********\n");
-            return;
-        }
+    let Some(mut gpu) = common::gpu_runner_or_skip() else {
+        return;
     };
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();

@@ -23,27 +23,10 @@ use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use toml::Value;
 
+mod common;
+
 /// A realistic config: the paper's pair, driven.
-const GOOD: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
-
-[contact]
-backlash_mm = 0.05
-
-[load]
-torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
-torque2_nm = { mean = -2.0 }
-
-[simulation]
-dt_s = 4e-7
-duration_s = 0.002
-"#;
+use common::STUDY_BASE as GOOD;
 
 fn config(cases: u32) -> ProptestConfig {
     ProptestConfig {

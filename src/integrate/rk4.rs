@@ -90,15 +90,7 @@ pub fn rk4_step<T: Real>(
     h: T,
 ) -> (State<T>, T) {
     let (d, energy) = rk4_increment(c, mode, y, t, h);
-    (
-        State {
-            s: y.s + d.s,
-            v: y.v + d.v,
-            q: y.q + d.q,
-            omega1: y.omega1 + d.omega1,
-        },
-        energy,
-    )
+    (y.plus(&d), energy)
 }
 
 /// Adds `increment` to `y` with Kahan compensation held in `carry`.
@@ -221,13 +213,7 @@ fn locate<T: Real>(
     let mut sub = (State::default(), T::zero());
     for iteration in 0..MAX_LOCATE_ITERATIONS {
         sub = rk4_increment(c, mode, y, t, h);
-        let d = &sub.0;
-        let end = State {
-            s: y.s + d.s,
-            v: y.v + d.v,
-            q: y.q + d.q,
-            omega1: y.omega1 + d.omega1,
-        };
+        let end = y.plus(&sub.0);
         let (g, rate) = event_function(c, mode, event, &end);
         if g == T::zero() || iteration + 1 == MAX_LOCATE_ITERATIONS {
             break;
@@ -339,13 +325,7 @@ impl<T: Real> Rk4Member<T> {
         let mut events = 0;
         loop {
             let (increment, energy) = rk4_increment(c, &self.mode, &self.state, t, left);
-            let y = &self.state;
-            let trial_end = State {
-                s: y.s + increment.s,
-                v: y.v + increment.v,
-                q: y.q + increment.q,
-                omega1: y.omega1 + increment.omega1,
-            };
+            let trial_end = self.state.plus(&increment);
             let event = if events < MAX_EVENTS_PER_STEP {
                 detect(c, &self.mode, &trial_end)
             } else {

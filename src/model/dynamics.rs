@@ -87,6 +87,20 @@ pub struct State<T> {
     pub omega1: T,
 }
 
+impl<T: Real> State<T> {
+    /// The state `d` on (component by component, uncompensated: a trial
+    /// step's end; the kernel's `plus`).
+    #[inline(always)]
+    pub fn plus(&self, d: &State<T>) -> State<T> {
+        State {
+            s: self.s + d.s,
+            v: self.v + d.v,
+            q: self.q + d.q,
+            omega1: self.omega1 + d.omega1,
+        }
+    }
+}
+
 /// Time derivative of [`State`], and the damping's dissipation power.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Derivative<T> {

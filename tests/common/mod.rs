@@ -140,3 +140,46 @@ torque2_nm = { mean = -2.0 }
 dt_s = 4e-7
 duration_s = 0.002
 "#;
+
+/// The varied keys and tolerances of the durable-study tests (after an
+/// `[ensemble]` table with members and seed).
+pub const STUDY_VARY: &str = r#"
+[ensemble.vary]
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
+[ensemble.tolerances]
+centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
+"#;
+
+/// A GPU runner (f32, the best adapter); without an adapter a loud SKIPPED
+/// line and None, and under CI=true a failed test.
+pub fn gpu_runner_or_skip() -> Option<gearsim::ensemble::gpu_runner::GpuRunner> {
+    match gearsim::ensemble::gpu_runner::GpuRunner::new(gearsim::simulate::Precision::F32, None) {
+        Ok(r) => Some(r),
+        Err(e) => {
+            let msg = format!("no GPU adapter ({e})");
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI=true and {msg}"
+            );
+            println!("\n********** SKIPPED: {msg} **********\n");
+            None
+        }
+    }
+}
+
+/// The bytes of `path` (a failed read names the file).
+pub fn read(path: &std::path::Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A study directory's study.toml without its run provenance lines (wall
+/// time, resume count).
+pub fn study_toml_without_run_lines(dir: &std::path::Path) -> String {
+    String::from_utf8(read(&dir.join("study.toml")))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("wall_time_s = ") && !l.starts_with("resumed = "))
+        .collect::<Vec<_>>()
+        .join("\n")
+}

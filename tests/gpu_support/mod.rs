@@ -95,20 +95,12 @@ pub fn paper_case_built(n: u32) -> (PairParams, SimSettings) {
     (p, sim)
 }
 
+#[path = "../common/mod.rs"]
+mod common;
+
 /// The paper's case `n` from configs/paper_case{n}_*.toml.
-pub fn paper_case(n: u32) -> (PairParams, SimSettings) {
-    let name = match n {
-        1 => "paper_case1_free",
-        2 => "paper_case2_load",
-        3 => "paper_case3_sine",
-        _ => panic!("no case {n}"),
-    };
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
-    let config =
-        gearsim::config::Config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    (config.pair_params(), config.sim_settings())
-}
+#[allow(unused_imports)] // used by some of the tests that include this module
+pub use common::paper_case;
 
 /// A uniform number in [0, 1) from (member, key): splitmix64.
 pub fn uniform(member: usize, key: u64) -> f64 {
