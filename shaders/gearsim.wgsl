@@ -75,12 +75,13 @@ override QUARTER_POWER_LAW: bool = true;
 override TORQUE1_VARIES: bool = true;
 override TORQUE2_VARIES: bool = true;
 
-/// T(t) = mean + amplitude sin(frequency t + phase) [N m].
-struct Torque {
+/// T(t) = mean + sin_amplitude sin(frequency t) + cos_amplitude cos(frequency t) [N m]
+/// (model::Forcing: the phase is in the two amplitudes).
+struct Forcing {
     mean: real,
-    amplitude: real,
     frequency: real,
-    phase: real,
+    sin_amplitude: real,
+    cos_amplitude: real,
 }
 
 /// Constants shared by all members of a run and the step range of this dispatch.
@@ -128,8 +129,8 @@ struct MemberParams {
     // dS/dt(0) = Rb1 omega1(0) - Rb2 omega2(0) and omega1(0).
     initial_v: real,
     initial_omega1: real,
-    torque1: Torque,
-    torque2: Torque,
+    torque1: Forcing,
+    torque2: Forcing,
     // Row of the trajectory buffer, -1: no trajectory.
     trace_slot: i32,
     _pad: u32,
@@ -223,17 +224,19 @@ const C4: real = -2.75573143513906633035e-07;
 const C5: real = 2.08757232129817482790e-09;
 const C6: real = -1.13596475577881948265e-11;
 
-/// sin(x): Cody-Waite reduction by pi/2, then fdlibm's kernels.
-fn sin_real(x: real) -> real {
+/// (sin x, cos x): Cody-Waite reduction by pi/2, then fdlibm's kernels.
+fn sin_cos_real(x: real) -> vec2<real> {
     let k = floor(x * TWO_OVER_PI + 0.5);
     let r = ((x - k * PIO2_A) - k * PIO2_B) - k * PIO2_C;
     let z = r * r;
     let quadrant = i32(k) & 3;
-    // both kernels and a select: cheaper than a branch for SIMD lanes
+    // both kernels and selects: cheaper than a branch for SIMD lanes
     let sine = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
     let cosine = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    let result = select(cosine, sine, quadrant == 0 || quadrant == 2);
-    return select(result, -result, quadrant >= 2);
+    let odd = quadrant == 1 || quadrant == 3;
+    let s = select(sine, cosine, odd);
+    let c = select(cosine, sine, odd);
+    return vec2<real>(select(s, -s, quadrant >= 2), select(c, -c, quadrant == 1 || quadrant == 2));
 }
 
 const LN2: real = 0.69314718055994530942;
@@ -317,14 +320,15 @@ fn is_finite(x: real) -> bool {
 // ---------------------------------------------------------------------------
 // The model (src/model): torque, mesh zones, restitution, contact, derivative.
 
-fn torque_at(tq: Torque, t: real, varies: bool) -> real {
+fn torque_at(f: Forcing, t: real, varies: bool) -> real {
     if (!varies) {
         // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
-        return tq.mean;
+        return f.mean;
     }
-    // as Torque::at: the mean alone when the amplitude is 0 (a select, not a branch)
-    let wave = tq.mean + tq.amplitude * sin_real(tq.frequency * t + tq.phase);
-    return select(wave, tq.mean, tq.amplitude == 0.0);
+    // as Forcing::at: the mean alone when both amplitudes are 0 (a select, not a branch)
+    let phase = sin_cos_real(f.frequency * t);
+    let wave = f.mean + f.sin_amplitude * phase.x + f.cos_amplitude * phase.y;
+    return select(wave, f.mean, f.sin_amplitude == 0.0 && f.cos_amplitude == 0.0);
 }
 
 fn cycle_position(q: real, sigma: real) -> real {

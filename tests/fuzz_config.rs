@@ -16,7 +16,7 @@
 
 use gearsim::config::{Config, ConfigErrorKind};
 use gearsim::ensemble::{Study, StudyConfig};
-use gearsim::integrate::rk4::{rk4_step, Rk4Member};
+use gearsim::integrate::rk4::{rk4_step, PhaseTables, Rk4Member};
 use gearsim::model::{Mode, Real, Side, State};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
@@ -376,7 +376,7 @@ fn finite_in<T: Real>(c: &Config) -> Result<(), TestCaseError> {
     }
     let (y, e) = rk4_step(k, &member.mode, &member.state, T::zero(), dt);
     prop_assert!(fin(&y) && e.is_finite(), "RK4 step {y:?} {e:?}");
-    member.step(dt, true);
+    member.step(dt, true, &PhaseTables::NONE);
     prop_assert!(fin(&member.state), "member step {:?}", member.state);
     Ok(())
 }

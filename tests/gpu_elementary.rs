@@ -1,5 +1,5 @@
-//! The kernel's sin and pow (shaders/gearsim.wgsl) and their Rust twins in
-//! src/gpu/elementary.rs give the same bits, and both are accurate: what a
+//! The kernel's sin, cos and pow (shaders/gearsim.wgsl) and their Rust twins in
+//! src/model/elementary.rs give the same bits, and both are accurate: what a
 //! shared sin/pow for the CPU path would rest on. Also how often each
 //! differs from libm, which is why GPU and CPU differ in the last bit in
 //! the paper's case 3 (sin) and at some impacts (pow).
@@ -14,13 +14,15 @@ const PROBE: &str = r#"
 
 @compute @workgroup_size(64)
 fn probe_elementary(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let n = arrayLength(&probe) / 5u;
+    let n = arrayLength(&probe) / 6u;
     let i = gid.x;
     if (i >= n) {
         return;
     }
-    probe[3u * n + i] = sin_real(probe[i]);
-    probe[4u * n + i] = pow_real(probe[n + i], probe[2u * n + i]);
+    let sc = sin_cos_real(probe[i]);
+    probe[3u * n + i] = sc.x;
+    probe[4u * n + i] = sc.y;
+    probe[5u * n + i] = pow_real(probe[n + i], probe[2u * n + i]);
 }
 "#;
 
@@ -61,11 +63,11 @@ fn check<T: GpuReal>() {
         .unwrap();
         let n = 1 << 14;
         let (x, a, p) = inputs::<T>(n);
-        let mut data = Vec::with_capacity(5 * n);
+        let mut data = Vec::with_capacity(6 * n);
         data.extend(&x);
         data.extend(&a);
         data.extend(&p);
-        data.extend(std::iter::repeat_n(T::zero(), 2 * n));
+        data.extend(std::iter::repeat_n(T::zero(), 3 * n));
         let bytes = std::mem::size_of_val(&data[..]) as u64;
         let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: None,
@@ -117,17 +119,21 @@ fn check<T: GpuReal>() {
             })
             .unwrap();
         let out: Vec<T> = bytemuck::pod_collect_to_vec(&read.slice(..).get_mapped_range().unwrap());
-        let (gpu_sin, gpu_pow) = (&out[3 * n..4 * n], &out[4 * n..]);
+        let (gpu_sin, gpu_cos, gpu_pow) = (&out[3 * n..4 * n], &out[4 * n..5 * n], &out[5 * n..]);
         let mut sin_twin = 0;
+        let mut cos_twin = 0;
+        let mut cos_err: f64 = 0.0;
         let mut pow_twin = 0;
         let mut sin_libm = 0;
         let mut pow_libm = 0;
         let mut sin_err: f64 = 0.0;
         let mut pow_err: f64 = 0.0;
         for i in 0..n {
-            let s = elementary::sin(x[i]);
+            let (s, c) = elementary::sin_cos(x[i]);
             let q = elementary::pow(a[i], p[i]);
             sin_twin += (s.to_f64().to_bits() != gpu_sin[i].to_f64().to_bits()) as usize;
+            cos_twin += (c.to_f64().to_bits() != gpu_cos[i].to_f64().to_bits()) as usize;
+            cos_err = cos_err.max((c.to_f64() - x[i].to_f64().cos()).abs() / T::epsilon().to_f64());
             pow_twin += (q.to_f64().to_bits() != gpu_pow[i].to_f64().to_bits()) as usize;
             sin_libm += (s != x[i].sin()) as usize;
             pow_libm += (q != a[i].powf(p[i])) as usize;
@@ -139,20 +145,20 @@ fn check<T: GpuReal>() {
                 pow_err.max(((q.to_f64() - exact_pow) / exact_pow).abs() / T::epsilon().to_f64());
         }
         println!(
-            "{label} {}: kernel vs twin: sin {sin_twin}, pow {pow_twin} of {n} differ; twin vs libm: \
-             sin {sin_libm}, pow {pow_libm} differ; twin error: sin {sin_err:.2} eps (absolute), pow {pow_err:.2} eps",
+            "{label} {}: kernel vs twin: sin {sin_twin}, cos {cos_twin}, pow {pow_twin} of {n} differ; twin vs libm: \
+             sin {sin_libm}, pow {pow_libm} differ; twin error: sin {sin_err:.2}, cos {cos_err:.2} eps (absolute), pow {pow_err:.2} eps",
             T::PRECISION.name()
         );
         assert_eq!(
-            (sin_twin, pow_twin),
-            (0, 0),
+            (sin_twin, cos_twin, pow_twin),
+            (0, 0, 0),
             "{label}: kernel and twin differ"
         );
         // sin to about 1 eps (absolute, |x| < 3000); pow to |p ln x| eps, as
         // exp(p ln x) must (about 4 eps for x < 1e5)
         assert!(
-            sin_err < 2.0 && pow_err < 8.0,
-            "{label}: {sin_err} {pow_err}"
+            sin_err < 2.0 && cos_err < 2.0 && pow_err < 8.0,
+            "{label}: {sin_err} {cos_err} {pow_err}"
         );
     }
 }

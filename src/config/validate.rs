@@ -3,7 +3,7 @@
 
 use super::emit::float;
 use super::{Config, ConfigError, ContactConfig, GearsConfig, LoadConfig, PerGear};
-use crate::integrate::rk4::{rk4_step, Rk4Member};
+use crate::integrate::rk4::{rk4_step, PhaseTables, Rk4Member};
 use crate::model::params::RK4_STABILITY_LIMIT;
 use crate::model::{
     Derivative, GeometryError, MeshStiffnessMode, PairParams, Real, Side, State, Torque,
@@ -437,7 +437,7 @@ fn steps_finitely<T: Real>(pair: &PairParams, dt_s: f64) -> bool {
     if !(state_ok(&y) && e.is_finite()) {
         return false;
     }
-    member.step(dt, true);
+    member.step(dt, true, &PhaseTables::NONE);
     state_ok(&member.state)
 }
 

@@ -24,7 +24,7 @@
 //! of the study runs on the fallback (the CPU at the same precision) and
 //! [`MemberRunner::fallback`] says from which chunk and why.
 
-use crate::integrate::rk4::run_rk4;
+use crate::integrate::rk4::run_rk4_group;
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;
@@ -151,8 +151,11 @@ pub trait MemberRunner {
     }
 }
 
-/// The CPU: the event-aware fixed-step RK4 ([`run_rk4`]) on rayon's threads,
-/// in f64 unless asked for f32.
+/// Most members in one task of the CPU runner (see [`run_rk4_group`]).
+const MEMBERS_PER_GROUP: usize = 256;
+
+/// The CPU: the event-aware fixed-step RK4 ([`run_rk4_group`]) on rayon's
+/// threads, in f64 unless asked for f32.
 pub struct CpuRunner {
     precision: Precision,
     pool: Option<rayon::ThreadPool>,
@@ -192,20 +195,22 @@ impl CpuRunner {
         stop: Option<&StopFlag>,
     ) -> Result<Vec<Metrics>, String> {
         let precision = self.precision;
+        // groups of members that share their phase tables (run_rk4_group),
+        // small enough that every thread gets several
+        let group_size = members
+            .len()
+            .div_ceil(4 * self.threads())
+            .clamp(1, MEMBERS_PER_GROUP);
         let work = || -> Option<Vec<Metrics>> {
-            members
-                .par_iter()
-                .with_max_len(1)
-                .map(|p| {
-                    if stop.is_some_and(StopFlag::is_set) {
-                        return None;
-                    }
-                    Some(match precision {
-                        Precision::F64 => run_rk4::<f64>(p, sim, &mut |_| {}),
-                        Precision::F32 => run_rk4::<f32>(p, sim, &mut |_| {}),
-                    })
+            let stopped = || stop.is_some_and(StopFlag::is_set);
+            let groups: Option<Vec<Vec<Metrics>>> = members
+                .par_chunks(group_size)
+                .map(|group| match precision {
+                    Precision::F64 => run_rk4_group::<f64>(group, sim, &stopped),
+                    Precision::F32 => run_rk4_group::<f32>(group, sim, &stopped),
                 })
-                .collect()
+                .collect();
+            Some(groups?.into_iter().flatten().collect())
         };
         let out = match &self.pool {
             Some(pool) => pool.install(work),
@@ -220,8 +225,8 @@ impl MemberRunner for CpuRunner {
         self.simulate(members, sim, None)
     }
 
-    /// Abandons the chunk (an error) as soon as `chunk.stop` is set: the
-    /// members in flight finish, no new one starts.
+    /// Abandons the chunk (an error) soon after `chunk.stop` is set: each
+    /// group of members stops before its next block of steps.
     fn run_chunk(
         &mut self,
         chunk: &ChunkContext,

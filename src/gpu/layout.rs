@@ -10,7 +10,7 @@
 //! compares each struct's size and field offsets with [`shared_layouts`].
 
 use super::GpuReal;
-use crate::model::{PairParams, Torque as ModelTorque};
+use crate::model::{Forcing as ModelForcing, PairParams};
 use std::mem::size_of;
 
 /// Size and field offsets of one struct, as the layout test compares them.
@@ -66,16 +66,17 @@ macro_rules! shared_struct {
 }
 
 shared_struct! {
-    /// T(t) = mean + amplitude sin(frequency t + phase) [N m].
-    pub struct Torque<R> {
+    /// T(t) = mean + sin_amplitude sin(frequency t) + cos_amplitude cos(frequency t) [N m]
+    /// (model::Forcing).
+    pub struct Forcing<R> {
         /// Mean [N m].
         pub mean: R,
-        /// Amplitude [N m].
-        pub amplitude: R,
         /// Angular frequency [rad/s].
         pub frequency: R,
-        /// Phase [rad].
-        pub phase: R,
+        /// amplitude cos(phase) [N m].
+        pub sin_amplitude: R,
+        /// amplitude sin(phase) [N m].
+        pub cos_amplitude: R,
     }
 }
 
@@ -153,9 +154,9 @@ shared_struct! {
         /// omega1(0) [rad/s].
         pub initial_omega1: R,
         /// T1.
-        pub torque1: Torque<R>,
+        pub torque1: Forcing<R>,
         /// T2.
-        pub torque2: Torque<R>,
+        pub torque2: Forcing<R>,
         /// Row of the trajectory buffer; -1: no trajectory.
         pub trace_slot: i32,
         /// Padding.
@@ -250,7 +251,7 @@ shared_struct! {
 /// Layouts of every shared struct in precision `R`, for tests/gpu_layout.rs.
 pub fn shared_layouts<R: GpuReal>() -> Vec<StructLayout> {
     vec![
-        Torque::<R>::layout(),
+        Forcing::<R>::layout(),
         Uniforms::<R>::layout(),
         MemberParams::<R>::layout(),
         Motion::<R>::layout(),
@@ -260,13 +261,13 @@ pub fn shared_layouts<R: GpuReal>() -> Vec<StructLayout> {
     ]
 }
 
-impl<R: GpuReal> Torque<R> {
-    fn from_model(t: &ModelTorque<R>) -> Self {
-        Torque {
-            mean: t.mean,
-            amplitude: t.amplitude,
-            frequency: t.frequency,
-            phase: t.phase,
+impl<R: GpuReal> Forcing<R> {
+    fn from_model(f: &ModelForcing<R>) -> Self {
+        Forcing {
+            mean: f.mean,
+            frequency: f.frequency,
+            sin_amplitude: f.sin_amplitude,
+            cos_amplitude: f.cos_amplitude,
         }
     }
 }
@@ -287,8 +288,8 @@ impl<R: GpuReal> MemberParams<R> {
             inv_effective_mass: c.inv_effective_mass,
             initial_v: R::c(rb[0] * w1 - rb[1] * w2),
             initial_omega1: R::c(w1),
-            torque1: Torque::from_model(&c.torque[0]),
-            torque2: Torque::from_model(&c.torque[1]),
+            torque1: Forcing::from_model(&c.torque[0]),
+            torque2: Forcing::from_model(&c.torque[1]),
             trace_slot,
             _pad: 0,
         }

@@ -24,7 +24,7 @@
 use super::step_metrics::StepMetrics;
 use super::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
-use crate::model::{MemberConsts, Mode, PairParams, Real, Side, State};
+use crate::model::{Forcing, MemberConsts, Mode, PairParams, Real, Side, State};
 
 /// Most events located inside one step.
 pub const MAX_EVENTS_PER_STEP: u32 = 4;
@@ -42,22 +42,115 @@ enum Event<T> {
     PairSwitch(T),
 }
 
-/// One RK4 step of length `h` [s] from time `t` [s] in a frozen `mode`:
-/// the increment of the state and the energy dissipated on the way [J].
+/// T1 and T2 [N m] at the three instants of an RK4 step: its start, middle and end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepTorques<T> {
+    /// T1 at t, t + h/2, t + h.
+    pub t1: [T; 3],
+    /// T2 at t, t + h/2, t + h.
+    pub t2: [T; 3],
+}
+
+/// The three instants of an RK4 step of length `h` [s] from `t` [s], as
+/// [`rk4_increment`] takes them: t, t + h/2, t + h.
+#[inline(always)]
+pub fn step_instants<T: Real>(t: T, h: T) -> [T; 3] {
+    [t, t + h * T::c(0.5), t + h]
+}
+
+/// The torques of an RK4 step of length `h` [s] from `t` [s], computed.
+#[inline(always)]
+pub fn step_torques<T: Real>(c: &MemberConsts<T>, t: T, h: T) -> StepTorques<T> {
+    let instants = step_instants(t, h);
+    StepTorques {
+        t1: instants.map(|t| c.torque[0].at(t)),
+        t2: instants.map(|t| c.torque[1].at(t)),
+    }
+}
+
+/// sin(w t) and cos(w t) of one frequency w at the instants of the whole
+/// steps `first .. first + len` (t = n dt, n dt + dt/2, n dt + dt, as
+/// [`step_instants`] rounds them): the share of [`Forcing::at`] that does not
+/// depend on the member, computed once for all members of a run (see
+/// src/model/torque.rs for why). A cache, never a different number: a step
+/// takes its torques from the table only where it would compute these bits.
+#[derive(Clone, Debug)]
+pub struct PhaseTable<T> {
+    frequency: T,
+    first_step: u64,
+    rows: Vec<[(T, T); 3]>,
+}
+
+impl<T: Real> PhaseTable<T> {
+    /// The table of `forcing`'s frequency for steps `first .. first + len` of length `dt` [s].
+    pub fn new(forcing: &Forcing<T>, dt: T, first: u64, len: u64) -> Self {
+        let rows = (first..first + len)
+            .map(|n| step_instants(T::c(n as f64) * dt, dt).map(|t| forcing.phase(t)))
+            .collect();
+        PhaseTable {
+            frequency: forcing.frequency,
+            first_step: first,
+            rows,
+        }
+    }
+
+    /// `forcing` at the instants of whole step `n`, if the table holds them.
+    #[inline(always)]
+    fn torques(&self, forcing: &Forcing<T>, n: u64) -> Option<[T; 3]> {
+        if forcing.frequency != self.frequency {
+            return None;
+        }
+        let row = self.rows.get(n.checked_sub(self.first_step)? as usize)?;
+        Some(row.map(|phase| forcing.at_phase(phase)))
+    }
+}
+
+/// The phase tables a run's steps may read, for T1 and T2 (see [`PhaseTable`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PhaseTables<'a, T> {
+    /// T1's and T2's tables; `None`: computed.
+    pub tables: [Option<&'a PhaseTable<T>>; 2],
+}
+
+impl<T: Real> PhaseTables<'_, T> {
+    /// No tables: every torque is computed.
+    pub const NONE: PhaseTables<'static, T> = PhaseTables {
+        tables: [None, None],
+    };
+
+    /// The torques of whole step `n` (from n dt, of length `dt`).
+    #[inline(always)]
+    fn whole_step(&self, c: &MemberConsts<T>, n: u64, dt: T) -> StepTorques<T> {
+        let one = |i: usize| {
+            let f = &c.torque[i];
+            if f.is_constant() {
+                return [f.mean; 3];
+            }
+            self.tables[i]
+                .and_then(|table| table.torques(f, n))
+                .unwrap_or_else(|| step_instants(T::c(n as f64) * dt, dt).map(|t| f.at(t)))
+        };
+        StepTorques {
+            t1: one(0),
+            t2: one(1),
+        }
+    }
+}
+
+/// One RK4 step of length `h` [s] in a frozen `mode` with the step's
+/// torques `tq` (at its start, middle and end): the increment of the state
+/// and the energy dissipated on the way [J].
 #[inline(always)]
 pub fn rk4_increment<T: Real>(
     c: &MemberConsts<T>,
     mode: &Mode<T>,
     y: &State<T>,
-    t: T,
+    tq: &StepTorques<T>,
     h: T,
 ) -> (State<T>, T) {
     let half = h * T::c(0.5);
-    let t_mid = t + half;
-    let t_end = t + h;
-    let (a1, b1) = (c.torque[0].at(t), c.torque[1].at(t));
-    let (a2, b2) = (c.torque[0].at(t_mid), c.torque[1].at(t_mid));
-    let (a4, b4) = (c.torque[0].at(t_end), c.torque[1].at(t_end));
+    let [a1, a2, a4] = tq.t1;
+    let [b1, b2, b4] = tq.t2;
     let at = |k: &crate::model::Derivative<T>, s: T| State {
         s: y.s + s * k.ds,
         v: y.v + s * k.dv,
@@ -89,7 +182,7 @@ pub fn rk4_step<T: Real>(
     t: T,
     h: T,
 ) -> (State<T>, T) {
-    let (d, energy) = rk4_increment(c, mode, y, t, h);
+    let (d, energy) = rk4_increment(c, mode, y, &step_torques(c, t, h), h);
     (y.plus(&d), energy)
 }
 
@@ -212,7 +305,7 @@ fn locate<T: Real>(
     let mut h = left * g0 / (g0 - g1);
     let mut sub = (State::default(), T::zero());
     for iteration in 0..MAX_LOCATE_ITERATIONS {
-        sub = rk4_increment(c, mode, y, t, h);
+        sub = rk4_increment(c, mode, y, &step_torques(c, t, h), h);
         let end = y.plus(&sub.0);
         let (g, rate) = event_function(c, mode, event, &end);
         if g == T::zero() || iteration + 1 == MAX_LOCATE_ITERATIONS {
@@ -315,16 +408,22 @@ impl<T: Real> Rk4Member<T> {
         )
     }
 
-    /// Takes step number `self.step` (from t = n dt to (n + 1) dt).
+    /// Takes step number `self.step` (from t = n dt to (n + 1) dt), its
+    /// first trial with the torques of `phases` where they hold the step.
     /// `in_window`: the step is inside the metrics window.
-    pub fn step(&mut self, dt: T, in_window: bool) {
+    pub fn step(&mut self, dt: T, in_window: bool, phases: &PhaseTables<T>) {
         let c = &self.consts;
         let start = self.state;
         let mut t = T::c(self.step as f64) * dt;
         let mut left = dt;
         let mut events = 0;
         loop {
-            let (increment, energy) = rk4_increment(c, &self.mode, &self.state, t, left);
+            let torques = if events == 0 {
+                phases.whole_step(c, self.step, dt)
+            } else {
+                step_torques(c, t, left)
+            };
+            let (increment, energy) = rk4_increment(c, &self.mode, &self.state, &torques, left);
             let trial_end = self.state.plus(&increment);
             let event = if events < MAX_EVENTS_PER_STEP {
                 detect(c, &self.mode, &trial_end)
@@ -414,13 +513,26 @@ impl<T: Real> Rk4Member<T> {
 
     /// Steps until `sim.steps` or divergence, handing trajectory samples to `sink`.
     pub fn run(&mut self, sim: &SimSettings, sink: &mut dyn FnMut(&TrajectoryPoint)) {
+        self.run_until(sim, sim.steps, &PhaseTables::NONE, sink);
+    }
+
+    /// Steps until step `end` (at most `sim.steps`) or divergence, reading
+    /// torques from `phases` where they hold a step, handing trajectory
+    /// samples to `sink`.
+    pub fn run_until(
+        &mut self,
+        sim: &SimSettings,
+        end: u64,
+        phases: &PhaseTables<T>,
+        sink: &mut dyn FnMut(&TrajectoryPoint),
+    ) {
         let dt = T::c(sim.dt_s);
         if self.step == 0 {
             sink(&self.observe(sim.dt_s));
         }
-        while self.step < sim.steps && self.status == Status::Ok {
+        while self.step < end.min(sim.steps) && self.status == Status::Ok {
             let in_window = self.step >= sim.record_from_step;
-            self.step(dt, in_window);
+            self.step(dt, in_window, phases);
             if sim.output_every_steps > 0
                 && self.step % sim.output_every_steps == 0
                 && self.status == Status::Ok
@@ -440,16 +552,153 @@ impl<T: Real> Rk4Member<T> {
     }
 }
 
+/// Whether the member cannot move: B <= 0 (or not a number) jams the pair.
+fn is_jammed(params: &PairParams) -> bool {
+    params.backlash_m.is_nan() || params.backlash_m <= 0.0
+}
+
 /// Simulates one member with the fixed-step RK4 in precision `T`; B <= 0 is jammed.
 pub fn run_rk4<T: Real>(
     params: &PairParams,
     sim: &SimSettings,
     sink: &mut dyn FnMut(&TrajectoryPoint),
 ) -> Metrics {
-    if params.backlash_m.is_nan() || params.backlash_m <= 0.0 {
+    if is_jammed(params) {
         return Metrics::jammed();
     }
     let mut member = Rk4Member::<T>::new(params);
     member.run(sim, sink);
     member.finish()
+}
+
+/// Steps per block of [`run_rk4_group`]: its phase tables hold 3 x 4096
+/// (sin, cos) pairs per torque, 196 KB in f64, so that they stay in a core's
+/// L2 cache while each member of the group reads them.
+pub const PHASE_BLOCK_STEPS: u64 = 4096;
+
+/// Simulates a group of members (no trajectories) in precision `T`, block
+/// by block of [`PHASE_BLOCK_STEPS`] steps: each block's [`PhaseTable`]s
+/// (for T1 and T2, at the frequency of the group's first member with that
+/// torque varying) are built once and read by every member of the group.
+/// The numbers are [`run_rk4`]'s, bit for bit. `stopped` is asked before
+/// each block; `None` when it said stop.
+pub fn run_rk4_group<T: Real>(
+    group: &[PairParams],
+    sim: &SimSettings,
+    stopped: &dyn Fn() -> bool,
+) -> Option<Vec<Metrics>> {
+    let mut members: Vec<Option<Rk4Member<T>>> = group
+        .iter()
+        .map(|p| (!is_jammed(p)).then(|| Rk4Member::new(p)))
+        .collect();
+    let dt = T::c(sim.dt_s);
+    let mut first = 0;
+    while first < sim.steps {
+        if stopped() {
+            return None;
+        }
+        let len = PHASE_BLOCK_STEPS.min(sim.steps - first);
+        let table = |i: usize| {
+            let f = members
+                .iter()
+                .flatten()
+                .map(|m| m.consts.torque[i])
+                .find(|f| !f.is_constant())?;
+            Some(PhaseTable::new(&f, dt, first, len))
+        };
+        let tables = [table(0), table(1)];
+        let phases = PhaseTables {
+            tables: [tables[0].as_ref(), tables[1].as_ref()],
+        };
+        for member in members.iter_mut().flatten() {
+            member.run_until(sim, first + len, &phases, &mut |_| {});
+        }
+        first += len;
+    }
+    Some(
+        members
+            .iter()
+            .map(|m| m.as_ref().map_or_else(Metrics::jammed, Rk4Member::finish))
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::{bench_members, bench_sim};
+
+    /// Members that take every path of the tables: varying phases (one
+    /// shared frequency), one member at another frequency (computed, not
+    /// tabled), one with a varying T2, one jammed.
+    fn mixed_members() -> Vec<PairParams> {
+        let mut members = bench_members(12);
+        members[3].torque[0].frequency = 7000.0;
+        members[5].torque[1].amplitude = 0.3;
+        members[5].torque[1].frequency = 900.0;
+        members[5].torque[1].phase = 1.0;
+        members[8].backlash_m = 0.0;
+        members
+    }
+
+    fn group_equals_single<T: Real>() {
+        let members = mixed_members();
+        // over a block boundary, with a metrics window and samples due
+        let mut sim = bench_sim(PHASE_BLOCK_STEPS + 700);
+        sim.record_from_step = 300;
+        let group = run_rk4_group::<T>(&members, &sim, &|| false).unwrap();
+        let (_, in_contact) = crate::bench::study_shares(&group);
+        assert!(in_contact > 0.0, "some members are in contact (events)");
+        for (i, p) in members.iter().enumerate() {
+            let single = run_rk4::<T>(p, &sim, &mut |_| {});
+            // Debug text: equal strings are equal bits (and -0 is not 0)
+            assert_eq!(
+                format!("{:?}", group[i]),
+                format!("{single:?}"),
+                "member {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn group_with_phase_tables_gives_the_single_member_bits_f64() {
+        group_equals_single::<f64>();
+    }
+
+    #[test]
+    fn group_with_phase_tables_gives_the_single_member_bits_f32() {
+        group_equals_single::<f32>();
+    }
+
+    #[test]
+    fn a_table_holds_the_computed_torques_of_its_steps_only() {
+        let c = bench_members(1)[0].consts::<f32>();
+        let dt = 4e-7f32;
+        let table = PhaseTable::new(&c.torque[0], dt, 100, 50);
+        let phases = PhaseTables {
+            tables: [Some(&table), None],
+        };
+        for n in [0u64, 99, 100, 120, 149, 150, 10_000] {
+            let tabled = phases.whole_step(&c, n, dt);
+            let computed = step_torques(&c, n as f32 * dt, dt);
+            assert_eq!(tabled, computed, "step {n}");
+            assert_eq!(
+                table.torques(&c.torque[0], n).is_some(),
+                (100..150).contains(&n)
+            );
+        }
+        let mut other = c.torque[0];
+        other.frequency = 7000.0;
+        assert_eq!(
+            table.torques(&other, 120),
+            None,
+            "another frequency is computed"
+        );
+    }
+
+    #[test]
+    fn a_stopped_group_gives_nothing() {
+        let sim = bench_sim(10);
+        assert!(run_rk4_group::<f64>(&bench_members(3), &sim, &|| true).is_none());
+    }
 }

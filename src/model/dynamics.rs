@@ -12,7 +12,7 @@
 
 use super::damping::Restitution;
 use super::stiffness::MeshZones;
-use super::{Real, Torque};
+use super::{Forcing, Real};
 
 /// Which flank is in contact: sigma = +1 drive (line N1), -1 back (N2), 0 gap.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -154,7 +154,7 @@ pub struct MemberConsts<T> {
     /// The restitution law.
     pub restitution: Restitution<T>,
     /// T1, T2.
-    pub torque: [Torque<T>; 2],
+    pub torque: [Forcing<T>; 2],
     /// Penetration beyond which the member has diverged: ha m [m].
     pub max_penetration: T,
 }

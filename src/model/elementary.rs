@@ -1,10 +1,10 @@
-//! Rust twins of the kernel's elementary functions (`sin_real`, `pow_real`
+//! Rust twins of the kernel's elementary functions (`sin_cos_real`, `pow_real`
 //! in shaders/gearsim.wgsl), operation for operation, generic over the
 //! precision.
 //!
 //! The kernel cannot call libm, and SPIR-V has no 64-bit sin or pow, so it
 //! computes them from +, -, *, /, sqrt, floor and trunc. The CPU path calls
-//! these same functions (`Torque::at`, `Restitution::coefficient_of_restitution`)
+//! these same functions (`Forcing::at`, `Restitution::coefficient_of_restitution`)
 //! instead of libm, whose results differ in the last bit now and then, so
 //! that the two paths compute the same numbers on adapters that round like
 //! the CPU (llvmpipe, lavapipe); tests/gpu_elementary.rs checks that the
@@ -38,28 +38,27 @@ const C: [f64; 6] = [
     -1.135_964_755_778_819_482_65e-11,
 ];
 
-/// sin(x) as the kernel's `sin_real` computes it.
-pub fn sin<T: Real>(x: T) -> T {
+/// sin(x) and cos(x) as the kernel's `sin_cos_real` computes them: one
+/// Cody-Waite reduction by pi/2 to r in [-pi/4, pi/4] and quadrant k, both
+/// fdlibm kernels on r, then the quadrant's signs and order.
+pub fn sin_cos<T: Real>(x: T) -> (T, T) {
     let c = T::c;
     let k = (x * c(TWO_OVER_PI) + c(0.5)).floor_fast();
     let r = ((x - k * c(PIO2_A)) - k * c(PIO2_B)) - k * c(PIO2_C);
     let z = r * r;
     let quadrant = (k.to_f64() as i32) & 3;
-    let result = if quadrant == 0 || quadrant == 2 {
-        r + r
-            * z
-            * (c(S[0])
-                + z * (c(S[1]) + z * (c(S[2]) + z * (c(S[3]) + z * (c(S[4]) + z * c(S[5]))))))
-    } else {
-        T::one() - c(0.5) * z
-            + z * z
-                * (c(C[0])
-                    + z * (c(C[1]) + z * (c(C[2]) + z * (c(C[3]) + z * (c(C[4]) + z * c(C[5]))))))
-    };
-    if quadrant >= 2 {
-        -result
-    } else {
-        result
+    let sine = r + r
+        * z
+        * (c(S[0]) + z * (c(S[1]) + z * (c(S[2]) + z * (c(S[3]) + z * (c(S[4]) + z * c(S[5]))))));
+    let cosine = T::one() - c(0.5) * z
+        + z * z
+            * (c(C[0])
+                + z * (c(C[1]) + z * (c(C[2]) + z * (c(C[3]) + z * (c(C[4]) + z * c(C[5]))))));
+    match quadrant {
+        0 => (sine, cosine),
+        1 => (cosine, -sine),
+        2 => (-sine, -cosine),
+        _ => (-cosine, sine),
     }
 }
 

@@ -21,4 +21,4 @@ pub use geometry::{GearGeometry, GeometryError, MeshGeometry};
 pub use params::PairParams;
 pub use real::Real;
 pub use stiffness::{hertz_line_stiffness, MeshStiffnessMode};
-pub use torque::Torque;
+pub use torque::{Forcing, Torque};

@@ -93,7 +93,7 @@ impl PairParams {
                 min_impact_velocity_m_s: T::c(self.restitution.min_impact_velocity_m_s),
                 mode: self.restitution.mode,
             },
-            torque: [self.torque[0].cast(), self.torque[1].cast()],
+            torque: [self.torque[0].forcing(), self.torque[1].forcing()],
             max_penetration: T::c(self.mesh.max_penetration_m),
         }
     }
