@@ -182,8 +182,24 @@ impl<T: Real> MemberConsts<T> {
 
     /// The right-hand side in `mode`, with the torques T1 = `t1`, T2 = `t2` [N m]
     /// evaluated by the caller (an RK4 step needs them at three instants only).
+    ///
+    /// In the gap the contact terms are +0 and drop out exactly, so the
+    /// shortcut gives the bits of the full formula (which the GPU kernel
+    /// evaluates as written): (x - (+0) m) = x and (T1 - Rb1 (+0)) = T1 for
+    /// every x, -0 included, since m = 1/m_eff and Rb1 are finite and
+    /// positive; the dissipation (0 - 0 0) 0 is +0. It saves a third of a
+    /// free-flight step on the CPU.
     #[inline(always)]
     pub fn derivative(&self, mode: &Mode<T>, state: &State<T>, t1: T, t2: T) -> Derivative<T> {
+        if mode.side == Side::Gap {
+            return Derivative {
+                ds: state.v,
+                dv: self.rb1_over_j1 * t1 - self.rb2_over_j2 * t2,
+                dq: self.rb1 * state.omega1,
+                domega1: t1 * self.inv_j1,
+                dissipation: T::zero(),
+            };
+        }
         let c = self.contact(mode, state);
         let sigma_p = mode.sigma() * c.force;
         Derivative {
