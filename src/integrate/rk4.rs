@@ -94,7 +94,7 @@ impl<T: Real> PhaseTable<T> {
         }
     }
 
-    /// `forcing` at the instants of whole step `n`, if the table holds them.
+    /// `forcing` (not constant) at the instants of whole step `n`, if the table holds them.
     #[inline(always)]
     fn torques(&self, forcing: &Forcing<T>, n: u64) -> Option<[T; 3]> {
         if forcing.frequency != self.frequency {

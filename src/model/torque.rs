@@ -74,14 +74,11 @@ impl<T: Real> Forcing<T> {
         super::elementary::sin_cos(self.frequency * t)
     }
 
-    /// T [N m] from (sin(w t), cos(w t)); the mean alone when constant.
+    /// T [N m] from (sin(w t), cos(w t)) of a forcing that is not
+    /// constant (a constant one is its mean: [`Self::at`]).
     #[inline(always)]
     pub fn at_phase(&self, (sin_wt, cos_wt): (T, T)) -> T {
-        if self.is_constant() {
-            self.mean
-        } else {
-            self.mean + self.sin_amplitude * sin_wt + self.cos_amplitude * cos_wt
-        }
+        self.mean + self.sin_amplitude * sin_wt + self.cos_amplitude * cos_wt
     }
 
     /// T(t) [N m] at time `t` [s].
