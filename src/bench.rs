@@ -6,8 +6,8 @@
 //! for the GPU, upload, every dispatch and the read-back of the metrics
 //! ([`crate::gpu::GpuEngine::run_members`] on an engine that is already
 //! built and has run once); for the CPU, the event-aware RK4 of
-//! [`crate::integrate::rk4::run_rk4`] on a rayon pool of 1 or all threads
-//! ([`CpuRunner`]). A GPU's start-up (device, pipelines, and the first result
+//! [`crate::integrate::rk4::run_rk4_group`] on a rayon pool of 1 or all
+//! threads ([`CpuRunner`]). A GPU's start-up (device, pipelines, and the first result
 //! of the first [`STARTUP_MEMBERS`] members over [`STARTUP_STEPS`] steps,
 //! which is when some drivers compile the kernel) is timed on its own, as
 //! `startup_s`.
@@ -34,25 +34,40 @@
 //! (which also checks that at least a third rattle; see [`study_shares`]).
 //!
 //! # What one step costs
-//! Counted from shaders/gearsim.wgsl (the CPU path does the same arithmetic),
-//! for the common step (no event in it), in floating-point operations:
-//! - the RK4 evaluation: six torque values (T1 and T2 at t, t + h/2, t + h),
-//!   each a Cody-Waite reduction and both fdlibm kernels of `sin_real`, about
-//!   44 flops, 264 in all; four right-hand sides with the contact force, about
-//!   24 each, 96; three stages, 24; the weighted sum of four components and
-//!   the dissipation, 34: about 420;
-//! - the Kahan-compensated update of four components, 20; event detection,
-//!   8; the step-end metrics (peak, Welford DTE with one division, the
-//!   dissipation sum, finiteness), about 35;
+//! Counted from shaders/gearsim.wgsl and src/integrate/rk4.rs, for the
+//! common step (no event in it), in floating-point operations.
 //!
-//! so about 485 flops per member-step. On a SIMD adapter the branches for
-//! events and the Hermite peak run masked in every step as well, about 150
-//! more. At the 2.2e7 member-steps/s measured on llvmpipe on the 2-core
-//! development machine (Xeon at 2.1 GHz, 8 f32 lanes, two vector ports, no
-//! FMA contraction since the kernel must round like the CPU path: a peak of
-//! 2 x 2.1e9 x 8 x 2 = 67 Gflop/s) that is 1.1e10 flop/s, 16 % of that peak.
-//! An H100 (67 Tflop/s f32 with FMA) at the target of 1e11 member-steps/s
-//! would have to reach 72 % of its peak; it has not been measured.
+//! The GPU kernel, per pass (one RK4 evaluation; a step without events is one pass):
+//! - T1 at t, t + h/2 and t + h: each w t, a `sin_cos_real` (Cody-Waite
+//!   reduction 9, both fdlibm kernels 28, quadrant selects 4) and
+//!   mean + a sin + b cos (4), about 47, so 141 (T2 is constant here, and a
+//!   run whose T2 never varies compiles it out: `TORQUE2_VARIES`);
+//! - four right-hand sides with the contact force, about 22 each, 88; three
+//!   stages, 24; the weighted sums of four components and the dissipation,
+//!   26; the trial end, 4: about 285 for the RK4 evaluation;
+//! - the Kahan-compensated update of four components, 16; event detection,
+//!   8; the step-end metrics (peak, Welford DTE with one division, the
+//!   dissipation sum, finiteness), about 40;
+//!
+//! so about 350 flops per member-step, and on a SIMD adapter the code for
+//! events, their location and the Hermite peak runs masked in every pass
+//! as well, about 150 more. At the 3.0e7 member-steps/s measured on
+//! llvmpipe on the 2-core development machine (Xeon at 2.1 GHz, 8 f32
+//! lanes, two vector ports, no FMA contraction since the kernel must round
+//! like the CPU path: a peak of 2 x 2.1e9 x 8 x 2 = 67 Gflop/s) that is
+//! 1.5e10 flop/s, 22 % of that peak. An H100 (67 Tflop/s f32 with FMA) at
+//! the target of 1e11 member-steps/s would have to reach about 52 % of its
+//! peak (without the masked code); it has not been measured.
+//!
+//! The CPU path, per step in free flight (98 % of the bench's steps): T1
+//! from the group's phase table, 3 x 4; the RK4 evaluation in the gap,
+//! where the contact terms drop out exactly
+//! ([`crate::model::MemberConsts::derivative`]), 4 x 5 + 24 + 26 + 4; then
+//! the same update and metrics, 16 + 2 + 40: about 145 flops, all scalar.
+//! At 3e7 member-steps/s per core (2.1 GHz) that is 70 cycles and about 2
+//! flops per cycle, which with the loads, stores, compares and branches
+//! around them is near what one core issues. More needs SIMD across
+//! members, which the CPU path does not have.
 //!
 //! # Use
 //! ```no_run
