@@ -74,6 +74,8 @@ override QUARTER_POWER_LAW: bool = true;
 // Some member of the run has a torque amplitude on gear 1 / gear 2.
 override TORQUE1_VARIES: bool = true;
 override TORQUE2_VARIES: bool = true;
+// Whole-step trials read sin/cos(w t) from `phases` (GpuOptions::phase_table).
+override PHASE_TABLE: bool = false;
 
 /// T(t) = mean + sin_amplitude sin(frequency t) + cos_amplitude cos(frequency t) [N m]
 /// (model::Forcing: the phase is in the two amplitudes).
@@ -105,7 +107,12 @@ struct Uniforms {
     max_finite: real,
     // exactly 0, opaque to the shader compiler (see `keep`).
     zero: real,
+    // the frequencies of T1's and T2's rows in `phases` (NaN: no rows)
+    phase_frequency1: real,
+    phase_frequency2: real,
     _pad_real1: real,
+    _pad_real2: real,
+    _pad_real3: real,
     member_count: u32,
     // This dispatch takes the steps step_begin .. step_end - 1.
     step_begin: u32,
@@ -114,7 +121,8 @@ struct Uniforms {
     output_every_steps: u32,
     // Trajectory samples per traced member in one dispatch.
     sample_capacity: u32,
-    _pad_u0: u32,
+    // steps of this dispatch in `phases` (its rows per torque)
+    phase_rows: u32,
     _pad_u1: u32,
 }
 
@@ -194,6 +202,9 @@ struct Sample {
 @group(0) @binding(2) var<storage, read_write> states: array<MemberState>;
 @group(0) @binding(3) var<storage, read_write> metrics: array<MemberMetrics>;
 @group(0) @binding(4) var<storage, read_write> samples: array<Sample>;
+// (sin(w t), cos(w t)) at the three instants of each step of this dispatch,
+// T1's rows then T2's (PhaseTable in src/integrate/rk4.rs, built by the host).
+@group(0) @binding(5) var<storage, read> phases: array<vec2<real>>;
 
 // No private variables: a member's parameters, state and metrics live in
 // function variables of `advance`, handed down by value or pointer. On
@@ -320,15 +331,42 @@ fn is_finite(x: real) -> bool {
 // ---------------------------------------------------------------------------
 // The model (src/model): torque, mesh zones, restitution, contact, derivative.
 
-fn torque_at(f: Forcing, t: real, varies: bool) -> real {
-    if (!varies) {
-        // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
-        return f.mean;
-    }
-    // as Forcing::at: the mean alone when both amplitudes are 0 (a select, not a branch)
-    let phase = sin_cos_real(f.frequency * t);
+/// Forcing::at_phase, with Forcing::at's mean alone when both amplitudes
+/// are 0 (a select, not a branch).
+fn at_phase(f: Forcing, phase: vec2<real>) -> real {
     let wave = f.mean + f.sin_amplitude * phase.x + f.cos_amplitude * phase.y;
     return select(wave, f.mean, f.sin_amplitude == 0.0 && f.cos_amplitude == 0.0);
+}
+
+/// One torque at the three instants of an RK4 piece (step_torques in
+/// src/integrate/rk4.rs), or, for the first trial of step n (`whole`) of a
+/// member at the table's frequency, from the phase table: the same bits.
+fn piece_torques(f: Forcing, varies: bool, table_frequency: real, rows_from: u32, whole: bool,
+    n: u32, instants: vec3<real>) -> vec3<real> {
+    if (!varies) {
+        // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
+        return vec3<real>(f.mean);
+    }
+    if (PHASE_TABLE && whole && f.frequency == table_frequency) {
+        let row = (rows_from + n - u.step_begin) * 3u;
+        return vec3<real>(at_phase(f, phases[row]), at_phase(f, phases[row + 1u]), at_phase(f, phases[row + 2u]));
+    }
+    return vec3<real>(at_phase(f, sin_cos_real(f.frequency * instants.x)),
+        at_phase(f, sin_cos_real(f.frequency * instants.y)),
+        at_phase(f, sin_cos_real(f.frequency * instants.z)));
+}
+
+/// StepTorques: T1 and T2 at t, t + h/2, t + h.
+struct StepTorques {
+    t1: vec3<real>,
+    t2: vec3<real>,
+}
+
+fn step_torques(p: MemberParams, t: real, h: real, whole: bool, n: u32) -> StepTorques {
+    let instants = vec3<real>(t, t + h * 0.5, t + h);
+    return StepTorques(
+        piece_torques(p.torque1, TORQUE1_VARIES, u.phase_frequency1, 0u, whole, n, instants),
+        piece_torques(p.torque2, TORQUE2_VARIES, u.phase_frequency2, u.phase_rows, whole, n, instants));
 }
 
 fn cycle_position(q: real, sigma: real) -> real {
@@ -452,20 +490,12 @@ fn plus(y: Motion, d: Motion) -> Motion {
     return Motion(y.s + d.s, y.v + d.v, y.q + d.q, y.omega1 + d.omega1);
 }
 
-fn rk4_increment(p: MemberParams, md: Mode, y: Motion, t: real, h: real) -> Increment {
+fn rk4_increment(p: MemberParams, md: Mode, y: Motion, tq: StepTorques, h: real) -> Increment {
     let half = h * 0.5;
-    let t_mid = t + half;
-    let t_end = t + h;
-    let a1 = torque_at(p.torque1, t, TORQUE1_VARIES);
-    let b1 = torque_at(p.torque2, t, TORQUE2_VARIES);
-    let a2 = torque_at(p.torque1, t_mid, TORQUE1_VARIES);
-    let b2 = torque_at(p.torque2, t_mid, TORQUE2_VARIES);
-    let a4 = torque_at(p.torque1, t_end, TORQUE1_VARIES);
-    let b4 = torque_at(p.torque2, t_end, TORQUE2_VARIES);
-    let k1 = derivative(p, md, y, a1, b1);
-    let k2 = derivative(p, md, stage(y, k1, half), a2, b2);
-    let k3 = derivative(p, md, stage(y, k2, half), a2, b2);
-    let k4 = derivative(p, md, stage(y, k3, h), a4, b4);
+    let k1 = derivative(p, md, y, tq.t1.x, tq.t2.x);
+    let k2 = derivative(p, md, stage(y, k1, half), tq.t1.y, tq.t2.y);
+    let k3 = derivative(p, md, stage(y, k2, half), tq.t1.y, tq.t2.y);
+    let k4 = derivative(p, md, stage(y, k3, h), tq.t1.z, tq.t2.z);
     let sixth = h / 6.0;
     var inc: Increment;
     inc.d.s = sixth * (k1.ds + 2.0 * (k2.ds + k3.ds) + k4.ds);
@@ -674,7 +704,10 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     var done = false;
     let md = current_mode(st);
     let y = (*st).y;
-    let inc = rk4_increment(p, md, y, (*sp).t, (*sp).h);
+    // the first trial of the step covers it whole, from n dt (the phase table's instants)
+    let whole = !(*sp).locating && (*sp).events == 0u;
+    let tq = step_torques(p, (*sp).t, (*sp).h, whole, (*sp).n);
+    let inc = rk4_increment(p, md, y, tq, (*sp).h);
     let end = plus(y, inc.d);
     // an event piece to take in this pass: its length and increment
     var accept = false;

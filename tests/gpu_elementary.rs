@@ -10,7 +10,7 @@ use gearsim::model::Real;
 use wgpu::util::DeviceExt;
 
 const PROBE: &str = r#"
-@group(0) @binding(5) var<storage, read_write> probe: array<real>;
+@group(0) @binding(7) var<storage, read_write> probe: array<real>;
 
 @compute @workgroup_size(64)
 fn probe_elementary(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -97,7 +97,7 @@ fn check<T: GpuReal>() {
             label: None,
             layout: &pipeline.get_bind_group_layout(0),
             entries: &[wgpu::BindGroupEntry {
-                binding: 5,
+                binding: 7,
                 resource: buffer.as_entire_binding(),
             }],
         });

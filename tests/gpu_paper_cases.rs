@@ -174,3 +174,67 @@ fn paper_cases_f32() {
 fn paper_cases_f64() {
     compare(Precision::F64);
 }
+
+/// With the phase table forced on (`GpuOptions::phase_table`; hardware GPUs
+/// take it by default, software adapters not), whole-step trials read
+/// sin/cos(w t) from the host's table instead of computing them: on the
+/// software adapters the numbers are still the CPU path's, bit for bit, for
+/// a sine T1 (case 3), a varying T2 as well, and many members with varied
+/// phases, one of them at another frequency (which computes its own).
+#[test]
+fn phase_table_gives_the_same_bits() {
+    use gearsim::integrate::rk4::run_rk4_group;
+    for precision in [Precision::F32, Precision::F64] {
+        for adapter in adapters(precision == Precision::F64) {
+            let label = AdapterReport::of(&adapter).label();
+            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+            let options = gearsim::gpu::GpuOptions {
+                precision,
+                phase_table: Some(true),
+                ..Default::default()
+            };
+            let mut gpu = gearsim::gpu::GpuEngine::from_adapter(adapter, &options).unwrap();
+            for varying_t2 in [false, true] {
+                let (mut p, sim) = paper_case(3);
+                if varying_t2 {
+                    p.torque[1].amplitude = 0.05;
+                    p.torque[1].frequency = 700.0;
+                }
+                let mut rows = Vec::new();
+                let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
+                let mut cpu_rows = Vec::new();
+                let cpu_m = match precision {
+                    Precision::F32 => run_rk4::<f32>(&p, &sim, &mut |x| cpu_rows.push(*x)),
+                    Precision::F64 => run_rk4::<f64>(&p, &sim, &mut |x| cpu_rows.push(*x)),
+                };
+                let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
+                println!(
+                    "{label} {} case 3 (T2 varies: {varying_t2}) with the phase table: {differing} of {} rows differ",
+                    precision.name(),
+                    rows.len()
+                );
+                if software {
+                    assert_eq!((rows.len(), differing), (cpu_rows.len(), 0), "{label}");
+                    assert_eq!(m, cpu_m, "{label}");
+                }
+            }
+            let mut members = gearsim::bench::bench_members(96);
+            members[7].torque[0].frequency = 6000.0;
+            let sim = gearsim::bench::bench_sim(3000);
+            let gpu_m = gpu.run_members(&members, &sim).unwrap();
+            let cpu_m = match precision {
+                Precision::F32 => run_rk4_group::<f32>(&members, &sim, &|| false),
+                Precision::F64 => run_rk4_group::<f64>(&members, &sim, &|| false),
+            }
+            .unwrap();
+            let differing = gpu_m.iter().zip(&cpu_m).filter(|(a, b)| a != b).count();
+            println!(
+                "{label} {}: {differing} of 96 bench members differ with the phase table",
+                precision.name()
+            );
+            if software {
+                assert_eq!(differing, 0, "{label}");
+            }
+        }
+    }
+}

@@ -113,8 +113,16 @@ shared_struct! {
         pub max_finite: R,
         /// Exactly 0, opaque to the shader compiler (keeps products apart).
         pub zero: R,
-        /// Padding.
+        /// The frequency [rad/s] of T1's rows in the phase table (PHASE_TABLE).
+        pub phase_frequency1: R,
+        /// The frequency [rad/s] of T2's rows in the phase table.
+        pub phase_frequency2: R,
+        /// Padding (to a multiple of 16 bytes).
         pub _pad_real1: R,
+        /// Padding.
+        pub _pad_real2: R,
+        /// Padding.
+        pub _pad_real3: R,
         /// Members in the buffers.
         pub member_count: u32,
         /// First step of this dispatch.
@@ -127,8 +135,8 @@ shared_struct! {
         pub output_every_steps: u32,
         /// Trajectory rows per traced member and dispatch.
         pub sample_capacity: u32,
-        /// Padding (to a multiple of 16 bytes in f32).
-        pub _pad_u0: u32,
+        /// Steps of this dispatch in the phase table (its rows per torque).
+        pub phase_rows: u32,
         /// Padding.
         pub _pad_u1: u32,
     }

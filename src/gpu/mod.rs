@@ -59,6 +59,7 @@ pub use adapter::{
     DeviceSelection,
 };
 
+use crate::integrate::rk4::PhaseTable;
 use crate::integrate::step_metrics::StepMetrics;
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
@@ -131,6 +132,17 @@ pub struct GpuOptions {
     pub workgroup_size: u32,
     /// Longest wait for one dispatch or read-back before giving up.
     pub poll_timeout: Duration,
+    /// Whether the first trial of each step reads sin(w t), cos(w t) from a
+    /// phase table the host builds per dispatch (`PHASE_TABLE`, as the CPU
+    /// path's [`crate::integrate::rk4::PhaseTable`]) instead of computing
+    /// three sin/cos pairs. None: on hardware GPUs, where a warp whose lanes
+    /// all take the table skips the sin/cos code; not on software adapters,
+    /// which run both (see [`specialize`]): forced on, lavapipe ran the bench
+    /// study 5 % slower (65536 members x 2000 steps, f32: 2.69e7 -> 2.54e7
+    /// and 2.85e7 -> 2.74e7 member-steps/s in two rounds). The numbers are the
+    /// same either way (tests/gpu_paper_cases.rs, `phase_table_gives_the_same_bits`).
+    /// Its benefit on a hardware GPU has not been measured.
+    pub phase_table: Option<bool>,
 }
 
 impl Default for GpuOptions {
@@ -143,6 +155,7 @@ impl Default for GpuOptions {
             chunk_members: 1 << 20,
             workgroup_size: DEFAULT_WORKGROUP_SIZE,
             poll_timeout: Duration::from_secs(60),
+            phase_table: None,
         }
     }
 }
@@ -331,6 +344,7 @@ pub enum GpuError {
 struct Buffers {
     members: u32,
     sample_rows: u64,
+    phase_rows: u32,
     uniforms: wgpu::Buffer,
     params: wgpu::Buffer,
     states: wgpu::Buffer,
@@ -339,6 +353,8 @@ struct Buffers {
     read_states: wgpu::Buffer,
     read_metrics: wgpu::Buffer,
     read_samples: wgpu::Buffer,
+    // sin/cos pairs of T1 then T2 at the 3 instants of each step of a dispatch
+    phases: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
 }
 
@@ -362,8 +378,12 @@ pub struct GpuEngine {
     adaptive_steps: u32,
 }
 
+/// (sin, cos) pairs per step in the phase buffer: T1's three instants, then T2's.
+const PHASE_PAIRS_PER_ROW: u64 = 6;
+
 /// Storage buffers the kernel binds, in binding order after the uniforms.
-const STORAGE_BINDINGS: [(u32, bool); 4] = [(1, true), (2, false), (3, false), (4, false)];
+const STORAGE_BINDINGS: [(u32, bool); 5] =
+    [(1, true), (2, false), (3, false), (4, false), (5, true)];
 
 impl GpuEngine {
     /// Picks the adapter `options.adapter` names (or the best one: hardware
@@ -662,17 +682,22 @@ impl GpuEngine {
         &mut self,
         members: &[PairParams],
         part: &[usize],
-    ) -> wgpu::ComputePipeline {
+    ) -> (wgpu::ComputePipeline, Specialization) {
         let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
-        let spec = Specialization::of::<R>(&chunk);
+        let mut spec = Specialization::of::<R>(&chunk);
+        let software = self.info.device_type == wgpu::DeviceType::Cpu;
+        spec.phase_table = self.options.phase_table.unwrap_or(!software)
+            && (spec.torque1_varies || spec.torque2_varies);
         let wg = self.options.workgroup_size;
         let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
-        self.advance_pipelines
+        let pipeline = self
+            .advance_pipelines
             .entry(spec)
             .or_insert_with(|| {
                 build_pipeline(device, module, layout, "advance", &spec.constants(wg))
             })
-            .clone()
+            .clone();
+        (pipeline, spec)
     }
 
     fn check_shared(&self, members: &[PairParams], active: &[usize]) -> Result<(), GpuError> {
@@ -723,14 +748,18 @@ impl GpuEngine {
             one: R::one(),
             max_finite: R::max_value(),
             zero: R::zero(),
+            phase_frequency1: R::zero(),
+            phase_frequency2: R::zero(),
             _pad_real1: R::zero(),
+            _pad_real2: R::zero(),
+            _pad_real3: R::zero(),
             member_count: 0,
             step_begin: 0,
             step_end: 0,
             record_from_step: sim.record_from_step.min(u32::MAX as u64) as u32,
             output_every_steps: output_every,
             sample_capacity: 0,
-            _pad_u0: 0,
+            phase_rows: 0,
             _pad_u1: 0,
         }
     }
@@ -740,15 +769,20 @@ impl GpuEngine {
         &mut self,
         members: u32,
         sample_rows: u64,
+        phase_rows: u32,
     ) -> Result<(), GpuError> {
         if let Some(b) = &self.buffers {
-            if b.members >= members && b.sample_rows >= sample_rows {
+            if b.members >= members && b.sample_rows >= sample_rows && b.phase_rows >= phase_rows {
                 return Ok(());
             }
         }
-        let (members, sample_rows) = match &self.buffers {
-            Some(b) => (members.max(b.members), sample_rows.max(b.sample_rows)),
-            None => (members, sample_rows),
+        let (members, sample_rows, phase_rows) = match &self.buffers {
+            Some(b) => (
+                members.max(b.members),
+                sample_rows.max(b.sample_rows),
+                phase_rows.max(b.phase_rows),
+            ),
+            None => (members, sample_rows, phase_rows),
         };
         self.buffers = None;
         let n = members as u64;
@@ -779,6 +813,11 @@ impl GpuEngine {
         let read_states = make("read states", state_bytes, read);
         let read_metrics = make("read metrics", metric_bytes, read);
         let read_samples = make("read samples", sample_bytes, read);
+        let phases = make(
+            "phases",
+            phase_rows as u64 * PHASE_PAIRS_PER_ROW * 2 * size_of::<R>() as u64,
+            storage,
+        );
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gearsim"),
             layout: &self.bind_group_layout,
@@ -803,11 +842,16 @@ impl GpuEngine {
                     binding: 4,
                     resource: samples.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: phases.as_entire_binding(),
+                },
             ],
         });
         self.buffers = Some(Buffers {
             members,
             sample_rows,
+            phase_rows,
             uniforms,
             params,
             states,
@@ -816,6 +860,7 @@ impl GpuEngine {
             read_states,
             read_metrics,
             read_samples,
+            phases,
             bind_group,
         });
         Ok(())
@@ -876,7 +921,7 @@ impl GpuEngine {
             max_steps / every.max(1) + 1
         };
         let sample_rows = traced.len() as u64 * capacity as u64;
-        self.ensure_buffers::<R>(n, sample_rows)?;
+        self.ensure_buffers::<R>(n, sample_rows, max_steps)?;
         let mut slots = vec![-1i32; part.len()];
         for (slot, &i) in traced.iter().enumerate() {
             let at = part
@@ -909,7 +954,18 @@ impl GpuEngine {
         self.queue.submit([encoder.finish()]);
         self.wait("initialising the members")?;
 
-        let advance = self.advance_pipeline::<R>(members, part);
+        let (advance, spec) = self.advance_pipeline::<R>(members, part);
+        // T1's and T2's forcing for the phase table: the chunk's first
+        // member whose torque varies (members at another frequency compute theirs)
+        let table_forcing = |i: usize| {
+            part.iter()
+                .map(|&m| members[m].torque[i].forcing::<R>())
+                .find(|f| !f.is_constant())
+        };
+        let table_forcings = [table_forcing(0), table_forcing(1)];
+        let no_table = R::c(f64::NAN);
+        uniforms.phase_frequency1 = table_forcings[0].map_or(no_table, |f| f.frequency);
+        uniforms.phase_frequency2 = table_forcings[1].map_or(no_table, |f| f.frequency);
         let mut begin = 0u32;
         let mut adaptive = self.adaptive_steps;
         let target = if self.info.device_type == wgpu::DeviceType::Cpu {
@@ -926,7 +982,26 @@ impl GpuEngine {
             let end = begin.saturating_add(slice.min(max_steps).max(1)).min(steps);
             uniforms.step_begin = begin;
             uniforms.step_end = end;
+            uniforms.phase_rows = end - begin;
             let buffers = self.buffers.as_ref().expect("buffers");
+            if spec.phase_table {
+                let dt = R::c(sim.dt_s);
+                let mut rows: Vec<[R; 2]> = Vec::with_capacity(2 * 3 * (end - begin) as usize);
+                for forcing in &table_forcings {
+                    match forcing {
+                        Some(f) => {
+                            let table = PhaseTable::new(f, dt, begin as u64, (end - begin) as u64);
+                            rows.extend(table.rows().iter().flatten().map(|&(s, c)| [s, c]));
+                        }
+                        None => rows.extend(std::iter::repeat_n(
+                            [R::zero(); 2],
+                            3 * (end - begin) as usize,
+                        )),
+                    }
+                }
+                self.queue
+                    .write_buffer(&buffers.phases, 0, bytemuck::cast_slice(&rows));
+            }
             self.queue
                 .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
             let mut encoder = self.device.create_command_encoder(&Default::default());

@@ -13,6 +13,11 @@
 //! pow and T2's sin made the kernel 1.4x faster on lavapipe on the bench
 //! study. The numbers do not change: each switch removes only code the run
 //! would have skipped (tests/gpu_paper_cases.rs, bit for bit).
+//!
+//! `PHASE_TABLE` is the other way round: it adds a branch (read the torques
+//! of a step's first trial from the host's phase table) next to the code it
+//! saves (three sin/cos pairs), which pays only where a branch that no lane
+//! of a warp takes is skipped, i.e. on hardware GPUs.
 
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Real};
 
@@ -30,6 +35,10 @@ pub struct Specialization {
     pub torque1_varies: bool,
     /// `TORQUE2_VARIES`: some member has a T2 amplitude.
     pub torque2_varies: bool,
+    /// `PHASE_TABLE`: whole-step trials read sin/cos(w t) from the phase
+    /// table (set by the engine from [`crate::gpu::GpuOptions::phase_table`]
+    /// and the adapter, not by the members: [`Self::of`] leaves it off).
+    pub phase_table: bool,
 }
 
 impl Specialization {
@@ -40,6 +49,7 @@ impl Specialization {
         quarter_power_law: false,
         torque1_varies: true,
         torque2_varies: true,
+        phase_table: false,
     };
 
     /// The switches for a run of `members` (which share the geometry, mesh
@@ -56,6 +66,7 @@ impl Specialization {
             quarter_power_law: exponent == R::c(0.25),
             torque1_varies: members.iter().any(|p| p.torque[0].amplitude != 0.0),
             torque2_varies: members.iter().any(|p| p.torque[1].amplitude != 0.0),
+            phase_table: false,
         }
     }
 
@@ -69,6 +80,7 @@ impl Specialization {
             ("QUARTER_POWER_LAW", flag(self.quarter_power_law)),
             ("TORQUE1_VARIES", flag(self.torque1_varies)),
             ("TORQUE2_VARIES", flag(self.torque2_varies)),
+            ("PHASE_TABLE", flag(self.phase_table)),
         ]
     }
 }

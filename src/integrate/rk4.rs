@@ -94,6 +94,11 @@ impl<T: Real> PhaseTable<T> {
         }
     }
 
+    /// (sin(w t), cos(w t)) at the three instants of each step, from the first.
+    pub fn rows(&self) -> &[[(T, T); 3]] {
+        &self.rows
+    }
+
     /// `forcing` (not constant) at the instants of whole step `n`, if the table holds them.
     #[inline(always)]
     fn torques(&self, forcing: &Forcing<T>, n: u64) -> Option<[T; 3]> {
