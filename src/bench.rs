@@ -62,12 +62,14 @@
 //! The CPU path, per step in free flight (98 % of the bench's steps): T1
 //! from the group's phase table, 3 x 4; the RK4 evaluation in the gap,
 //! where the contact terms drop out exactly
-//! ([`crate::model::MemberConsts::derivative`]), 4 x 5 + 24 + 26 + 4; then
-//! the same update and metrics, 16 + 2 + 40: about 145 flops, all scalar.
-//! At 3e7 member-steps/s per core (2.1 GHz) that is 70 cycles and about 2
-//! flops per cycle, which with the loads, stores, compares and branches
-//! around them is near what one core issues. More needs SIMD across
-//! members, which the CPU path does not have.
+//! ([`crate::model::FreeFlight`]), 4 x 5 + 24 + 26 + 4; then the same
+//! update and metrics, 16 + 2 + 40: about 145 flops. Scalar, one member at
+//! a time, that ran at about 3e7 member-steps/s per core (2.1 GHz): 70
+//! cycles a step, about 2 flops a cycle, near what one core issues. So the
+//! free-flight steps of 4 members at a time run in SIMD lanes
+//! ([`crate::integrate::lanes`], AVX2 where the CPU has it): 1.5x on the
+//! bench study (3.7e7 -> 5.6e7 member-steps/s on 2 threads, 16384 members x
+//! 2000 steps, four alternating rounds).
 //!
 //! # Use
 //! ```no_run

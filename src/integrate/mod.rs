@@ -2,6 +2,7 @@
 //! GPU kernel mirrors ([`rk4`]) and the adaptive f64 reference ([`adaptive`]).
 
 pub mod adaptive;
+pub mod lanes;
 pub mod rk4;
 pub mod step_metrics;
 

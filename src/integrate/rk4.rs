@@ -21,10 +21,13 @@
 //!
 //! Time is the step index times dt (t = n dt in `T`), never a running sum.
 
+use super::lanes::run_lanes;
 use super::step_metrics::StepMetrics;
 use super::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
-use crate::model::{Forcing, MemberConsts, Mode, PairParams, Real, Side, State};
+use crate::model::{
+    Arith, Derivative, Forcing, MemberConsts, Mode, PairParams, Real, Side, State, LANES,
+};
 
 /// Most events located inside one step.
 pub const MAX_EVENTS_PER_STEP: u32 = 4;
@@ -125,7 +128,7 @@ impl<T: Real> PhaseTables<'_, T> {
 
     /// The torques of whole step `n` (from n dt, of length `dt`).
     #[inline(always)]
-    fn whole_step(&self, c: &MemberConsts<T>, n: u64, dt: T) -> StepTorques<T> {
+    pub(crate) fn whole_step(&self, c: &MemberConsts<T>, n: u64, dt: T) -> StepTorques<T> {
         let one = |i: usize| {
             let f = &c.torque[i];
             if f.is_constant() {
@@ -153,22 +156,34 @@ pub fn rk4_increment<T: Real>(
     tq: &StepTorques<T>,
     h: T,
 ) -> (State<T>, T) {
-    let half = h * T::c(0.5);
+    rk4_with(y, tq, h, |state, t1, t2| c.derivative(mode, state, t1, t2))
+}
+
+/// The RK4 step of [`rk4_increment`] with the right-hand side `f(state, T1,
+/// T2)`, for one member or a [`crate::model::Pack`] of them.
+#[inline(always)]
+pub fn rk4_with<V: Arith>(
+    y: &State<V>,
+    tq: &StepTorques<V>,
+    h: V,
+    f: impl Fn(&State<V>, V, V) -> Derivative<V>,
+) -> (State<V>, V) {
+    let half = h * V::c(0.5);
     let [a1, a2, a4] = tq.t1;
     let [b1, b2, b4] = tq.t2;
-    let at = |k: &crate::model::Derivative<T>, s: T| State {
+    let at = |k: &Derivative<V>, s: V| State {
         s: y.s + s * k.ds,
         v: y.v + s * k.dv,
         q: y.q + s * k.dq,
         omega1: y.omega1 + s * k.domega1,
     };
-    let k1 = c.derivative(mode, y, a1, b1);
-    let k2 = c.derivative(mode, &at(&k1, half), a2, b2);
-    let k3 = c.derivative(mode, &at(&k2, half), a2, b2);
-    let k4 = c.derivative(mode, &at(&k3, h), a4, b4);
-    let sixth = h / T::c(6.0);
-    let two = T::c(2.0);
-    let comb = |f: fn(&crate::model::Derivative<T>) -> T| f(&k1) + two * (f(&k2) + f(&k3)) + f(&k4);
+    let k1 = f(y, a1, b1);
+    let k2 = f(&at(&k1, half), a2, b2);
+    let k3 = f(&at(&k2, half), a2, b2);
+    let k4 = f(&at(&k3, h), a4, b4);
+    let sixth = h / V::c(6.0);
+    let two = V::c(2.0);
+    let comb = |f: fn(&Derivative<V>) -> V| f(&k1) + two * (f(&k2) + f(&k3)) + f(&k4);
     let increment = State {
         s: sixth * comb(|k| k.ds),
         v: sixth * comb(|k| k.dv),
@@ -198,18 +213,20 @@ pub fn rk4_step<T: Real>(
 /// free flight, which impacts then amplify. The compensation keeps the f32
 /// path within 1e-4 B of f64 over the paper cases.
 #[inline(always)]
-pub fn add_compensated<T: Real>(y: &mut State<T>, carry: &mut State<T>, increment: &State<T>) {
-    #[inline(always)]
-    fn add<T: Real>(sum: &mut T, carry: &mut T, x: T) {
-        let y = x - *carry;
-        let t = *sum + y;
-        *carry = (t - *sum) - y;
-        *sum = t;
-    }
-    add(&mut y.s, &mut carry.s, increment.s);
-    add(&mut y.v, &mut carry.v, increment.v);
-    add(&mut y.q, &mut carry.q, increment.q);
-    add(&mut y.omega1, &mut carry.omega1, increment.omega1);
+pub fn add_compensated<V: Arith>(y: &mut State<V>, carry: &mut State<V>, increment: &State<V>) {
+    kahan_add(&mut y.s, &mut carry.s, increment.s);
+    kahan_add(&mut y.v, &mut carry.v, increment.v);
+    kahan_add(&mut y.q, &mut carry.q, increment.q);
+    kahan_add(&mut y.omega1, &mut carry.omega1, increment.omega1);
+}
+
+/// `x` added to `sum` with Kahan compensation held in `carry`.
+#[inline(always)]
+pub fn kahan_add<V: Arith>(sum: &mut V, carry: &mut V, x: V) {
+    let y = x - *carry;
+    let t = *sum + y;
+    *carry = (t - *sum) - y;
+    *sum = t;
 }
 
 /// The event (if any) that separates `mode` from where the trial step ended.
@@ -507,9 +524,16 @@ impl<T: Real> Rk4Member<T> {
                 }
             }
         }
+        self.check_divergence(contact.penetration, dt);
+    }
+
+    /// After a step: diverged when the state is not finite or the
+    /// penetration `delta` [m] is past the tooth's depth.
+    #[inline(always)]
+    pub(crate) fn check_divergence(&mut self, delta: T, dt: T) {
         let s = &self.state;
         let finite = s.s.is_finite() && s.v.is_finite() && s.q.is_finite() && s.omega1.is_finite();
-        if !finite || contact.penetration > c.max_penetration {
+        if !finite || delta > self.consts.max_penetration {
             self.status = Status::Diverged {
                 time_s: self.step as f64 * dt.to_f64(),
             };
@@ -592,10 +616,10 @@ pub fn run_rk4_group<T: Real>(
     sim: &SimSettings,
     stopped: &dyn Fn() -> bool,
 ) -> Option<Vec<Metrics>> {
-    let mut members: Vec<Option<Rk4Member<T>>> = group
-        .iter()
-        .map(|p| (!is_jammed(p)).then(|| Rk4Member::new(p)))
+    let live: Vec<usize> = (0..group.len())
+        .filter(|&i| !is_jammed(&group[i]))
         .collect();
+    let mut members: Vec<Rk4Member<T>> = live.iter().map(|&i| Rk4Member::new(&group[i])).collect();
     let dt = T::c(sim.dt_s);
     let mut first = 0;
     while first < sim.steps {
@@ -606,7 +630,6 @@ pub fn run_rk4_group<T: Real>(
         let table = |i: usize| {
             let f = members
                 .iter()
-                .flatten()
                 .map(|m| m.consts.torque[i])
                 .find(|f| !f.is_constant())?;
             Some(PhaseTable::new(&f, dt, first, len))
@@ -615,17 +638,23 @@ pub fn run_rk4_group<T: Real>(
         let phases = PhaseTables {
             tables: [tables[0].as_ref(), tables[1].as_ref()],
         };
-        for member in members.iter_mut().flatten() {
-            member.run_until(sim, first + len, &phases, &mut |_| {});
+        // LANES members at a time in free flight (src/integrate/lanes.rs), the rest alone
+        for lanes in members.chunks_mut(LANES) {
+            if let Ok(pack) = <&mut [Rk4Member<T>; LANES]>::try_from(&mut *lanes) {
+                run_lanes(pack, sim, first + len, &phases);
+            } else {
+                for member in lanes {
+                    member.run_until(sim, first + len, &phases, &mut |_| {});
+                }
+            }
         }
         first += len;
     }
-    Some(
-        members
-            .iter()
-            .map(|m| m.as_ref().map_or_else(Metrics::jammed, Rk4Member::finish))
-            .collect(),
-    )
+    let mut out = vec![Metrics::jammed(); group.len()];
+    for (member, &i) in members.iter().zip(&live) {
+        out[i] = member.finish();
+    }
+    Some(out)
 }
 
 #[cfg(test)]
@@ -633,11 +662,14 @@ mod tests {
     use super::*;
     use crate::bench::{bench_members, bench_sim};
 
-    /// Members that take every path of the tables: varying phases (one
-    /// shared frequency), one member at another frequency (computed, not
-    /// tabled), one with a varying T2, one jammed.
+    /// Members that take every path of the tables and the lanes: varying
+    /// phases (one shared frequency), one member at another frequency
+    /// (computed, not tabled), one with a varying T2, one that diverges
+    /// (out of lockstep), one jammed; 11 live: two packs of LANES and three
+    /// alone.
     fn mixed_members() -> Vec<PairParams> {
         let mut members = bench_members(12);
+        members[1].torque[0].mean = 1e6; // pressed past the tooth's depth: diverges
         members[3].torque[0].frequency = 7000.0;
         members[5].torque[1].amplitude = 0.3;
         members[5].torque[1].frequency = 900.0;
@@ -654,6 +686,7 @@ mod tests {
         let group = run_rk4_group::<T>(&members, &sim, &|| false).unwrap();
         let (_, in_contact) = crate::bench::study_shares(&group);
         assert!(in_contact > 0.0, "some members are in contact (events)");
+        assert!(matches!(group[1].status, Status::Diverged { .. }));
         for (i, p) in members.iter().enumerate() {
             let single = run_rk4::<T>(p, &sim, &mut |_| {});
             // Debug text: equal strings are equal bits (and -0 is not 0)

@@ -19,7 +19,7 @@
 //!   over each piece, with Kahan compensation.
 
 use crate::metrics::Metrics;
-use crate::model::{Real, Side};
+use crate::model::{Arith, Real, Side};
 
 /// Running metrics of one member.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -46,6 +46,15 @@ pub struct StepMetrics<T> {
     pub dissipated: T,
     /// Kahan compensation of `dissipated` [J].
     pub dissipated_carry: T,
+}
+
+/// Welford's update of a running `mean` and sum of squared deviations `m2`
+/// by the `count`-th sample `s` (for one member or a pack of them).
+#[inline(always)]
+pub fn welford<V: Arith>(mean: &mut V, m2: &mut V, count: V, s: V) {
+    let delta = s - *mean;
+    *mean = *mean + delta / count;
+    *m2 = *m2 + delta * (s - *mean);
 }
 
 /// Index of a side in the [back, gap, drive] arrays.
@@ -85,18 +94,18 @@ impl<T: Real> StepMetrics<T> {
     #[inline(always)]
     pub fn sample_dte(&mut self, s: T) {
         self.dte_count += 1;
-        let delta = s - self.dte_mean;
-        self.dte_mean = self.dte_mean + delta / T::c(self.dte_count as f64);
-        self.dte_m2 = self.dte_m2 + delta * (s - self.dte_mean);
+        welford(
+            &mut self.dte_mean,
+            &mut self.dte_m2,
+            T::c(self.dte_count as f64),
+            s,
+        );
     }
 
     /// Energy `joules` [J] removed by the damping over a piece (Kahan sum).
     #[inline(always)]
     pub fn dissipate(&mut self, joules: T) {
-        let y = joules - self.dissipated_carry;
-        let t = self.dissipated + y;
-        self.dissipated_carry = (t - self.dissipated) - y;
-        self.dissipated = t;
+        super::rk4::kahan_add(&mut self.dissipated, &mut self.dissipated_carry, joules);
     }
 
     /// The section-10 metrics (status Ok; the caller sets another).

@@ -12,7 +12,7 @@
 
 use super::damping::Restitution;
 use super::stiffness::MeshZones;
-use super::{Forcing, Real};
+use super::{Arith, Forcing, Real};
 
 /// Which flank is in contact: sigma = +1 drive (line N1), -1 back (N2), 0 gap.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -87,7 +87,7 @@ pub struct State<T> {
     pub omega1: T,
 }
 
-impl<T: Real> State<T> {
+impl<T: Arith> State<T> {
     /// The state `d` on (component by component, uncompensated: a trial
     /// step's end; the kernel's `plus`).
     #[inline(always)]
@@ -115,6 +115,39 @@ pub struct Derivative<T> {
     /// (P - k delta) d(delta)/dt [W]: the rate at which the damping removes
     /// energy (MODEL.md §10), >= 0.
     pub dissipation: T,
+}
+
+/// The right-hand side in the gap, for one member or a [`super::Pack`] of
+/// them: [`MemberConsts::derivative`] without the contact terms, which are
+/// +0 there and drop out exactly: (x - (+0) m) = x and (T1 - Rb1 (+0)) = T1
+/// for every x, -0 included, since m = 1/m_eff and Rb1 are finite and
+/// positive; the dissipation (0 - 0 0) 0 is +0. On the bench study the
+/// shortcut made the CPU path about 1.2x faster (4.8e7 -> 5.7-6.0e7
+/// member-steps/s on 2 threads, 65536 members x 2000 steps).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeFlight<V> {
+    /// Rb1 / J1 [1/(m kg)].
+    pub rb1_over_j1: V,
+    /// Rb2 / J2 [1/(m kg)].
+    pub rb2_over_j2: V,
+    /// Rb1 [m].
+    pub rb1: V,
+    /// 1 / J1 [1/(kg m^2)].
+    pub inv_j1: V,
+}
+
+impl<V: Arith> FreeFlight<V> {
+    /// The derivative at `state` with the torques T1 = `t1`, T2 = `t2` [N m].
+    #[inline(always)]
+    pub fn derivative(&self, state: &State<V>, t1: V, t2: V) -> Derivative<V> {
+        Derivative {
+            ds: state.v,
+            dv: self.rb1_over_j1 * t1 - self.rb2_over_j2 * t2,
+            dq: self.rb1 * state.omega1,
+            domega1: t1 * self.inv_j1,
+            dissipation: V::c(0.0),
+        }
+    }
 }
 
 /// The contact quantities at one state.
@@ -183,22 +216,13 @@ impl<T: Real> MemberConsts<T> {
     /// The right-hand side in `mode`, with the torques T1 = `t1`, T2 = `t2` [N m]
     /// evaluated by the caller (an RK4 step needs them at three instants only).
     ///
-    /// In the gap the contact terms are +0 and drop out exactly, so the
-    /// shortcut gives the bits of the full formula (which the GPU kernel
-    /// evaluates as written): (x - (+0) m) = x and (T1 - Rb1 (+0)) = T1 for
-    /// every x, -0 included, since m = 1/m_eff and Rb1 are finite and
-    /// positive; the dissipation (0 - 0 0) 0 is +0. It saves a third of a
-    /// free-flight step on the CPU.
+    /// In the gap the contact terms are +0 and drop out exactly (see
+    /// [`FreeFlight`]): the shortcut gives the bits of the full formula,
+    /// which the GPU kernel evaluates as written.
     #[inline(always)]
     pub fn derivative(&self, mode: &Mode<T>, state: &State<T>, t1: T, t2: T) -> Derivative<T> {
         if mode.side == Side::Gap {
-            return Derivative {
-                ds: state.v,
-                dv: self.rb1_over_j1 * t1 - self.rb2_over_j2 * t2,
-                dq: self.rb1 * state.omega1,
-                domega1: t1 * self.inv_j1,
-                dissipation: T::zero(),
-            };
+            return self.free_flight().derivative(state, t1, t2);
         }
         let c = self.contact(mode, state);
         let sigma_p = mode.sigma() * c.force;
@@ -208,6 +232,17 @@ impl<T: Real> MemberConsts<T> {
             dq: self.rb1 * state.omega1,
             domega1: (t1 - self.rb1 * sigma_p) * self.inv_j1,
             dissipation: (c.force - c.stiffness * c.penetration) * c.penetration_rate,
+        }
+    }
+
+    /// The coefficients of the right-hand side in the gap.
+    #[inline(always)]
+    pub fn free_flight(&self) -> FreeFlight<T> {
+        FreeFlight {
+            rb1_over_j1: self.rb1_over_j1,
+            rb2_over_j2: self.rb2_over_j2,
+            rb1: self.rb1,
+            inv_j1: self.inv_j1,
         }
     }
 

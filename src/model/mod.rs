@@ -10,14 +10,16 @@ pub mod damping;
 pub mod dynamics;
 pub mod elementary;
 pub mod geometry;
+pub mod lanes;
 pub mod params;
 pub mod real;
 pub mod stiffness;
 pub mod torque;
 
 pub use damping::{DampingMode, Restitution};
-pub use dynamics::{Derivative, MemberConsts, Mode, Side, State};
+pub use dynamics::{Derivative, FreeFlight, MemberConsts, Mode, Side, State};
 pub use geometry::{GearGeometry, GeometryError, MeshGeometry};
+pub use lanes::{Arith, Pack, LANES};
 pub use params::PairParams;
 pub use real::Real;
 pub use stiffness::{hertz_line_stiffness, MeshStiffnessMode};

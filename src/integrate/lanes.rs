@@ -1,0 +1,202 @@
+//! The CPU path's free-flight steps, [`LANES`] members at a time.
+//!
+//! Most steps of a rattling pair are free flight in the backlash (98 % of
+//! the bench study's). While every member of a group is in the gap and no
+//! trial step meets an event, the group is stepped as one: the state, its
+//! Kahan compensation and the running metrics are held in [`Pack`]s, and
+//! the RK4 step ([`rk4_with`] with [`crate::model::FreeFlight`]'s
+//! right-hand side), the compensated update, the dissipation sum and
+//! Welford's DTE update are the scalar path's own generic functions on
+//! packs, so each lane rounds exactly as [`Rk4Member::step`] does for that
+//! member (the tests compare the bits). Any other step (contact, an event, a
+//! member that diverged or is elsewhere) is left to each member's own
+//! [`Rk4Member::step`].
+
+use super::rk4::{add_compensated, kahan_add, rk4_with, PhaseTables, Rk4Member, StepTorques};
+use super::step_metrics::{side_index, welford};
+use super::SimSettings;
+use crate::metrics::Status;
+use crate::model::{Arith, FreeFlight, Pack, Real, Side, State, LANES};
+
+type P<T> = Pack<T, LANES>;
+
+/// Advances `group` to step `end` (at most `sim.steps`) or divergence,
+/// reading torques from `phases` where they hold a step: the numbers of
+/// [`Rk4Member::run_until`] for each member, bit for bit.
+pub fn run_lanes<T: Real>(
+    group: &mut [Rk4Member<T>; LANES],
+    sim: &SimSettings,
+    end: u64,
+    phases: &PhaseTables<T>,
+) {
+    let end = end.min(sim.steps);
+    let dt = T::c(sim.dt_s);
+    loop {
+        let n = group[0].step;
+        if !group.iter().all(|m| m.step == n && m.status == Status::Ok) {
+            // out of lockstep: each on its own
+            for m in group.iter_mut() {
+                m.run_until(sim, end, phases, &mut |_| {});
+            }
+            return;
+        }
+        if n >= end {
+            return;
+        }
+        if group.iter().all(|m| m.mode.side == Side::Gap) {
+            free_flight_here(group, sim, end, phases);
+        }
+        // the step free flight stopped at (contact, an event, the end) on its own
+        if group[0].step < end && group.iter().all(|m| m.status == Status::Ok) {
+            let in_window = group[0].step >= sim.record_from_step;
+            for m in group.iter_mut() {
+                m.step(dt, in_window, phases);
+            }
+        }
+    }
+}
+
+/// [`free_flight`] compiled for AVX2 where the CPU has it (4 f64 or 8 f32
+/// lanes per instruction; without, SSE2's 2 f64 lanes). Both round the
+/// same: no FMA is enabled, and Rust never fuses a*b + c on its own.
+fn free_flight_here<T: Real>(
+    group: &mut [Rk4Member<T>; LANES],
+    sim: &SimSettings,
+    end: u64,
+    phases: &PhaseTables<T>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        unsafe { free_flight_avx2(group, sim, end, phases) };
+        return;
+    }
+    free_flight(group, sim, end, phases);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn free_flight_avx2<T: Real>(
+    group: &mut [Rk4Member<T>; LANES],
+    sim: &SimSettings,
+    end: u64,
+    phases: &PhaseTables<T>,
+) {
+    free_flight(group, sim, end, phases);
+}
+
+/// A group's free flight in packs, from the members' common step until a
+/// step that a member must take on its own (a trial that meets an event)
+/// or `end`; the members are brought up to date when it stops.
+#[inline(always)]
+fn free_flight<T: Real>(
+    group: &mut [Rk4Member<T>; LANES],
+    sim: &SimSettings,
+    end: u64,
+    phases: &PhaseTables<T>,
+) {
+    let lane = |f: &dyn Fn(&Rk4Member<T>) -> T| P::<T>::from_fn(|l| f(&group[l]));
+    let ff = FreeFlight {
+        rb1_over_j1: lane(&|m| m.consts.rb1_over_j1),
+        rb2_over_j2: lane(&|m| m.consts.rb2_over_j2),
+        rb1: lane(&|m| m.consts.rb1),
+        inv_j1: lane(&|m| m.consts.inv_j1),
+    };
+    let state = |f: &dyn Fn(&Rk4Member<T>) -> &State<T>| State {
+        s: lane(&|m| f(m).s),
+        v: lane(&|m| f(m).v),
+        q: lane(&|m| f(m).q),
+        omega1: lane(&|m| f(m).omega1),
+    };
+    let mut y = state(&|m| &m.state);
+    let mut carry = state(&|m| &m.carry);
+    let mut dte_mean = lane(&|m| m.metrics.dte_mean);
+    let mut dte_m2 = lane(&|m| m.metrics.dte_m2);
+    let mut dissipated = lane(&|m| m.metrics.dissipated);
+    let mut dissipated_carry = lane(&|m| m.metrics.dissipated_carry);
+    let backlash: [T; LANES] = std::array::from_fn(|l| group[l].consts.backlash);
+    let pitch: [T; LANES] = std::array::from_fn(|l| group[l].consts.zones.base_pitch);
+    let mut cycles: [i64; LANES] = std::array::from_fn(|l| group[l].mesh_cycles);
+    let mut dte_count = group[0].metrics.dte_count;
+    let dt = T::c(sim.dt_s);
+    let h = P::<T>::c(sim.dt_s);
+    let mut n = group[0].step;
+    let mut window_steps = 0u32;
+    while n < end {
+        let torques: [StepTorques<T>; LANES] =
+            std::array::from_fn(|l| phases.whole_step(&group[l].consts, n, dt));
+        let tq = StepTorques {
+            t1: std::array::from_fn(|j| P::from_fn(|l| torques[l].t1[j])),
+            t2: std::array::from_fn(|j| P::from_fn(|l| torques[l].t2[j])),
+        };
+        let (increment, energy) =
+            rk4_with(&y, &tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
+        let trial = y.plus(&increment);
+        // Rk4Member's detect in the gap: an onset on either flank
+        if (0..LANES).any(|l| trial.s.0[l] > backlash[l] || trial.s.0[l] < -backlash[l]) {
+            break;
+        }
+        let start_s = y.s;
+        add_compensated(&mut y, &mut carry, &increment);
+        let in_window = n >= sim.record_from_step;
+        if in_window {
+            kahan_add(&mut dissipated, &mut dissipated_carry, energy);
+        }
+        // keep the mesh phase in [0, pb): whole pitches go to the counter
+        for l in 0..LANES {
+            if y.q.0[l] >= pitch[l] {
+                y.q.0[l] = y.q.0[l] - pitch[l];
+                cycles[l] += 1;
+            } else if y.q.0[l] < T::zero() {
+                y.q.0[l] = y.q.0[l] + pitch[l];
+                cycles[l] -= 1;
+            }
+        }
+        n += 1;
+        if in_window {
+            window_steps += 1;
+            dte_count += 1;
+            let count = P::c(dte_count as f64);
+            welford(
+                &mut dte_mean,
+                &mut dte_m2,
+                count,
+                P::c(0.5) * (start_s + y.s),
+            );
+        }
+        // x * 0 is 0 unless x is infinite or NaN
+        let zero = P::c(0.0);
+        let finite = y.s * zero + y.v * zero + y.q * zero + y.omega1 * zero;
+        if finite.0.iter().any(|&z| z != T::zero()) {
+            break;
+        }
+    }
+    for (l, m) in group.iter_mut().enumerate() {
+        m.state = State {
+            s: y.s.0[l],
+            v: y.v.0[l],
+            q: y.q.0[l],
+            omega1: y.omega1.0[l],
+        };
+        m.carry = State {
+            s: carry.s.0[l],
+            v: carry.v.0[l],
+            q: carry.q.0[l],
+            omega1: carry.omega1.0[l],
+        };
+        m.mesh_cycles = cycles[l];
+        m.step = n;
+        m.metrics.dte_count = dte_count;
+        m.metrics.dte_mean = dte_mean.0[l];
+        m.metrics.dte_m2 = dte_m2.0[l];
+        m.metrics.dissipated = dissipated.0[l];
+        m.metrics.dissipated_carry = dissipated_carry.0[l];
+        if window_steps > 0 {
+            m.metrics.whole_steps[side_index(Side::Gap)] += window_steps;
+            // the step ends' contact in the gap: max(x, 0) once is max(x, 0) every time
+            m.metrics.peak(T::zero(), T::zero());
+        }
+        // the gap's penetration, 0, is never past the tooth's depth
+        m.check_divergence(T::zero(), dt);
+    }
+}
