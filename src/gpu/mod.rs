@@ -29,6 +29,13 @@
 //!   by default they adapt to [`GpuOptions::dispatch_target`].
 //! - Only the metrics are read back, except for traced members, whose
 //!   trajectory rows are read back after each dispatch.
+//! - Chunks are double-buffered so that the GPU does not wait for the host
+//!   between them: chunk k runs in buffer set k % 2, its initialisation is
+//!   queued with its first dispatch, and chunk k - 1's results are mapped
+//!   and converted while that dispatch runs (waiting for chunk k - 1's copy
+//!   only). On the software adapters, where "GPU" and host share the cores,
+//!   this changes nothing measurable; on a hardware GPU it has not been
+//!   measured.
 //!
 //! # Agreement with the CPU path
 //! The kernel is written to round exactly as `run_rk4` does, and on llvmpipe
@@ -126,7 +133,8 @@ pub struct GpuOptions {
     pub steps_per_dispatch: u32,
     /// Target duration of one dispatch when `steps_per_dispatch` is 0.
     pub dispatch_target: Duration,
-    /// Most members in one chunk (one set of buffers, one dispatch).
+    /// Most members in one chunk (one dispatch; two chunks' buffers are
+    /// held at a time, see the module docs).
     pub chunk_members: u32,
     /// Members per workgroup.
     pub workgroup_size: u32,
@@ -340,6 +348,16 @@ pub enum GpuError {
     },
 }
 
+/// A chunk whose results are being copied to its read buffers.
+struct PendingChunk {
+    /// Its buffer set.
+    set: usize,
+    /// Its members' indices.
+    part: Vec<usize>,
+    /// The submission that copies its results.
+    submission: wgpu::SubmissionIndex,
+}
+
 /// Buffers of one capacity, reused across chunks and runs.
 struct Buffers {
     members: u32,
@@ -372,7 +390,8 @@ pub struct GpuEngine {
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
     advance_pipelines: HashMap<Specialization, wgpu::ComputePipeline>,
-    buffers: Option<Buffers>,
+    // Two sets, for chunks in turn (double buffering, see `run_typed`).
+    buffers: [Option<Buffers>; 2],
     lost: Arc<Mutex<Option<String>>>,
     uncaptured: Arc<Mutex<Option<String>>>,
     adaptive_steps: u32,
@@ -529,7 +548,7 @@ impl GpuEngine {
             module,
             pipeline_layout,
             advance_pipelines: HashMap::from([(Specialization::GENERAL, general)]),
-            buffers: None,
+            buffers: [None, None],
             lost,
             uncaptured,
             adaptive_steps: FIRST_ADAPTIVE_STEPS,
@@ -669,9 +688,25 @@ impl GpuEngine {
             .min(binding / per_member)
             .min(dispatch_members);
         let chunk = chunk.min(u32::MAX as u64) as usize;
-        for part in active.chunks(chunk) {
+        // Double-buffered: chunk k runs in buffer set k % 2, and chunk k - 1's
+        // results are read back while chunk k's first dispatch runs.
+        let mut pending = None;
+        for (k, part) in active.chunks(chunk).enumerate() {
             let traced_here: Vec<usize> = part.iter().copied().filter(|&i| is_traced(i)).collect();
-            self.run_chunk::<R>(members, part, &traced_here, uniforms, sim, &mut out, sink)?;
+            pending = Some(self.run_chunk::<R>(
+                k % 2,
+                members,
+                part,
+                &traced_here,
+                uniforms,
+                sim,
+                &mut out,
+                sink,
+                pending.take(),
+            )?);
+        }
+        if let Some(last) = pending {
+            self.collect::<R>(last, sim, &mut out)?;
         }
         Ok(out)
     }
@@ -767,16 +802,17 @@ impl GpuEngine {
     /// Makes sure the buffers hold `members` members and `sample_rows` trajectory rows.
     fn ensure_buffers<R: GpuReal>(
         &mut self,
+        set: usize,
         members: u32,
         sample_rows: u64,
         phase_rows: u32,
     ) -> Result<(), GpuError> {
-        if let Some(b) = &self.buffers {
+        if let Some(b) = &self.buffers[set] {
             if b.members >= members && b.sample_rows >= sample_rows && b.phase_rows >= phase_rows {
                 return Ok(());
             }
         }
-        let (members, sample_rows, phase_rows) = match &self.buffers {
+        let (members, sample_rows, phase_rows) = match &self.buffers[set] {
             Some(b) => (
                 members.max(b.members),
                 sample_rows.max(b.sample_rows),
@@ -784,7 +820,7 @@ impl GpuEngine {
             ),
             None => (members, sample_rows, phase_rows),
         };
-        self.buffers = None;
+        self.buffers[set] = None;
         let n = members as u64;
         let storage = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC
@@ -848,7 +884,7 @@ impl GpuEngine {
                 },
             ],
         });
-        self.buffers = Some(Buffers {
+        self.buffers[set] = Some(Buffers {
             members,
             sample_rows,
             phase_rows,
@@ -873,8 +909,10 @@ impl GpuEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn run_chunk<R: GpuReal>(
         &mut self,
+        set: usize,
         members: &[PairParams],
         part: &[usize],
         traced: &[usize],
@@ -882,7 +920,8 @@ impl GpuEngine {
         sim: &SimSettings,
         out: &mut [Metrics],
         sink: &mut dyn FnMut(usize, &TrajectoryPoint),
-    ) -> Result<(), GpuError> {
+        mut previous: Option<PendingChunk>,
+    ) -> Result<PendingChunk, GpuError> {
         let n = part.len() as u32;
         let steps = sim.steps as u32;
         let every = uniforms.output_every_steps;
@@ -921,7 +960,7 @@ impl GpuEngine {
             max_steps / every.max(1) + 1
         };
         let sample_rows = traced.len() as u64 * capacity as u64;
-        self.ensure_buffers::<R>(n, sample_rows, max_steps)?;
+        self.ensure_buffers::<R>(set, n, sample_rows, max_steps)?;
         let mut slots = vec![-1i32; part.len()];
         for (slot, &i) in traced.iter().enumerate() {
             let at = part
@@ -939,7 +978,7 @@ impl GpuEngine {
         uniforms.member_count = n;
         uniforms.sample_capacity = capacity;
         let (gx, gy) = self.dispatch_size(n);
-        let buffers = self.buffers.as_ref().expect("buffers");
+        let buffers = buffers_of(&self.buffers[set]);
         self.queue
             .write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
         self.queue
@@ -951,8 +990,8 @@ impl GpuEngine {
             pass.set_bind_group(0, &buffers.bind_group, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }
+        // no wait: the queue runs it before the first dispatch of steps
         self.queue.submit([encoder.finish()]);
-        self.wait("initialising the members")?;
 
         let (advance, spec) = self.advance_pipeline::<R>(members, part);
         // T1's and T2's forcing for the phase table: the chunk's first
@@ -983,7 +1022,7 @@ impl GpuEngine {
             uniforms.step_begin = begin;
             uniforms.step_end = end;
             uniforms.phase_rows = end - begin;
-            let buffers = self.buffers.as_ref().expect("buffers");
+            let buffers = buffers_of(&self.buffers[set]);
             if spec.phase_table {
                 let dt = R::c(sim.dt_s);
                 let mut rows: Vec<[R; 2]> = Vec::with_capacity(2 * 3 * (end - begin) as usize);
@@ -1026,13 +1065,19 @@ impl GpuEngine {
             }
             let started = Instant::now();
             self.queue.submit([encoder.finish()]);
+            // the previous chunk's results are read while this dispatch runs
+            let overlapped = previous.is_some();
+            if let Some(previous) = previous.take() {
+                self.collect::<R>(previous, sim, out)?;
+            }
             self.wait("a dispatch of steps")?;
             let elapsed = started.elapsed();
             if sample_rows > 0 {
                 let rows: Vec<Sample<R>> = self.read_back(
-                    &buffers_of(&self.buffers).read_samples,
+                    &buffers_of(&self.buffers[set]).read_samples,
                     sample_rows,
                     "trajectory rows",
+                    None,
                 )?;
                 let first = begin / every + 1;
                 for (slot, &i) in traced.iter().enumerate() {
@@ -1070,37 +1115,67 @@ impl GpuEngine {
                     }
                 }
             }
-            if self.options.steps_per_dispatch == 0 {
+            // (a dispatch that the host overlapped took at least the read-back)
+            if self.options.steps_per_dispatch == 0 && !overlapped {
                 adaptive = adapt(adaptive, end - begin, elapsed, target);
             }
             begin = end;
         }
         self.adaptive_steps = adaptive;
 
-        let buffers = buffers_of(&self.buffers);
+        let buffers = buffers_of(&self.buffers[set]);
         let state_bytes = n as u64 * size_of::<MemberState<R>>() as u64;
         let metric_bytes = n as u64 * size_of::<MemberMetrics<R>>() as u64;
         let mut encoder = self.device.create_command_encoder(&Default::default());
         encoder.copy_buffer_to_buffer(&buffers.states, 0, &buffers.read_states, 0, state_bytes);
         encoder.copy_buffer_to_buffer(&buffers.metrics, 0, &buffers.read_metrics, 0, metric_bytes);
-        self.queue.submit([encoder.finish()]);
-        self.wait("copying the results")?;
-        let states: Vec<MemberState<R>> =
-            self.read_back(&buffers.read_states, n as u64, "member states")?;
-        let metrics: Vec<MemberMetrics<R>> =
-            self.read_back(&buffers.read_metrics, n as u64, "member metrics")?;
+        let submission = self.queue.submit([encoder.finish()]);
+        if let Some(previous) = previous {
+            // one dispatch: nothing to overlap with
+            self.collect::<R>(previous, sim, out)?;
+        }
+        Ok(PendingChunk {
+            set,
+            part: part.to_vec(),
+            submission,
+        })
+    }
+
+    /// Reads back the results of a chunk (waiting for its copies only) and
+    /// puts its members' metrics into `out`.
+    fn collect<R: GpuReal>(
+        &self,
+        chunk: PendingChunk,
+        sim: &SimSettings,
+        out: &mut [Metrics],
+    ) -> Result<(), GpuError> {
+        let buffers = buffers_of(&self.buffers[chunk.set]);
+        let n = chunk.part.len() as u64;
+        let states: Vec<MemberState<R>> = self.read_back(
+            &buffers.read_states,
+            n,
+            "member states",
+            Some(chunk.submission.clone()),
+        )?;
+        let metrics: Vec<MemberMetrics<R>> = self.read_back(
+            &buffers.read_metrics,
+            n,
+            "member metrics",
+            Some(chunk.submission),
+        )?;
+        let steps = sim.steps as u32;
         let cut = states.iter().position(|s| {
             s.status == STATUS_CUT_SHORT || (s.status == STATUS_OK && s.steps_done != steps)
         });
         if let Some(k) = cut {
             return Err(GpuError::CutShort {
                 adapter: self.label.clone(),
-                member: part[k],
+                member: chunk.part[k],
                 steps: states[k].steps_done,
             });
         }
         let dt = R::c(sim.dt_s).to_f64();
-        for ((&i, st), m) in part.iter().zip(&states).zip(&metrics) {
+        for ((&i, st), m) in chunk.part.iter().zip(&states).zip(&metrics) {
             out[i] = finish(st, m, dt);
         }
         Ok(())
@@ -1108,8 +1183,18 @@ impl GpuEngine {
 
     /// Waits for all submitted work, at most `poll_timeout`.
     fn wait(&self, what: &str) -> Result<(), GpuError> {
+        self.wait_for(None, what)
+    }
+
+    /// Waits for the work up to `submission` (None: all submitted work), at
+    /// most `poll_timeout`.
+    fn wait_for(
+        &self,
+        submission: Option<wgpu::SubmissionIndex>,
+        what: &str,
+    ) -> Result<(), GpuError> {
         let result = self.device.poll(wgpu::PollType::Wait {
-            submission_index: None,
+            submission_index: submission,
             timeout: Some(self.options.poll_timeout),
         });
         if let Some(reason) = self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone() {
@@ -1151,6 +1236,7 @@ impl GpuEngine {
         buffer: &wgpu::Buffer,
         count: u64,
         what: &str,
+        submission: Option<wgpu::SubmissionIndex>,
     ) -> Result<Vec<T>, GpuError> {
         let bytes = (count * size_of::<T>() as u64).max(4).next_multiple_of(4);
         let slice = buffer.slice(0..bytes);
@@ -1158,7 +1244,7 @@ impl GpuEngine {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = sender.send(r);
         });
-        self.wait(what)?;
+        self.wait_for(submission, what)?;
         let map_error = |message: String| GpuError::Map {
             adapter: self.label.clone(),
             what: what.to_string(),
