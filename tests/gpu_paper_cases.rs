@@ -108,7 +108,38 @@ fn configs_are_the_paper_cases() {
     }
 }
 
-/// The kernel and the CPU path compute sin and pow with the same functions
+/// Runs `p` on `gpu` and on the CPU path with its trajectory, prints how
+/// many rows differ, and on a software adapter asserts that none does and
+/// that the metrics are equal.
+fn same_as_cpu(
+    gpu: &mut gearsim::gpu::GpuEngine,
+    p: &gearsim::model::PairParams,
+    sim: &gearsim::integrate::SimSettings,
+    precision: Precision,
+    software: bool,
+    what: &str,
+) {
+    let mut rows = Vec::new();
+    let m = gpu.run_single(p, sim, &mut |x| rows.push(*x)).unwrap();
+    let mut cpu_rows = Vec::new();
+    let cpu_m = match precision {
+        Precision::F32 => run_rk4::<f32>(p, sim, &mut |x| cpu_rows.push(*x)),
+        Precision::F64 => run_rk4::<f64>(p, sim, &mut |x| cpu_rows.push(*x)),
+    };
+    let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
+    println!(
+        "{what}: {differing} of {} rows differ from the CPU path, metrics {}",
+        rows.len(),
+        if m == cpu_m { "equal" } else { "differ" }
+    );
+    if software {
+        assert_eq!(rows.len(), cpu_rows.len(), "{what}");
+        assert_eq!(differing, 0, "{what}");
+        assert_eq!(m, cpu_m, "{what}");
+    }
+}
+
+/// The kernel and the CPU path compute sin, cos and pow with the same functions
 /// (src/model/elementary.rs), so on the software adapters, which round like
 /// the CPU, every trajectory row and metric of all three paper cases is the
 /// same to the bit, in f32 and f64, with the configured damping, without
@@ -141,25 +172,8 @@ fn bit_for_bit_on_software_adapters() {
                     }
                     _ => {}
                 }
-                let mut rows = Vec::new();
-                let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
-                let mut cpu_rows = Vec::new();
-                let cpu_m = match precision {
-                    Precision::F32 => run_rk4::<f32>(&p, &sim, &mut |x| cpu_rows.push(*x)),
-                    Precision::F64 => run_rk4::<f64>(&p, &sim, &mut |x| cpu_rows.push(*x)),
-                };
-                let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
-                println!(
-                    "{label} {} case {case}, {variant}: {differing} of {} rows differ from the CPU path, metrics {}",
-                    precision.name(),
-                    rows.len(),
-                    if m == cpu_m { "equal" } else { "differ" }
-                );
-                if software {
-                    assert_eq!(rows.len(), cpu_rows.len(), "{label}");
-                    assert_eq!(differing, 0, "{label} case {case}");
-                    assert_eq!(m, cpu_m, "{label} case {case}");
-                }
+                let what = format!("{label} {} case {case}, {variant}", precision.name());
+                same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
             }
         }
     }
@@ -200,23 +214,11 @@ fn phase_table_gives_the_same_bits() {
                     p.torque[1].amplitude = 0.05;
                     p.torque[1].frequency = 700.0;
                 }
-                let mut rows = Vec::new();
-                let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
-                let mut cpu_rows = Vec::new();
-                let cpu_m = match precision {
-                    Precision::F32 => run_rk4::<f32>(&p, &sim, &mut |x| cpu_rows.push(*x)),
-                    Precision::F64 => run_rk4::<f64>(&p, &sim, &mut |x| cpu_rows.push(*x)),
-                };
-                let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
-                println!(
-                    "{label} {} case 3 (T2 varies: {varying_t2}) with the phase table: {differing} of {} rows differ",
-                    precision.name(),
-                    rows.len()
+                let what = format!(
+                    "{label} {} case 3 (T2 varies: {varying_t2}) with the phase table",
+                    precision.name()
                 );
-                if software {
-                    assert_eq!((rows.len(), differing), (cpu_rows.len(), 0), "{label}");
-                    assert_eq!(m, cpu_m, "{label}");
-                }
+                same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
             }
             let mut members = gearsim::bench::bench_members(96);
             members[7].torque[0].frequency = 6000.0;
