@@ -69,7 +69,9 @@
 //! free-flight steps of 4 members at a time run in SIMD lanes
 //! ([`crate::integrate::lanes`], AVX2 where the CPU has it): 1.5x on the
 //! bench study (3.7e7 -> 5.6e7 member-steps/s on 2 threads, 16384 members x
-//! 2000 steps, four alternating rounds).
+//! 2000 steps, four alternating rounds), and 1.1-1.3x more with the torques
+//! of all lanes from the table's one row in packs (7.8-9.6e7 -> 9.3-10.2e7,
+//! three alternating rounds).
 //!
 //! # Use
 //! ```no_run

@@ -12,11 +12,13 @@
 //! member that diverged or is elsewhere) is left to each member's own
 //! [`Rk4Member::step`].
 
-use super::rk4::{add_compensated, kahan_add, rk4_with, PhaseTables, Rk4Member, StepTorques};
+use super::rk4::{
+    add_compensated, kahan_add, rk4_with, PhaseTable, PhaseTables, Rk4Member, StepTorques,
+};
 use super::step_metrics::{side_index, welford};
 use super::SimSettings;
 use crate::metrics::Status;
-use crate::model::{Arith, FreeFlight, Pack, Real, Side, State, LANES};
+use crate::model::{Arith, Forcing, FreeFlight, Pack, Real, Side, State, LANES};
 
 type P<T> = Pack<T, LANES>;
 
@@ -88,6 +90,8 @@ fn free_flight_avx2<T: Real>(
 /// A group's free flight in packs, from the members' common step until a
 /// step that a member must take on its own (a trial that meets an event)
 /// or `end`; the members are brought up to date when it stops.
+// lane loops index several packs and arrays at once
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn free_flight<T: Real>(
     group: &mut [Rk4Member<T>; LANES],
@@ -120,20 +124,48 @@ fn free_flight<T: Real>(
     let mut dte_count = group[0].metrics.dte_count;
     let dt = T::c(sim.dt_s);
     let h = P::<T>::c(sim.dt_s);
+    let plans = [
+        TorquePlan::of(group, 0, phases),
+        TorquePlan::of(group, 1, phases),
+    ];
     let mut n = group[0].step;
     let mut window_steps = 0u32;
     while n < end {
-        let torques: [StepTorques<T>; LANES] =
-            std::array::from_fn(|l| phases.whole_step(&group[l].consts, n, dt));
-        let tq = StepTorques {
-            t1: std::array::from_fn(|j| P::from_fn(|l| torques[l].t1[j])),
-            t2: std::array::from_fn(|j| P::from_fn(|l| torques[l].t2[j])),
+        let mut tq = StepTorques {
+            t1: [P::c(0.0); 3],
+            t2: [P::c(0.0); 3],
         };
+        for (i, plan) in plans.iter().enumerate() {
+            let values = match plan.packed(n) {
+                Some(values) => values,
+                None => {
+                    // lane by lane, as Rk4Member::step takes them
+                    let mut values = [P::c(0.0); 3];
+                    for l in 0..LANES {
+                        let one = phases.whole_step(&group[l].consts, n, dt);
+                        let torque = if i == 0 { one.t1 } else { one.t2 };
+                        for j in 0..3 {
+                            values[j].0[l] = torque[j];
+                        }
+                    }
+                    values
+                }
+            };
+            if i == 0 {
+                tq.t1 = values;
+            } else {
+                tq.t2 = values;
+            }
+        }
         let (increment, energy) =
             rk4_with(&y, &tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
         let trial = y.plus(&increment);
         // Rk4Member's detect in the gap: an onset on either flank
-        if (0..LANES).any(|l| trial.s.0[l] > backlash[l] || trial.s.0[l] < -backlash[l]) {
+        let mut event = false;
+        for l in 0..LANES {
+            event |= trial.s.0[l] > backlash[l] || trial.s.0[l] < -backlash[l];
+        }
+        if event {
             break;
         }
         let start_s = y.s;
@@ -167,7 +199,11 @@ fn free_flight<T: Real>(
         // x * 0 is 0 unless x is infinite or NaN
         let zero = P::c(0.0);
         let finite = y.s * zero + y.v * zero + y.q * zero + y.omega1 * zero;
-        if finite.0.iter().any(|&z| z != T::zero()) {
+        let mut all_finite = true;
+        for z in finite.0 {
+            all_finite &= z == T::zero();
+        }
+        if !all_finite {
             break;
         }
     }
@@ -198,5 +234,68 @@ fn free_flight<T: Real>(
         }
         // the gap's penetration, 0, is never past the tooth's depth
         m.check_divergence(T::zero(), dt);
+    }
+}
+
+/// How a free-flight group gets one torque at a step's three instants: the
+/// same values as [`PhaseTables::whole_step`] lane by lane, in packs where
+/// the lanes allow.
+enum TorquePlan<'a, T> {
+    /// Every lane's torque is constant: its mean.
+    Mean(P<T>),
+    /// Every lane varies at the table's frequency: mean + a sin + b cos
+    /// (`Forcing::at_phase`) from the table's row, shared by the lanes.
+    Table {
+        table: &'a PhaseTable<T>,
+        mean: P<T>,
+        sin_amplitude: P<T>,
+        cos_amplitude: P<T>,
+    },
+    /// Anything else: lane by lane.
+    Lanes,
+}
+
+impl<'a, T: Real> TorquePlan<'a, T> {
+    fn of(group: &[Rk4Member<T>; LANES], i: usize, phases: &PhaseTables<'a, T>) -> Self {
+        let forcing = |l: usize| group[l].consts.torque[i];
+        let pack = |f: &dyn Fn(&Forcing<T>) -> T| P::from_fn(|l| f(&forcing(l)));
+        if (0..LANES).all(|l| forcing(l).is_constant()) {
+            return TorquePlan::Mean(pack(&|f| f.mean));
+        }
+        match phases.tables[i] {
+            Some(table)
+                if (0..LANES).all(|l| {
+                    !forcing(l).is_constant() && forcing(l).frequency == table.frequency()
+                }) =>
+            {
+                TorquePlan::Table {
+                    table,
+                    mean: pack(&|f| f.mean),
+                    sin_amplitude: pack(&|f| f.sin_amplitude),
+                    cos_amplitude: pack(&|f| f.cos_amplitude),
+                }
+            }
+            _ => TorquePlan::Lanes,
+        }
+    }
+
+    /// The torque of every lane at whole step `n`'s instants, if packed.
+    #[inline(always)]
+    fn packed(&self, n: u64) -> Option<[P<T>; 3]> {
+        match self {
+            TorquePlan::Mean(mean) => Some([*mean; 3]),
+            TorquePlan::Table {
+                table,
+                mean,
+                sin_amplitude,
+                cos_amplitude,
+            } => {
+                let row = table.row(n)?;
+                Some(row.map(|(sin_wt, cos_wt)| {
+                    *mean + *sin_amplitude * P::splat(sin_wt) + *cos_amplitude * P::splat(cos_wt)
+                }))
+            }
+            TorquePlan::Lanes => None,
+        }
     }
 }

@@ -102,14 +102,24 @@ impl<T: Real> PhaseTable<T> {
         &self.rows
     }
 
+    /// The frequency [rad/s] of the table's rows.
+    pub fn frequency(&self) -> T {
+        self.frequency
+    }
+
+    /// The row of whole step `n`, if the table holds it.
+    #[inline(always)]
+    pub fn row(&self, n: u64) -> Option<&[(T, T); 3]> {
+        self.rows.get(n.checked_sub(self.first_step)? as usize)
+    }
+
     /// `forcing` (not constant) at the instants of whole step `n`, if the table holds them.
     #[inline(always)]
     fn torques(&self, forcing: &Forcing<T>, n: u64) -> Option<[T; 3]> {
         if forcing.frequency != self.frequency {
             return None;
         }
-        let row = self.rows.get(n.checked_sub(self.first_step)? as usize)?;
-        Some(row.map(|phase| forcing.at_phase(phase)))
+        Some(self.row(n)?.map(|phase| forcing.at_phase(phase)))
     }
 }
 

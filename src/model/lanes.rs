@@ -34,6 +34,12 @@ impl<T: Real> Arith for T {
 pub struct Pack<T, const L: usize>(pub [T; L]);
 
 impl<T: Real, const L: usize> Pack<T, L> {
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: T) -> Self {
+        Pack([x; L])
+    }
+
     /// Lane `i` from `f(i)`.
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> T) -> Self {
