@@ -909,7 +909,6 @@ impl GpuEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
-    #[allow(clippy::too_many_arguments)]
     fn run_chunk<R: GpuReal>(
         &mut self,
         set: usize,
@@ -1066,7 +1065,9 @@ impl GpuEngine {
             let started = Instant::now();
             self.queue.submit([encoder.finish()]);
             // the previous chunk's results are read while this dispatch runs
-            let overlapped = previous.is_some();
+            // the chunk's first dispatch also runs its initialisation, and the
+            // host reads the previous chunk's results meanwhile: not a measure
+            let first_of_chunk = begin == 0;
             if let Some(previous) = previous.take() {
                 self.collect::<R>(previous, sim, out)?;
             }
@@ -1115,8 +1116,7 @@ impl GpuEngine {
                     }
                 }
             }
-            // (a dispatch that the host overlapped took at least the read-back)
-            if self.options.steps_per_dispatch == 0 && !overlapped {
+            if self.options.steps_per_dispatch == 0 && !first_of_chunk {
                 adaptive = adapt(adaptive, end - begin, elapsed, target);
             }
             begin = end;

@@ -45,7 +45,12 @@ pub fn run_lanes<T: Real>(
         if n >= end {
             return;
         }
-        if group.iter().all(|m| m.mode.side == Side::Gap) {
+        // (free flight checks the penetration, 0 in the gap, against the
+        // tooth's depth only as it ends: right while the depth is >= 0)
+        if group
+            .iter()
+            .all(|m| m.mode.side == Side::Gap && m.consts.max_penetration >= T::zero())
+        {
             free_flight_here(group, sim, end, phases);
         }
         // the step free flight stopped at (contact, an event, the end) on its own
