@@ -5,7 +5,7 @@ use gearsim::gpu::{AdapterReport, Precision};
 use gearsim::integrate::rk4::run_rk4;
 use gearsim::integrate::TrajectoryPoint;
 use gearsim::metrics::Metrics;
-use gpu_support::{adapters, engine, paper_case};
+use gpu_support::{adapters, engine, engine_with, paper_case};
 use std::time::Instant;
 
 fn cpu<T: gearsim::model::Real>(case: u32) -> (Vec<TrajectoryPoint>, Metrics) {
@@ -207,7 +207,7 @@ fn phase_table_gives_the_same_bits() {
                 phase_table: Some(true),
                 ..Default::default()
             };
-            let mut gpu = gearsim::gpu::GpuEngine::from_adapter(adapter, &options).unwrap();
+            let mut gpu = engine_with(adapter, &options);
             for varying_t2 in [false, true] {
                 let (mut p, sim) = paper_case(3);
                 if varying_t2 {

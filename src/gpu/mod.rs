@@ -70,7 +70,7 @@ use crate::integrate::rk4::PhaseTable;
 use crate::integrate::step_metrics::StepMetrics;
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
-use crate::model::{Mode, PairParams, Real, Side, State};
+use crate::model::{Forcing, Mode, PairParams, Real, Side, State};
 use layout::{MemberMetrics, MemberParams, MemberState, Sample, Uniforms};
 use specialize::Specialization;
 use std::collections::HashMap;
@@ -565,6 +565,11 @@ impl GpuEngine {
         &self.label
     }
 
+    /// Whether the adapter is a software one (device type Cpu: llvmpipe, lavapipe).
+    fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
     /// The options in force.
     pub fn options(&self) -> &GpuOptions {
         &self.options
@@ -678,8 +683,7 @@ impl GpuEngine {
         let dispatch_members = self.limits.max_compute_workgroups_per_dimension as u64
             * self.limits.max_compute_workgroups_per_dimension as u64
             * self.options.workgroup_size as u64;
-        let software = self.info.device_type == wgpu::DeviceType::Cpu;
-        let chunk_limit = if software {
+        let chunk_limit = if self.is_software() {
             self.options.chunk_members.min(SOFTWARE_MAX_CHUNK_MEMBERS)
         } else {
             self.options.chunk_members
@@ -720,8 +724,7 @@ impl GpuEngine {
     ) -> (wgpu::ComputePipeline, Specialization) {
         let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
         let mut spec = Specialization::of::<R>(&chunk);
-        let software = self.info.device_type == wgpu::DeviceType::Cpu;
-        spec.phase_table = self.options.phase_table.unwrap_or(!software)
+        spec.phase_table = self.options.phase_table.unwrap_or(!self.is_software())
             && (spec.torque1_varies || spec.torque2_varies);
         let wg = self.options.workgroup_size;
         let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
@@ -930,7 +933,7 @@ impl GpuEngine {
             0 => MAX_STEPS_PER_DISPATCH,
             s => s,
         };
-        if self.info.device_type == wgpu::DeviceType::Cpu {
+        if self.is_software() {
             max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
         }
         let row_bytes = size_of::<Sample<R>>() as u64;
@@ -993,20 +996,16 @@ impl GpuEngine {
         self.queue.submit([encoder.finish()]);
 
         let (advance, spec) = self.advance_pipeline::<R>(members, part);
-        // T1's and T2's forcing for the phase table: the chunk's first
-        // member whose torque varies (members at another frequency compute theirs)
-        let table_forcing = |i: usize| {
-            part.iter()
-                .map(|&m| members[m].torque[i].forcing::<R>())
-                .find(|f| !f.is_constant())
-        };
-        let table_forcings = [table_forcing(0), table_forcing(1)];
+        // T1's and T2's forcing for the phase table
+        let table_forcings = [0, 1].map(|i| {
+            Forcing::first_varying(part.iter().map(|&m| members[m].torque[i].forcing::<R>()))
+        });
         let no_table = R::c(f64::NAN);
         uniforms.phase_frequency1 = table_forcings[0].map_or(no_table, |f| f.frequency);
         uniforms.phase_frequency2 = table_forcings[1].map_or(no_table, |f| f.frequency);
         let mut begin = 0u32;
         let mut adaptive = self.adaptive_steps;
-        let target = if self.info.device_type == wgpu::DeviceType::Cpu {
+        let target = if self.is_software() {
             self.options.dispatch_target.max(SOFTWARE_DISPATCH_TARGET)
         } else {
             self.options.dispatch_target

@@ -129,39 +129,14 @@ fn free_flight<T: Real>(
     let mut dte_count = group[0].metrics.dte_count;
     let dt = T::c(sim.dt_s);
     let h = P::<T>::c(sim.dt_s);
-    let plans = [
-        TorquePlan::of(group, 0, phases),
-        TorquePlan::of(group, 1, phases),
-    ];
+    let plans = [0, 1].map(|i| TorquePlan::of(group, i, phases));
     let mut n = group[0].step;
     let mut window_steps = 0u32;
     while n < end {
-        let mut tq = StepTorques {
-            t1: [P::c(0.0); 3],
-            t2: [P::c(0.0); 3],
+        let tq = StepTorques {
+            t1: plans[0].at(0, n, group, phases, dt),
+            t2: plans[1].at(1, n, group, phases, dt),
         };
-        for (i, plan) in plans.iter().enumerate() {
-            let values = match plan.packed(n) {
-                Some(values) => values,
-                None => {
-                    // lane by lane, as Rk4Member::step takes them
-                    let mut values = [P::c(0.0); 3];
-                    for l in 0..LANES {
-                        let one = phases.whole_step(&group[l].consts, n, dt);
-                        let torque = if i == 0 { one.t1 } else { one.t2 };
-                        for j in 0..3 {
-                            values[j].0[l] = torque[j];
-                        }
-                    }
-                    values
-                }
-            };
-            if i == 0 {
-                tq.t1 = values;
-            } else {
-                tq.t2 = values;
-            }
-        }
         let (increment, energy) =
             rk4_with(&y, &tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
         let trial = y.plus(&increment);
@@ -284,23 +259,58 @@ impl<'a, T: Real> TorquePlan<'a, T> {
         }
     }
 
-    /// The torque of every lane at whole step `n`'s instants, if packed.
+    /// Torque `i` of every lane at whole step `n`'s instants.
     #[inline(always)]
-    fn packed(&self, n: u64) -> Option<[P<T>; 3]> {
+    fn at(
+        &self,
+        i: usize,
+        n: u64,
+        group: &[Rk4Member<T>; LANES],
+        phases: &PhaseTables<T>,
+        dt: T,
+    ) -> [P<T>; 3] {
         match self {
-            TorquePlan::Mean(mean) => Some([*mean; 3]),
+            TorquePlan::Mean(mean) => return [*mean; 3],
             TorquePlan::Table {
                 table,
                 mean,
                 sin_amplitude,
                 cos_amplitude,
             } => {
-                let row = table.row(n)?;
-                Some(row.map(|(sin_wt, cos_wt)| {
-                    *mean + *sin_amplitude * P::splat(sin_wt) + *cos_amplitude * P::splat(cos_wt)
-                }))
+                if let Some(row) = table.row(n) {
+                    // a loop, not array::map: LLVM may leave map's closure as
+                    // a call out of the AVX2 code (measured: about 1.4x slower)
+                    let mut values = [*mean; 3];
+                    for (value, &(sin_wt, cos_wt)) in values.iter_mut().zip(row) {
+                        *value = *mean
+                            + *sin_amplitude * P::splat(sin_wt)
+                            + *cos_amplitude * P::splat(cos_wt);
+                    }
+                    return values;
+                }
             }
-            TorquePlan::Lanes => None,
+            TorquePlan::Lanes => {}
+        }
+        lane_by_lane(i, n, group, phases, dt)
+    }
+}
+
+/// Torque `i` of every lane at whole step `n`'s instants, lane by lane as
+/// Rk4Member::step takes them (kept out of the packed loop's code).
+#[inline(never)]
+fn lane_by_lane<T: Real>(
+    i: usize,
+    n: u64,
+    group: &[Rk4Member<T>; LANES],
+    phases: &PhaseTables<T>,
+    dt: T,
+) -> [P<T>; 3] {
+    let mut values = [P::c(0.0); 3];
+    for (l, member) in group.iter().enumerate() {
+        let both = phases.whole_step(&member.consts, n, dt);
+        for (value, torque) in values.iter_mut().zip([both.t1, both.t2][i]) {
+            value.0[l] = torque;
         }
     }
+    values
 }

@@ -631,20 +631,15 @@ pub fn run_rk4_group<T: Real>(
         .collect();
     let mut members: Vec<Rk4Member<T>> = live.iter().map(|&i| Rk4Member::new(&group[i])).collect();
     let dt = T::c(sim.dt_s);
+    let table_forcings =
+        [0, 1].map(|i| Forcing::first_varying(members.iter().map(|m| m.consts.torque[i])));
     let mut first = 0;
     while first < sim.steps {
         if stopped() {
             return None;
         }
         let len = PHASE_BLOCK_STEPS.min(sim.steps - first);
-        let table = |i: usize| {
-            let f = members
-                .iter()
-                .map(|m| m.consts.torque[i])
-                .find(|f| !f.is_constant())?;
-            Some(PhaseTable::new(&f, dt, first, len))
-        };
-        let tables = [table(0), table(1)];
+        let tables = table_forcings.map(|f| Some(PhaseTable::new(&f?, dt, first, len)));
         let phases = PhaseTables {
             tables: [tables[0].as_ref(), tables[1].as_ref()],
         };

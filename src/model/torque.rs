@@ -61,6 +61,12 @@ pub struct Forcing<T> {
 }
 
 impl<T: Real> Forcing<T> {
+    /// The forcing whose frequency a phase table of a group takes: the first
+    /// that is not constant (members at another frequency compute theirs).
+    pub fn first_varying(forcings: impl IntoIterator<Item = Forcing<T>>) -> Option<Forcing<T>> {
+        forcings.into_iter().find(|f| !f.is_constant())
+    }
+
     /// Whether T is the mean alone (no amplitude).
     #[inline(always)]
     pub fn is_constant(&self) -> bool {

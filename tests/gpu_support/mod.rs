@@ -59,12 +59,19 @@ pub fn adapters(f64: bool) -> Vec<wgpu::Adapter> {
 
 /// An engine on `adapter` in `precision` with otherwise default options.
 pub fn engine(adapter: wgpu::Adapter, precision: Precision) -> GpuEngine {
+    engine_with(
+        adapter,
+        &GpuOptions {
+            precision,
+            ..GpuOptions::default()
+        },
+    )
+}
+
+/// An engine on `adapter` with `options`.
+pub fn engine_with(adapter: wgpu::Adapter, options: &GpuOptions) -> GpuEngine {
     let report = AdapterReport::of(&adapter);
-    let options = GpuOptions {
-        precision,
-        ..GpuOptions::default()
-    };
-    GpuEngine::from_adapter(adapter, &options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
+    GpuEngine::from_adapter(adapter, options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
 }
 
 /// The paper's case `n` of MODEL.md §8 as the brief builds it: the paper's
