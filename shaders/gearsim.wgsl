@@ -36,11 +36,13 @@ const STATUS_CUT_SHORT: u32 = 2u;
 // The loop budget: Mesa's llvmpipe and lavapipe end every loop of a shader
 // invocation once all loops together have run 65535 iterations
 // (LP_MAX_TGSI_LOOP_ITERATIONS), counting the pass that only finds the loop
-// condition false. So the kernel has one loop (in `advance`), one RK4
-// evaluation per pass, at most PASSES_PER_STEP = 37 passes per step; the
-// host gives software adapters at most (65535 - 1) / 37 steps per dispatch
-// (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and `steps_done` catches a
-// dispatch that was cut short all the same.
+// condition false. So `advance` has its rounds' loop and two loops in it
+// (see "Two loops" at PLAIN_STEPS_PER_ROUND) and no others. A round costs
+// at most 1 + (PLAIN_STEPS_PER_ROUND + 1) + (PASSES_PER_STEP + 1) iterations
+// and takes at least one step of every member, so the host gives software
+// adapters at most (65535 - 1) / (PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 3)
+// steps per dispatch (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and
+// `steps_done` catches a dispatch that was cut short all the same.
 //
 // No break: every loop exits only at its top, through its condition. On
 // llvmpipe through GL (naga's GLSL, Mesa's GLSL compiler), stores to the
@@ -76,6 +78,8 @@ override TORQUE1_VARIES: bool = true;
 override TORQUE2_VARIES: bool = true;
 // Whole-step trials read sin/cos(w t) from `phases` (GpuOptions::phase_table).
 override PHASE_TABLE: bool = false;
+// Some member of the dispatch has a trajectory row (trace_slot >= 0).
+override TRACING: bool = true;
 
 /// T(t) = mean + sin_amplitude sin(frequency t) + cos_amplitude cos(frequency t) [N m]
 /// (model::Forcing: the phase is in the two amplitudes).
@@ -338,6 +342,19 @@ fn at_phase(f: Forcing, phase: vec2<real>) -> real {
     return select(wave, f.mean, f.sin_amplitude == 0.0 && f.cos_amplitude == 0.0);
 }
 
+/// One torque at the three instants of step n, from its rows in the phase table.
+fn table_torques(f: Forcing, rows_from: u32, n: u32) -> vec3<real> {
+    let row = (rows_from + n - u.step_begin) * 3u;
+    return vec3<real>(at_phase(f, phases[row]), at_phase(f, phases[row + 1u]), at_phase(f, phases[row + 2u]));
+}
+
+/// One torque at three instants, from three sin/cos pairs.
+fn computed_torques(f: Forcing, instants: vec3<real>) -> vec3<real> {
+    return vec3<real>(at_phase(f, sin_cos_real(f.frequency * instants.x)),
+        at_phase(f, sin_cos_real(f.frequency * instants.y)),
+        at_phase(f, sin_cos_real(f.frequency * instants.z)));
+}
+
 /// One torque at the three instants of an RK4 piece (step_torques in
 /// src/integrate/rk4.rs), or, for the first trial of step n (`whole`) of a
 /// member at the table's frequency, from the phase table: the same bits.
@@ -348,12 +365,28 @@ fn piece_torques(f: Forcing, varies: bool, table_frequency: real, rows_from: u32
         return vec3<real>(f.mean);
     }
     if (PHASE_TABLE && whole && f.frequency == table_frequency) {
-        let row = (rows_from + n - u.step_begin) * 3u;
-        return vec3<real>(at_phase(f, phases[row]), at_phase(f, phases[row + 1u]), at_phase(f, phases[row + 2u]));
+        return table_torques(f, rows_from, n);
     }
-    return vec3<real>(at_phase(f, sin_cos_real(f.frequency * instants.x)),
-        at_phase(f, sin_cos_real(f.frequency * instants.y)),
-        at_phase(f, sin_cos_real(f.frequency * instants.z)));
+    return computed_torques(f, instants);
+}
+
+/// Whether a plain step of this torque may read the table: a run without
+/// one computes, a constant torque reads its mean from any row (at_phase).
+fn on_table(f: Forcing, varies: bool, table_frequency: real) -> bool {
+    return !varies || !PHASE_TABLE || f.frequency == table_frequency
+        || (f.sin_amplitude == 0.0 && f.cos_amplitude == 0.0);
+}
+
+/// piece_torques of a whole step's first trial for a member `on_table`,
+/// without the branch that computes sin/cos where the run has a table.
+fn plain_torques(f: Forcing, varies: bool, rows_from: u32, n: u32, instants: vec3<real>) -> vec3<real> {
+    if (!varies) {
+        return vec3<real>(f.mean);
+    }
+    if (PHASE_TABLE) {
+        return table_torques(f, rows_from, n);
+    }
+    return computed_torques(f, instants);
 }
 
 /// StepTorques: T1 and T2 at t, t + h/2, t + h.
@@ -367,6 +400,20 @@ fn step_torques(p: MemberParams, t: real, h: real, whole: bool, n: u32) -> StepT
     return StepTorques(
         piece_torques(p.torque1, TORQUE1_VARIES, u.phase_frequency1, 0u, whole, n, instants),
         piece_torques(p.torque2, TORQUE2_VARIES, u.phase_frequency2, u.phase_rows, whole, n, instants));
+}
+
+/// step_torques of step n's first trial (from n dt over dt) for a plain step.
+fn plain_step_torques(p: MemberParams, n: u32) -> StepTorques {
+    // keep: else Mesa's GLSL compiler folds n dt + dt/2 into dt (n + 1/2)
+    let t = keep(real(n) * u.dt);
+    let instants = vec3<real>(t, t + u.dt * 0.5, t + u.dt);
+    return StepTorques(plain_torques(p.torque1, TORQUE1_VARIES, 0u, n, instants),
+        plain_torques(p.torque2, TORQUE2_VARIES, u.phase_rows, n, instants));
+}
+
+fn plain_torques_fit(p: MemberParams) -> bool {
+    return on_table(p.torque1, TORQUE1_VARIES, u.phase_frequency1)
+        && on_table(p.torque2, TORQUE2_VARIES, u.phase_frequency2);
 }
 
 fn cycle_position(q: real, sigma: real) -> real {
@@ -667,6 +714,20 @@ fn set_mode(st: ptr<function, MemberState>, md: Mode) {
 /// trial steps and MAX_LOCATE_ITERATIONS Newton iterates for each event.
 const PASSES_PER_STEP: u32 = MAX_EVENTS_PER_STEP + 1u + MAX_EVENTS_PER_STEP * MAX_LOCATE_ITERATIONS;
 
+// Two loops. Most steps meet no event: their first trial is taken whole
+// (`plain_step`: 0.2 % of the bench study's member-steps are not). Software
+// adapters run all the code of a loop's body in every iteration, so the
+// general path (event location, the Hermite peak) would cost every step
+// what it costs an event step. So a round of `advance` takes up to
+// PLAIN_STEPS_PER_ROUND plain steps in one loop, and a member whose next
+// step is not plain leaves it and waits there (masked) for its SIMD group;
+// then the second loop takes that step through the general path, one pass
+// per RK4 evaluation, and the next round begins. Each round costs the
+// general path's code at least once (the body of a loop no lane enters
+// runs masked); more plain steps per round spread it thinner, but a lane
+// that left early waits longer. src/gpu/mod.rs: LOOP_ITERATIONS_PER_STEP.
+const PLAIN_STEPS_PER_ROUND: u32 = 32u;
+
 /// Where a member is inside its step `n` (Rk4Member::step's locals).
 struct StepProgress {
     n: u32,
@@ -697,9 +758,9 @@ fn begin_step(y: Motion, n: u32) -> StepProgress {
 /// over what is left of the step or one Newton iterate of the event being
 /// located (`locate` in src/integrate/rk4.rs), and what follows from it.
 /// Returns whether the step is complete. The arithmetic is the CPU's; only
-/// the control flow is arranged for SIMD lanes: every lane of a group runs
-/// this one call site in every pass of the one loop in `advance`, whatever
-/// its phase (no nested loops: on llvmpipe a nested loop cost 40 %).
+/// the control flow is arranged for SIMD lanes: every lane of a group in the
+/// general path runs this one call site in every pass of `advance`'s second
+/// loop, whatever its phase (trial or Newton iterate).
 fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, sp: ptr<function, StepProgress>, in_window: bool) -> bool {
     var done = false;
     let md = current_mode(st);
@@ -801,9 +862,10 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     return done;
 }
 
-/// The end of step `sp.n`: the mesh-phase wrap, the step-end metrics, the
-/// divergence check (the tail of Rk4Member::step).
-fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, sp: StepProgress, in_window: bool) {
+/// The end of step n, which began at `start`: the mesh-phase wrap, the
+/// step-end metrics (the Hermite peak only where `whole`: the step had no
+/// event), the divergence check (the tail of Rk4Member::step).
+fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, start: Motion, whole: bool, in_window: bool) {
     // keep the mesh phase in [0, pb): whole pitches go to the counter
     let pb = u.base_pitch;
     if ((*st).y.q >= pb) {
@@ -817,12 +879,12 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
     let c = contact(p, md, (*st).y);
     if (in_window) {
         metrics_peak(m, c.force, c.penetration);
-        metrics_sample_dte(m, 0.5 * (sp.start.s + (*st).y.s));
-        if (sp.events == 0u && md.side != 0) {
+        metrics_sample_dte(m, 0.5 * (start.s + (*st).y.s));
+        if (whole && md.side != 0) {
             let sigma = real(md.side);
-            let rate0 = sigma * sp.start.v;
+            let rate0 = sigma * start.v;
             if (rate0 > 0.0 && c.penetration_rate <= 0.0) {
-                let delta0 = sigma * sp.start.s - p.backlash;
+                let delta0 = sigma * start.s - p.backlash;
                 let peak = hermite_peak(delta0, rate0, c.penetration, c.penetration_rate, u.dt);
                 metrics_peak(m, c.stiffness * peak, peak);
             }
@@ -832,7 +894,44 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
     let finite = is_finite(y.s) && is_finite(y.v) && is_finite(y.q) && is_finite(y.omega1);
     if (!finite || c.penetration > u.max_penetration) {
         (*st).status = STATUS_DIVERGED;
-        (*st).diverged_step = sp.n + 1u;
+        (*st).diverged_step = n + 1u;
+    }
+}
+
+/// Step n as a plain step: the first trial from the table (or computed
+/// where the run has no table) taken whole, when it meets no event and its
+/// end does not call for the Hermite peak. Then it is what the general
+/// path (`evaluate` and `finish_step`) does with such a step, in fewer
+/// operations. Else it changes nothing and returns false: the step is the
+/// general path's. The condition is the general path's own: `detect` on the
+/// trial's end, and finish_step's peak test on the state the step would
+/// leave (its S' after the Kahan update).
+fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, in_window: bool) -> bool {
+    let md = current_mode(st);
+    let start = (*st).y;
+    let inc = rk4_increment(p, md, start, plain_step_torques(p, n), u.dt);
+    let ev = detect(p, md, plus(start, inc.d));
+    let sigma = real(md.side);
+    let v_end = kahan(start.v, (*st).carry.v, inc.d.v).sum;
+    let peak = in_window && md.side != 0 && sigma * start.v > 0.0 && sigma * v_end <= 0.0;
+    if (ev.kind != EVENT_NONE || peak || !plain_torques_fit(p)) {
+        return false;
+    }
+    add_compensated(st, inc.d);
+    if (in_window) {
+        metrics_dissipate(m, inc.energy);
+        metrics_whole_step(m, md.side);
+    }
+    finish_step(p, st, m, n, start, false, in_window);
+    return true;
+}
+
+/// The trajectory row at the end of step `done`, when it is due.
+fn record_sample(p: MemberParams, st: MemberState, done: u32, first_sample: u32) {
+    let due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
+    if (TRACING && p.trace_slot >= 0 && due && st.status == STATUS_OK) {
+        let row = u32(p.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
+        samples[row] = Sample(st.y, st.lambda, done, st.side, st.pairs, st.mesh_cycles);
     }
 }
 
@@ -891,26 +990,35 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     }
     let p = members[i];
     var m = metrics[i];
-    let traced = p.trace_slot >= 0;
     let first_sample = u.step_begin / max(u.output_every_steps, 1u) + 1u;
-    // One pass is one RK4 evaluation; a member's steps follow one another in
-    // the same loop, so a SIMD group runs about one pass per step. Exits only
-    // at the top (see "No break"): after the last step, at a divergence, or
-    // after the most passes the steps can take.
-    var sp = begin_step(st.y, u.step_begin);
-    let passes = (u.step_end - u.step_begin) * PASSES_PER_STEP;
-    for (var evaluation = 0u; evaluation < passes && sp.n < u.step_end && st.status == STATUS_OK; evaluation = evaluation + 1u) {
-        let in_window = sp.n >= u.record_from_step;
-        if (evaluate(p, &st, &m, &sp, in_window)) {
-            finish_step(p, &st, &m, sp, in_window);
-            let done = sp.n + 1u;
-            st.steps_done = done;
-            let sample_due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
-            if (traced && sample_due && st.status == STATUS_OK) {
-                let row = u32(p.trace_slot) * u.sample_capacity + (done / u.output_every_steps - first_sample);
-                samples[row] = Sample(st.y, st.lambda, done, st.side, st.pairs, st.mesh_cycles);
+    // Rounds of two loops (see "Two loops" at PLAIN_STEPS_PER_ROUND). Each
+    // round takes at least one step of every member still running, so the
+    // steps bound the rounds. Loops exit only at the top (see "No break").
+    var n = u.step_begin;
+    var general = false;
+    var sp = begin_step(st.y, n);
+    let rounds = u.step_end - u.step_begin;
+    for (var round = 0u; round < rounds && n < u.step_end && st.status == STATUS_OK; round = round + 1u) {
+        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK; k = k + 1u) {
+            if (plain_step(p, &st, &m, n, n >= u.record_from_step)) {
+                n = n + 1u;
+                st.steps_done = n;
+                record_sample(p, st, n, first_sample);
+            } else {
+                general = true;
+                sp = begin_step(st.y, n);
             }
-            sp = begin_step(st.y, done);
+        }
+        // step n through the general path: one RK4 evaluation per pass
+        for (var p_i = 0u; p_i < PASSES_PER_STEP && general; p_i = p_i + 1u) {
+            let in_window = n >= u.record_from_step;
+            if (evaluate(p, &st, &m, &sp, in_window)) {
+                finish_step(p, &st, &m, n, sp.start, sp.events == 0u, in_window);
+                n = n + 1u;
+                st.steps_done = n;
+                record_sample(p, st, n, first_sample);
+                general = false;
+            }
         }
     }
     states[i] = st;

@@ -105,4 +105,9 @@ fn loop_limits_match_the_cpu_path() {
     };
     assert_eq!(value("MAX_EVENTS_PER_STEP"), MAX_EVENTS_PER_STEP);
     assert_eq!(value("MAX_LOCATE_ITERATIONS"), MAX_LOCATE_ITERATIONS);
+    // the loop budget of software adapters (gpu::LOOP_ITERATIONS_PER_STEP)
+    assert_eq!(
+        value("PLAIN_STEPS_PER_ROUND"),
+        gearsim::gpu::PLAIN_STEPS_PER_ROUND
+    );
 }

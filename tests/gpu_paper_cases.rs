@@ -189,22 +189,28 @@ fn paper_cases_f64() {
     compare(Precision::F64);
 }
 
-/// With the phase table forced on (`GpuOptions::phase_table`; hardware GPUs
-/// take it by default, software adapters not), whole-step trials read
-/// sin/cos(w t) from the host's table instead of computing them: on the
-/// software adapters the numbers are still the CPU path's, bit for bit, for
-/// a sine T1 (case 3), a varying T2 as well, and many members with varied
-/// phases, one of them at another frequency (which computes its own).
+/// With the phase table (`GpuOptions::phase_table`, the default) whole-step
+/// trials read sin/cos(w t) from the host's table, and without it they
+/// compute them: either way, on the software adapters the numbers are the
+/// CPU path's, bit for bit, for a sine T1 (case 3), a varying T2 as well,
+/// and many members with varied phases, one of them at another frequency
+/// (which computes its own, through the kernel's general path, when the
+/// run has a table).
 #[test]
 fn phase_table_gives_the_same_bits() {
     use gearsim::integrate::rk4::run_rk4_group;
-    for precision in [Precision::F32, Precision::F64] {
+    for (precision, phase_table) in [
+        (Precision::F32, true),
+        (Precision::F32, false),
+        (Precision::F64, true),
+        (Precision::F64, false),
+    ] {
         for adapter in adapters(precision == Precision::F64) {
             let label = AdapterReport::of(&adapter).label();
             let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
             let options = gearsim::gpu::GpuOptions {
                 precision,
-                phase_table: Some(true),
+                phase_table: Some(phase_table),
                 ..Default::default()
             };
             let mut gpu = engine_with(adapter, &options);
@@ -215,7 +221,7 @@ fn phase_table_gives_the_same_bits() {
                     p.torque[1].frequency = 700.0;
                 }
                 let what = format!(
-                    "{label} {} case 3 (T2 varies: {varying_t2}) with the phase table",
+                    "{label} {} case 3 (T2 varies: {varying_t2}), phase table: {phase_table}",
                     precision.name()
                 );
                 same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
@@ -231,7 +237,7 @@ fn phase_table_gives_the_same_bits() {
             .unwrap();
             let differing = gpu_m.iter().zip(&cpu_m).filter(|(a, b)| a != b).count();
             println!(
-                "{label} {}: {differing} of 96 bench members differ with the phase table",
+                "{label} {}, phase table {phase_table}: {differing} of 96 bench members differ",
                 precision.name()
             );
             if software {

@@ -101,8 +101,8 @@ mod sealed {
     impl Sealed for f64 {}
 }
 
-/// Members per workgroup: 64. On the software adapters the size does not
-/// matter with the current kernel (tests/gpu_bench.rs `workgroup_sizes`: the
+/// Members per workgroup: 64. On the software adapters the size did not
+/// matter with the one-loop kernel before the plain steps' rounds (tests/gpu_bench.rs `workgroup_sizes`: the
 /// rattle ensemble of tests/gpu_support, 32768 members x 1000 steps, f32, best
 /// of 2 runs, on the idle 2-core development machine):
 ///
@@ -143,13 +143,12 @@ pub struct GpuOptions {
     /// Whether the first trial of each step reads sin(w t), cos(w t) from a
     /// phase table the host builds per dispatch (`PHASE_TABLE`, as the CPU
     /// path's [`crate::integrate::rk4::PhaseTable`]) instead of computing
-    /// three sin/cos pairs. None: on hardware GPUs, where a warp whose lanes
-    /// all take the table skips the sin/cos code; not on software adapters,
-    /// which run both (see [`specialize`]): forced on, lavapipe ran the bench
-    /// study 5 % slower (65536 members x 2000 steps, f32: 2.69e7 -> 2.54e7
-    /// and 2.85e7 -> 2.74e7 member-steps/s in two rounds). The numbers are the
-    /// same either way (tests/gpu_paper_cases.rs, `phase_table_gives_the_same_bits`).
-    /// Its benefit on a hardware GPU has not been measured.
+    /// three sin/cos pairs. None: yes, on every adapter, since the kernel's
+    /// plain steps (see shaders/gearsim.wgsl, "Two loops") then hold no
+    /// sin/cos code at all; a member whose torque is at another frequency
+    /// than the table's takes every step through the general path. The
+    /// numbers are the same either way (tests/gpu_paper_cases.rs,
+    /// `phase_table_gives_the_same_bits`).
     pub phase_table: Option<bool>,
 }
 
@@ -175,11 +174,27 @@ const STATUS_CUT_SHORT: u32 = 2;
 /// Most steps one dispatch takes when they adapt.
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 
-/// Loop iterations one step may take in the kernel, at most: its passes of
-/// the kernel's one loop (`PASSES_PER_STEP` in the shader: one RK4
-/// evaluation each, a trial step for each of MAX_EVENTS_PER_STEP events and
-/// the last piece, and MAX_LOCATE_ITERATIONS Newton iterates per event).
-pub const LOOP_ITERATIONS_PER_STEP: u32 = crate::integrate::rk4::MAX_EVENTS_PER_STEP
+/// Loop iterations one step may cost in the kernel, at most. A round of
+/// `advance` (see "Two loops" in shaders/gearsim.wgsl) takes at least one
+/// step of each member and costs at most one iteration of the rounds' loop,
+/// [`PLAIN_STEPS_PER_ROUND`] + 1 of the plain steps' loop and
+/// [`PASSES_PER_STEP`] + 1 of the general path's.
+pub const LOOP_ITERATIONS_PER_STEP: u32 = PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 3;
+
+/// Most plain steps (steps without events, taken whole) in one round of the
+/// kernel (`PLAIN_STEPS_PER_ROUND` in the shader; tests/gpu_layout.rs
+/// checks the two). 32 and 64 ran the bench study on lavapipe alike
+/// (65536 members x 1000 steps, f32, three alternating rounds: 4.8, 3.9,
+/// 4.4e7 and 3.9, 3.9, 4.1e7 member-steps/s); fewer leaves each dispatch
+/// more steps on software adapters, and a lane that leaves the plain steps
+/// early waits less.
+pub const PLAIN_STEPS_PER_ROUND: u32 = 32;
+
+/// Most passes (RK4 evaluations) of one step in the kernel's general path
+/// (`PASSES_PER_STEP` in the shader): a trial step for each of
+/// MAX_EVENTS_PER_STEP events and the last piece, and MAX_LOCATE_ITERATIONS
+/// Newton iterates per event.
+pub const PASSES_PER_STEP: u32 = crate::integrate::rk4::MAX_EVENTS_PER_STEP
     + 1
     + crate::integrate::rk4::MAX_EVENTS_PER_STEP * crate::integrate::rk4::MAX_LOCATE_ITERATIONS;
 
@@ -721,11 +736,13 @@ impl GpuEngine {
         &mut self,
         members: &[PairParams],
         part: &[usize],
+        tracing: bool,
     ) -> (wgpu::ComputePipeline, Specialization) {
         let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
         let mut spec = Specialization::of::<R>(&chunk);
-        spec.phase_table = self.options.phase_table.unwrap_or(!self.is_software())
+        spec.phase_table = self.options.phase_table.unwrap_or(true)
             && (spec.torque1_varies || spec.torque2_varies);
+        spec.tracing = tracing;
         let wg = self.options.workgroup_size;
         let (device, module, layout) = (&self.device, &self.module, &self.pipeline_layout);
         let pipeline = self
@@ -995,7 +1012,7 @@ impl GpuEngine {
         // no wait: the queue runs it before the first dispatch of steps
         self.queue.submit([encoder.finish()]);
 
-        let (advance, spec) = self.advance_pipeline::<R>(members, part);
+        let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
         // T1's and T2's forcing for the phase table
         let table_forcings = [0, 1].map(|i| {
             Forcing::first_varying(part.iter().map(|&m| members[m].torque[i].forcing::<R>()))

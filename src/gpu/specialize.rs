@@ -14,10 +14,12 @@
 //! study. The numbers do not change: each switch removes only code the run
 //! would have skipped (tests/gpu_paper_cases.rs, bit for bit).
 //!
-//! `PHASE_TABLE` is the other way round: it adds a branch (read the torques
-//! of a step's first trial from the host's phase table) next to the code it
-//! saves (three sin/cos pairs), which pays only where a branch that no lane
-//! of a warp takes is skipped, i.e. on hardware GPUs.
+//! `PHASE_TABLE` lets the kernel's plain steps read the torques of a step's
+//! first trial from the host's phase table, with no sin/cos code left
+//! beside it there (the general path keeps both). `TRACING` drops the
+//! trajectory store from a dispatch without traced members: its masked
+//! scatter cost the steps of the bench study 1.6x on lavapipe (3.6e7 ->
+//! 5.7e7 member-steps/s, the kernel stripped of events and metrics).
 
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Real};
 
@@ -39,6 +41,9 @@ pub struct Specialization {
     /// table (set by the engine from [`crate::gpu::GpuOptions::phase_table`]
     /// and the adapter, not by the members: [`Self::of`] leaves it off).
     pub phase_table: bool,
+    /// `TRACING`: some member of the dispatch writes trajectory rows (set
+    /// by the engine per chunk; [`Self::of`] leaves it on).
+    pub tracing: bool,
 }
 
 impl Specialization {
@@ -50,6 +55,7 @@ impl Specialization {
         torque1_varies: true,
         torque2_varies: true,
         phase_table: false,
+        tracing: true,
     };
 
     /// The switches for a run of `members` (which share the geometry, mesh
@@ -67,6 +73,7 @@ impl Specialization {
             torque1_varies: members.iter().any(|p| p.torque[0].amplitude != 0.0),
             torque2_varies: members.iter().any(|p| p.torque[1].amplitude != 0.0),
             phase_table: false,
+            tracing: true,
         }
     }
 
@@ -81,6 +88,7 @@ impl Specialization {
             ("TORQUE1_VARIES", flag(self.torque1_varies)),
             ("TORQUE2_VARIES", flag(self.torque2_varies)),
             ("PHASE_TABLE", flag(self.phase_table)),
+            ("TRACING", flag(self.tracing)),
         ]
     }
 }
