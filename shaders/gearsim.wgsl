@@ -206,9 +206,14 @@ struct Sample {
 @group(0) @binding(2) var<storage, read_write> states: array<MemberState>;
 @group(0) @binding(3) var<storage, read_write> metrics: array<MemberMetrics>;
 @group(0) @binding(4) var<storage, read_write> samples: array<Sample>;
-// (sin(w t), cos(w t)) at the three instants of each step of this dispatch,
-// T1's rows then T2's (PhaseTable in src/integrate/rk4.rs, built by the host).
-@group(0) @binding(5) var<storage, read> phases: array<vec2<real>>;
+// The phase table: (sin(w t), cos(w t)) at the three instants of each step
+// of this dispatch (PhaseTable in src/integrate/rk4.rs, built by the host),
+// two vec4 per step, the pairs at t and t + h/2, then the pair at t + h and
+// two zeros; T1's steps then T2's. A uniform buffer: software adapters
+// gather from one in a vector load, from a storage buffer lane by lane
+// (src/gpu/mod.rs, PHASE_TABLE_VEC4S).
+const PHASE_TABLE_VEC4S: u32 = 2048u;
+@group(0) @binding(5) var<uniform> phases: array<vec4<real>, PHASE_TABLE_VEC4S>;
 
 // No private variables: a member's parameters, state and metrics live in
 // function variables of `advance`, handed down by value or pointer. On
@@ -344,8 +349,10 @@ fn at_phase(f: Forcing, phase: vec2<real>) -> real {
 
 /// One torque at the three instants of step n, from its rows in the phase table.
 fn table_torques(f: Forcing, rows_from: u32, n: u32) -> vec3<real> {
-    let row = (rows_from + n - u.step_begin) * 3u;
-    return vec3<real>(at_phase(f, phases[row]), at_phase(f, phases[row + 1u]), at_phase(f, phases[row + 2u]));
+    let row = (rows_from + n - u.step_begin) * 2u;
+    let first = phases[row];
+    let last = phases[row + 1u];
+    return vec3<real>(at_phase(f, first.xy), at_phase(f, first.zw), at_phase(f, last.xy));
 }
 
 /// One torque at three instants, from three sin/cos pairs.

@@ -110,4 +110,6 @@ fn loop_limits_match_the_cpu_path() {
         value("PLAIN_STEPS_PER_ROUND"),
         gearsim::gpu::PLAIN_STEPS_PER_ROUND
     );
+    // the phase table's uniform array (binding 5)
+    assert_eq!(value("PHASE_TABLE_VEC4S"), gearsim::gpu::PHASE_TABLE_VEC4S);
 }

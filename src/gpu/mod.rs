@@ -377,7 +377,6 @@ struct PendingChunk {
 struct Buffers {
     members: u32,
     sample_rows: u64,
-    phase_rows: u32,
     uniforms: wgpu::Buffer,
     params: wgpu::Buffer,
     states: wgpu::Buffer,
@@ -386,7 +385,7 @@ struct Buffers {
     read_states: wgpu::Buffer,
     read_metrics: wgpu::Buffer,
     read_samples: wgpu::Buffer,
-    // sin/cos pairs of T1 then T2 at the 3 instants of each step of a dispatch
+    // the phase table: PHASE_TABLE_VEC4S vec4 (see `phase_table_rows`)
     phases: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
 }
@@ -412,12 +411,27 @@ pub struct GpuEngine {
     adaptive_steps: u32,
 }
 
-/// (sin, cos) pairs per step in the phase buffer: T1's three instants, then T2's.
-const PHASE_PAIRS_PER_ROW: u64 = 6;
+/// Length of the kernel's phase table in vec4 of the working precision
+/// (`PHASE_TABLE_VEC4S` in the shader; tests/gpu_layout.rs checks the two):
+/// 32 KiB in f32 and 64 KiB in f64, within the 64 KiB of a uniform binding
+/// that WebGPU guarantees. It is a uniform buffer because llvmpipe and
+/// lavapipe load from a storage buffer at a per-lane index one lane at a
+/// time, and from a uniform buffer with a vector gather: a bare RK4 kernel
+/// that reads three (sin, cos) pairs a step ran at 1.0e8 member-steps/s from
+/// storage and 1.5e8 from a uniform buffer (2.3e8 without the reads;
+/// lavapipe, 65536 members x 1000 steps, f32).
+pub const PHASE_TABLE_VEC4S: u32 = 2048;
 
-/// Storage buffers the kernel binds, in binding order after the uniforms.
-const STORAGE_BINDINGS: [(u32, bool); 5] =
-    [(1, true), (2, false), (3, false), (4, false), (5, true)];
+/// vec4 of the phase table per step and torque: (sin, cos)(w t) at t and
+/// t + h/2, then at t + h and two zeros.
+const PHASE_VEC4S_PER_STEP: u32 = 2;
+
+/// Most steps of a dispatch with a phase table: T1's rows, then T2's.
+pub const PHASE_TABLE_MAX_STEPS: u32 = PHASE_TABLE_VEC4S / (2 * PHASE_VEC4S_PER_STEP);
+
+/// Storage buffers the kernel binds, in binding order after the uniforms
+/// (binding 5, the phase table, is a uniform buffer too).
+const STORAGE_BINDINGS: [(u32, bool); 4] = [(1, true), (2, false), (3, false), (4, false)];
 
 impl GpuEngine {
     /// Picks the adapter `options.adapter` names (or the best one: hardware
@@ -498,16 +512,18 @@ impl GpuEngine {
             label: Some("gearsim.wgsl"),
             source: wgpu::ShaderSource::Wgsl(source.into()),
         });
-        let mut entries = vec![wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }];
+        let mut entries: Vec<wgpu::BindGroupLayoutEntry> = [0, 5]
+            .map(|binding| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .into();
         for (binding, read_only) in STORAGE_BINDINGS {
             entries.push(wgpu::BindGroupLayoutEntry {
                 binding,
@@ -740,7 +756,9 @@ impl GpuEngine {
     ) -> (wgpu::ComputePipeline, Specialization) {
         let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
         let mut spec = Specialization::of::<R>(&chunk);
+        let table_fits = phase_table_bytes::<R>() <= self.limits.max_uniform_buffer_binding_size;
         spec.phase_table = self.options.phase_table.unwrap_or(true)
+            && table_fits
             && (spec.torque1_varies || spec.torque2_varies);
         spec.tracing = tracing;
         let wg = self.options.workgroup_size;
@@ -825,20 +843,15 @@ impl GpuEngine {
         set: usize,
         members: u32,
         sample_rows: u64,
-        phase_rows: u32,
     ) -> Result<(), GpuError> {
         if let Some(b) = &self.buffers[set] {
-            if b.members >= members && b.sample_rows >= sample_rows && b.phase_rows >= phase_rows {
+            if b.members >= members && b.sample_rows >= sample_rows {
                 return Ok(());
             }
         }
-        let (members, sample_rows, phase_rows) = match &self.buffers[set] {
-            Some(b) => (
-                members.max(b.members),
-                sample_rows.max(b.sample_rows),
-                phase_rows.max(b.phase_rows),
-            ),
-            None => (members, sample_rows, phase_rows),
+        let (members, sample_rows) = match &self.buffers[set] {
+            Some(b) => (members.max(b.members), sample_rows.max(b.sample_rows)),
+            None => (members, sample_rows),
         };
         self.buffers[set] = None;
         let n = members as u64;
@@ -871,8 +884,8 @@ impl GpuEngine {
         let read_samples = make("read samples", sample_bytes, read);
         let phases = make(
             "phases",
-            phase_rows as u64 * PHASE_PAIRS_PER_ROW * 2 * size_of::<R>() as u64,
-            storage,
+            phase_table_bytes::<R>(),
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gearsim"),
@@ -907,7 +920,6 @@ impl GpuEngine {
         self.buffers[set] = Some(Buffers {
             members,
             sample_rows,
-            phase_rows,
             uniforms,
             params,
             states,
@@ -946,6 +958,9 @@ impl GpuEngine {
         let every = uniforms.output_every_steps;
         // Steps per dispatch: fixed, or adapted; with traced members also bounded
         // by what one trajectory binding holds.
+        // no rows after t = 0 without an interval
+        let traced = if every == 0 { &[][..] } else { traced };
+        let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
         let mut max_steps = match self.options.steps_per_dispatch {
             0 => MAX_STEPS_PER_DISPATCH,
             s => s,
@@ -953,9 +968,10 @@ impl GpuEngine {
         if self.is_software() {
             max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
         }
+        if spec.phase_table {
+            max_steps = max_steps.min(PHASE_TABLE_MAX_STEPS);
+        }
         let row_bytes = size_of::<Sample<R>>() as u64;
-        // no rows after t = 0 without an interval
-        let traced = if every == 0 { &[][..] } else { traced };
         if !traced.is_empty() {
             let binding = self
                 .limits
@@ -979,7 +995,7 @@ impl GpuEngine {
             max_steps / every.max(1) + 1
         };
         let sample_rows = traced.len() as u64 * capacity as u64;
-        self.ensure_buffers::<R>(set, n, sample_rows, max_steps)?;
+        self.ensure_buffers::<R>(set, n, sample_rows)?;
         let mut slots = vec![-1i32; part.len()];
         for (slot, &i) in traced.iter().enumerate() {
             let at = part
@@ -1012,7 +1028,6 @@ impl GpuEngine {
         // no wait: the queue runs it before the first dispatch of steps
         self.queue.submit([encoder.finish()]);
 
-        let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
         // T1's and T2's forcing for the phase table
         let table_forcings = [0, 1].map(|i| {
             Forcing::first_varying(part.iter().map(|&m| members[m].torque[i].forcing::<R>()))
@@ -1039,20 +1054,7 @@ impl GpuEngine {
             uniforms.phase_rows = end - begin;
             let buffers = buffers_of(&self.buffers[set]);
             if spec.phase_table {
-                let dt = R::c(sim.dt_s);
-                let mut rows: Vec<[R; 2]> = Vec::with_capacity(2 * 3 * (end - begin) as usize);
-                for forcing in &table_forcings {
-                    match forcing {
-                        Some(f) => {
-                            let table = PhaseTable::new(f, dt, begin as u64, (end - begin) as u64);
-                            rows.extend(table.rows().iter().flatten().map(|&(s, c)| [s, c]));
-                        }
-                        None => rows.extend(std::iter::repeat_n(
-                            [R::zero(); 2],
-                            3 * (end - begin) as usize,
-                        )),
-                    }
-                }
+                let rows = phase_table_rows(&table_forcings, R::c(sim.dt_s), begin, end);
                 self.queue
                     .write_buffer(&buffers.phases, 0, bytemuck::cast_slice(&rows));
             }
@@ -1279,6 +1281,38 @@ impl GpuEngine {
         buffer.unmap();
         Ok(values)
     }
+}
+
+/// Bytes of the phase table (binding 5).
+fn phase_table_bytes<R: GpuReal>() -> u64 {
+    PHASE_TABLE_VEC4S as u64 * 4 * size_of::<R>() as u64
+}
+
+/// The phase table of the steps `begin .. end` of a dispatch, as the kernel's
+/// `table_torques` reads it: for T1 then T2, each step's (sin, cos)(w t) at
+/// its three instants ([`PhaseTable`], the CPU path's) in
+/// [`PHASE_VEC4S_PER_STEP`] vec4, the last two reals zero; zeros for a
+/// torque without a table.
+fn phase_table_rows<R: GpuReal>(
+    forcings: &[Option<Forcing<R>>; 2],
+    dt: R,
+    begin: u32,
+    end: u32,
+) -> Vec<[R; 8]> {
+    let steps = (end - begin) as usize;
+    let mut rows = Vec::with_capacity(2 * steps);
+    for forcing in forcings {
+        match forcing {
+            Some(f) => {
+                let table = PhaseTable::new(f, dt, begin as u64, steps as u64);
+                rows.extend(table.rows().iter().map(|&[(s0, c0), (s1, c1), (s2, c2)]| {
+                    [s0, c0, s1, c1, s2, c2, R::zero(), R::zero()]
+                }));
+            }
+            None => rows.extend(std::iter::repeat_n([R::zero(); 8], steps)),
+        }
+    }
+    rows
 }
 
 fn buffers_of(b: &Option<Buffers>) -> &Buffers {
