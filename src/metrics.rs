@@ -10,9 +10,9 @@ pub enum Status {
     Ok,
     /// B <= 0: the pair jams; not simulated (MODEL.md §9).
     Jammed,
-    /// A non-finite value, or a penetration beyond the addendum ha m, at `time_s` [s].
+    /// A non-finite value, or a penetration beyond the addendum ha m, at `time_s` \[s\].
     Diverged {
-        /// When it was detected [s].
+        /// When it was detected \[s\].
         time_s: f64,
     },
 }
@@ -26,7 +26,7 @@ impl Status {
             Status::Diverged { .. } => "diverged",
         }
     }
-    /// When the member diverged [s], if it did.
+    /// When the member diverged \[s\], if it did.
     pub fn diverged_at_s(&self) -> Option<f64> {
         match self {
             Status::Diverged { time_s } => Some(*time_s),
@@ -46,9 +46,9 @@ pub struct Metrics {
     pub impacts_back: u64,
     /// Largest impact speed V_i, before the V_min floor [m/s].
     pub max_impact_velocity_m_s: f64,
-    /// Largest contact force P [N].
+    /// Largest contact force P \[N\].
     pub max_force_n: f64,
-    /// Largest penetration delta [m].
+    /// Largest penetration delta \[m\].
     pub max_penetration_m: f64,
     /// Share of the window with sigma = +1.
     pub drive_contact_fraction: f64,
@@ -56,16 +56,16 @@ pub struct Metrics {
     pub back_contact_fraction: f64,
     /// Share of the window with sigma = 0.
     pub separated_fraction: f64,
-    /// Time mean of S [m].
+    /// Time mean of S \[m\].
     pub dte_mean_m: f64,
-    /// RMS of S about its mean [m].
+    /// RMS of S about its mean \[m\].
     pub dte_rms_m: f64,
-    /// Energy removed by the impact damping [J], >= 0.
+    /// Energy removed by the impact damping \[J\], >= 0.
     pub dissipated_energy_j: f64,
     /// ok, jammed or diverged.
     #[serde(with = "status_name")]
     pub status: Status,
-    /// Time of divergence [s]; absent (null) otherwise.
+    /// Time of divergence \[s\]; absent (null) otherwise.
     pub diverged_at_s: Option<f64>,
 }
 

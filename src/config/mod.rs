@@ -79,11 +79,11 @@ pub struct GearsConfig {
     /// Tooth counts [Z1, Z2], each >= 5.
     #[serde(deserialize_with = "exactly_two")]
     pub teeth: [u32; 2],
-    /// Module m [mm].
+    /// Module m \[mm\].
     pub module_mm: f64,
-    /// Pressure angle a0 [deg], in (0, 45).
+    /// Pressure angle a0 \[deg\], in (0, 45).
     pub pressure_angle_deg: f64,
-    /// Face width L [mm].
+    /// Face width L \[mm\].
     pub face_width_mm: f64,
     /// Addendum coefficient ha [-] (tip radius r + ha m).
     #[serde(default = "default_addendum_coefficient")]
@@ -108,7 +108,7 @@ pub struct GearsConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactConfig {
-    /// Normal backlash B along the line of action [mm]: the gap is |S| <= B.
+    /// Normal backlash B along the line of action \[mm\]: the gap is |S| <= B.
     pub backlash_mm: f64,
     /// `"alternating"` (K with one pair, 2K with two) or `"constant"` (K).
     #[serde(default = "default_mesh_stiffness")]
@@ -153,7 +153,7 @@ pub struct TorqueConfig {
     pub amplitude: f64,
     /// Angular frequency [rad/s].
     pub frequency_rad_s: f64,
-    /// Phase [rad].
+    /// Phase \[rad\].
     pub phase_rad: f64,
 }
 
@@ -161,21 +161,21 @@ pub struct TorqueConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationConfig {
-    /// RK4 time step [s]; at most [`PairParams::max_stable_dt_s`].
+    /// RK4 time step \[s\]; at most [`PairParams::max_stable_dt_s`].
     pub dt_s: f64,
-    /// End time [s], a whole number of steps.
+    /// End time \[s\], a whole number of steps.
     pub duration_s: f64,
-    /// Start of the metrics window [s], in [0, duration_s).
+    /// Start of the metrics window \[s\], in [0, duration_s).
     #[serde(default)]
     pub record_from_s: f64,
-    /// Trajectory sampling interval [s], a whole number of steps; absent: `dt_s`.
+    /// Trajectory sampling interval \[s\], a whole number of steps; absent: `dt_s`.
     /// [`Config::from_toml_str`] fills it in.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub output_interval_s: Option<f64>,
 }
 
 impl SimulationConfig {
-    /// The trajectory sampling interval [s]: `output_interval_s`, by default `dt_s`.
+    /// The trajectory sampling interval \[s\]: `output_interval_s`, by default `dt_s`.
     pub fn output_interval(&self) -> f64 {
         self.output_interval_s.unwrap_or(self.dt_s)
     }

@@ -53,7 +53,7 @@ pub struct Calibration {
     pub cpu_precision: Precision,
     /// CPU threads of the CPU side.
     pub cpu_threads: usize,
-    /// Wall time of the calibration [s].
+    /// Wall time of the calibration \[s\].
     pub took_s: f64,
 }
 

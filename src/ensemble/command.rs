@@ -1,4 +1,4 @@
-//! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`] and
+//! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`](super::run_study) and
 //! [`merge_studies`].
 //!
 //! `gearsim ensemble` installs SIGINT/SIGTERM handlers that set the study's

@@ -57,7 +57,7 @@ pub struct ChunkRecord {
     pub first: u64,
     /// See `first`.
     pub end: u64,
-    /// Length of its file [bytes].
+    /// Length of its file \[bytes\].
     pub bytes: u64,
     /// SHA-256 (hex) of its file.
     pub sha256: String,
@@ -70,7 +70,7 @@ pub struct ChunkRecord {
 /// A whole file's length and SHA-256.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FileRecord {
-    /// Length [bytes].
+    /// Length \[bytes\].
     pub bytes: u64,
     /// SHA-256 (hex).
     pub sha256: String,
@@ -109,7 +109,7 @@ pub struct Manifest {
     pub chunk_size: u64,
     /// Runs that worked on this directory (1 + resumes).
     pub sessions: u32,
-    /// Wall time of the kept work [s], summed over the sessions.
+    /// Wall time of the kept work \[s\], summed over the sessions.
     pub wall_time_s: f64,
     /// Where the study moved to the CPU, if it did.
     #[serde(default)]

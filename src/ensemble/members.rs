@@ -19,7 +19,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
-/// Name of the effective backlash column [m].
+/// Name of the effective backlash column \[m\].
 pub const BACKLASH_COLUMN: &str = "backlash_m";
 
 /// Columns after the metrics.
@@ -109,7 +109,7 @@ pub struct MemberRow {
     pub member: u64,
     /// The varied parameters, in the header's order (config units).
     pub params: Vec<f64>,
-    /// Effective backlash [m].
+    /// Effective backlash \[m\].
     pub backlash_m: f64,
     /// The metrics in [`Metrics::NAMES`] order.
     pub metrics: [f64; 11],

@@ -27,7 +27,7 @@ pub struct Member {
     pub index: u64,
     /// The varied columns of members.csv ([`Study::columns`]), config units.
     pub values: Vec<f64>,
-    /// The effective backlash B [m] (after the tolerance stack).
+    /// The effective backlash B \[m\] (after the tolerance stack).
     pub backlash_m: f64,
     /// What to simulate; `None` when B <= 0 (jammed, not simulated).
     pub params: Option<PairParams>,

@@ -129,7 +129,7 @@ pub struct StudyReport {
     pub runner: RunnerInfo,
     /// The study hash of study.toml.
     pub study_hash: String,
-    /// Wall time [s] of the kept work, summed over the runs of a resumed study.
+    /// Wall time \[s\] of the kept work, summed over the runs of a resumed study.
     pub wall_time_s: f64,
     /// Members computed by this run (the rest were found done).
     pub computed_members: u64,

@@ -49,10 +49,10 @@ pub struct StudyConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tolerances {
-    /// da: centre-distance deviation [mm], positive wider.
+    /// da: centre-distance deviation \[mm\], positive wider.
     #[serde(default = "zero")]
     pub centre_distance_deviation_mm: Distribution,
-    /// s1, s2: tooth-thickness reductions on the pitch circle [mm], positive thinner.
+    /// s1, s2: tooth-thickness reductions on the pitch circle \[mm\], positive thinner.
     #[serde(default = "zeros")]
     pub thickness_reduction_mm: [Distribution; 2],
 }
@@ -92,7 +92,7 @@ pub struct Provenance {
     /// SHA-256 of the resolved study text (everything above this table) and
     /// the precision: equal for every shard of one study.
     pub study_hash: String,
-    /// Wall time of the run [s] (a merge: the sum over its shards; a
+    /// Wall time of the run \[s\] (a merge: the sum over its shards; a
     /// resumed study: the sum over its runs, of the work kept).
     pub wall_time_s: f64,
     /// How many times the study was resumed (absent: never).

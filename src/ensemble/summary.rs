@@ -14,9 +14,9 @@
 //! * percentiles `p1, p5, p50, p95, p99`: numpy's default rule
 //!   (`numpy.percentile(x, p)`, method `"linear"`): with the n values sorted
 //!   ascending as x[0..n), h = (n - 1) (p / 100), i = floor(h), g = h - i,
-//!   the percentile is x[i] + g (x[i+1] - x[i]) (computed as
-//!   x[i+1] - (1 - g) (x[i+1] - x[i]) when g >= 0.5, as numpy does), with
-//!   x[n] read as x[n - 1]. Exact: the two order statistics are found exactly;
+//!   the percentile is x\[i\] + g (x[i+1] - x\[i\]) (computed as
+//!   x[i+1] - (1 - g) (x[i+1] - x\[i\]) when g >= 0.5, as numpy does), with
+//!   x\[n\] read as x[n - 1]. Exact: the two order statistics are found exactly;
 //! * rattle probability: the share of ok members with `impacts_back > 0`, with
 //!   the 95 % Wilson score interval (z = 1.959963984540054);
 //! * sensitivity: for every varied parameter column and for `backlash_m`, the

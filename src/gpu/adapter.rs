@@ -20,7 +20,7 @@ pub struct AdapterReport {
     pub driver_info: String,
     /// Whether the f64 kernel can run (wgpu feature SHADER_F64).
     pub shader_f64: bool,
-    /// Largest storage buffer binding [bytes].
+    /// Largest storage buffer binding \[bytes\].
     pub max_storage_buffer_binding_size: u64,
     /// Largest workgroup size in x.
     pub max_compute_workgroup_size_x: u32,

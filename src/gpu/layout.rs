@@ -83,15 +83,15 @@ shared_struct! {
 shared_struct! {
     /// Constants shared by all members of a run, and the steps of one dispatch.
     pub struct Uniforms<R> {
-        /// Rb1 [m].
+        /// Rb1 \[m\].
         pub rb1: R,
-        /// Rb2 [m].
+        /// Rb2 \[m\].
         pub rb2: R,
         /// x0 / pb [-].
         pub x0_over_pb: R,
         /// 1 / pb [1/m].
         pub inv_base_pitch: R,
-        /// pb [m].
+        /// pb \[m\].
         pub base_pitch: R,
         /// eps - 1 [-].
         pub two_pair_share: R,
@@ -101,9 +101,9 @@ shared_struct! {
         pub restitution_exponent: R,
         /// V_min [m/s].
         pub min_impact_velocity: R,
-        /// ha m: penetration beyond which a member has diverged [m].
+        /// ha m: penetration beyond which a member has diverged \[m\].
         pub max_penetration: R,
-        /// dt [s].
+        /// dt \[s\].
         pub dt: R,
         /// T::epsilon() * 64 (the locate tolerance per unit step left).
         pub locate_tolerance: R,
@@ -145,7 +145,7 @@ shared_struct! {
 shared_struct! {
     /// One member's own parameters in the working precision.
     pub struct MemberParams<R> {
-        /// B [m].
+        /// B \[m\].
         pub backlash: R,
         /// K [N/m].
         pub hertz_stiffness: R,
@@ -175,11 +175,11 @@ shared_struct! {
 shared_struct! {
     /// S, dS/dt, q, omega1 (State in src/model/dynamics.rs).
     pub struct Motion<R> {
-        /// S [m].
+        /// S \[m\].
         pub s: R,
         /// dS/dt [m/s].
         pub v: R,
-        /// Mesh phase q [m].
+        /// Mesh phase q \[m\].
         pub q: R,
         /// omega1 [rad/s].
         pub omega1: R,
@@ -215,19 +215,19 @@ shared_struct! {
     pub struct MemberMetrics<R> {
         /// Largest V_i [m/s].
         pub max_impact_velocity: R,
-        /// Largest P [N].
+        /// Largest P \[N\].
         pub max_force: R,
-        /// Largest delta [m].
+        /// Largest delta \[m\].
         pub max_penetration: R,
         /// Pieces of split steps in [back, gap, drive].
         pub partial_steps: [R; 3],
-        /// Running mean of S [m].
+        /// Running mean of S \[m\].
         pub dte_mean: R,
         /// Running sum of squared deviations of S [m^2].
         pub dte_m2: R,
-        /// Dissipated energy [J].
+        /// Dissipated energy \[J\].
         pub dissipated: R,
-        /// Its Kahan compensation [J].
+        /// Its Kahan compensation \[J\].
         pub dissipated_carry: R,
         /// Onsets on [drive, back].
         pub impacts: [u32; 2],

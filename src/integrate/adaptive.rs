@@ -103,18 +103,18 @@ const MAX_ROOT_ITERATIONS: u32 = 200;
 pub struct AdaptiveOptions {
     /// Relative tolerance [-], all components.
     pub rtol: f64,
-    /// Absolute tolerance on S [m].
+    /// Absolute tolerance on S \[m\].
     pub atol_s_m: f64,
     /// Absolute tolerance on dS/dt [m/s].
     pub atol_v_m_s: f64,
-    /// Absolute tolerance on the mesh phase q [m].
+    /// Absolute tolerance on the mesh phase q \[m\].
     pub atol_q_m: f64,
     /// Absolute tolerance on omega1 [rad/s].
     pub atol_omega_rad_s: f64,
     /// Most step attempts (accepted + rejected) before giving up (reported
     /// as diverged, with [`AdaptiveStats::step_limit_reached`]).
     pub max_steps: u64,
-    /// Largest step [s]; 0 = automatic: the contact half period
+    /// Largest step \[s\]; 0 = automatic: the contact half period
     /// pi / omega_c(k_max) (about 12 us for the paper's pair), which keeps
     /// free-flight steps (exact for polynomial motion, so the controller
     /// would grow them without bound) short enough that a step holds at most
@@ -174,7 +174,7 @@ pub enum EventKind {
 /// One located event, after the snap onto the boundary.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EventRecord {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
     /// Which event.
     pub kind: EventKind,
@@ -199,7 +199,7 @@ pub struct AdaptiveRun {
     pub metrics: Metrics,
     /// Work counters.
     pub stats: AdaptiveStats,
-    /// Time reached [s] (the duration unless diverged).
+    /// Time reached \[s\] (the duration unless diverged).
     pub time_s: f64,
     /// State there (mesh phase wrapped to [0, pb)).
     pub state: State<f64>,

@@ -11,7 +11,7 @@ use crate::model::{MemberConsts, Mode, Real, State};
 /// How a run is stepped and observed, in whole steps of `dt_s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimSettings {
-    /// Time step dt [s] (RK4; the adaptive integrator uses it only as its first trial step).
+    /// Time step dt \[s\] (RK4; the adaptive integrator uses it only as its first trial step).
     pub dt_s: f64,
     /// Number of steps: the run covers [0, steps dt].
     pub steps: u64,
@@ -22,15 +22,15 @@ pub struct SimSettings {
 }
 
 impl SimSettings {
-    /// End time steps dt [s].
+    /// End time steps dt \[s\].
     pub fn duration_s(&self) -> f64 {
         self.steps as f64 * self.dt_s
     }
-    /// Start of the metrics window [s].
+    /// Start of the metrics window \[s\].
     pub fn record_from_s(&self) -> f64 {
         self.record_from_step as f64 * self.dt_s
     }
-    /// Trajectory sampling interval [s].
+    /// Trajectory sampling interval \[s\].
     pub fn output_interval_s(&self) -> f64 {
         self.output_every_steps as f64 * self.dt_s
     }
@@ -40,21 +40,21 @@ impl SimSettings {
 /// `t_s,s_m,ds_m_s,theta1_rad,omega1_rad_s,theta2_rad,omega2_rad_s,force_n,side,pairs`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrajectoryPoint {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// S [m].
+    /// S \[m\].
     pub s_m: f64,
     /// dS/dt [m/s].
     pub ds_m_s: f64,
-    /// theta1 [rad], unwrapped.
+    /// theta1 \[rad\], unwrapped.
     pub theta1_rad: f64,
     /// omega1 [rad/s].
     pub omega1_rad_s: f64,
-    /// theta2 [rad], unwrapped.
+    /// theta2 \[rad\], unwrapped.
     pub theta2_rad: f64,
     /// omega2 [rad/s].
     pub omega2_rad_s: f64,
-    /// Contact force P [N].
+    /// Contact force P \[N\].
     pub force_n: f64,
     /// sigma: -1 back flank, 0 gap, 1 drive flank.
     pub side: i32,

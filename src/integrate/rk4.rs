@@ -54,14 +54,14 @@ pub struct StepTorques<T> {
     pub t2: [T; 3],
 }
 
-/// The three instants of an RK4 step of length `h` [s] from `t` [s], as
+/// The three instants of an RK4 step of length `h` \[s\] from `t` \[s\], as
 /// [`rk4_increment`] takes them: t, t + h/2, t + h.
 #[inline(always)]
 pub fn step_instants<T: Real>(t: T, h: T) -> [T; 3] {
     [t, t + h * T::c(0.5), t + h]
 }
 
-/// The torques of an RK4 step of length `h` [s] from `t` [s], computed.
+/// The torques of an RK4 step of length `h` \[s\] from `t` \[s\], computed.
 #[inline(always)]
 pub fn step_torques<T: Real>(c: &MemberConsts<T>, t: T, h: T) -> StepTorques<T> {
     let instants = step_instants(t, h);
@@ -85,7 +85,7 @@ pub struct PhaseTable<T> {
 }
 
 impl<T: Real> PhaseTable<T> {
-    /// The table of `forcing`'s frequency for steps `first .. first + len` of length `dt` [s].
+    /// The table of `forcing`'s frequency for steps `first .. first + len` of length `dt` \[s\].
     pub fn new(forcing: &Forcing<T>, dt: T, first: u64, len: u64) -> Self {
         let rows = (first..first + len)
             .map(|n| step_instants(T::c(n as f64) * dt, dt).map(|t| forcing.phase(t)))
@@ -155,9 +155,9 @@ impl<T: Real> PhaseTables<'_, T> {
     }
 }
 
-/// One RK4 step of length `h` [s] in a frozen `mode` with the step's
+/// One RK4 step of length `h` \[s\] in a frozen `mode` with the step's
 /// torques `tq` (at its start, middle and end): the increment of the state
-/// and the energy dissipated on the way [J].
+/// and the energy dissipated on the way \[J\].
 #[inline(always)]
 pub fn rk4_increment<T: Real>(
     c: &MemberConsts<T>,
@@ -203,7 +203,7 @@ pub fn rk4_with<V: Arith>(
     (increment, sixth * comb(|k| k.dissipation))
 }
 
-/// The state one RK4 step of length `h` [s] on, and the energy dissipated [J].
+/// The state one RK4 step of length `h` \[s\] on, and the energy dissipated \[J\].
 #[inline(always)]
 pub fn rk4_step<T: Real>(
     c: &MemberConsts<T>,
@@ -362,7 +362,7 @@ fn locate<T: Real>(
 
 /// The largest penetration inside a step whose penetration rate turns from
 /// `rate0` > 0 to `rate1` <= 0: the maximum of the cubic Hermite interpolant
-/// of (delta0, rate0) and (delta1, rate1) over the step `h` [s], found by two
+/// of (delta0, rate0) and (delta1, rate1) over the step `h` \[s\], found by two
 /// Newton steps on its derivative from the linear zero of the rate. It is
 /// O(h^4) accurate, where the largest step-end sample is only O(h^2). At the
 /// peak delta_dot = 0, so the force there is k delta.

@@ -28,9 +28,9 @@ pub struct StepMetrics<T> {
     pub impacts: [u32; 2],
     /// Largest V_i [m/s].
     pub max_impact_velocity: T,
-    /// Largest P [N].
+    /// Largest P \[N\].
     pub max_force: T,
-    /// Largest delta [m].
+    /// Largest delta \[m\].
     pub max_penetration: T,
     /// Whole steps spent in [back, gap, drive].
     pub whole_steps: [u32; 3],
@@ -38,13 +38,13 @@ pub struct StepMetrics<T> {
     pub partial_steps: [T; 3],
     /// Samples of S so far.
     pub dte_count: u32,
-    /// Running mean of S [m].
+    /// Running mean of S \[m\].
     pub dte_mean: T,
     /// Running sum of squared deviations of S [m^2].
     pub dte_m2: T,
-    /// Dissipated energy [J] and its Kahan compensation.
+    /// Dissipated energy \[J\] and its Kahan compensation.
     pub dissipated: T,
-    /// Kahan compensation of `dissipated` [J].
+    /// Kahan compensation of `dissipated` \[J\].
     pub dissipated_carry: T,
 }
 
@@ -71,7 +71,7 @@ impl<T: Real> StepMetrics<T> {
         self.max_impact_velocity = self.max_impact_velocity.max(v_i);
     }
 
-    /// Force `force` [N] and penetration `delta` [m] seen at a step end or event.
+    /// Force `force` \[N\] and penetration `delta` \[m\] seen at a step end or event.
     #[inline(always)]
     pub fn peak(&mut self, force: T, delta: T) {
         self.max_force = self.max_force.max(force);
@@ -90,7 +90,7 @@ impl<T: Real> StepMetrics<T> {
         self.partial_steps[side_index(side)] = self.partial_steps[side_index(side)] + fraction;
     }
 
-    /// One sample of S [m], a step's trapezoidal average (Welford).
+    /// One sample of S \[m\], a step's trapezoidal average (Welford).
     #[inline(always)]
     pub fn sample_dte(&mut self, s: T) {
         self.dte_count += 1;
@@ -102,7 +102,7 @@ impl<T: Real> StepMetrics<T> {
         );
     }
 
-    /// Energy `joules` [J] removed by the damping over a piece (Kahan sum).
+    /// Energy `joules` \[J\] removed by the damping over a piece (Kahan sum).
     #[inline(always)]
     pub fn dissipate(&mut self, joules: T) {
         super::rk4::kahan_add(&mut self.dissipated, &mut self.dissipated_carry, joules);

@@ -77,11 +77,11 @@ impl<T: Real> Mode<T> {
 /// The integrated state (MODEL.md §7).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct State<T> {
-    /// S = Rb1 theta1 - Rb2 theta2 [m].
+    /// S = Rb1 theta1 - Rb2 theta2 \[m\].
     pub s: T,
     /// dS/dt [m/s].
     pub v: T,
-    /// Mesh phase q = Rb1 theta1 - n pb [m], wrapped to [0, pb) between steps.
+    /// Mesh phase q = Rb1 theta1 - n pb \[m\], wrapped to [0, pb) between steps.
     pub q: T,
     /// omega1 [rad/s].
     pub omega1: T,
@@ -112,7 +112,7 @@ pub struct Derivative<T> {
     pub dq: T,
     /// d omega1/dt [rad/s^2].
     pub domega1: T,
-    /// (P - k delta) d(delta)/dt [W]: the rate at which the damping removes
+    /// (P - k delta) d(delta)/dt \[W\]: the rate at which the damping removes
     /// energy (MODEL.md §10), >= 0.
     pub dissipation: T,
 }
@@ -130,7 +130,7 @@ pub struct FreeFlight<V> {
     pub rb1_over_j1: V,
     /// Rb2 / J2 [1/(m kg)].
     pub rb2_over_j2: V,
-    /// Rb1 [m].
+    /// Rb1 \[m\].
     pub rb1: V,
     /// 1 / J1 [1/(kg m^2)].
     pub inv_j1: V,
@@ -153,11 +153,11 @@ impl<V: Arith> FreeFlight<V> {
 /// The contact quantities at one state.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Contact<T> {
-    /// Normal force P [N], never pulling.
+    /// Normal force P \[N\], never pulling.
     pub force: T,
     /// Mesh stiffness k [N/m].
     pub stiffness: T,
-    /// delta = |S| - B on the contact side [m] (eq. 16).
+    /// delta = |S| - B on the contact side \[m\] (eq. 16).
     pub penetration: T,
     /// d(delta)/dt = sigma dS/dt [m/s].
     pub penetration_rate: T,
@@ -166,9 +166,9 @@ pub struct Contact<T> {
 /// One member's constants in the integrators' precision (see `PairParams::consts`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MemberConsts<T> {
-    /// Rb1 [m].
+    /// Rb1 \[m\].
     pub rb1: T,
-    /// Rb2 [m].
+    /// Rb2 \[m\].
     pub rb2: T,
     /// Rb1 / J1 [1/(m kg)].
     pub rb1_over_j1: T,
@@ -180,7 +180,7 @@ pub struct MemberConsts<T> {
     pub inv_effective_mass: T,
     /// Hertz stiffness K [N/m].
     pub hertz_stiffness: T,
-    /// Backlash B [m].
+    /// Backlash B \[m\].
     pub backlash: T,
     /// Where one or two pairs mesh.
     pub zones: MeshZones<T>,
@@ -188,7 +188,7 @@ pub struct MemberConsts<T> {
     pub restitution: Restitution<T>,
     /// T1, T2.
     pub torque: [Forcing<T>; 2],
-    /// Penetration beyond which the member has diverged: ha m [m].
+    /// Penetration beyond which the member has diverged: ha m \[m\].
     pub max_penetration: T,
 }
 

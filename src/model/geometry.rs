@@ -7,9 +7,9 @@ use std::f64::consts::PI;
 pub struct GearGeometry {
     /// Tooth counts Z1 (driver, gear 1) and Z2.
     pub teeth: [u32; 2],
-    /// Module m [m].
+    /// Module m \[m\].
     pub module_m: f64,
-    /// Pressure angle a0 [rad].
+    /// Pressure angle a0 \[rad\].
     pub pressure_angle_rad: f64,
     /// Addendum coefficient ha (standard: 1) [-].
     pub addendum_coefficient: f64,
@@ -48,24 +48,24 @@ pub enum GeometryError {
 /// Values derived from [`GearGeometry`] that the dynamics need, SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshGeometry {
-    /// Pitch radii r_i = m Z_i / 2 [m].
+    /// Pitch radii r_i = m Z_i / 2 \[m\].
     pub pitch_radius_m: [f64; 2],
-    /// Base radii Rb_i = r_i cos a0 [m].
+    /// Base radii Rb_i = r_i cos a0 \[m\].
     pub base_radius_m: [f64; 2],
-    /// Tip radii ra_i = r_i + ha m [m].
+    /// Tip radii ra_i = r_i + ha m \[m\].
     pub tip_radius_m: [f64; 2],
-    /// Base pitch pb = pi m cos a0 (the paper's t0) [m].
+    /// Base pitch pb = pi m cos a0 (the paper's t0) \[m\].
     pub base_pitch_m: f64,
-    /// Approach length gf, gear 2's tip to the pitch point, along the line of action [m].
+    /// Approach length gf, gear 2's tip to the pitch point, along the line of action \[m\].
     pub approach_length_m: f64,
-    /// Recess length ga, pitch point to gear 1's tip [m].
+    /// Recess length ga, pitch point to gear 1's tip \[m\].
     pub recess_length_m: f64,
     /// Contact ratio eps = (gf + ga) / pb [-].
     pub contact_ratio: f64,
     /// Position of the contacting flank at the nominal position, measured from
-    /// the start of contact: x0 = gf + pb/4 [m] (MODEL.md §4).
+    /// the start of contact: x0 = gf + pb/4 \[m\] (MODEL.md §4).
     pub x0_m: f64,
-    /// Penetration beyond which a member is declared diverged: ha m [m] (MODEL.md §10).
+    /// Penetration beyond which a member is declared diverged: ha m \[m\] (MODEL.md §10).
     pub max_penetration_m: f64,
 }
 

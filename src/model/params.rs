@@ -21,7 +21,7 @@ pub struct PairParams {
     pub hertz_stiffness_n_m: f64,
     /// Inertias J1, J2 [kg m^2].
     pub inertia_kg_m2: [f64; 2],
-    /// Normal backlash B, measured along the line of action [m]. The gap is |S| <= B.
+    /// Normal backlash B, measured along the line of action \[m\]. The gap is |S| <= B.
     pub backlash_m: f64,
     /// One/two-pair or constant mesh stiffness.
     pub mesh_stiffness: MeshStiffnessMode,
@@ -33,14 +33,14 @@ pub struct PairParams {
     pub initial_omega_rad_s: [f64; 2],
 }
 
-/// Inertia of a solid disc of radius `radius_m` [m], width `width_m` [m] and
+/// Inertia of a solid disc of radius `radius_m` \[m\], width `width_m` \[m\] and
 /// density `density_kg_m3` [kg/m^3]: J = (1/2) rho pi L r^4 [kg m^2] (MODEL.md §6).
 pub fn disc_inertia(density_kg_m3: f64, width_m: f64, radius_m: f64) -> f64 {
     0.5 * density_kg_m3 * PI * width_m * radius_m.powi(4)
 }
 
 impl PairParams {
-    /// Effective mass along the line of action m_eff = 1/(Rb1^2/J1 + Rb2^2/J2) [kg].
+    /// Effective mass along the line of action m_eff = 1/(Rb1^2/J1 + Rb2^2/J2) \[kg\].
     pub fn effective_mass_kg(&self) -> f64 {
         let rb = self.mesh.base_radius_m;
         let j = self.inertia_kg_m2;
@@ -60,7 +60,7 @@ impl PairParams {
         (k_n_m / self.effective_mass_kg()).sqrt()
     }
 
-    /// Largest time step [s] for which fixed-step RK4 stays stable:
+    /// Largest time step \[s\] for which fixed-step RK4 stays stable:
     /// omega_c(k_max) dt < 2.8 (MODEL.md §7).
     pub fn max_stable_dt_s(&self) -> f64 {
         RK4_STABILITY_LIMIT / self.contact_angular_frequency(self.max_mesh_stiffness_n_m())

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 /// K = pi L / (2 [ (1 - v1^2)/E1 + (1 - v2^2)/E2 ]); for equal materials this is
 /// eq. 15, K = pi E L / (4 (1 - v^2)).
 ///
-/// `face_width_m` is L [m], `youngs_modulus_pa` E_i [Pa], `poisson_ratio` v_i [-].
+/// `face_width_m` is L \[m\], `youngs_modulus_pa` E_i \[Pa\], `poisson_ratio` v_i [-].
 pub fn hertz_line_stiffness(
     face_width_m: f64,
     youngs_modulus_pa: [f64; 2],
@@ -35,7 +35,7 @@ pub enum MeshStiffnessMode {
 /// The contacting flank sits at x = x0 + sigma Rb1 theta1 from the start of
 /// contact; two pairs are in contact iff frac(x / pb) < eps - 1. The
 /// integrators carry `q = Rb1 theta1 - n pb` (the mesh phase, an arc length
-/// along the line of action [m]) instead of theta1, so x / pb = x0/pb + sigma q/pb
+/// along the line of action \[m\]) instead of theta1, so x / pb = x0/pb + sigma q/pb
 /// up to a whole number.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshZones<T> {
@@ -43,7 +43,7 @@ pub struct MeshZones<T> {
     pub x0_over_pb: T,
     /// 1 / pb [1/m].
     pub inv_base_pitch: T,
-    /// pb [m].
+    /// pb \[m\].
     pub base_pitch: T,
     /// eps - 1: the share of a mesh cycle in double contact [-].
     pub two_pair_share: T,
@@ -59,7 +59,7 @@ impl<T: Real> MeshZones<T> {
     }
 
     /// Number of pairs in contact (1 or 2) for the flank `sigma` (+1 drive, -1 back)
-    /// at mesh phase `q` [m].
+    /// at mesh phase `q` \[m\].
     #[inline(always)]
     pub fn pairs(&self, q: T, sigma: T) -> u32 {
         if self.mode == MeshStiffnessMode::Constant {
@@ -73,7 +73,7 @@ impl<T: Real> MeshZones<T> {
         }
     }
 
-    /// The zone boundary nearest to mesh phase `q` [m], as a mesh phase [m].
+    /// The zone boundary nearest to mesh phase `q` \[m\], as a mesh phase \[m\].
     ///
     /// Boundaries lie where frac(x / pb) is 0 (one pair becomes two) or eps - 1
     /// (two become one). A step moves the flank far less than a zone is wide,

@@ -31,7 +31,7 @@ pub struct Torque<T> {
     pub amplitude: T,
     /// Angular frequency [rad/s].
     pub frequency: T,
-    /// Phase [rad].
+    /// Phase \[rad\].
     pub phase: T,
 }
 
@@ -73,7 +73,7 @@ impl<T: Real> Forcing<T> {
         self.sin_amplitude == T::zero() && self.cos_amplitude == T::zero()
     }
 
-    /// (sin(w t), cos(w t)) at time `t` [s]: what [`Self::at_phase`] takes,
+    /// (sin(w t), cos(w t)) at time `t` \[s\]: what [`Self::at_phase`] takes,
     /// and what a [`crate::integrate::rk4::PhaseTable`] holds.
     #[inline(always)]
     pub fn phase(&self, t: T) -> (T, T) {
@@ -87,7 +87,7 @@ impl<T: Real> Forcing<T> {
         self.mean + self.sin_amplitude * sin_wt + self.cos_amplitude * cos_wt
     }
 
-    /// T(t) [N m] at time `t` [s].
+    /// T(t) [N m] at time `t` \[s\].
     #[inline(always)]
     pub fn at(&self, t: T) -> T {
         if self.is_constant() {
