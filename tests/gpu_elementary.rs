@@ -80,7 +80,7 @@ fn check<T: GpuReal>() {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let source = shader::source(T::PRECISION) + PROBE;
+        let source = shader::source(T::PRECISION, gearsim::gpu::PHASE_TABLE_VEC4S) + PROBE;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: None,
             source: wgpu::ShaderSource::Wgsl(source.into()),

@@ -8,7 +8,11 @@ use gearsim::gpu::{shader, GpuReal, Precision};
 use gearsim::integrate::rk4::{MAX_EVENTS_PER_STEP, MAX_LOCATE_ITERATIONS};
 
 fn parse(precision: Precision) -> naga::Module {
-    let source = shader::source(precision);
+    parse_with_table(precision, gearsim::gpu::PHASE_TABLE_VEC4S)
+}
+
+fn parse_with_table(precision: Precision, phase_table_vec4s: u32) -> naga::Module {
+    let source = shader::source(precision, phase_table_vec4s);
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{} kernel: {}", precision.name(), e.emit_to_string(&source)));
     let caps = match precision {
@@ -89,20 +93,41 @@ fn f64_structs_match() {
     check::<f64>();
 }
 
+/// A `u32` constant of the module, by name.
+fn constant(module: &naga::Module, name: &str) -> u32 {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .expect(name);
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => v,
+        ref e => panic!("{name}: {e:?}"),
+    }
+}
+
+/// An adapter with small uniform bindings gets a shorter phase table, of
+/// whole steps, in a module that still validates.
+#[test]
+fn phase_table_fits_the_uniform_binding() {
+    use gearsim::gpu::{phase_table_vec4s, PHASE_TABLE_VEC4S};
+    assert_eq!(phase_table_vec4s(65536, 4), PHASE_TABLE_VEC4S);
+    assert_eq!(phase_table_vec4s(65536, 8), PHASE_TABLE_VEC4S);
+    assert_eq!(phase_table_vec4s(16384, 4), 1024);
+    assert_eq!(phase_table_vec4s(16384, 8), 512);
+    assert_eq!(phase_table_vec4s(16384 + 100, 8), 512);
+    assert_eq!(phase_table_vec4s(1 << 30, 4), PHASE_TABLE_VEC4S);
+    assert_eq!(phase_table_vec4s(16, 8), 4, "at least one step");
+    for precision in [Precision::F32, Precision::F64] {
+        let module = parse_with_table(precision, 512);
+        assert_eq!(constant(&module, "PHASE_TABLE_VEC4S"), 512);
+    }
+}
+
 #[test]
 fn loop_limits_match_the_cpu_path() {
     let module = parse(Precision::F32);
-    let value = |name: &str| {
-        let (_, c) = module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some(name))
-            .expect(name);
-        match module.global_expressions[c.init] {
-            naga::Expression::Literal(naga::Literal::U32(v)) => v,
-            ref e => panic!("{name}: {e:?}"),
-        }
-    };
+    let value = |name: &str| constant(&module, name);
     assert_eq!(value("MAX_EVENTS_PER_STEP"), MAX_EVENTS_PER_STEP);
     assert_eq!(value("MAX_LOCATE_ITERATIONS"), MAX_LOCATE_ITERATIONS);
     // the loop budget of software adapters (gpu::LOOP_ITERATIONS_PER_STEP)

@@ -102,8 +102,8 @@ mod sealed {
 }
 
 /// Members per workgroup: 64. On the software adapters the size did not
-/// matter with the one-loop kernel before the plain steps' rounds (tests/gpu_bench.rs `workgroup_sizes`: the
-/// rattle ensemble of tests/gpu_support, 32768 members x 1000 steps, f32, best
+/// matter with the one-loop kernel before the plain steps' rounds
+/// (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of tests/gpu_support, 32768 members x 1000 steps, f32, best
 /// of 2 runs, on the idle 2-core development machine):
 ///
 /// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
@@ -129,7 +129,9 @@ pub struct GpuOptions {
     /// Working precision.
     pub precision: Precision,
     /// Steps per dispatch; 0: adapt them so that a dispatch takes about
-    /// [`GpuOptions::dispatch_target`].
+    /// [`GpuOptions::dispatch_target`]. Either way at most what the phase
+    /// table holds (512 steps with [`PHASE_TABLE_VEC4S`]) and, on software
+    /// adapters, [`SOFTWARE_MAX_STEPS_PER_DISPATCH`].
     pub steps_per_dispatch: u32,
     /// Target duration of one dispatch when `steps_per_dispatch` is 0.
     pub dispatch_target: Duration,
@@ -143,7 +145,8 @@ pub struct GpuOptions {
     /// Whether the first trial of each step reads sin(w t), cos(w t) from a
     /// phase table the host builds per dispatch (`PHASE_TABLE`, as the CPU
     /// path's [`crate::integrate::rk4::PhaseTable`]) instead of computing
-    /// three sin/cos pairs. None: yes, on every adapter, since the kernel's
+    /// three sin/cos pairs. None: yes, on every adapter (the table's length
+    /// fits the adapter's uniform bindings), since the kernel's
     /// plain steps (see shaders/gearsim.wgsl, "Two loops") then hold no
     /// sin/cos code at all; a member whose torque is at another frequency
     /// than the table's takes every step through the general path. The
@@ -409,12 +412,15 @@ pub struct GpuEngine {
     lost: Arc<Mutex<Option<String>>>,
     uncaptured: Arc<Mutex<Option<String>>>,
     adaptive_steps: u32,
+    // the kernel's phase table length (see `phase_table_vec4s`)
+    phase_table_vec4s: u32,
 }
 
 /// Length of the kernel's phase table in vec4 of the working precision
 /// (`PHASE_TABLE_VEC4S` in the shader; tests/gpu_layout.rs checks the two):
 /// 32 KiB in f32 and 64 KiB in f64, within the 64 KiB of a uniform binding
-/// that WebGPU guarantees. It is a uniform buffer because llvmpipe and
+/// that WebGPU guarantees. An adapter with less gets a shorter table
+/// ([`phase_table_vec4s`]) and shorter dispatches. It is a uniform buffer because llvmpipe and
 /// lavapipe load from a storage buffer at a per-lane index one lane at a
 /// time, and from a uniform buffer with a vector gather: a bare RK4 kernel
 /// that reads three (sin, cos) pairs a step ran at 1.0e8 member-steps/s from
@@ -422,12 +428,17 @@ pub struct GpuEngine {
 /// lavapipe, 65536 members x 1000 steps, f32).
 pub const PHASE_TABLE_VEC4S: u32 = 2048;
 
-/// vec4 of the phase table per step and torque: (sin, cos)(w t) at t and
-/// t + h/2, then at t + h and two zeros.
-const PHASE_VEC4S_PER_STEP: u32 = 2;
+/// vec4 of the phase table per step: for T1 and for T2, (sin, cos)(w t) at
+/// t and t + h/2, then at t + h and two zeros.
+const PHASE_VEC4S_PER_STEP: u32 = 4;
 
-/// Most steps of a dispatch with a phase table: T1's rows, then T2's.
-pub const PHASE_TABLE_MAX_STEPS: u32 = PHASE_TABLE_VEC4S / (2 * PHASE_VEC4S_PER_STEP);
+/// The phase table's length in vec4 of `real_bytes`-byte reals on an
+/// adapter whose uniform bindings hold `max_binding_bytes`: at most
+/// [`PHASE_TABLE_VEC4S`], whole steps.
+pub fn phase_table_vec4s(max_binding_bytes: u64, real_bytes: u64) -> u32 {
+    let fits = (max_binding_bytes / (4 * real_bytes)).min(PHASE_TABLE_VEC4S as u64) as u32;
+    (fits - fits % PHASE_VEC4S_PER_STEP).max(PHASE_VEC4S_PER_STEP)
+}
 
 /// Storage buffers the kernel binds, in binding order after the uniforms
 /// (binding 5, the phase table, is a uniform buffer too).
@@ -507,7 +518,13 @@ impl GpuEngine {
         }));
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let source = shader::source(options.precision);
+        let real_bytes = match options.precision {
+            Precision::F32 => 4,
+            Precision::F64 => 8,
+        };
+        let phase_table_vec4s =
+            phase_table_vec4s(limits.max_uniform_buffer_binding_size, real_bytes);
+        let source = shader::source(options.precision, phase_table_vec4s);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("gearsim.wgsl"),
             source: wgpu::ShaderSource::Wgsl(source.into()),
@@ -583,6 +600,7 @@ impl GpuEngine {
             lost,
             uncaptured,
             adaptive_steps: FIRST_ADAPTIVE_STEPS,
+            phase_table_vec4s,
         })
     }
 
@@ -756,9 +774,7 @@ impl GpuEngine {
     ) -> (wgpu::ComputePipeline, Specialization) {
         let chunk: Vec<&PairParams> = part.iter().map(|&i| &members[i]).collect();
         let mut spec = Specialization::of::<R>(&chunk);
-        let table_fits = phase_table_bytes::<R>() <= self.limits.max_uniform_buffer_binding_size;
         spec.phase_table = self.options.phase_table.unwrap_or(true)
-            && table_fits
             && (spec.torque1_varies || spec.torque2_varies);
         spec.tracing = tracing;
         let wg = self.options.workgroup_size;
@@ -884,7 +900,7 @@ impl GpuEngine {
         let read_samples = make("read samples", sample_bytes, read);
         let phases = make(
             "phases",
-            phase_table_bytes::<R>(),
+            self.phase_table_vec4s as u64 * 4 * size_of::<R>() as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -956,11 +972,12 @@ impl GpuEngine {
         let n = part.len() as u32;
         let steps = sim.steps as u32;
         let every = uniforms.output_every_steps;
-        // Steps per dispatch: fixed, or adapted; with traced members also bounded
-        // by what one trajectory binding holds.
         // no rows after t = 0 without an interval
         let traced = if every == 0 { &[][..] } else { traced };
         let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
+        // Steps per dispatch: fixed, or adapted; bounded by the loop budget of
+        // software adapters, the phase table and, with traced members, by
+        // what one trajectory binding holds.
         let mut max_steps = match self.options.steps_per_dispatch {
             0 => MAX_STEPS_PER_DISPATCH,
             s => s,
@@ -969,7 +986,7 @@ impl GpuEngine {
             max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
         }
         if spec.phase_table {
-            max_steps = max_steps.min(PHASE_TABLE_MAX_STEPS);
+            max_steps = max_steps.min(self.phase_table_vec4s / PHASE_VEC4S_PER_STEP);
         }
         let row_bytes = size_of::<Sample<R>>() as u64;
         if !traced.is_empty() {
@@ -1036,7 +1053,7 @@ impl GpuEngine {
         uniforms.phase_frequency1 = table_forcings[0].map_or(no_table, |f| f.frequency);
         uniforms.phase_frequency2 = table_forcings[1].map_or(no_table, |f| f.frequency);
         let mut begin = 0u32;
-        let mut adaptive = self.adaptive_steps;
+        let mut adaptive = self.adaptive_steps.min(max_steps);
         let target = if self.is_software() {
             self.options.dispatch_target.max(SOFTWARE_DISPATCH_TARGET)
         } else {
@@ -1135,7 +1152,7 @@ impl GpuEngine {
                 }
             }
             if self.options.steps_per_dispatch == 0 && !first_of_chunk {
-                adaptive = adapt(adaptive, end - begin, elapsed, target);
+                adaptive = adapt(adaptive, end - begin, elapsed, target).min(max_steps);
             }
             begin = end;
         }
@@ -1283,16 +1300,10 @@ impl GpuEngine {
     }
 }
 
-/// Bytes of the phase table (binding 5).
-fn phase_table_bytes<R: GpuReal>() -> u64 {
-    PHASE_TABLE_VEC4S as u64 * 4 * size_of::<R>() as u64
-}
-
 /// The phase table of the steps `begin .. end` of a dispatch, as the kernel's
 /// `table_torques` reads it: for T1 then T2, each step's (sin, cos)(w t) at
 /// its three instants ([`PhaseTable`], the CPU path's) in
-/// [`PHASE_VEC4S_PER_STEP`] vec4, the last two reals zero; zeros for a
-/// torque without a table.
+/// two vec4, the last two reals zero; zeros for a torque without a table.
 fn phase_table_rows<R: GpuReal>(
     forcings: &[Option<Forcing<R>>; 2],
     dt: R,
