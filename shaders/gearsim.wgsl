@@ -869,6 +869,14 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     return done;
 }
 
+/// Whether a step in contact on side `side` whose S' went from `start_v` to
+/// `end_v` passed its deepest penetration: the penetration rate turned from
+/// rising to not rising (finish_step then takes the Hermite peak).
+fn peak_due(side: i32, start_v: real, end_v: real) -> bool {
+    let sigma = real(side);
+    return side != 0 && sigma * start_v > 0.0 && sigma * end_v <= 0.0;
+}
+
 /// The end of step n, which began at `start`: the mesh-phase wrap, the
 /// step-end metrics (the Hermite peak only where `whole`: the step had no
 /// event), the divergence check (the tail of Rk4Member::step).
@@ -887,14 +895,11 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
     if (in_window) {
         metrics_peak(m, c.force, c.penetration);
         metrics_sample_dte(m, 0.5 * (start.s + (*st).y.s));
-        if (whole && md.side != 0) {
+        if (whole && peak_due(md.side, start.v, (*st).y.v)) {
             let sigma = real(md.side);
-            let rate0 = sigma * start.v;
-            if (rate0 > 0.0 && c.penetration_rate <= 0.0) {
-                let delta0 = sigma * start.s - p.backlash;
-                let peak = hermite_peak(delta0, rate0, c.penetration, c.penetration_rate, u.dt);
-                metrics_peak(m, c.stiffness * peak, peak);
-            }
+            let delta0 = sigma * start.s - p.backlash;
+            let peak = hermite_peak(delta0, sigma * start.v, c.penetration, c.penetration_rate, u.dt);
+            metrics_peak(m, c.stiffness * peak, peak);
         }
     }
     let y = (*st).y;
@@ -918,9 +923,8 @@ fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, 
     let start = (*st).y;
     let inc = rk4_increment(p, md, start, plain_step_torques(p, n), u.dt);
     let ev = detect(p, md, plus(start, inc.d));
-    let sigma = real(md.side);
     let v_end = kahan(start.v, (*st).carry.v, inc.d.v).sum;
-    let peak = in_window && md.side != 0 && sigma * start.v > 0.0 && sigma * v_end <= 0.0;
+    let peak = in_window && peak_due(md.side, start.v, v_end);
     if (ev.kind != EVENT_NONE || peak || !plain_torques_fit(p)) {
         return false;
     }

@@ -103,7 +103,8 @@ mod sealed {
 
 /// Members per workgroup: 64. On the software adapters the size did not
 /// matter with the one-loop kernel before the plain steps' rounds
-/// (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of tests/gpu_support, 32768 members x 1000 steps, f32, best
+/// (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of
+/// tests/gpu_support, 32768 members x 1000 steps, f32, best
 /// of 2 runs, on the idle 2-core development machine):
 ///
 /// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
@@ -420,8 +421,8 @@ pub struct GpuEngine {
 /// (`PHASE_TABLE_VEC4S` in the shader; tests/gpu_layout.rs checks the two):
 /// 32 KiB in f32 and 64 KiB in f64, within the 64 KiB of a uniform binding
 /// that WebGPU guarantees. An adapter with less gets a shorter table
-/// ([`phase_table_vec4s`]) and shorter dispatches. It is a uniform buffer because llvmpipe and
-/// lavapipe load from a storage buffer at a per-lane index one lane at a
+/// ([`phase_table_vec4s`]) and shorter dispatches. It is a uniform buffer
+/// because llvmpipe and lavapipe load from a storage buffer at a per-lane index one lane at a
 /// time, and from a uniform buffer with a vector gather: a bare RK4 kernel
 /// that reads three (sin, cos) pairs a step ran at 1.0e8 member-steps/s from
 /// storage and 1.5e8 from a uniform buffer (2.3e8 without the reads;
@@ -1099,9 +1100,9 @@ impl GpuEngine {
             }
             let started = Instant::now();
             self.queue.submit([encoder.finish()]);
-            // the previous chunk's results are read while this dispatch runs
-            // the chunk's first dispatch also runs its initialisation, and the
-            // host reads the previous chunk's results meanwhile: not a measure
+            // The previous chunk's results are read while this dispatch runs.
+            // So the chunk's first dispatch (which also runs its
+            // initialisation) is not a measure for the adaptation.
             let first_of_chunk = begin == 0;
             if let Some(previous) = previous.take() {
                 self.collect::<R>(previous, sim, out)?;
@@ -1152,7 +1153,7 @@ impl GpuEngine {
                 }
             }
             if self.options.steps_per_dispatch == 0 && !first_of_chunk {
-                adaptive = adapt(adaptive, end - begin, elapsed, target).min(max_steps);
+                adaptive = adapt(adaptive, end - begin, elapsed, target, max_steps);
             }
             begin = end;
         }
@@ -1338,14 +1339,16 @@ fn side_of(sigma: i32) -> Side {
     }
 }
 
-/// Next adaptive slice: scale by target/elapsed, at most 4x up or down.
-fn adapt(current: u32, taken: u32, elapsed: Duration, target: Duration) -> u32 {
+/// Next adaptive slice: scale by target/elapsed, at most 4x up or down,
+/// and at most `cap` (the chunk's most steps per dispatch: a slice above it
+/// would never be taken whole, and so never adapt again).
+fn adapt(current: u32, taken: u32, elapsed: Duration, target: Duration, cap: u32) -> u32 {
     if taken < current {
         return current; // the last, short slice says little
     }
     let ratio = target.as_secs_f64() / elapsed.as_secs_f64().max(1e-6);
     let next = (taken as f64 * ratio.clamp(0.25, 4.0)).round();
-    (next as u32).clamp(1, MAX_STEPS_PER_DISPATCH)
+    (next as u32).clamp(1, cap)
 }
 
 /// The metrics of one member from the kernel's state and accumulators, as
