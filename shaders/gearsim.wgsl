@@ -36,12 +36,13 @@ const STATUS_CUT_SHORT: u32 = 2u;
 // The loop budget: Mesa's llvmpipe and lavapipe end every loop of a shader
 // invocation once all loops together have run 65535 iterations
 // (LP_MAX_TGSI_LOOP_ITERATIONS), counting the pass that only finds the loop
-// condition false. So `advance` has its rounds' loop and two loops in it
-// (see "Two loops" at PLAIN_STEPS_PER_ROUND) and no others. A round costs
-// at most 1 + (PLAIN_STEPS_PER_ROUND + 1) + (PASSES_PER_STEP + 1) iterations
-// and takes at least one step of every member, so the host gives software
-// adapters at most (65535 - 1) / (PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 3)
-// steps per dispatch (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and
+// condition false. So `advance` has its rounds' loop and three loops in it
+// (see "Three loops" at PLAIN_STEPS_PER_ROUND) and no others. A round costs
+// at most 1 + 2 (PLAIN_STEPS_PER_ROUND + 1) + (PASSES_PER_STEP + 1)
+// iterations and takes at least one step of every member, so the host gives
+// software adapters at most
+// (65535 - 1) / (2 PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 4) steps per
+// dispatch (src/gpu/mod.rs, LOOP_ITERATIONS_PER_STEP), and
 // `steps_done` catches a dispatch that was cut short all the same.
 //
 // No break: every loop exits only at its top, through its condition. On
@@ -517,7 +518,9 @@ fn derivative(p: MemberParams, md: Mode, y: Motion, t1: real, t2: real) -> Deriv
     let sigma_p = real(md.side) * c.force;
     var d: Derivative;
     d.ds = y.v;
-    d.dv = p.rb1_over_j1 * t1 - p.rb2_over_j2 * t2 - sigma_p * p.inv_effective_mass;
+    // keep: in the gap (GAP_MODE) sigma_p is 0, and Mesa's GLSL compiler
+    // would factor rb1_over_j1 out of the RK4 sum of the four dv
+    d.dv = keep(p.rb1_over_j1 * t1) - p.rb2_over_j2 * t2 - sigma_p * p.inv_effective_mass;
     d.dq = keep(u.rb1 * y.omega1);
     d.domega1 = keep((t1 - u.rb1 * sigma_p) * p.inv_j1);
     d.dissipation = (c.force - c.stiffness * c.penetration) * c.penetration_rate;
@@ -707,6 +710,9 @@ fn metrics_dissipate(m: ptr<function, MemberMetrics>, joules: real) {
     (*m).dissipated_carry = k.carry;
 }
 
+/// The mode in the gap (set at a separation and by `init`).
+const GAP_MODE: Mode = Mode(0, 0u, 0.0);
+
 fn current_mode(st: ptr<function, MemberState>) -> Mode {
     return Mode((*st).side, (*st).pairs, (*st).lambda);
 }
@@ -721,18 +727,25 @@ fn set_mode(st: ptr<function, MemberState>, md: Mode) {
 /// trial steps and MAX_LOCATE_ITERATIONS Newton iterates for each event.
 const PASSES_PER_STEP: u32 = MAX_EVENTS_PER_STEP + 1u + MAX_EVENTS_PER_STEP * MAX_LOCATE_ITERATIONS;
 
-// Two loops. Most steps meet no event: their first trial is taken whole
+// Three loops. Most steps meet no event: their first trial is taken whole
 // (`plain_step`: 0.2 % of the bench study's member-steps are not). Software
-// adapters run all the code of a loop's body in every iteration, so the
-// general path (event location, the Hermite peak) would cost every step
-// what it costs an event step. So a round of `advance` takes up to
-// PLAIN_STEPS_PER_ROUND plain steps in one loop, and a member whose next
-// step is not plain leaves it and waits there (masked) for its SIMD group;
-// then the second loop takes that step through the general path, one pass
-// per RK4 evaluation, and the next round begins. Each round costs the
-// general path's code at least once (the body of a loop no lane enters
-// runs masked); more plain steps per round spread it thinner, but a lane
-// that left early waits longer. src/gpu/mod.rs: LOOP_ITERATIONS_PER_STEP.
+// adapters run all the code of a loop's body in every iteration, also where
+// no lane takes a branch (measured on Mesa 22.3: a uniform condition skips
+// nothing either), so the general path (event location, the Hermite peak)
+// would cost every step what it costs an event step. So a round of
+// `advance` takes up to PLAIN_STEPS_PER_ROUND plain steps in one loop, and
+// a member whose next step is not plain leaves it and waits there (masked)
+// for its SIMD group; then the last loop takes that step through the
+// general path, one pass per RK4 evaluation, and the next round begins.
+// The plain steps are two loops: in the gap (side 0, GAP_MODE, a constant:
+// the compiler drops the contact force, as src/integrate/lanes.rs's
+// FreeFlight does on the CPU, with the same bits), then in contact. The
+// side changes only in the general path, so a member takes its plain steps
+// of a round in one of the two. Each round costs the general path's code
+// at least once (the body of a loop no lane enters runs masked: about 30 %
+// of the bench study's time on lavapipe); more plain steps per round
+// spread it thinner, but a lane that left early waits longer (16 and 64
+// ran slower than 32). src/gpu/mod.rs: LOOP_ITERATIONS_PER_STEP.
 const PLAIN_STEPS_PER_ROUND: u32 = 32u;
 
 /// Where a member is inside its step `n` (Rk4Member::step's locals).
@@ -918,8 +931,7 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
 /// general path's. The condition is the general path's own: `detect` on the
 /// trial's end, and finish_step's peak test on the state the step would
 /// leave (its S' after the Kahan update).
-fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, in_window: bool) -> bool {
-    let md = current_mode(st);
+fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, in_window: bool, md: Mode) -> bool {
     let start = (*st).y;
     let inc = rk4_increment(p, md, start, plain_step_torques(p, n), u.dt);
     let ev = detect(p, md, plus(start, inc.d));
@@ -1002,25 +1014,35 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     let p = members[i];
     var m = metrics[i];
     let first_sample = u.step_begin / max(u.output_every_steps, 1u) + 1u;
-    // Rounds of two loops (see "Two loops" at PLAIN_STEPS_PER_ROUND). Each
+    // Rounds of three loops (see "Three loops" at PLAIN_STEPS_PER_ROUND). Each
     // round takes at least one step of every member still running, so the
     // steps bound the rounds. Loops exit only at the top (see "No break").
     var n = u.step_begin;
     var general = false;
-    var sp = begin_step(st.y, n);
     let rounds = u.step_end - u.step_begin;
     for (var round = 0u; round < rounds && n < u.step_end && st.status == STATUS_OK; round = round + 1u) {
-        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK; k = k + 1u) {
-            if (plain_step(p, &st, &m, n, n >= u.record_from_step)) {
+        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK && st.side == 0; k = k + 1u) {
+            if (plain_step(p, &st, &m, n, n >= u.record_from_step, GAP_MODE)) {
                 n = n + 1u;
                 st.steps_done = n;
                 record_sample(p, st, n, first_sample);
             } else {
                 general = true;
-                sp = begin_step(st.y, n);
             }
         }
-        // step n through the general path: one RK4 evaluation per pass
+        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK && st.side != 0; k = k + 1u) {
+            if (plain_step(p, &st, &m, n, n >= u.record_from_step, current_mode(&st))) {
+                n = n + 1u;
+                st.steps_done = n;
+                record_sample(p, st, n, first_sample);
+            } else {
+                general = true;
+            }
+        }
+        // step n through the general path: one RK4 evaluation per pass; it
+        // completes in this round (PASSES_PER_STEP bounds its passes), so
+        // its progress is not live in the plain steps' loops
+        var sp = begin_step(st.y, n);
         for (var p_i = 0u; p_i < PASSES_PER_STEP && general; p_i = p_i + 1u) {
             let in_window = n >= u.record_from_step;
             if (evaluate(p, &st, &m, &sp, in_window)) {

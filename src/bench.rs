@@ -38,35 +38,46 @@
 //! common step (no event in it), in floating-point operations.
 //!
 //! The GPU kernel, per plain step (a step without events whose first trial
-//! is taken whole; 99.8 % of the bench's member-steps, see "Two loops" in
+//! is taken whole; 99.8 % of the bench's member-steps, see "Three loops" in
 //! shaders/gearsim.wgsl):
 //! - T1 at t, t + h/2 and t + h from the phase table, mean + a sin + b cos,
 //!   12 (T2 is constant here, and a run whose T2 never varies compiles it
 //!   out: `TORQUE2_VARIES`);
-//! - four right-hand sides with the contact force, about 22 each, 88; three
-//!   stages, 24; the weighted sums of four components and the dissipation,
-//!   26; the trial end, 4: about 155 for the RK4 evaluation;
-//! - event detection and the Hermite-peak test, 16; the Kahan-compensated
-//!   update of four components, 16; the step-end metrics (peak, Welford
-//!   DTE with one division, the dissipation sum, finiteness), about 40;
+//! - in contact, four right-hand sides with the contact force, about 22
+//!   each, 88; three stages, 24; the weighted sums of four components and
+//!   the dissipation, 26; the trial end, 4: about 155 for the RK4
+//!   evaluation. In the gap (98 % of the bench's steps) the kernel's
+//!   gap loop runs the same code with the mode a constant, so the contact
+//!   terms fold away: about 8 a right-hand side, 32 + 24 + 20 + 4 = 80;
+//! - event detection and the Hermite-peak test, 16 (2 in the gap); the
+//!   Kahan-compensated update of four components, 16; the step-end metrics
+//!   (peak, Welford DTE with one division, the dissipation sum, finiteness),
+//!   about 40;
 //!
-//! so about 230 flops per member-step. A step with an event (or a contact
-//! peak) goes through the general path, about 350 flops a pass and 150 more
-//! of event code, one pass per RK4 evaluation (about 6 for an event step).
-//! On a SIMD adapter its code runs masked at least once per round of up to
-//! 32 plain steps, and in every SIMD group with a lane in the general path
-//! the other lanes wait for it; both together cost the bench study about
-//! 35 % (measured: 1.2e8 member-steps/s with the general path cut out, 8.9e7
-//! with it, lavapipe f32, 65536 members x 1000 steps). At the 4.8e7 to 9.0e7
-//! member-steps/s measured on lavapipe on the 2-core development machine
-//! (Xeon at 2.1 GHz, 8 f32 lanes, two vector ports, no FMA contraction
-//! since the kernel must round like the CPU path: a peak of 2 x 2.1e9 x 8 x
-//! 2 = 67 Gflop/s; the VM's speed drifts) that is 1.5e10 to 2.8e10 flop/s,
-//! 22 % to 42 % of that peak. A bare RK4 kernel of this model (contact force,
-//! no events, metrics, Kahan sums or torques) ran at 2.3e8 member-steps/s
-//! there, and with three sin/cos pairs a step at 1.4e8. An H100 (67 Tflop/s
-//! f32 with FMA) at the target of 1e11 member-steps/s would have to reach
-//! about 35 % of its peak on the plain steps; it has not been measured.
+//! so about 230 flops per plain step in contact and 150 in the gap: about
+//! 152 per member-step on the bench study. A step with an event (or a
+//! contact peak) goes through the general path, about 350 flops a pass and
+//! 150 more of event code, one pass per RK4 evaluation (about 6 for an
+//! event step). On a SIMD adapter its code runs masked at least once per
+//! round of up to 32 plain steps, and in every SIMD group with a lane in the
+//! general path the other lanes wait for it. Measured on lavapipe f32
+//! (65536 members x 1000 steps, two alternating rounds): 9.1-9.8e7
+//! member-steps/s with the general path cut out (and so every step a plain
+//! step in the gap), 7.0-7.6e7 with its code present but never entered,
+//! 5.8-6.3e7 for the kernel as it is.
+//!
+//! At the 6.1e7 member-steps/s of lavapipe f32 in the README's table on the
+//! 2-core development machine (Xeon at 2.1 GHz, 8 f32 lanes, two vector
+//! ports, no FMA contraction since the kernel must round like the CPU path:
+//! a peak of 2 x 2.1e9 x 8 x 2 = 67 Gflop/s; the VM's speed drifts) that is
+//! 9.3e9 flop/s, 14 % of that peak. A bare RK4 kernel of this model
+//! (contact force, torques from a uniform table, no events, metrics or
+//! Kahan sums: about 125 flops a step) ran at 2.2e8 member-steps/s there,
+//! 2.8e10 flop/s, 41 % of the peak. The software target, 2.5e8
+//! member-steps/s of the full kernel, is 3.8e10 flop/s at 152 flops a
+//! step: 57 % of the peak, more than the bare kernel reaches. An H100
+//! (67 Tflop/s f32 with FMA) at the target of 1e11 member-steps/s would
+//! have to reach about 23 % of its peak; it has not been measured.
 //!
 //! The CPU path, per step in free flight (98 % of the bench's steps): T1
 //! from the group's phase table, 3 x 4; the RK4 evaluation in the gap,

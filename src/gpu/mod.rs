@@ -148,7 +148,7 @@ pub struct GpuOptions {
     /// path's [`crate::integrate::rk4::PhaseTable`]) instead of computing
     /// three sin/cos pairs. None: yes, on every adapter (the table's length
     /// fits the adapter's uniform bindings), since the kernel's
-    /// plain steps (see shaders/gearsim.wgsl, "Two loops") then hold no
+    /// plain steps (see shaders/gearsim.wgsl, "Three loops") then hold no
     /// sin/cos code at all; a member whose torque is at another frequency
     /// than the table's takes every step through the general path. The
     /// numbers are the same either way (tests/gpu_paper_cases.rs,
@@ -179,19 +179,20 @@ const STATUS_CUT_SHORT: u32 = 2;
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 
 /// Loop iterations one step may cost in the kernel, at most. A round of
-/// `advance` (see "Two loops" in shaders/gearsim.wgsl) takes at least one
+/// `advance` (see "Three loops" in shaders/gearsim.wgsl) takes at least one
 /// step of each member and costs at most one iteration of the rounds' loop,
-/// [`PLAIN_STEPS_PER_ROUND`] + 1 of the plain steps' loop and
-/// [`PASSES_PER_STEP`] + 1 of the general path's.
-pub const LOOP_ITERATIONS_PER_STEP: u32 = PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 3;
+/// [`PLAIN_STEPS_PER_ROUND`] + 1 of each of the two plain steps' loops (in
+/// the gap, in contact) and [`PASSES_PER_STEP`] + 1 of the general path's.
+pub const LOOP_ITERATIONS_PER_STEP: u32 = 2 * PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 4;
 
 /// Most plain steps (steps without events, taken whole) in one round of the
 /// kernel (`PLAIN_STEPS_PER_ROUND` in the shader; tests/gpu_layout.rs
-/// checks the two). 32 and 64 ran the bench study on lavapipe alike
-/// (65536 members x 1000 steps, f32, three alternating rounds: 4.8, 3.9,
-/// 4.4e7 and 3.9, 3.9, 4.1e7 member-steps/s); fewer leaves each dispatch
-/// more steps on software adapters, and a lane that leaves the plain steps
-/// early waits less.
+/// checks the two). With the gap's and the contact's plain steps in two
+/// loops, 32 ran the bench study on lavapipe faster than 16 and 64 (65536
+/// members x 1000 steps, f32, three alternating rounds: 5.8, 6.6, 6.0e7
+/// against 5.5, 5.5, 4.8e7 and 5.8, 6.1, 5.6e7 member-steps/s): more spread
+/// the general path's masked code thinner, but a lane that leaves the plain
+/// steps early waits longer.
 pub const PLAIN_STEPS_PER_ROUND: u32 = 32;
 
 /// Most passes (RK4 evaluations) of one step in the kernel's general path
