@@ -2,8 +2,9 @@
 //! `cargo test --test gpu_bench -- --ignored --nocapture --test-threads 1`).
 mod gpu_support;
 
+use gearsim::bench::{bench_members, bench_sim};
 use gearsim::gpu::{AdapterReport, GpuEngine, GpuOptions};
-use gpu_support::{adapters, rattle_member, rattle_sim};
+use gpu_support::adapters;
 use std::time::Instant;
 
 /// CPU time of this process so far [s] (Linux: /proc/self/stat, 100 ticks/s);
@@ -34,14 +35,14 @@ fn member_steps_per_s(
         ..GpuOptions::default()
     };
     let mut engine = GpuEngine::from_adapter(adapter.clone(), &options).unwrap();
-    let list: Vec<_> = (0..members).map(rattle_member).collect();
+    let list = bench_members(members);
     // warm up: the first dispatch compiles on some drivers
     engine
-        .run_members(&list[..members.min(1024)], &rattle_sim(10))
+        .run_members(&list[..members.min(1024)], &bench_sim(10))
         .unwrap();
     let started = Instant::now();
     let cpu = cpu_seconds();
-    engine.run_members(&list, &rattle_sim(steps)).unwrap();
+    engine.run_members(&list, &bench_sim(steps)).unwrap();
     let work = members as f64 * steps as f64;
     (
         work / started.elapsed().as_secs_f64(),

@@ -101,20 +101,19 @@ mod sealed {
     impl Sealed for f64 {}
 }
 
-/// Members per workgroup: 64. On the software adapters the size did not
-/// matter with the one-loop kernel before the plain steps' rounds
-/// (tests/gpu_bench.rs `workgroup_sizes`: the rattle ensemble of
-/// tests/gpu_support, 32768 members x 1000 steps, f32, best
-/// of 2 runs, on the idle 2-core development machine):
+/// Members per workgroup: 64. On the software adapters the size does not
+/// matter (tests/gpu_bench.rs `workgroup_sizes`: the bench study of
+/// [`crate::bench`], 32768 members x 1000 steps, f32, best of 2 runs, on
+/// the 2-core development machine, with the kernel of the three loops):
 ///
 /// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
 /// | --- | --- | --- |
-/// | 8   | 3.90e7 / 2.07e7 | 3.35e7 / 1.81e7 |
-/// | 16  | 3.35e7 / 1.80e7 | 3.48e7 / 1.81e7 |
-/// | 32  | 3.37e7 / 1.80e7 | 3.22e7 / 1.67e7 |
-/// | 64  | 3.30e7 / 1.69e7 | 3.26e7 / 1.68e7 |
-/// | 128 | 3.63e7 / 1.86e7 | 3.46e7 / 1.84e7 |
-/// | 256 | 3.50e7 / 1.82e7 | 3.32e7 / 1.73e7 |
+/// | 8   | 5.82e7 / 3.03e7 | 5.49e7 / 2.90e7 |
+/// | 16  | 5.95e7 / 3.09e7 | 5.57e7 / 3.01e7 |
+/// | 32  | 5.94e7 / 3.18e7 | 5.70e7 / 3.09e7 |
+/// | 64  | 5.76e7 / 3.01e7 | 5.56e7 / 3.09e7 |
+/// | 128 | 5.69e7 / 3.01e7 | 6.13e7 / 3.45e7 |
+/// | 256 | 5.63e7 / 2.95e7 | 5.61e7 / 3.12e7 |
 ///
 /// (member-steps per second; all within the run-to-run noise of about 10 %).
 /// 64 is a whole number of warps (32) and wavefronts (64) on hardware GPUs,
