@@ -268,7 +268,7 @@ const SQRT_HALF: real = 0.70710678118654752440;
 
 /// ln(x) for 2^-127 <= x < 2^128: x = m 2^e with m in [sqrt(1/2), sqrt(2))
 /// by exact scalings with powers of two (no frexp: naga types its f64
-/// exponent as i64; no loop: see the loop budget below), then the series of
+/// exponent as i64; no loop: see the loop budget above), then the series of
 /// 2 atanh((m - 1)/(m + 1)).
 fn log_real(x: real) -> real {
     var m = x;
@@ -743,7 +743,7 @@ const PASSES_PER_STEP: u32 = MAX_EVENTS_PER_STEP + 1u + MAX_EVENTS_PER_STEP * MA
 // side changes only in the general path, so a member takes its plain steps
 // of a round in one of the two. Each round costs the general path's code
 // at least once (the body of a loop no lane enters runs masked: about 30 %
-// of the bench study's time on lavapipe); more plain steps per round
+// more time for the bench study on lavapipe); more plain steps per round
 // spread it thinner, but a lane that left early waits longer (16 and 64
 // ran slower than 32). src/gpu/mod.rs: LOOP_ITERATIONS_PER_STEP.
 const PLAIN_STEPS_PER_ROUND: u32 = 32u;
@@ -779,7 +779,7 @@ fn begin_step(y: Motion, n: u32) -> StepProgress {
 /// located (`locate` in src/integrate/rk4.rs), and what follows from it.
 /// Returns whether the step is complete. The arithmetic is the CPU's; only
 /// the control flow is arranged for SIMD lanes: every lane of a group in the
-/// general path runs this one call site in every pass of `advance`'s second
+/// general path runs this one call site in every pass of `advance`'s last
 /// loop, whatever its phase (trial or Newton iterate).
 fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, sp: ptr<function, StepProgress>, in_window: bool) -> bool {
     var done = false;
@@ -866,7 +866,7 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
             }
             set_mode(st, onset_mode((*sp).ev.side, (*st).y));
         } else if ((*sp).ev.kind == EVENT_SEPARATION) {
-            set_mode(st, Mode(0, 0u, 0.0));
+            set_mode(st, GAP_MODE);
         } else {
             (*st).pairs = 3u - (*st).pairs;
         }
@@ -1052,6 +1052,11 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
                 record_sample(p, st, n, first_sample);
                 general = false;
             }
+        }
+        if (general) {
+            // the step did not complete in PASSES_PER_STEP passes (it cannot:
+            // see evaluate); stop, and the host reports the member cut short
+            st.status = STATUS_CUT_SHORT;
         }
     }
     states[i] = st;

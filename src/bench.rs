@@ -66,11 +66,11 @@
 //! step in the gap), 7.0-7.6e7 with its code present but never entered,
 //! 5.8-6.3e7 for the kernel as it is.
 //!
-//! At the 6.1e7 member-steps/s of lavapipe f32 in the README's table on the
+//! At the 5.8-6.1e7 member-steps/s of lavapipe f32 in the README on the
 //! 2-core development machine (Xeon at 2.1 GHz, 8 f32 lanes, two vector
 //! ports, no FMA contraction since the kernel must round like the CPU path:
 //! a peak of 2 x 2.1e9 x 8 x 2 = 67 Gflop/s; the VM's speed drifts) that is
-//! 9.3e9 flop/s, 14 % of that peak. A bare RK4 kernel of this model
+//! 8.8-9.3e9 flop/s, 13-14 % of that peak. A bare RK4 kernel of this model
 //! (contact force, torques from a uniform table, no events, metrics or
 //! Kahan sums: about 125 flops a step) ran at 2.2e8 member-steps/s there,
 //! 2.8e10 flop/s, 41 % of the peak. The software target, 2.5e8

@@ -126,16 +126,25 @@ fn same_as_cpu(
         Precision::F32 => run_rk4::<f32>(p, sim, &mut |x| cpu_rows.push(*x)),
         Precision::F64 => run_rk4::<f64>(p, sim, &mut |x| cpu_rows.push(*x)),
     };
-    let differing = rows.iter().zip(&cpu_rows).filter(|(a, b)| a != b).count();
+    // Debug text tells every two floats apart that differ in a bit (-0 from
+    // +0 too), which `==` does not
+    let same =
+        |a: &dyn std::fmt::Debug, b: &dyn std::fmt::Debug| format!("{a:?}") == format!("{b:?}");
+    let differing = rows
+        .iter()
+        .zip(&cpu_rows)
+        .filter(|(a, b)| !same(a, b))
+        .count();
+    let metrics_same = same(&m, &cpu_m);
     println!(
         "{what}: {differing} of {} rows differ from the CPU path, metrics {}",
         rows.len(),
-        if m == cpu_m { "equal" } else { "differ" }
+        if metrics_same { "equal" } else { "differ" }
     );
     if software {
         assert_eq!(rows.len(), cpu_rows.len(), "{what}");
         assert_eq!(differing, 0, "{what}");
-        assert_eq!(m, cpu_m, "{what}");
+        assert!(metrics_same, "{what}: {m:?} against {cpu_m:?}");
     }
 }
 
@@ -243,6 +252,28 @@ fn phase_table_gives_the_same_bits() {
             if software {
                 assert_eq!(differing, 0, "{label}");
             }
+        }
+    }
+}
+
+/// Signed zeros: a pair at rest whose T1 and speeds are -0 keeps omega1 = -0
+/// on the CPU path, and so on the GPU: the kernel's `keep(x)` (x plus a
+/// uniform the compiler cannot see) adds -0, which changes no bit of any x
+/// (+0 would turn -0 into +0).
+#[test]
+fn signed_zeros_survive() {
+    for precision in [Precision::F32, Precision::F64] {
+        for adapter in adapters(precision == Precision::F64) {
+            let label = AdapterReport::of(&adapter).label();
+            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+            let mut gpu = engine(adapter, precision);
+            let (mut p, mut sim) = paper_case(1);
+            p.initial_omega_rad_s = [-0.0, -0.0];
+            p.torque[0].mean = -0.0;
+            p.torque[1].mean = -0.0;
+            sim.steps = 200;
+            let what = format!("{label} {} at rest with -0", precision.name());
+            same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
         }
     }
 }

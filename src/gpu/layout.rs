@@ -111,7 +111,8 @@ shared_struct! {
         pub one: R,
         /// The largest finite value of R.
         pub max_finite: R,
-        /// Exactly 0, opaque to the shader compiler (keeps products apart).
+        /// -0, opaque to the shader compiler (keeps products apart); x + (-0)
+        /// is x for every x, so `keep` changes no bit.
         pub zero: R,
         /// The frequency [rad/s] of T1's rows in the phase table (PHASE_TABLE).
         pub phase_frequency1: R,

@@ -187,11 +187,12 @@ pub const LOOP_ITERATIONS_PER_STEP: u32 = 2 * PLAIN_STEPS_PER_ROUND + PASSES_PER
 /// Most plain steps (steps without events, taken whole) in one round of the
 /// kernel (`PLAIN_STEPS_PER_ROUND` in the shader; tests/gpu_layout.rs
 /// checks the two). With the gap's and the contact's plain steps in two
-/// loops, 32 ran the bench study on lavapipe faster than 16 and 64 (65536
-/// members x 1000 steps, f32, three alternating rounds: 5.8, 6.6, 6.0e7
-/// against 5.5, 5.5, 4.8e7 and 5.8, 6.1, 5.6e7 member-steps/s): more spread
-/// the general path's masked code thinner, but a lane that leaves the plain
-/// steps early waits longer.
+/// loops, 32 ran the bench study on lavapipe clearly faster than 16 and
+/// about as fast as 64 (65536 members x 1000 steps, f32, three alternating
+/// rounds: 5.8, 6.6, 6.0e7 against 5.5, 5.5, 4.8e7 and 5.8, 6.1, 5.6e7
+/// member-steps/s; the noise is about 10 %): more plain steps per round
+/// spread the general path's masked code thinner, but a lane that leaves
+/// the plain steps early waits longer.
 pub const PLAIN_STEPS_PER_ROUND: u32 = 32;
 
 /// Most passes (RK4 evaluations) of one step in the kernel's general path
@@ -837,7 +838,8 @@ impl GpuEngine {
             locate_tolerance: R::epsilon() * R::c(64.0),
             one: R::one(),
             max_finite: R::max_value(),
-            zero: R::zero(),
+            // -0: x + (-0) is x for every x, +0 and -0 included
+            zero: -R::zero(),
             phase_frequency1: R::zero(),
             phase_frequency2: R::zero(),
             _pad_real1: R::zero(),
