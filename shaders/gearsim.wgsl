@@ -363,21 +363,6 @@ fn computed_torques(f: Forcing, instants: vec3<real>) -> vec3<real> {
         at_phase(f, sin_cos_real(f.frequency * instants.z)));
 }
 
-/// One torque at the three instants of an RK4 piece (step_torques in
-/// src/integrate/rk4.rs), or, for the first trial of step n (`whole`) of a
-/// member at the table's frequency, from the phase table: the same bits.
-fn piece_torques(f: Forcing, varies: bool, table_frequency: real, rows_from: u32, whole: bool,
-    n: u32, instants: vec3<real>) -> vec3<real> {
-    if (!varies) {
-        // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
-        return vec3<real>(f.mean);
-    }
-    if (PHASE_TABLE && whole && f.frequency == table_frequency) {
-        return table_torques(f, rows_from, n);
-    }
-    return computed_torques(f, instants);
-}
-
 /// Whether a plain step of this torque may read the table: a run without
 /// one computes, a constant torque reads its mean from any row (at_phase).
 fn on_table(f: Forcing, varies: bool, table_frequency: real) -> bool {
@@ -385,16 +370,30 @@ fn on_table(f: Forcing, varies: bool, table_frequency: real) -> bool {
         || (f.sin_amplitude == 0.0 && f.cos_amplitude == 0.0);
 }
 
-/// piece_torques of a whole step's first trial for a member `on_table`,
-/// without the branch that computes sin/cos where the run has a table.
+/// One torque at the three instants of a whole step's first trial, n dt
+/// over dt, for a member `on_table`: from the phase table where the run has
+/// one, else computed.
 fn plain_torques(f: Forcing, varies: bool, rows_from: u32, n: u32, instants: vec3<real>) -> vec3<real> {
     if (!varies) {
+        // every member's amplitude is 0 (TORQUE1_VARIES, TORQUE2_VARIES)
         return vec3<real>(f.mean);
     }
     if (PHASE_TABLE) {
         return table_torques(f, rows_from, n);
     }
     return computed_torques(f, instants);
+}
+
+/// One torque at the three instants of an RK4 piece (step_torques in
+/// src/integrate/rk4.rs): plain_torques for the first trial of step n
+/// (`whole`) of a member at the table's frequency (the same bits), else
+/// computed.
+fn piece_torques(f: Forcing, varies: bool, table_frequency: real, rows_from: u32, whole: bool,
+    n: u32, instants: vec3<real>) -> vec3<real> {
+    if (varies && !(whole && f.frequency == table_frequency)) {
+        return computed_torques(f, instants);
+    }
+    return plain_torques(f, varies, rows_from, n, instants);
 }
 
 /// StepTorques: T1 and T2 at t, t + h/2, t + h.
@@ -949,6 +948,25 @@ fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, 
     return true;
 }
 
+/// Up to PLAIN_STEPS_PER_ROUND plain steps from step *n, of a member in the
+/// gap (`gap`: its mode is then GAP_MODE, a constant) or in contact (see
+/// "Three loops"); sets *general at a step that is not plain.
+fn plain_steps(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: ptr<function, u32>, general: ptr<function, bool>, first_sample: u32, gap: bool) {
+    for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !*general && *n < u.step_end && (*st).status == STATUS_OK && ((*st).side == 0) == gap; k = k + 1u) {
+        var md = current_mode(st);
+        if (gap) {
+            md = GAP_MODE;
+        }
+        if (plain_step(p, st, m, *n, *n >= u.record_from_step, md)) {
+            *n = *n + 1u;
+            (*st).steps_done = *n;
+            record_sample(p, *st, *n, first_sample);
+        } else {
+            *general = true;
+        }
+    }
+}
+
 /// The trajectory row at the end of step `done`, when it is due.
 fn record_sample(p: MemberParams, st: MemberState, done: u32, first_sample: u32) {
     let due = u.output_every_steps != 0u && done % u.output_every_steps == 0u;
@@ -1021,24 +1039,8 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     var general = false;
     let rounds = u.step_end - u.step_begin;
     for (var round = 0u; round < rounds && n < u.step_end && st.status == STATUS_OK; round = round + 1u) {
-        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK && st.side == 0; k = k + 1u) {
-            if (plain_step(p, &st, &m, n, n >= u.record_from_step, GAP_MODE)) {
-                n = n + 1u;
-                st.steps_done = n;
-                record_sample(p, st, n, first_sample);
-            } else {
-                general = true;
-            }
-        }
-        for (var k = 0u; k < PLAIN_STEPS_PER_ROUND && !general && n < u.step_end && st.status == STATUS_OK && st.side != 0; k = k + 1u) {
-            if (plain_step(p, &st, &m, n, n >= u.record_from_step, current_mode(&st))) {
-                n = n + 1u;
-                st.steps_done = n;
-                record_sample(p, st, n, first_sample);
-            } else {
-                general = true;
-            }
-        }
+        plain_steps(p, &st, &m, &n, &general, first_sample, true);
+        plain_steps(p, &st, &m, &n, &general, first_sample, false);
         // step n through the general path: one RK4 evaluation per pass; it
         // completes in this round (PASSES_PER_STEP bounds its passes), so
         // its progress is not live in the plain steps' loops

@@ -152,8 +152,9 @@ fn same_as_cpu(
 /// (src/model/elementary.rs), so on the software adapters, which round like
 /// the CPU, every trajectory row and metric of all three paper cases is the
 /// same to the bit, in f32 and f64, with the configured damping, without
-/// it, and (case 3) with the kernel's other switches: constant mesh
-/// stiffness, a restitution exponent other than 1/4, a varying T2. (A hardware GPU that contracts a*b + c into an FMA would not: this
+/// it, (case 3) with the kernel's other switches: constant mesh
+/// stiffness, a restitution exponent other than 1/4, a varying T2, and
+/// (case 1) at rest with signed zeros. (A hardware GPU that contracts a*b + c into an FMA would not: this
 /// checks the kernel and its guards against the shader compilers' rewrites,
 /// see the head of shaders/gearsim.wgsl.)
 #[test]
@@ -166,7 +167,7 @@ fn bit_for_bit_on_software_adapters() {
             let variants = [1, 2, 3]
                 .into_iter()
                 .flat_map(|c| [(c, "restitution"), (c, "none")])
-                .chain([(3, "switches")]);
+                .chain([(3, "switches"), (1, "signed zeros")]);
             for (case, variant) in variants {
                 let (mut p, sim) = paper_case(case);
                 match variant {
@@ -178,6 +179,15 @@ fn bit_for_bit_on_software_adapters() {
                         p.restitution.exponent = 0.3;
                         p.torque[1].amplitude = 0.05;
                         p.torque[1].frequency = 700.0;
+                    }
+                    // at rest with T1, T2 and the speeds -0: omega1 stays -0
+                    // on the CPU path, so on the GPU too if the kernel's
+                    // `keep(x)` (x plus a uniform the compiler cannot see)
+                    // adds -0, which changes no bit (+0 turns -0 into +0)
+                    "signed zeros" => {
+                        p.initial_omega_rad_s = [-0.0, -0.0];
+                        p.torque[0].mean = -0.0;
+                        p.torque[1].mean = -0.0;
                     }
                     _ => {}
                 }
@@ -252,28 +262,6 @@ fn phase_table_gives_the_same_bits() {
             if software {
                 assert_eq!(differing, 0, "{label}");
             }
-        }
-    }
-}
-
-/// Signed zeros: a pair at rest whose T1 and speeds are -0 keeps omega1 = -0
-/// on the CPU path, and so on the GPU: the kernel's `keep(x)` (x plus a
-/// uniform the compiler cannot see) adds -0, which changes no bit of any x
-/// (+0 would turn -0 into +0).
-#[test]
-fn signed_zeros_survive() {
-    for precision in [Precision::F32, Precision::F64] {
-        for adapter in adapters(precision == Precision::F64) {
-            let label = AdapterReport::of(&adapter).label();
-            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
-            let mut gpu = engine(adapter, precision);
-            let (mut p, mut sim) = paper_case(1);
-            p.initial_omega_rad_s = [-0.0, -0.0];
-            p.torque[0].mean = -0.0;
-            p.torque[1].mean = -0.0;
-            sim.steps = 200;
-            let what = format!("{label} {} at rest with -0", precision.name());
-            same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
         }
     }
 }
