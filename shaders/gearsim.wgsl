@@ -182,7 +182,9 @@ struct MemberMetrics {
     // [back, gap, drive]
     partial_steps: array<real, 3>,
     dte_mean: real,
+    dte_mean_carry: real,
     dte_m2: real,
+    dte_m2_carry: real,
     dissipated: real,
     dissipated_carry: real,
     // [drive, back]
@@ -496,15 +498,29 @@ struct Derivative {
     dissipation: real,
 }
 
-fn contact(p: MemberParams, md: Mode, y: Motion) -> Contact {
+/// flank_distance in src/model/dynamics.rs: sigma S - B for S = s - carry_s.
+fn flank_distance(sigma: real, s: real, carry_s: real, b: real) -> real {
+    return (sigma * s - b) - sigma * carry_s;
+}
+
+/// flank_distance_after: at s + d_s, the sum not rounded to S's precision.
+fn flank_distance_after(sigma: real, s: real, carry_s: real, d_s: real, b: real) -> real {
+    return flank_distance(sigma, s, carry_s, b) + sigma * d_s;
+}
+
+/// MemberConsts::contact_compensated: at the state y with S's compensation carry_s.
+fn contact(p: MemberParams, md: Mode, y: Motion, carry_s: real) -> Contact {
+    let sigma = real(md.side);
+    return contact_at(p, md, flank_distance(sigma, y.s, carry_s, p.backlash), sigma * y.v);
+}
+
+/// MemberConsts::contact_at: in mode md at penetration delta and its rate (zero in the gap).
+fn contact_at(p: MemberParams, md: Mode, delta: real, delta_dot: real) -> Contact {
     var c = Contact(0.0, 0.0, 0.0, 0.0);
     if (md.side == 0) {
         return c;
     }
-    let sigma = real(md.side);
     let k = mesh_stiffness(p.hertz_stiffness, md.pairs);
-    let delta = sigma * y.s - p.backlash;
-    let delta_dot = sigma * y.v;
     c.force = max(k * delta * (1.0 + md.lambda * delta_dot), 0.0);
     c.stiffness = k;
     c.penetration = delta;
@@ -512,8 +528,18 @@ fn contact(p: MemberParams, md: Mode, y: Motion) -> Contact {
     return c;
 }
 
-fn derivative(p: MemberParams, md: Mode, y: Motion, t1: real, t2: real) -> Derivative {
-    let c = contact(p, md, y);
+/// Contact::damping_power in src/model/dynamics.rs.
+fn damping_power(c: Contact, lambda: real) -> real {
+    let share = max(lambda * c.penetration_rate, -1.0);
+    return c.stiffness * c.penetration * share * c.penetration_rate;
+}
+
+/// MemberConsts::derivative_from: the right-hand side at the stage `y`,
+/// whose S is its offset from the step's start, where the penetration was
+/// delta0 (in the gap the contact terms are zero: FreeFlight).
+fn derivative(p: MemberParams, md: Mode, delta0: real, y: Motion, t1: real, t2: real) -> Derivative {
+    let sigma = real(md.side);
+    let c = contact_at(p, md, delta0 + sigma * y.s, sigma * y.v);
     let sigma_p = real(md.side) * c.force;
     var d: Derivative;
     d.ds = y.v;
@@ -522,7 +548,7 @@ fn derivative(p: MemberParams, md: Mode, y: Motion, t1: real, t2: real) -> Deriv
     d.dv = keep(p.rb1_over_j1 * t1) - p.rb2_over_j2 * t2 - sigma_p * p.inv_effective_mass;
     d.dq = keep(u.rb1 * y.omega1);
     d.domega1 = keep((t1 - u.rb1 * sigma_p) * p.inv_j1);
-    d.dissipation = (c.force - c.stiffness * c.penetration) * c.penetration_rate;
+    d.dissipation = damping_power(c, md.lambda);
     return d;
 }
 
@@ -542,16 +568,17 @@ fn stage(y: Motion, k: Derivative, s: real) -> Motion {
     return Motion(y.s + s * k.ds, y.v + s * k.dv, y.q + s * k.dq, y.omega1 + s * k.domega1);
 }
 
-fn plus(y: Motion, d: Motion) -> Motion {
-    return Motion(y.s + d.s, y.v + d.v, y.q + d.q, y.omega1 + d.omega1);
-}
-
-fn rk4_increment(p: MemberParams, md: Mode, y: Motion, tq: StepTorques, h: real) -> Increment {
+/// rk4_increment in src/integrate/rk4.rs: the stages relative to the start
+/// (S = 0 there; no derivative reads S but through delta), delta from the
+/// start's compensated one.
+fn rk4_increment(p: MemberParams, md: Mode, y: Motion, carry_s: real, tq: StepTorques, h: real) -> Increment {
     let half = h * 0.5;
-    let k1 = derivative(p, md, y, tq.t1.x, tq.t2.x);
-    let k2 = derivative(p, md, stage(y, k1, half), tq.t1.y, tq.t2.y);
-    let k3 = derivative(p, md, stage(y, k2, half), tq.t1.y, tq.t2.y);
-    let k4 = derivative(p, md, stage(y, k3, h), tq.t1.z, tq.t2.z);
+    let delta0 = flank_distance(real(md.side), y.s, carry_s, p.backlash);
+    let o = Motion(0.0, y.v, y.q, y.omega1);
+    let k1 = derivative(p, md, delta0, o, tq.t1.x, tq.t2.x);
+    let k2 = derivative(p, md, delta0, stage(o, k1, half), tq.t1.y, tq.t2.y);
+    let k3 = derivative(p, md, delta0, stage(o, k2, half), tq.t1.y, tq.t2.y);
+    let k4 = derivative(p, md, delta0, stage(o, k3, h), tq.t1.z, tq.t2.z);
     let sixth = h / 6.0;
     var inc: Increment;
     inc.d.s = sixth * (k1.ds + 2.0 * (k2.ds + k3.ds) + k4.ds);
@@ -591,23 +618,26 @@ struct Event {
     q_b: real,
 }
 
-fn detect(p: MemberParams, md: Mode, end: Motion) -> Event {
+/// detect in src/integrate/rk4.rs: the event of the trial from y (S's
+/// compensation carry_s) by d.
+fn detect(p: MemberParams, md: Mode, y: Motion, carry_s: real, d: Motion) -> Event {
     var ev = Event(EVENT_NONE, 0, 0.0);
     if (md.side == 0) {
-        if (end.s > p.backlash) {
+        if (flank_distance_after(1.0, y.s, carry_s, d.s, p.backlash) > 0.0) {
             ev.kind = EVENT_ONSET;
             ev.side = 1;
-        } else if (end.s < -p.backlash) {
+        } else if (flank_distance_after(-1.0, y.s, carry_s, d.s, p.backlash) > 0.0) {
             ev.kind = EVENT_ONSET;
             ev.side = -1;
         }
     } else {
         let sigma = real(md.side);
-        if (sigma * end.s < p.backlash) {
+        let end_q = y.q + d.q;
+        if (flank_distance_after(sigma, y.s, carry_s, d.s, p.backlash) < 0.0) {
             ev.kind = EVENT_SEPARATION;
-        } else if (zone_pairs(end.q, sigma) != md.pairs) {
+        } else if (zone_pairs(end_q, sigma) != md.pairs) {
             ev.kind = EVENT_PAIR_SWITCH;
-            ev.q_b = nearest_boundary(end.q, sigma);
+            ev.q_b = nearest_boundary(end_q, sigma);
         }
     }
     return ev;
@@ -619,15 +649,16 @@ struct EventValue {
     rate: real,
 }
 
-fn event_function(p: MemberParams, md: Mode, ev: Event, y: Motion) -> EventValue {
+/// event_function in src/integrate/rk4.rs: at y (carry_s) moved on by d.
+fn event_function(p: MemberParams, md: Mode, ev: Event, y: Motion, carry_s: real, d: Motion) -> EventValue {
     if (ev.kind == EVENT_PAIR_SWITCH) {
-        return EventValue(y.q - ev.q_b, u.rb1 * y.omega1);
+        return EventValue((y.q + d.q) - ev.q_b, u.rb1 * (y.omega1 + d.omega1));
     }
     var sigma = real(md.side);
     if (ev.kind == EVENT_ONSET) {
         sigma = real(ev.side);
     }
-    return EventValue(sigma * y.s - p.backlash, sigma * y.v);
+    return EventValue(flank_distance_after(sigma, y.s, carry_s, d.s, p.backlash), sigma * (y.v + d.v));
 }
 
 fn snap(p: MemberParams, st: ptr<function, MemberState>, md: Mode, ev: Event) {
@@ -643,11 +674,21 @@ fn snap(p: MemberParams, st: ptr<function, MemberState>, md: Mode, ev: Event) {
     }
 }
 
-/// hermite_peak in src/integrate/rk4.rs.
-fn hermite_peak(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -> real {
+/// hermite_cubic in src/integrate/rk4.rs: (a, b, c) of
+/// p(u) = delta0 + a u + b u^2 + c u^3.
+fn hermite_cubic(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -> vec3<real> {
     let a = h * rate0;
     let c = keep(h * rate1) + a - 2.0 * (delta1 - delta0);
     let b = (delta1 - delta0 - a) - c;
+    return vec3<real>(a, b, c);
+}
+
+/// hermite_peak in src/integrate/rk4.rs.
+fn hermite_peak(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -> real {
+    let abc = hermite_cubic(delta0, rate0, delta1, rate1, h);
+    let a = abc.x;
+    let b = abc.y;
+    let c = abc.z;
     var x = rate0 / (rate0 - rate1);
     // two Newton steps, written out (no loop: see the loop budget)
     let slope0 = a + x * (2.0 * b + 3.0 * c * x);
@@ -664,6 +705,52 @@ fn hermite_peak(delta0: real, rate0: real, delta1: real, rate1: real, h: real) -
     return max(inside, delta1);
 }
 
+/// ForceCubic in src/integrate/rk4.rs: the step's cubic and mu = lambda / h.
+struct ForceCubic {
+    delta0: real,
+    abc: vec3<real>,
+    mu: real,
+}
+
+fn force_cubic(delta0: real, rate0: real, delta1: real, rate1: real, h: real, lambda: real) -> ForceCubic {
+    return ForceCubic(delta0, hermite_cubic(delta0, rate0, delta1, rate1, h), lambda / h);
+}
+
+/// ForceCubic::at: (F, dF/du, d2F/du2) at u.
+fn force_at(f: ForceCubic, u: real) -> vec3<real> {
+    let a = f.abc.x;
+    let b = f.abc.y;
+    let c = f.abc.z;
+    let p = f.delta0 + u * (a + u * (b + u * c));
+    let p1 = a + u * (2.0 * b + 3.0 * c * u);
+    let p2 = 2.0 * b + 6.0 * c * u;
+    let force = p * (1.0 + f.mu * p1);
+    let slope = p1 * (1.0 + f.mu * p1) + f.mu * p * p2;
+    let curvature = p2 * (1.0 + 2.0 * f.mu * p1) + f.mu * (p1 * p2 + 6.0 * c * p);
+    return vec3<real>(force, slope, curvature);
+}
+
+/// ForceCubic::peak_due.
+fn force_peak_due(f: ForceCubic) -> bool {
+    return force_at(f, 0.0).y > 0.0 && force_at(f, 1.0).y <= 0.0;
+}
+
+/// ForceCubic::peak (two Newton steps, written out).
+fn force_peak(f: ForceCubic) -> real {
+    let slope0 = force_at(f, 0.0).y;
+    let slope1 = force_at(f, 1.0).y;
+    var x = slope0 / (slope0 - slope1);
+    let first = force_at(f, x);
+    if (first.z < 0.0) {
+        x = min(max(x - first.y / first.z, 0.0), 1.0);
+    }
+    let second = force_at(f, x);
+    if (second.z < 0.0) {
+        x = min(max(x - second.y / second.z, 0.0), 1.0);
+    }
+    return force_at(f, x).x;
+}
+
 // --- metrics (src/integrate/step_metrics.rs) ---
 // Per-side counters are updated with selects, never by a computed index: an
 // indexed store would put the whole struct in memory (see the head).
@@ -677,6 +764,10 @@ fn metrics_impact(m: ptr<function, MemberMetrics>, side: i32, v_i: real) {
 fn metrics_peak(m: ptr<function, MemberMetrics>, force: real, delta: real) {
     (*m).max_force = max((*m).max_force, force);
     (*m).max_penetration = max((*m).max_penetration, delta);
+}
+
+fn metrics_peak_force(m: ptr<function, MemberMetrics>, force: real) {
+    (*m).max_force = max((*m).max_force, force);
 }
 
 fn metrics_whole_step(m: ptr<function, MemberMetrics>, side: i32) {
@@ -696,11 +787,17 @@ fn metrics_partial_step(m: ptr<function, MemberMetrics>, side: i32, fraction: re
     }
 }
 
+/// Moments::add in src/integrate/step_metrics.rs: Welford's update, compensated.
 fn metrics_sample_dte(m: ptr<function, MemberMetrics>, s: real) {
     (*m).dte_count = (*m).dte_count + 1u;
-    let delta = s - (*m).dte_mean;
-    (*m).dte_mean = (*m).dte_mean + delta / real((*m).dte_count);
-    (*m).dte_m2 = (*m).dte_m2 + delta * (s - (*m).dte_mean);
+    let delta = (s - (*m).dte_mean) + (*m).dte_mean_carry;
+    let mean = kahan((*m).dte_mean, (*m).dte_mean_carry, delta / real((*m).dte_count));
+    (*m).dte_mean = mean.sum;
+    (*m).dte_mean_carry = mean.carry;
+    let deviation = (s - mean.sum) + mean.carry;
+    let m2 = kahan((*m).dte_m2, (*m).dte_m2_carry, delta * deviation);
+    (*m).dte_m2 = m2.sum;
+    (*m).dte_m2_carry = m2.carry;
 }
 
 fn metrics_dissipate(m: ptr<function, MemberMetrics>, joules: real) {
@@ -750,8 +847,9 @@ const PLAIN_STEPS_PER_ROUND: u32 = 32u;
 /// Where a member is inside its step `n` (Rk4Member::step's locals).
 struct StepProgress {
     n: u32,
-    // the state at the start of the step
+    // the state at the start of the step, and its S's compensation
     start: Motion,
+    start_carry_s: real,
     // start of the piece being taken [s] and what is left of the step [s]
     t: real,
     left: real,
@@ -768,8 +866,8 @@ struct StepProgress {
     iteration: u32,
 }
 
-fn begin_step(y: Motion, n: u32) -> StepProgress {
-    return StepProgress(n, y, real(n) * u.dt, u.dt, 0u, false, u.dt, Event(EVENT_NONE, 0, 0.0),
+fn begin_step(y: Motion, carry_s: real, n: u32) -> StepProgress {
+    return StepProgress(n, y, carry_s, real(n) * u.dt, u.dt, 0u, false, u.dt, Event(EVENT_NONE, 0, 0.0),
         0.0, 0.0, 0.0, 0.0, 0u);
 }
 
@@ -787,8 +885,8 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     // the first trial of the step covers it whole, from n dt (the phase table's instants)
     let whole = !(*sp).locating && (*sp).events == 0u;
     let tq = step_torques(p, (*sp).t, (*sp).h, whole, (*sp).n);
-    let inc = rk4_increment(p, md, y, tq, (*sp).h);
-    let end = plus(y, inc.d);
+    let carry_s = (*st).carry.s;
+    let inc = rk4_increment(p, md, y, carry_s, tq, (*sp).h);
     // an event piece to take in this pass: its length and increment
     var accept = false;
     var piece_h: real = 0.0;
@@ -796,7 +894,7 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     if (!(*sp).locating) {
         (*sp).ev = Event(EVENT_NONE, 0, 0.0);
         if ((*sp).events < MAX_EVENTS_PER_STEP) {
-            (*sp).ev = detect(p, md, end);
+            (*sp).ev = detect(p, md, y, carry_s, inc.d);
         }
         if ((*sp).ev.kind == EVENT_NONE) {
             add_compensated(st, inc.d);
@@ -811,8 +909,8 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
             done = true;
         } else {
             (*sp).events = (*sp).events + 1u;
-            (*sp).g0 = event_function(p, md, (*sp).ev, y).g;
-            let g1 = event_function(p, md, (*sp).ev, end).g;
+            (*sp).g0 = event_function(p, md, (*sp).ev, y, carry_s, Motion(0.0, 0.0, 0.0, 0.0)).g;
+            let g1 = event_function(p, md, (*sp).ev, y, carry_s, inc.d).g;
             if ((*sp).g0 == 0.0 || ((*sp).g0 > 0.0) == (g1 > 0.0)) {
                 // no sign change (the start is on the boundary): switch at once
                 accept = true;
@@ -827,7 +925,7 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
         }
     } else {
         // locate in src/integrate/rk4.rs: bracketed Newton on h
-        let gv = event_function(p, md, (*sp).ev, end);
+        let gv = event_function(p, md, (*sp).ev, y, carry_s, inc.d);
         if (gv.g == 0.0 || (*sp).iteration + 1u == MAX_LOCATE_ITERATIONS) {
             accept = true;
         } else {
@@ -870,7 +968,7 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
             (*st).pairs = 3u - (*st).pairs;
         }
         if (in_window) {
-            let c = contact(p, current_mode(st), (*st).y);
+            let c = contact(p, current_mode(st), (*st).y, (*st).carry.s);
             metrics_peak(m, c.force, c.penetration);
         }
         (*sp).t = (*sp).t + piece_h;
@@ -881,18 +979,43 @@ fn evaluate(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, Me
     return done;
 }
 
-/// Whether a step in contact on side `side` whose S' went from `start_v` to
-/// `end_v` passed its deepest penetration: the penetration rate turned from
-/// rising to not rising (finish_step then takes the Hermite peak).
-fn peak_due(side: i32, start_v: real, end_v: real) -> bool {
+/// The penetration and its rate at a step's start and end on the side in
+/// contact.
+struct StepEnds {
+    delta0: real,
+    rate0: real,
+    delta1: real,
+    rate1: real,
+}
+
+/// From the start (S's compensation start_carry_s) and the end (end_carry_s).
+fn step_ends(p: MemberParams, side: i32, start: Motion, start_carry_s: real, end_s: real, end_carry_s: real, end_v: real) -> StepEnds {
     let sigma = real(side);
-    return side != 0 && sigma * start_v > 0.0 && sigma * end_v <= 0.0;
+    return StepEnds(flank_distance(sigma, start.s, start_carry_s, p.backlash), sigma * start.v,
+        flank_distance(sigma, end_s, end_carry_s, p.backlash), sigma * end_v);
+}
+
+/// penetration_peak_due in src/integrate/rk4.rs.
+fn penetration_peak_due(e: StepEnds) -> bool {
+    return e.rate0 > 0.0 && e.rate1 <= 0.0;
+}
+
+fn step_force_cubic(e: StepEnds, lambda: real) -> ForceCubic {
+    return force_cubic(e.delta0, e.rate0, e.delta1, e.rate1, u.dt, lambda);
+}
+
+/// Whether a whole step in contact in mode `md` from `start` to (end_s,
+/// end_v) holds a peak of the penetration or of the force inside
+/// (finish_step then takes it: Rk4Member::interior_peaks).
+fn peak_due(p: MemberParams, md: Mode, start: Motion, start_carry_s: real, end_s: real, end_carry_s: real, end_v: real) -> bool {
+    let e = step_ends(p, md.side, start, start_carry_s, end_s, end_carry_s, end_v);
+    return md.side != 0 && (penetration_peak_due(e) || force_peak_due(step_force_cubic(e, md.lambda)));
 }
 
 /// The end of step n, which began at `start`: the mesh-phase wrap, the
 /// step-end metrics (the Hermite peak only where `whole`: the step had no
 /// event), the divergence check (the tail of Rk4Member::step).
-fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, start: Motion, whole: bool, in_window: bool) {
+fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, start: Motion, start_carry_s: real, whole: bool, in_window: bool) {
     // keep the mesh phase in [0, pb): whole pitches go to the counter
     let pb = u.base_pitch;
     if ((*st).y.q >= pb) {
@@ -903,15 +1026,21 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
         (*st).mesh_cycles = (*st).mesh_cycles - 1;
     }
     let md = current_mode(st);
-    let c = contact(p, md, (*st).y);
+    let c = contact(p, md, (*st).y, (*st).carry.s);
     if (in_window) {
         metrics_peak(m, c.force, c.penetration);
         metrics_sample_dte(m, 0.5 * (start.s + (*st).y.s));
-        if (whole && peak_due(md.side, start.v, (*st).y.v)) {
-            let sigma = real(md.side);
-            let delta0 = sigma * start.s - p.backlash;
-            let peak = hermite_peak(delta0, sigma * start.v, c.penetration, c.penetration_rate, u.dt);
-            metrics_peak(m, c.stiffness * peak, peak);
+        if (whole && md.side != 0) {
+            // Rk4Member::interior_peaks
+            let e = step_ends(p, md.side, start, start_carry_s, (*st).y.s, (*st).carry.s, (*st).y.v);
+            if (penetration_peak_due(e)) {
+                let peak = hermite_peak(e.delta0, e.rate0, e.delta1, e.rate1, u.dt);
+                metrics_peak(m, c.stiffness * peak, peak);
+            }
+            let f = step_force_cubic(e, md.lambda);
+            if (force_peak_due(f)) {
+                metrics_peak_force(m, c.stiffness * force_peak(f));
+            }
         }
     }
     let y = (*st).y;
@@ -932,10 +1061,12 @@ fn finish_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function,
 /// leave (its S' after the Kahan update).
 fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, MemberMetrics>, n: u32, in_window: bool, md: Mode) -> bool {
     let start = (*st).y;
-    let inc = rk4_increment(p, md, start, plain_step_torques(p, n), u.dt);
-    let ev = detect(p, md, plus(start, inc.d));
+    let start_carry_s = (*st).carry.s;
+    let inc = rk4_increment(p, md, start, start_carry_s, plain_step_torques(p, n), u.dt);
+    let ev = detect(p, md, start, start_carry_s, inc.d);
+    let s_end = kahan(start.s, start_carry_s, inc.d.s);
     let v_end = kahan(start.v, (*st).carry.v, inc.d.v).sum;
-    let peak = in_window && peak_due(md.side, start.v, v_end);
+    let peak = in_window && peak_due(p, md, start, start_carry_s, s_end.sum, s_end.carry, v_end);
     if (ev.kind != EVENT_NONE || peak || !plain_torques_fit(p)) {
         return false;
     }
@@ -944,7 +1075,7 @@ fn plain_step(p: MemberParams, st: ptr<function, MemberState>, m: ptr<function, 
         metrics_dissipate(m, inc.energy);
         metrics_whole_step(m, md.side);
     }
-    finish_step(p, st, m, n, start, false, in_window);
+    finish_step(p, st, m, n, start, start_carry_s, false, in_window);
     return true;
 }
 
@@ -1005,7 +1136,9 @@ fn init(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     m.max_penetration = 0.0;
     m.partial_steps = array<real, 3>(0.0, 0.0, 0.0);
     m.dte_mean = 0.0;
+    m.dte_mean_carry = 0.0;
     m.dte_m2 = 0.0;
+    m.dte_m2_carry = 0.0;
     m.dissipated = 0.0;
     m.dissipated_carry = 0.0;
     m.impacts = array<u32, 2>(0u, 0u);
@@ -1044,11 +1177,11 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         // step n through the general path: one RK4 evaluation per pass; it
         // completes in this round (PASSES_PER_STEP bounds its passes), so
         // its progress is not live in the plain steps' loops
-        var sp = begin_step(st.y, n);
+        var sp = begin_step(st.y, st.carry.s, n);
         for (var p_i = 0u; p_i < PASSES_PER_STEP && general; p_i = p_i + 1u) {
             let in_window = n >= u.record_from_step;
             if (evaluate(p, &st, &m, &sp, in_window)) {
-                finish_step(p, &st, &m, n, sp.start, sp.events == 0u, in_window);
+                finish_step(p, &st, &m, n, sp.start, sp.start_carry_s, sp.events == 0u, in_window);
                 n = n + 1u;
                 st.steps_done = n;
                 record_sample(p, st, n, first_sample);

@@ -224,8 +224,12 @@ shared_struct! {
         pub partial_steps: [R; 3],
         /// Running mean of S \[m\].
         pub dte_mean: R,
+        /// Its Kahan compensation \[m\].
+        pub dte_mean_carry: R,
         /// Running sum of squared deviations of S [m^2].
         pub dte_m2: R,
+        /// Its Kahan compensation [m^2].
+        pub dte_m2_carry: R,
         /// Dissipated energy \[J\].
         pub dissipated: R,
         /// Its Kahan compensation \[J\].

@@ -1365,7 +1365,9 @@ fn finish<R: GpuReal>(st: &MemberState<R>, m: &MemberMetrics<R>, dt: f64) -> Met
         partial_steps: m.partial_steps,
         dte_count: m.dte_count,
         dte_mean: m.dte_mean,
+        dte_mean_carry: m.dte_mean_carry,
         dte_m2: m.dte_m2,
+        dte_m2_carry: m.dte_m2_carry,
         dissipated: m.dissipated,
         dissipated_carry: m.dissipated_carry,
     };

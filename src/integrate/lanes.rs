@@ -15,10 +15,12 @@
 use super::rk4::{
     add_compensated, kahan_add, rk4_with, PhaseTable, PhaseTables, Rk4Member, StepTorques,
 };
-use super::step_metrics::{side_index, welford};
+use super::step_metrics::{side_index, Moments};
 use super::SimSettings;
 use crate::metrics::Status;
-use crate::model::{Arith, Forcing, FreeFlight, Pack, Real, Side, State, LANES};
+use crate::model::{
+    flank_distance_after, Arith, Forcing, FreeFlight, Pack, Real, Side, State, LANES,
+};
 
 type P<T> = Pack<T, LANES>;
 
@@ -119,8 +121,12 @@ fn free_flight<T: Real>(
     };
     let mut y = state(&|m| &m.state);
     let mut carry = state(&|m| &m.carry);
-    let mut dte_mean = lane(&|m| m.metrics.dte_mean);
-    let mut dte_m2 = lane(&|m| m.metrics.dte_m2);
+    let mut dte = Moments {
+        mean: lane(&|m| m.metrics.dte_mean),
+        mean_carry: lane(&|m| m.metrics.dte_mean_carry),
+        m2: lane(&|m| m.metrics.dte_m2),
+        m2_carry: lane(&|m| m.metrics.dte_m2_carry),
+    };
     let mut dissipated = lane(&|m| m.metrics.dissipated);
     let mut dissipated_carry = lane(&|m| m.metrics.dissipated_carry);
     let backlash: [T; LANES] = std::array::from_fn(|l| group[l].consts.backlash);
@@ -139,11 +145,19 @@ fn free_flight<T: Real>(
         };
         let (increment, energy) =
             rk4_with(&y, &tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
-        let trial = y.plus(&increment);
         // Rk4Member's detect in the gap: an onset on either flank
         let mut event = false;
         for l in 0..LANES {
-            event |= trial.s.0[l] > backlash[l] || trial.s.0[l] < -backlash[l];
+            let flank = |sigma: f64| {
+                flank_distance_after(
+                    T::c(sigma),
+                    y.s.0[l],
+                    carry.s.0[l],
+                    increment.s.0[l],
+                    backlash[l],
+                )
+            };
+            event |= flank(1.0) > T::zero() || flank(-1.0) > T::zero();
         }
         if event {
             break;
@@ -169,12 +183,7 @@ fn free_flight<T: Real>(
             window_steps += 1;
             dte_count += 1;
             let count = P::c(dte_count as f64);
-            welford(
-                &mut dte_mean,
-                &mut dte_m2,
-                count,
-                P::c(0.5) * (start_s + y.s),
-            );
+            dte.add(count, P::c(0.5) * (start_s + y.s));
         }
         // x * 0 is 0 unless x is infinite or NaN
         let zero = P::c(0.0);
@@ -203,8 +212,12 @@ fn free_flight<T: Real>(
         m.mesh_cycles = cycles[l];
         m.step = n;
         m.metrics.dte_count = dte_count;
-        m.metrics.dte_mean = dte_mean.0[l];
-        m.metrics.dte_m2 = dte_m2.0[l];
+        m.metrics.set_dte_moments(&Moments {
+            mean: dte.mean.0[l],
+            mean_carry: dte.mean_carry.0[l],
+            m2: dte.m2.0[l],
+            m2_carry: dte.m2_carry.0[l],
+        });
         m.metrics.dissipated = dissipated.0[l];
         m.metrics.dissipated_carry = dissipated_carry.0[l];
         if window_steps > 0 {

@@ -26,7 +26,8 @@ use super::step_metrics::StepMetrics;
 use super::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
 use crate::model::{
-    Arith, Derivative, Forcing, MemberConsts, Mode, PairParams, Real, Side, State, LANES,
+    dynamics::Contact, flank_distance_after, Arith, Derivative, Forcing, MemberConsts, Mode,
+    PairParams, Real, Side, State, LANES,
 };
 
 /// Most events located inside one step.
@@ -156,17 +157,32 @@ impl<T: Real> PhaseTables<'_, T> {
 }
 
 /// One RK4 step of length `h` \[s\] in a frozen `mode` with the step's
-/// torques `tq` (at its start, middle and end): the increment of the state
-/// and the energy dissipated on the way \[J\].
+/// torques `tq` (at its start, middle and end) from `y`, whose Kahan
+/// compensation is `carry`: the increment of the state and the energy
+/// dissipated on the way \[J\].
+///
+/// In contact the stages are taken relative to the start (S = 0 there) and
+/// the penetration from the start's compensated one
+/// ([`MemberConsts::derivative_from`]); the increment is the same, since no
+/// derivative depends on S but through delta.
 #[inline(always)]
 pub fn rk4_increment<T: Real>(
     c: &MemberConsts<T>,
     mode: &Mode<T>,
     y: &State<T>,
+    carry: &State<T>,
     tq: &StepTorques<T>,
     h: T,
 ) -> (State<T>, T) {
-    rk4_with(y, tq, h, |state, t1, t2| c.derivative(mode, state, t1, t2))
+    if mode.side == Side::Gap {
+        let ff = c.free_flight();
+        return rk4_with(y, tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
+    }
+    let delta0 = c.penetration(mode, y, carry);
+    let origin = State { s: T::zero(), ..*y };
+    rk4_with(&origin, tq, h, |offset, t1, t2| {
+        c.derivative_from(mode, delta0, offset, t1, t2)
+    })
 }
 
 /// The RK4 step of [`rk4_increment`] with the right-hand side `f(state, T1,
@@ -212,7 +228,7 @@ pub fn rk4_step<T: Real>(
     t: T,
     h: T,
 ) -> (State<T>, T) {
-    let (d, energy) = rk4_increment(c, mode, y, &step_torques(c, t, h), h);
+    let (d, energy) = rk4_increment(c, mode, y, &State::default(), &step_torques(c, t, h), h);
     (y.plus(&d), energy)
 }
 
@@ -239,14 +255,23 @@ pub fn kahan_add<V: Arith>(sum: &mut V, carry: &mut V, x: V) {
     *sum = t;
 }
 
-/// The event (if any) that separates `mode` from where the trial step ended.
+/// The event (if any) that separates `mode` from where the trial step from
+/// `y` (compensation `carry`) by `d` ended. The flanks are checked on the
+/// compensated S ([`flank_distance_after`]), as [`event_function`] sees them.
 #[inline(always)]
-fn detect<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, end: &State<T>) -> Option<Event<T>> {
+fn detect<T: Real>(
+    c: &MemberConsts<T>,
+    mode: &Mode<T>,
+    y: &State<T>,
+    carry: &State<T>,
+    d: &State<T>,
+) -> Option<Event<T>> {
+    let flank = |sigma: f64| flank_distance_after(T::c(sigma), y.s, carry.s, d.s, c.backlash);
     match mode.side {
         Side::Gap => {
-            if end.s > c.backlash {
+            if flank(1.0) > T::zero() {
                 Some(Event::Onset(Side::Drive))
-            } else if end.s < -c.backlash {
+            } else if flank(-1.0) > T::zero() {
                 Some(Event::Onset(Side::Back))
             } else {
                 None
@@ -254,10 +279,11 @@ fn detect<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, end: &State<T>) -> Optio
         }
         _ => {
             let sigma = mode.sigma();
-            if sigma * end.s < c.backlash {
+            let end_q = y.q + d.q;
+            if flank(sigma.to_f64()) < T::zero() {
                 Some(Event::Separation)
-            } else if c.zones.pairs(end.q, sigma) != mode.pairs {
-                Some(Event::PairSwitch(c.zones.nearest_boundary(end.q, sigma)))
+            } else if c.zones.pairs(end_q, sigma) != mode.pairs {
+                Some(Event::PairSwitch(c.zones.nearest_boundary(end_q, sigma)))
             } else {
                 None
             }
@@ -265,24 +291,27 @@ fn detect<T: Real>(c: &MemberConsts<T>, mode: &Mode<T>, end: &State<T>) -> Optio
     }
 }
 
-/// The event function g (zero on the boundary) and its rate along the flow.
+/// The event function g (zero on the boundary) and its rate along the flow,
+/// at `y` (compensation `carry`) moved on by `d`.
 #[inline(always)]
 fn event_function<T: Real>(
     c: &MemberConsts<T>,
     mode: &Mode<T>,
     event: &Event<T>,
     y: &State<T>,
+    carry: &State<T>,
+    d: &State<T>,
 ) -> (T, T) {
+    let flank = |sigma: T| {
+        (
+            flank_distance_after(sigma, y.s, carry.s, d.s, c.backlash),
+            sigma * (y.v + d.v),
+        )
+    };
     match *event {
-        Event::Onset(side) => {
-            let sigma = T::c(side.sigma() as f64);
-            (sigma * y.s - c.backlash, sigma * y.v)
-        }
-        Event::Separation => {
-            let sigma = mode.sigma();
-            (sigma * y.s - c.backlash, sigma * y.v)
-        }
-        Event::PairSwitch(q_b) => (y.q - q_b, c.rb1 * y.omega1),
+        Event::Onset(side) => flank(T::c(side.sigma() as f64)),
+        Event::Separation => flank(mode.sigma()),
+        Event::PairSwitch(q_b) => ((y.q + d.q) - q_b, c.rb1 * (y.omega1 + d.omega1)),
     }
 }
 
@@ -322,12 +351,13 @@ fn locate<T: Real>(
     mode: &Mode<T>,
     event: &Event<T>,
     y: &State<T>,
+    carry: &State<T>,
     t: T,
     left: T,
-    trial_end: &State<T>,
+    trial: &State<T>,
 ) -> (T, (State<T>, T)) {
-    let (g0, _) = event_function(c, mode, event, y);
-    let (g1, _) = event_function(c, mode, event, trial_end);
+    let (g0, _) = event_function(c, mode, event, y, carry, &State::default());
+    let (g1, _) = event_function(c, mode, event, y, carry, trial);
     // No sign change (the start is on the boundary already): switch at once.
     if g0 == T::zero() || (g0 > T::zero()) == (g1 > T::zero()) {
         return (T::zero(), (State::default(), T::zero()));
@@ -337,9 +367,8 @@ fn locate<T: Real>(
     let mut h = left * g0 / (g0 - g1);
     let mut sub = (State::default(), T::zero());
     for iteration in 0..MAX_LOCATE_ITERATIONS {
-        sub = rk4_increment(c, mode, y, &step_torques(c, t, h), h);
-        let end = y.plus(&sub.0);
-        let (g, rate) = event_function(c, mode, event, &end);
+        sub = rk4_increment(c, mode, y, carry, &step_torques(c, t, h), h);
+        let (g, rate) = event_function(c, mode, event, y, carry, &sub.0);
         if g == T::zero() || iteration + 1 == MAX_LOCATE_ITERATIONS {
             break;
         }
@@ -360,6 +389,17 @@ fn locate<T: Real>(
     (h, sub)
 }
 
+/// The cubic Hermite interpolant p(u) = delta0 + a u + b u^2 + c u^3, u in
+/// [0, 1], of the penetration over a step of length `h` \[s\] from its
+/// values and rates at the two ends: (a, b, c).
+#[inline(always)]
+fn hermite_cubic<T: Real>(delta0: T, rate0: T, delta1: T, rate1: T, h: T) -> (T, T, T) {
+    let a = h * rate0;
+    let c = h * rate1 + a - T::c(2.0) * (delta1 - delta0);
+    let b = (delta1 - delta0 - a) - c;
+    (a, b, c)
+}
+
 /// The largest penetration inside a step whose penetration rate turns from
 /// `rate0` > 0 to `rate1` <= 0: the maximum of the cubic Hermite interpolant
 /// of (delta0, rate0) and (delta1, rate1) over the step `h` \[s\], found by two
@@ -368,10 +408,7 @@ fn locate<T: Real>(
 /// peak delta_dot = 0, so the force there is k delta.
 #[inline(always)]
 pub fn hermite_peak<T: Real>(delta0: T, rate0: T, delta1: T, rate1: T, h: T) -> T {
-    // p(u) = delta0 + a u + b u^2 + c u^3 on u in [0, 1]
-    let a = h * rate0;
-    let c = h * rate1 + a - T::c(2.0) * (delta1 - delta0);
-    let b = (delta1 - delta0 - a) - c;
+    let (a, b, c) = hermite_cubic(delta0, rate0, delta1, rate1, h);
     let mut u = rate0 / (rate0 - rate1);
     for _ in 0..2 {
         let slope = a + u * (T::c(2.0) * b + T::c(3.0) * c * u);
@@ -382,6 +419,80 @@ pub fn hermite_peak<T: Real>(delta0: T, rate0: T, delta1: T, rate1: T, h: T) -> 
     }
     let inside = delta0 + u * (a + u * (b + u * c));
     inside.max(delta1)
+}
+
+/// Whether a whole step in contact passed its deepest penetration: the
+/// penetration rate turned from `rate0` > 0 to `rate1` <= 0.
+#[inline(always)]
+pub fn penetration_peak_due<T: Real>(rate0: T, rate1: T) -> bool {
+    rate0 > T::zero() && rate1 <= T::zero()
+}
+
+/// The force P / k = F(u) = p(u) (1 + mu p'(u)) on a step's Hermite cubic
+/// (see [`hermite_cubic`]; mu = lambda / h, p' = dp/du), with dF/du and
+/// d2F/du2, at u in [0, 1].
+#[derive(Clone, Copy, Debug)]
+pub struct ForceCubic<T> {
+    delta0: T,
+    a: T,
+    b: T,
+    c: T,
+    mu: T,
+}
+
+impl<T: Real> ForceCubic<T> {
+    /// The cubic of the step `h` \[s\] from (delta0, rate0) to (delta1,
+    /// rate1) [m, m/s] with the contact's lambda [s/m].
+    #[inline(always)]
+    pub fn new(delta0: T, rate0: T, delta1: T, rate1: T, h: T, lambda: T) -> Self {
+        let (a, b, c) = hermite_cubic(delta0, rate0, delta1, rate1, h);
+        ForceCubic {
+            delta0,
+            a,
+            b,
+            c,
+            mu: lambda / h,
+        }
+    }
+
+    /// (F, dF/du, d2F/du2) at `u`.
+    #[inline(always)]
+    fn at(&self, u: T) -> (T, T, T) {
+        let (two, three, six) = (T::c(2.0), T::c(3.0), T::c(6.0));
+        let p = self.delta0 + u * (self.a + u * (self.b + u * self.c));
+        let p1 = self.a + u * (two * self.b + three * self.c * u);
+        let p2 = two * self.b + six * self.c * u;
+        let force = p * (T::one() + self.mu * p1);
+        let slope = p1 * (T::one() + self.mu * p1) + self.mu * p * p2;
+        let curvature =
+            p2 * (T::one() + two * self.mu * p1) + self.mu * (p1 * p2 + six * self.c * p);
+        (force, slope, curvature)
+    }
+
+    /// Whether P peaks inside the step: dF/du turns from > 0 at u = 0 to
+    /// <= 0 at u = 1. With damping P peaks before delta does, while the
+    /// teeth still close.
+    #[inline(always)]
+    pub fn peak_due(&self) -> bool {
+        self.at(T::zero()).1 > T::zero() && self.at(T::one()).1 <= T::zero()
+    }
+
+    /// The largest F inside the step (where [`Self::peak_due`]): two Newton
+    /// steps on dF/du from the linear zero of dF/du. O(h^3) in P (the rate
+    /// p' of a cubic Hermite interpolant is third order).
+    #[inline(always)]
+    pub fn peak(&self) -> T {
+        let slope0 = self.at(T::zero()).1;
+        let slope1 = self.at(T::one()).1;
+        let mut u = slope0 / (slope0 - slope1);
+        for _ in 0..2 {
+            let (_, slope, curvature) = self.at(u);
+            if curvature < T::zero() {
+                u = (u - slope / curvature).max(T::zero()).min(T::one());
+            }
+        }
+        self.at(u).0
+    }
 }
 
 /// One member advanced by the fixed-step RK4: state, mode, metrics, status.
@@ -446,6 +557,7 @@ impl<T: Real> Rk4Member<T> {
     pub fn step(&mut self, dt: T, in_window: bool, phases: &PhaseTables<T>) {
         let c = &self.consts;
         let start = self.state;
+        let start_carry = self.carry;
         let mut t = T::c(self.step as f64) * dt;
         let mut left = dt;
         let mut events = 0;
@@ -455,10 +567,10 @@ impl<T: Real> Rk4Member<T> {
             } else {
                 step_torques(c, t, left)
             };
-            let (increment, energy) = rk4_increment(c, &self.mode, &self.state, &torques, left);
-            let trial_end = self.state.plus(&increment);
+            let (increment, energy) =
+                rk4_increment(c, &self.mode, &self.state, &self.carry, &torques, left);
             let event = if events < MAX_EVENTS_PER_STEP {
-                detect(c, &self.mode, &trial_end)
+                detect(c, &self.mode, &self.state, &self.carry, &increment)
             } else {
                 None
             };
@@ -475,8 +587,16 @@ impl<T: Real> Rk4Member<T> {
                 break;
             };
             events += 1;
-            let (h, (increment, energy)) =
-                locate(c, &self.mode, &event, &self.state, t, left, &trial_end);
+            let (h, (increment, energy)) = locate(
+                c,
+                &self.mode,
+                &event,
+                &self.state,
+                &self.carry,
+                t,
+                left,
+                &increment,
+            );
             add_compensated(&mut self.state, &mut self.carry, &increment);
             snap(c, &self.mode, &event, &mut self.state, &mut self.carry);
             if in_window {
@@ -497,7 +617,7 @@ impl<T: Real> Rk4Member<T> {
                 },
             };
             if in_window {
-                let contact = c.contact(&self.mode, &self.state);
+                let contact = c.contact_compensated(&self.mode, &self.state, &self.carry);
                 self.metrics.peak(contact.force, contact.penetration);
             }
             t = t + h;
@@ -513,28 +633,40 @@ impl<T: Real> Rk4Member<T> {
             self.mesh_cycles -= 1;
         }
         self.step += 1;
-        let contact = c.contact(&self.mode, &self.state);
+        let contact = c.contact_compensated(&self.mode, &self.state, &self.carry);
         if in_window {
             self.metrics.peak(contact.force, contact.penetration);
             self.metrics
                 .sample_dte(T::c(0.5) * (start.s + self.state.s));
             if events == 0 && self.mode.side != Side::Gap {
-                let sigma = self.mode.sigma();
-                let rate0 = sigma * start.v;
-                if rate0 > T::zero() && contact.penetration_rate <= T::zero() {
-                    let delta0 = sigma * start.s - c.backlash;
-                    let peak = hermite_peak(
-                        delta0,
-                        rate0,
-                        contact.penetration,
-                        contact.penetration_rate,
-                        dt,
-                    );
-                    self.metrics.peak(contact.stiffness * peak, peak);
-                }
+                self.interior_peaks(&start, &start_carry, &contact, dt);
             }
         }
         self.check_divergence(contact.penetration, dt);
+    }
+
+    /// The peaks of penetration and force inside the whole contact step
+    /// that began at `start` (compensation `start_carry`) and ended with
+    /// `end` (the contact now).
+    #[inline(always)]
+    fn interior_peaks(
+        &mut self,
+        start: &State<T>,
+        start_carry: &State<T>,
+        end: &Contact<T>,
+        dt: T,
+    ) {
+        let delta0 = self.consts.penetration(&self.mode, start, start_carry);
+        let rate0 = self.mode.sigma() * start.v;
+        let (delta1, rate1) = (end.penetration, end.penetration_rate);
+        if penetration_peak_due(rate0, rate1) {
+            let peak = hermite_peak(delta0, rate0, delta1, rate1, dt);
+            self.metrics.peak(end.stiffness * peak, peak);
+        }
+        let force = ForceCubic::new(delta0, rate0, delta1, rate1, dt, self.mode.lambda);
+        if force.peak_due() {
+            self.metrics.peak_force(end.stiffness * force.peak());
+        }
     }
 
     /// After a step: diverged when the state is not finite or the

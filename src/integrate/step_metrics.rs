@@ -8,16 +8,21 @@
 //! - dte_mean_m and dte_rms_m are the mean and RMS about the mean of the
 //!   step averages (S_n + S_n+1)/2 of the steps in the window (equal weights
 //!   dt: the trapezoidal rule, second order in dt), accumulated with Welford's
-//!   update so that f32 keeps its digits.
+//!   update in compensated form (the mean and the sum of squares each carry
+//!   a Kahan term): after 1e5 samples an f32 update of the mean is below
+//!   the mean's ulp, and the plain update loses it.
 //! - max_force_n and max_penetration_m are maxima over step ends, located
-//!   events, and the peak of the cubic Hermite interpolant of delta in a step
-//!   where delta_dot turns negative (where the force is k delta), so a peak is
-//!   O(dt^4) accurate, not the O(dt^2) of step-end samples.
+//!   events, and the interior maxima of the step's cubic Hermite interpolant
+//!   of delta: of delta where delta_dot turns negative, and of
+//!   P = k delta (1 + lambda delta_dot) where dP/dt does (with damping P
+//!   peaks while the teeth still close). Peaks are O(dt^3) accurate or
+//!   better, not the O(dt^2) of step-end samples.
 //! - Contact fractions count whole steps in integers and the pieces of split
 //!   steps as fractions of a step, so that they are exact in f32 too.
 //! - dissipated_energy_j adds up the RK4 quadrature of the dissipation power
 //!   over each piece, with Kahan compensation.
 
+use super::rk4::kahan_add;
 use crate::metrics::Metrics;
 use crate::model::{Arith, Real, Side};
 
@@ -38,23 +43,47 @@ pub struct StepMetrics<T> {
     pub partial_steps: [T; 3],
     /// Samples of S so far.
     pub dte_count: u32,
-    /// Running mean of S \[m\].
+    /// Running mean of S \[m\] (the mean is `dte_mean - dte_mean_carry`).
     pub dte_mean: T,
+    /// Kahan compensation of `dte_mean` \[m\].
+    pub dte_mean_carry: T,
     /// Running sum of squared deviations of S [m^2].
     pub dte_m2: T,
+    /// Kahan compensation of `dte_m2` [m^2].
+    pub dte_m2_carry: T,
     /// Dissipated energy \[J\] and its Kahan compensation.
     pub dissipated: T,
     /// Kahan compensation of `dissipated` \[J\].
     pub dissipated_carry: T,
 }
 
-/// Welford's update of a running `mean` and sum of squared deviations `m2`
-/// by the `count`-th sample `s` (for one member or a pack of them).
-#[inline(always)]
-pub fn welford<V: Arith>(mean: &mut V, m2: &mut V, count: V, s: V) {
-    let delta = s - *mean;
-    *mean = *mean + delta / count;
-    *m2 = *m2 + delta * (s - *mean);
+/// Running mean and sum of squared deviations, each with its Kahan carry
+/// (the values are `mean - mean_carry` and `m2 - m2_carry`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Moments<V> {
+    /// Running mean.
+    pub mean: V,
+    /// Kahan compensation of `mean`.
+    pub mean_carry: V,
+    /// Running sum of squared deviations.
+    pub m2: V,
+    /// Kahan compensation of `m2`.
+    pub m2_carry: V,
+}
+
+impl<V: Arith> Moments<V> {
+    /// Welford's update by the `count`-th sample `s`, compensated (for one
+    /// member or a pack of them). `s - mean` is exact while the two are
+    /// within a factor 2, and the carry restores the mean's lost low part,
+    /// so both the increment of the mean and the deviations keep their
+    /// digits however many samples came before.
+    #[inline(always)]
+    pub fn add(&mut self, count: V, s: V) {
+        let delta = (s - self.mean) + self.mean_carry;
+        kahan_add(&mut self.mean, &mut self.mean_carry, delta / count);
+        let deviation = (s - self.mean) + self.mean_carry;
+        kahan_add(&mut self.m2, &mut self.m2_carry, delta * deviation);
+    }
 }
 
 /// Index of a side in the [back, gap, drive] arrays.
@@ -78,6 +107,12 @@ impl<T: Real> StepMetrics<T> {
         self.max_penetration = self.max_penetration.max(delta);
     }
 
+    /// Force `force` \[N\] inside a step (where P peaks before delta does).
+    #[inline(always)]
+    pub fn peak_force(&mut self, force: T) {
+        self.max_force = self.max_force.max(force);
+    }
+
     /// A whole step spent on `side`.
     #[inline(always)]
     pub fn whole_step(&mut self, side: Side) {
@@ -94,18 +129,35 @@ impl<T: Real> StepMetrics<T> {
     #[inline(always)]
     pub fn sample_dte(&mut self, s: T) {
         self.dte_count += 1;
-        welford(
-            &mut self.dte_mean,
-            &mut self.dte_m2,
-            T::c(self.dte_count as f64),
-            s,
-        );
+        let mut moments = self.dte_moments();
+        moments.add(T::c(self.dte_count as f64), s);
+        self.set_dte_moments(&moments);
+    }
+
+    /// The DTE accumulators as [`Moments`].
+    #[inline(always)]
+    pub fn dte_moments(&self) -> Moments<T> {
+        Moments {
+            mean: self.dte_mean,
+            mean_carry: self.dte_mean_carry,
+            m2: self.dte_m2,
+            m2_carry: self.dte_m2_carry,
+        }
+    }
+
+    /// Stores `moments` as the DTE accumulators.
+    #[inline(always)]
+    pub fn set_dte_moments(&mut self, moments: &Moments<T>) {
+        self.dte_mean = moments.mean;
+        self.dte_mean_carry = moments.mean_carry;
+        self.dte_m2 = moments.m2;
+        self.dte_m2_carry = moments.m2_carry;
     }
 
     /// Energy `joules` \[J\] removed by the damping over a piece (Kahan sum).
     #[inline(always)]
     pub fn dissipate(&mut self, joules: T) {
-        super::rk4::kahan_add(&mut self.dissipated, &mut self.dissipated_carry, joules);
+        kahan_add(&mut self.dissipated, &mut self.dissipated_carry, joules);
     }
 
     /// The section-10 metrics (status Ok; the caller sets another).
@@ -123,9 +175,9 @@ impl<T: Real> StepMetrics<T> {
             drive_contact_fraction: share(2),
             back_contact_fraction: share(0),
             separated_fraction: share(1),
-            dte_mean_m: self.dte_mean.to_f64(),
+            dte_mean_m: self.dte_mean.to_f64() - self.dte_mean_carry.to_f64(),
             dte_rms_m: if n > 0.0 {
-                (self.dte_m2.to_f64().max(0.0) / n).sqrt()
+                ((self.dte_m2.to_f64() - self.dte_m2_carry.to_f64()).max(0.0) / n).sqrt()
             } else {
                 0.0
             },

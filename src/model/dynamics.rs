@@ -89,7 +89,7 @@ pub struct State<T> {
 
 impl<T: Arith> State<T> {
     /// The state `d` on (component by component, uncompensated: a trial
-    /// step's end; the kernel's `plus`).
+    /// step's end).
     #[inline(always)]
     pub fn plus(&self, d: &State<T>) -> State<T> {
         State {
@@ -163,6 +163,35 @@ pub struct Contact<T> {
     pub penetration_rate: T,
 }
 
+impl<T: Real> Contact<T> {
+    /// (P - k delta) d(delta)/dt \[W\], the damping's dissipation power, as
+    /// k delta max(lambda delta_dot, -1) delta_dot: the same value without
+    /// the cancellation of P - k delta, which in f32 loses the digits of a
+    /// damping force 1e-4 of the elastic one (a loaded flank's small
+    /// oscillations). max(.., -1) is where P is clamped at 0.
+    #[inline(always)]
+    pub fn damping_power(&self, lambda: T) -> T {
+        let share = (lambda * self.penetration_rate).max(T::c(-1.0));
+        self.stiffness * self.penetration * share * self.penetration_rate
+    }
+}
+
+/// sigma S - B \[m\] for S = `s` - `carry_s` (a Kahan pair) and backlash `b`:
+/// (sigma s - b) - sigma carry_s, the first difference exact (Sterbenz)
+/// while S is within a factor 2 of sigma B, where it matters: near a flank.
+/// Positive past the flank sigma (the penetration there).
+#[inline(always)]
+pub fn flank_distance<T: Real>(sigma: T, s: T, carry_s: T, b: T) -> T {
+    (sigma * s - b) - sigma * carry_s
+}
+
+/// [`flank_distance`] at `s` + `d_s` (a step's increment), without rounding
+/// the sum to S's precision: events are located on it to delta's precision.
+#[inline(always)]
+pub fn flank_distance_after<T: Real>(sigma: T, s: T, carry_s: T, d_s: T, b: T) -> T {
+    flank_distance(sigma, s, carry_s, b) + sigma * d_s
+}
+
 /// One member's constants in the integrators' precision (see `PairParams::consts`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MemberConsts<T> {
@@ -201,9 +230,43 @@ impl<T: Real> MemberConsts<T> {
             return Contact::default();
         }
         let sigma = mode.sigma();
+        self.contact_at(mode, sigma * state.s - self.backlash, sigma * state.v)
+    }
+
+    /// [`Self::contact`] at `state` whose S has lost its low part to the
+    /// Kahan compensation `carry` (S is `state.s - carry.s`): delta is
+    /// taken with it. In f32 S near B = 5e-5 m keeps 4e-12 m, 4e-5 of a
+    /// loaded flank's delta of 1e-7 m; with the carry delta keeps its own
+    /// relative precision.
+    #[inline(always)]
+    pub fn contact_compensated(
+        &self,
+        mode: &Mode<T>,
+        state: &State<T>,
+        carry: &State<T>,
+    ) -> Contact<T> {
+        if mode.side == Side::Gap {
+            return Contact::default();
+        }
+        self.contact_at(
+            mode,
+            self.penetration(mode, state, carry),
+            mode.sigma() * state.v,
+        )
+    }
+
+    /// delta \[m\] at `state` with the compensation `carry` of S, on the
+    /// side of `mode` (in contact); see [`flank_distance`].
+    #[inline(always)]
+    pub fn penetration(&self, mode: &Mode<T>, state: &State<T>, carry: &State<T>) -> T {
+        flank_distance(mode.sigma(), state.s, carry.s, self.backlash)
+    }
+
+    /// The contact force in contact `mode` at penetration `delta` \[m\] and
+    /// rate `delta_dot` [m/s].
+    #[inline(always)]
+    fn contact_at(&self, mode: &Mode<T>, delta: T, delta_dot: T) -> Contact<T> {
         let k = MeshZones::stiffness(self.hertz_stiffness, mode.pairs);
-        let delta = sigma * state.s - self.backlash;
-        let delta_dot = sigma * state.v;
         let force = (k * delta * (T::one() + mode.lambda * delta_dot)).max(T::zero());
         Contact {
             force,
@@ -224,14 +287,45 @@ impl<T: Real> MemberConsts<T> {
         if mode.side == Side::Gap {
             return self.free_flight().derivative(state, t1, t2);
         }
-        let c = self.contact(mode, state);
+        self.contact_derivative(mode, &self.contact(mode, state), state, t1, t2)
+    }
+
+    /// The right-hand side in contact `mode` at a stage of an RK4 step whose
+    /// S is `offset.s` past the step's start, where the penetration was
+    /// `delta0` \[m\]: delta = delta0 + sigma offset.s, without rounding
+    /// S itself (see [`Self::contact_compensated`]). The other components
+    /// of `offset` are the stage's own.
+    #[inline(always)]
+    pub fn derivative_from(
+        &self,
+        mode: &Mode<T>,
+        delta0: T,
+        offset: &State<T>,
+        t1: T,
+        t2: T,
+    ) -> Derivative<T> {
+        let sigma = mode.sigma();
+        let contact = self.contact_at(mode, delta0 + sigma * offset.s, sigma * offset.v);
+        self.contact_derivative(mode, &contact, offset, t1, t2)
+    }
+
+    /// The right-hand side in contact `mode` with the `contact` at `state`.
+    #[inline(always)]
+    fn contact_derivative(
+        &self,
+        mode: &Mode<T>,
+        c: &Contact<T>,
+        state: &State<T>,
+        t1: T,
+        t2: T,
+    ) -> Derivative<T> {
         let sigma_p = mode.sigma() * c.force;
         Derivative {
             ds: state.v,
             dv: self.rb1_over_j1 * t1 - self.rb2_over_j2 * t2 - sigma_p * self.inv_effective_mass,
             dq: self.rb1 * state.omega1,
             domega1: (t1 - self.rb1 * sigma_p) * self.inv_j1,
-            dissipation: (c.force - c.stiffness * c.penetration) * c.penetration_rate,
+            dissipation: c.damping_power(mode.lambda),
         }
     }
 

@@ -17,7 +17,9 @@ pub mod stiffness;
 pub mod torque;
 
 pub use damping::{DampingMode, Restitution};
-pub use dynamics::{Derivative, FreeFlight, MemberConsts, Mode, Side, State};
+pub use dynamics::{
+    flank_distance, flank_distance_after, Derivative, FreeFlight, MemberConsts, Mode, Side, State,
+};
 pub use geometry::{GearGeometry, GeometryError, MeshGeometry};
 pub use lanes::{Arith, Pack, LANES};
 pub use params::PairParams;
