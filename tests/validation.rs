@@ -31,14 +31,14 @@ fn paper_cases_rk4_against_adaptive() {
                 "case {case} {name}"
             );
             assert_eq!(m.impacts_back, reference.impacts_back, "case {case} {name}");
-            // the metrics agree too (peak and mean errors are O(dt^4) and O(dt^2))
+            // the metrics agree too (peaks are O(dt^3) or better, means O(dt^2))
             let rel = |a: f64, b: f64| ((a - b) / b).abs();
             assert!(
                 rel(m.max_penetration_m, reference.max_penetration_m) < 1e-3,
                 "case {case} {name}"
             );
             assert!(
-                rel(m.max_force_n, reference.max_force_n) < 1e-2,
+                rel(m.max_force_n, reference.max_force_n) < 2e-5,
                 "case {case} {name}"
             );
             assert!(
