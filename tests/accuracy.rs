@@ -177,17 +177,30 @@ fn rattling_members_that_are_not_sensitive_f32_within_1e4_of_f64() {
     assert_f32_close("rattling study", &f32_runs(&members, &sim), &f64, &steady);
 }
 
-/// One loaded member (the loaded study's B = 0.05 mm) over 1 s, 5e6 steps.
+/// The accumulators over a long window: one member of the loaded study
+/// (B = 0.05 mm) under its mean torques alone (its bounces settle and the
+/// flank stays loaded) over 1 s, 5e6 steps, metrics from 5 ms: DTE mean and
+/// RMS over 5e6 samples, the contact shares, the dissipated energy. (A
+/// sinusoidal torque is left out: there the f32 phase w t, rounded at
+/// |w t| = 1500 rad to 1e-4 rad, is the larger error; see docs.)
 #[test]
 fn five_million_steps_f32_within_1e4_of_f64() {
     let (members, sim) = study_members(LOADED_STUDY);
-    let member = [members[members.len() / 2]];
+    let mut member = members[members.len() / 2];
+    for t in &mut member.torque {
+        t.amplitude = 0.0;
+    }
     let sim = SimSettings {
         steps: 5_000_000,
         ..sim
     };
-    let f64 = cpu::<f64>(&member, &sim);
-    assert_f32_close("5e6 steps", &f32_runs(&member, &sim), &f64, &[0]);
+    let f64 = cpu::<f64>(&[member], &sim);
+    assert!(
+        f64[0].dte_rms_m > 0.0 && f64[0].drive_contact_fraction > 0.99,
+        "{:?}",
+        f64[0]
+    );
+    assert_f32_close("5e6 steps", &f32_runs(&[member], &sim), &f64, &[0]);
 }
 
 /// Relative difference of `a` to the reference `b`.

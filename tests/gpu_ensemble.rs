@@ -1,7 +1,8 @@
 //! A 4096-member rattle ensemble over 5 ms (tests/gpu_support: paper pair,
 //! T1 = 0.02 + (0.1..1) sin((1000..3000) t) N m, B = 0.02..0.08 mm,
 //! omega1(0) = 0..100 rad/s): every member's metrics from the GPU (f32)
-//! against the CPU path `run_rk4::<f32>`. Impact counts equal and max force,
+//! against the CPU path in f64 (`run_rk4::<f64>`; f32 is tested against
+//! f64, never against f32, which would share its errors). Impact counts equal and max force,
 //! max penetration and dte_rms within 1e-3 relative, except for members the
 //! test shows to be sensitive: those whose CPU f64 runs at dt and dt/2
 //! already differ by more than that (counts or those three metrics); fewer
@@ -50,7 +51,7 @@ fn difference(a: &Metrics, b: &Metrics) -> f64 {
 }
 
 #[test]
-fn rattle_ensemble_f32_matches_cpu_f32() {
+fn rattle_ensemble_f32_matches_cpu_f64() {
     let adapters = adapters(false);
     if adapters.is_empty() {
         return;
@@ -95,9 +96,9 @@ fn rattle_ensemble_f32_matches_cpu_f32() {
         let mut identical = 0;
         let mut count_mismatch_sensitive = 0;
         for i in 0..MEMBERS {
-            let (g, c) = (&metrics[i], &cpu32[i]);
+            let (g, c) = (&metrics[i], &cpu64[i]);
             assert_eq!(g.status, c.status, "{label}: member {i}");
-            identical += (g == c) as usize;
+            identical += (*g == cpu32[i]) as usize;
             let d = difference(g, c);
             if sensitive[i] {
                 if d.is_infinite() {
