@@ -1,6 +1,6 @@
 //! The commands behind the `gearsim` binary, callable from Rust too.
 //!
-//! Exit codes (../shared/CONVENTIONS.md): 0 success; 1 the run failed
+//! Exit codes (README, "The command line"): 0 success; 1 the run failed
 //! (device, I/O, a diverged member in `run`); 2 bad input (config, flags).
 
 use crate::config::Config;

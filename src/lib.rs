@@ -1,6 +1,6 @@
 //! gearsim: spur-gear pairs with backlash, after Yang and Sun (1985).
 //!
-//! See `../shared/MODEL.md` for the model; [`model`] implements it.
+//! See `docs/MODEL.md` for the model as implemented; [`model`] implements it.
 
 pub mod bench;
 pub mod cli;

@@ -181,7 +181,7 @@ impl<T: Real> StepMetrics<T> {
             } else {
                 0.0
             },
-            dissipated_energy_j: self.dissipated.to_f64(),
+            dissipated_energy_j: self.dissipated.to_f64() - self.dissipated_carry.to_f64(),
             status: crate::metrics::Status::Ok,
             diverged_at_s: None,
         }

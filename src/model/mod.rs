@@ -1,4 +1,4 @@
-//! The physical model of ../shared/MODEL.md, in one place: geometry (§1),
+//! The physical model of docs/MODEL.md, in one place: geometry (§1),
 //! contact stiffness (§2), kinematics and contact (§3), mesh stiffness (§4),
 //! damping from restitution (§5) and the equations of motion (§6).
 //!
