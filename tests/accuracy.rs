@@ -178,22 +178,23 @@ fn rattling_members_that_are_not_sensitive_f32_within_1e4_of_f64() {
 }
 
 /// The accumulators over a long window: one member of the loaded study
-/// (B = 0.05 mm) under its mean torques alone (its bounces settle and the
-/// flank stays loaded) over 1 s, 5e6 steps, metrics from 5 ms: DTE mean and
-/// RMS over 5e6 samples, the contact shares, the dissipated energy. (A
-/// sinusoidal torque is left out: there the f32 phase w t, rounded at
-/// |w t| = 1500 rad to 1e-4 rad, is the larger error; see docs.)
+/// (B = 0.05 mm) under its mean torques (its bounces settle and the flank
+/// stays loaded) over 1 s, 5e6 steps, metrics from 5 ms: DTE mean and RMS
+/// over 5e6 samples, the contact shares, the dissipated energy. (Under the
+/// study's fluctuating torque f32 is about 5e-3 off f64 in the dissipated
+/// energy after 1 s (4.8e-3) for another reason, the net acceleration a small
+/// residual of large terms: see docs/PRECISION.md.)
 #[test]
 fn five_million_steps_f32_within_1e4_of_f64() {
     let (members, sim) = study_members(LOADED_STUDY);
-    let mut member = members[members.len() / 2];
-    for t in &mut member.torque {
-        t.amplitude = 0.0;
-    }
     let sim = SimSettings {
         steps: 5_000_000,
         ..sim
     };
+    let mut member = members[members.len() / 2];
+    for t in &mut member.torque {
+        t.amplitude = 0.0;
+    }
     let f64 = cpu::<f64>(&[member], &sim);
     assert!(
         f64[0].dte_rms_m > 0.0 && f64[0].drive_contact_fraction > 0.99,
