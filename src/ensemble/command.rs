@@ -459,6 +459,9 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
             c.diverged
         );
     }
+    for w in report.summary.check.iter().flat_map(|c| &c.warnings) {
+        eprintln!("warning: {w}");
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -187,6 +187,8 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         .map_err(|e| StudyError::Run(format!("cannot write {}: {e}", out_path.display())))?;
     super::durable::sync_dir(out_dir)
         .map_err(|e| StudyError::Run(format!("cannot sync {}: {e}", out_dir.display())))?;
+    let shard_dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
+    super::check::merge_checks(&shard_dirs, out_dir)?;
     let summary = write_summaries(out_dir)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {

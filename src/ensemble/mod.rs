@@ -30,10 +30,12 @@
 //!   that a kill at any instant leaves only whole, checksummed chunks;
 //! * [`members`]: the members.csv format;
 //! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
+//! * [`check`]: the study's own error bar, a sample of members at dt/2;
 //! * [`merge`]: [`merge_studies`], shards back into one study;
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
 pub mod auto;
+pub mod check;
 pub mod command;
 pub mod durable;
 pub mod gpu_runner;

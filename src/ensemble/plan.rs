@@ -153,6 +153,14 @@ impl Study {
         self.ensemble.members
     }
 
+    /// Members checked at dt/2 (at most the study's members; see [`super::check`]).
+    pub fn check_members(&self) -> u64 {
+        self.ensemble
+            .check_members
+            .unwrap_or(super::check::DEFAULT_CHECK_MEMBERS)
+            .min(self.ensemble.members)
+    }
+
     /// The varied columns of members.csv, in order.
     pub fn columns(&self) -> &[String] {
         &self.columns

@@ -155,7 +155,7 @@ pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), StudyError> {
 
 /// Writes summary.csv and summary.json for the members.csv in `dir`.
 pub(crate) fn write_summaries(dir: &Path) -> Result<Summary, StudyError> {
-    let summary = summarize(&dir.join(MEMBERS_CSV)).map_err(StudyError::Run)?;
+    let summary = super::check::summarize_dir(dir)?;
     write_file(&dir.join(SUMMARY_CSV), &summary.to_csv())?;
     write_file(&dir.join(SUMMARY_JSON), &summary.to_json())?;
     Ok(summary)
@@ -343,6 +343,7 @@ pub fn run_study_with_notes(
     // 5. The study's files.
     let computed_members = done - found_done;
     let members_record = session.assemble(study)?;
+    super::check::write_check(study, &range, runner, &dir)?;
     let summary = write_summaries(&dir)?;
     session.manifest.wall_time_s = session.wall_time();
     let provenance = provenance(&session.manifest, session.done.values(), &info, &study_hash);

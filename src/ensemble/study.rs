@@ -39,6 +39,10 @@ pub struct StudyConfig {
     /// Backlash from a tolerance stack (MODEL.md §9).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerances: Option<Tolerances>,
+    /// Members run again at dt/2 to measure the study's numerical error
+    /// (absent: [`super::check::DEFAULT_CHECK_MEMBERS`]; 0: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub check_members: Option<u64>,
     /// Written by a study into its study.toml; ignored when running one.
     #[serde(default, skip_serializing)]
     pub provenance: Option<Provenance>,
@@ -154,6 +158,9 @@ impl StudyConfig {
             "[ensemble]\nmembers = {}\nseed = {}",
             self.members, self.seed
         );
+        if let Some(n) = self.check_members {
+            let _ = writeln!(out, "check_members = {n}");
+        }
         out.push_str("\n[ensemble.vary]\n");
         for (k, d) in &self.vary {
             let _ = writeln!(out, "{} = {d}", toml_key(k));

@@ -186,6 +186,9 @@ pub struct Summary {
     pub metrics: Vec<MetricStats>,
     pub rattle: Rattle,
     pub sensitivity: Vec<Sensitivity>,
+    /// The study's own error bar, where it ran one (see [`super::check`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub check: Option<super::check::CheckSummary>,
 }
 
 /// Neumaier-compensated sum.
@@ -510,6 +513,7 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
             ci95_low: ci.map(|c| c.0),
             ci95_high: ci.map(|c| c.1),
         },
+        check: None,
         sensitivity,
     })
 }
@@ -539,7 +543,16 @@ impl Summary {
     ///   (0..19, ascending), a row for the parameter itself (`name` = the
     ///   parameter: its mean, min, max in the bin) and one per metric (`name`
     ///   = the metric: its mean, min, max over the bin's members), `count` the
-    ///   bin's members.
+    ///   bin's members;
+    /// * `check` (where the study ran one, [`super::check`]), `count` the
+    ///   members compared: per metric (`name`) a row `parameter` =
+    ///   `relative_change` (`p50` the median, `max` the largest) and a row
+    ///   `mean_at_half_dt` (`mean` the study's mean recomputed at dt/2, `sd`
+    ///   the standard error of the change, `ci95_low`/`ci95_high` the
+    ///   study's own interval at dt); `name` = `impact_counts`, `parameter` =
+    ///   `changed` (`mean` the share changed); `name` = `rattle`,
+    ///   `parameter` = `share_at_half_dt` (as `mean_at_half_dt`, with the
+    ///   Wilson interval).
     pub fn to_csv(&self) -> String {
         let mut out = SUMMARY_CSV_HEADER.join(",");
         out.push('\n');
@@ -626,6 +639,51 @@ impl Summary {
                 }
             }
         }
+        if let Some(c) = &self.check {
+            let shifted = |mean: Option<f64>, se: Option<f64>, ci: Option<[f64; 2]>| {
+                let mut cells = [None; 11];
+                cells[0] = mean;
+                cells[1] = se;
+                cells[9] = ci.map(|c| c[0]);
+                cells[10] = ci.map(|c| c[1]);
+                cells
+            };
+            for m in &c.metrics {
+                let mut cells = [None; 11];
+                cells[5] = Some(m.median_relative_change);
+                cells[8] = Some(m.max_relative_change);
+                row(
+                    "check",
+                    &m.metric,
+                    "relative_change",
+                    None,
+                    c.members,
+                    cells,
+                );
+                let cells = shifted(m.mean_at_half_dt, m.change_se, m.study_ci95);
+                row(
+                    "check",
+                    &m.metric,
+                    "mean_at_half_dt",
+                    None,
+                    c.members,
+                    cells,
+                );
+            }
+            let mut cells = [None; 11];
+            cells[0] = Some(c.impact_counts_changed);
+            row("check", "impact_counts", "changed", None, c.members, cells);
+            let r = &c.rattle;
+            let cells = shifted(r.share_at_half_dt, r.change_se, r.study_ci95);
+            row(
+                "check",
+                "rattle",
+                "share_at_half_dt",
+                None,
+                c.members,
+                cells,
+            );
+        }
         out
     }
 
@@ -686,6 +744,9 @@ impl Summary {
                 );
             }
             _ => out.push_str("rattle probability: - (no ok members)\n"),
+        }
+        if let Some(c) = &self.check {
+            out.push_str(&c.table());
         }
         out
     }

@@ -1,0 +1,155 @@
+//! The study's own error bar (`[ensemble] check_members`): the sampled
+//! members' rows at dt/2 are the members run at dt/2, a coarse step is
+//! flagged and a fine one is not, shards merge to the unsharded check, and 0
+//! turns it off.
+
+use gearsim::ensemble::check::{half_step, sample, CHECK_CSV};
+use gearsim::ensemble::{
+    merge_studies, run_study, CpuRunner, Shard, Study, StudyOptions, StudyReport,
+};
+use gearsim::integrate::rk4::run_rk4;
+use gearsim::simulate::Precision;
+use std::path::Path;
+
+/// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a
+/// narrow grid: the members barely differ, so the study's interval is narrow
+/// and a step error shows against it.
+fn free_vibration(dt_s: f64, ensemble: &str) -> String {
+    format!(
+        r#"
+[gears]
+teeth = [20, 80]
+module_mm = 2.0
+pressure_angle_deg = 20.0
+face_width_mm = 10.0
+youngs_modulus_mpa = 206800.0
+poisson_ratio = 0.3
+
+[contact]
+backlash_mm = 0.05
+
+[load]
+initial_omega_rad_s = [50.0, 0.0]
+
+[simulation]
+dt_s = {dt_s:e}
+duration_s = 0.002
+
+{ensemble}
+"#
+    )
+}
+
+const NARROW: &str = r#"
+[ensemble]
+members = 24
+seed = 3
+check_members = 6
+[ensemble.vary]
+"contact.backlash_mm" = { grid = [0.049, 0.051] }
+"#;
+
+fn load(dir: &Path, text: &str) -> Study {
+    let path = dir.join("study.toml");
+    std::fs::write(&path, text).unwrap();
+    Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
+    let options = StudyOptions {
+        shard,
+        ..StudyOptions::new(out)
+    };
+    let mut runner = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn the_sample_is_evenly_spaced_and_the_rows_are_the_members_at_half_the_step() {
+    assert_eq!(sample(24, 6), vec![2, 6, 10, 14, 18, 22]);
+    assert_eq!(sample(3, 64), vec![0, 1, 2]);
+    assert!(sample(10, 0).is_empty());
+    let t = tempfile::tempdir().unwrap();
+    let study = load(t.path(), &free_vibration(2e-7, NARROW));
+    let report = run(&study, &t.path().join("out"), Shard::WHOLE);
+    let check = read(&t.path().join("out").join(CHECK_CSV));
+    let rows: Vec<&str> = check.lines().collect();
+    assert_eq!(rows.len(), 7, "{check}");
+    let fine = half_step(study.sim_settings());
+    for (row, i) in rows[1..].iter().zip(sample(24, 6)) {
+        let m = study.member(i).unwrap();
+        let metrics = run_rk4::<f64>(&m.params.unwrap(), &fine, &mut |_| {});
+        let mut expected = String::new();
+        gearsim::ensemble::members::push_row(&mut expected, i, &m.values, m.backlash_m, &metrics);
+        assert_eq!(format!("{row}\n"), expected);
+    }
+    let c = report.summary.check.expect("a check section");
+    assert_eq!(c.members, 6);
+    assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+    assert!(
+        read(&t.path().join("out/summary.csv")).contains("\ncheck,max_force_n,relative_change,")
+    );
+    assert!(read(&t.path().join("out/summary.json")).contains("\"check\""));
+}
+
+/// At dt = 2e-6 s (about 6 steps per contact half-period at 2K) the peak
+/// force of every member is off by far more than the members differ: the
+/// check says so, naming the metric and the fix.
+#[test]
+fn a_coarse_step_is_flagged_against_the_study_interval() {
+    let t = tempfile::tempdir().unwrap();
+    let study = load(t.path(), &free_vibration(2e-6, NARROW));
+    let report = run(&study, &t.path().join("out"), Shard::WHOLE);
+    let c = report.summary.check.clone().expect("a check section");
+    let force = c
+        .metrics
+        .iter()
+        .find(|m| m.metric == "max_force_n")
+        .unwrap();
+    assert!(force.exceeds_interval, "{force:?}");
+    assert!(
+        c.warnings
+            .iter()
+            .any(|w| w.starts_with("max_force_n") && w.contains("halve simulation.dt_s")),
+        "{:?}",
+        c.warnings
+    );
+    assert!(report.summary.table().contains("beyond its 95 % CI"));
+}
+
+#[test]
+fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
+    let t = tempfile::tempdir().unwrap();
+    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    run(&study, &t.path().join("whole"), Shard::WHOLE);
+    let dirs: Vec<_> = (0..3)
+        .map(|i| {
+            let dir = t.path().join(format!("s{i}"));
+            run(&study, &dir, Shard::new(i, 3).unwrap());
+            dir
+        })
+        .collect();
+    merge_studies(&dirs, &t.path().join("merged")).unwrap_or_else(|e| panic!("{e}"));
+    for f in [CHECK_CSV, "members.csv", "summary.csv", "summary.json"] {
+        assert_eq!(
+            read(&t.path().join("whole").join(f)),
+            read(&t.path().join("merged").join(f)),
+            "{f}"
+        );
+    }
+    let off = load(
+        t.path(),
+        &free_vibration(
+            4e-7,
+            &NARROW.replace("check_members = 6", "check_members = 0"),
+        ),
+    );
+    let report = run(&off, &t.path().join("off"), Shard::WHOLE);
+    assert!(report.summary.check.is_none());
+    assert!(!t.path().join("off").join(CHECK_CSV).exists());
+    assert!(!read(&t.path().join("off/summary.json")).contains("\"check\""));
+}
