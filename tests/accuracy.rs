@@ -7,6 +7,8 @@
 //!   sensitive, and one member over 5e6 steps.
 //! - max_force_n: within 2e-5 of the adaptive reference in the paper cases,
 //!   and at least third order in dt.
+// gpu_support includes common for its own paper cases; this test needs more of it
+#[allow(clippy::duplicate_mod)]
 mod common;
 mod gpu_support;
 

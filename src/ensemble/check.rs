@@ -211,8 +211,11 @@ fn exceeds(
     change.abs() > half_width && change.abs() > Z95 * se && change.abs() > material
 }
 
+/// A member's metrics at dt and at dt/2.
+type MetricPair = ([f64; 11], [f64; 11]);
+
 /// The pairs (dt, dt/2) of the sampled members ok at both steps.
-fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Vec<([f64; 11], [f64; 11])>, String> {
+fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Vec<MetricPair>, String> {
     let mut half: BTreeMap<u64, [f64; 11]> = BTreeMap::new();
     let mut reader = MembersReader::open(check_csv)?;
     let mut row = MemberRow::default();

@@ -344,14 +344,14 @@ fn snap<T: Real>(
 
 /// Step length h in [0, `left`] to the event, and the RK4 step to it: a
 /// Newton iteration on h, kept inside the bracket [lo, hi] where g changes
-/// sign (bisection when Newton leaves it), started from the secant.
+/// sign (bisection when Newton leaves it), started from the secant. The
+/// piece starts at `y` with S's compensation in `carry`.
 #[inline(always)]
 fn locate<T: Real>(
     c: &MemberConsts<T>,
     mode: &Mode<T>,
     event: &Event<T>,
-    y: &State<T>,
-    carry: &State<T>,
+    (y, carry): (&State<T>, &State<T>),
     t: T,
     left: T,
     trial: &State<T>,
@@ -591,8 +591,7 @@ impl<T: Real> Rk4Member<T> {
                 c,
                 &self.mode,
                 &event,
-                &self.state,
-                &self.carry,
+                (&self.state, &self.carry),
                 t,
                 left,
                 &increment,
