@@ -646,6 +646,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         dirs: vec![t.join("s1"), t.join("s0")],
         out: t.join("merged"),
         quiet: true,
+        force: false,
     };
     merge(&m).unwrap_or_else(|e| panic!("{e}"));
     assert!(read(&t.join("merged/members.csv")) == read(&t.join("whole/members.csv")));
@@ -667,6 +668,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         dirs: vec![t.join("s0")],
         out: t.join("m2"),
         quiet: true,
+        force: false,
     })
     .unwrap_err();
     assert!(

@@ -11,7 +11,7 @@
 
 use super::durable::MANIFEST_JSON;
 use super::gpu_runner::{FaultPlan, GpuChoice};
-use super::merge::merge_studies;
+use super::merge::merge_studies_with;
 use super::plan::Study;
 use super::run::{run_study_with_notes, Existing, StudyOptions};
 use super::runner::{CpuRunner, MemberRunner, StopFlag};
@@ -27,7 +27,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 /// `gearsim ensemble`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args, Clone, Debug)]
 pub struct EnsembleArgs {
     /// The study config: a config (TOML) with an [ensemble] table.
     pub config: PathBuf,
@@ -49,7 +49,11 @@ pub struct EnsembleArgs {
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
     /// Run only shard I of N (zero-based): members [floor(I M/N), floor((I+1) M/N)).
-    /// Join the shard directories with `gearsim merge`.
+    /// Join the shard directories with `gearsim merge`. Without --shard, in a
+    /// Slurm job array (SLURM_ARRAY_TASK_ID set), the shard is the task's:
+    /// I = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN, N = SLURM_ARRAY_TASK_COUNT
+    /// (the array must be contiguous, e.g. --array=0-15); --shard 0/1 runs
+    /// the whole study there.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<Shard>,
     /// Output directory [default: CONFIG-STEM-ensemble, or
@@ -93,6 +97,10 @@ pub struct MergeArgs {
     /// No messages on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Merge even if --out DIR holds files: gearsim's study files there are
+    /// replaced once the merge succeeds (without it such a DIR is refused).
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl From<StudyError> for CliError {
@@ -355,6 +363,62 @@ fn shard_member_steps(study: &Study, shard: Option<Shard>) -> f64 {
 /// another study); 1 when the device or writing fails; 130 when stopped by
 /// SIGINT/SIGTERM. After 1 and 130 stderr says how to resume.
 pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
+    let slurm = match args.shard {
+        Some(_) => None,
+        None => slurm_shard(&|k| std::env::var(k).ok()).map_err(CliError::Input)?,
+    };
+    if let Some((shard, why)) = slurm {
+        if !args.quiet {
+            eprintln!(
+                "note: --shard {shard} from the Slurm job array ({why}); give --shard to override"
+            );
+        }
+        let args = EnsembleArgs {
+            shard: Some(shard),
+            ..args.clone()
+        };
+        return ensemble_with_shard(&args);
+    }
+    ensemble_with_shard(args)
+}
+
+/// The shard of a Slurm array task (`var` reads the environment): `None`
+/// outside a job array; an error for an array that is not contiguous.
+pub fn slurm_shard(
+    var: &dyn Fn(&str) -> Option<String>,
+) -> Result<Option<(Shard, String)>, String> {
+    if var("SLURM_ARRAY_TASK_ID").is_none() {
+        return Ok(None);
+    }
+    let num = |k: &str| -> Result<u64, String> {
+        let v = var(k).ok_or_else(|| {
+            format!("SLURM_ARRAY_TASK_ID is set but {k} is not; give --shard I/N")
+        })?;
+        v.trim()
+            .parse()
+            .map_err(|_| format!("{k}={v:?} is not a whole number; give --shard I/N"))
+    };
+    let (id, min, max, count) = (
+        num("SLURM_ARRAY_TASK_ID")?,
+        num("SLURM_ARRAY_TASK_MIN")?,
+        num("SLURM_ARRAY_TASK_MAX")?,
+        num("SLURM_ARRAY_TASK_COUNT")?,
+    );
+    if max < min || max - min + 1 != count || id < min || id > max {
+        return Err(format!(
+            "the Slurm job array (SLURM_ARRAY_TASK_ID={id}, MIN={min}, MAX={max}, COUNT={count}) is not contiguous, \
+             so its task cannot name a shard; give --shard I/N (e.g. --shard $SLURM_ARRAY_TASK_ID/N)"
+        ));
+    }
+    let shard = Shard::new(id - min, count)?;
+    let why = format!(
+        "SLURM_ARRAY_TASK_ID={id}, SLURM_ARRAY_TASK_MIN={min}, SLURM_ARRAY_TASK_COUNT={count}"
+    );
+    Ok(Some((shard, why)))
+}
+
+/// [`ensemble`] once the shard is known.
+fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let study = Study::load(&args.config, args.members, args.seed)?;
     if args.chunk == Some(0) {
         return Err(CliError::Input("--chunk must be at least 1".into()));
@@ -464,7 +528,7 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
 
 /// `gearsim merge`: checks the shards and writes the whole study's files.
 pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
-    let report = merge_studies(&args.dirs, &args.out)?;
+    let report = merge_studies_with(&args.dirs, &args.out, args.force)?;
     print!("{}", report.summary.table());
     if !args.quiet {
         eprintln!(

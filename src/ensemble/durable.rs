@@ -5,6 +5,8 @@
 //! ```text
 //! DIR/manifest.json                 what is done: study hash, version, shard, chunk size, chunks
 //! DIR/chunks/members-A-B.csv        the members.csv rows of members [A, B), no header
+//! DIR/chunks/members-A-B.csv.json   its record (length, SHA-256, device, adapter, precision)
+//! DIR/.gearsim.lock                 the advisory lock of the run working on DIR (PID, host)
 //! DIR/members.csv, summary.csv, summary.json, study.toml    written at the end
 //! ```
 //!
@@ -16,13 +18,20 @@
 //! The chunks of a study (or shard) of members [start, end) with chunk size
 //! `c` are [start + k c, min(start + (k + 1) c, end)), k = 0, 1, ...: a pure
 //! function of the shard and the chunk size, which the manifest records and a
-//! resumed run reuses. A chunk is done iff the manifest lists it and its file
-//! has the recorded length and SHA-256. The manifest is rewritten (durably)
-//! at most every [`MANIFEST_INTERVAL`] while chunks complete, and whenever the
-//! run stops, so that its cost stays small for studies of many chunks; a
-//! chunk file that exists but is not listed yet (the run was killed after the
-//! chunk's rename, before the manifest caught up) is re-verified row by row
-//! (whole rows, the members expected, in order) on resume and then listed.
+//! resumed run reuses. A chunk is done iff its file has the length and
+//! SHA-256 recorded for it, and its parameter columns are those of (seed,
+//! member). The record is the manifest's entry or, for a chunk finished after
+//! the manifest's last update, its sidecar `members-A-B.csv.json`, written
+//! durably *before* the chunk file gets its final name: so a chunk file under
+//! its final name always has a record, and one without (or not matching it)
+//! is recomputed, never adopted. The manifest is rewritten (durably) at most
+//! every [`MANIFEST_INTERVAL`] while chunks complete, and whenever the run
+//! stops, so that its cost stays small for studies of many chunks.
+//!
+//! The hashes detect damage and accidental edits, not forgery: whoever can
+//! write a chunk and its record (or members.csv and the manifest) can make
+//! them agree. The re-derived parameter columns catch rows of another seed or
+//! study even then; the metrics columns are only as good as their hash.
 
 use super::StudyError;
 use serde::{Deserialize, Serialize};
@@ -38,7 +47,7 @@ pub const MANIFEST_JSON: &str = "manifest.json";
 /// The directory of the chunk files.
 pub const CHUNKS_DIR: &str = "chunks";
 /// The `format` field of a manifest this version reads and writes.
-pub const MANIFEST_FORMAT: &str = "gearsim-study-manifest/1";
+pub const MANIFEST_FORMAT: &str = "gearsim-study-manifest/2";
 /// Suffix of a file being written.
 pub const PARTIAL_SUFFIX: &str = ".partial";
 /// Longest time between manifest updates while chunks complete.
@@ -49,6 +58,11 @@ pub const MANIFEST_INTERVAL: Duration = Duration::from_secs(1);
 /// up to 10 minutes) before finishing it, so that a test can kill it
 /// mid-write deterministically.
 pub const PAUSE_MID_WRITE_ENV: &str = "GEARSIM_TEST_PAUSE_MID_WRITE";
+
+/// Testing hook: `GEARSIM_TEST_CHUNK_DELAY_MS=N` makes the run sleep N ms
+/// after each chunk it finishes, so that a test (scripts/slurm-e2e.sh) can
+/// stop a short study part way.
+pub const CHUNK_DELAY_ENV: &str = "GEARSIM_TEST_CHUNK_DELAY_MS";
 
 /// A finished chunk, as the manifest lists it.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -65,6 +79,8 @@ pub struct ChunkRecord {
     pub device: String,
     /// The adapter that computed it.
     pub adapter: String,
+    /// The precision it was computed in (`f32`, `f64`).
+    pub precision: String,
 }
 
 /// A whole file's length and SHA-256.
@@ -119,6 +135,10 @@ pub struct Manifest {
     /// members.csv once the study is complete (the chunk files are then removed).
     #[serde(default)]
     pub complete: Option<FileRecord>,
+    /// summary.csv, summary.json and study.toml once the study is complete,
+    /// by file name: a resume of a finished study rewrites any that differ.
+    #[serde(default)]
+    pub outputs: std::collections::BTreeMap<String, FileRecord>,
 }
 
 fn io_err(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
@@ -263,6 +283,47 @@ impl ChunkPlan {
 /// The file name of the chunk of members [first, end).
 pub fn chunk_file_name(first: u64, end: u64) -> String {
     format!("members-{first:012}-{end:012}.csv")
+}
+
+/// The file name of the record (sidecar) of the chunk of members [first, end).
+pub fn chunk_record_name(first: u64, end: u64) -> String {
+    format!("{}{RECORD_SUFFIX}", chunk_file_name(first, end))
+}
+
+/// Suffix of a chunk's record file.
+pub const RECORD_SUFFIX: &str = ".json";
+
+/// Writes the record of a chunk into `chunks_dir`, durably (before the chunk
+/// file gets its final name).
+pub fn write_chunk_record(chunks_dir: &Path, rec: &ChunkRecord) -> Result<(), StudyError> {
+    let mut text = serde_json::to_string(rec).expect("a chunk record serialises");
+    text.push('\n');
+    let path = chunks_dir.join(chunk_record_name(rec.first, rec.end));
+    write_durable(&path, text.as_bytes())
+}
+
+/// The record of the chunk of members [first, end) in `chunks_dir`, or why
+/// there is none that can be trusted.
+pub fn read_chunk_record(chunks_dir: &Path, first: u64, end: u64) -> Result<ChunkRecord, String> {
+    let path = chunks_dir.join(chunk_record_name(first, end));
+    let text = match fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            return Err(format!("it has no record ({} is missing)", path.display()))
+        }
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+    };
+    let rec: ChunkRecord = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a chunk record ({e})", path.display()))?;
+    if (rec.first, rec.end) != (first, end) {
+        return Err(format!(
+            "{} is the record of members [{}, {})",
+            path.display(),
+            rec.first,
+            rec.end
+        ));
+    }
+    Ok(rec)
 }
 
 /// The members [first, end) of a chunk file name.

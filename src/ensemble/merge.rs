@@ -1,14 +1,23 @@
 //! `gearsim merge`: joins the shard directories of one study.
+//!
+//! Each shard's members.csv is checked against the SHA-256 its own manifest
+//! and study.toml recorded when it finished, and every row's parameter
+//! columns against those its (seed, member) gives: a shard whose file was
+//! edited, or replaced by another seed's run, is refused, naming the shard
+//! and the member.
 
-use super::plan::study_hash;
+use super::durable::{DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON};
+use super::lock::{DirLock, LOCK_FILE};
+use super::plan::{study_hash, Study};
 use super::run::{
     split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV, STUDY_TOML,
+    SUMMARY_CSV, SUMMARY_JSON,
 };
-use super::study::{Provenance, StudyConfig};
+use super::study::{DeviceShare, Provenance, StudyConfig};
 use super::summary::Summary;
 use super::StudyError;
 use std::fs;
-use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 /// One shard directory, read.
@@ -17,6 +26,10 @@ struct ShardDir {
     dir: PathBuf,
     resolved: String,
     provenance: Provenance,
+    /// The study, from its study.toml: re-derives the parameter columns.
+    study: Study,
+    /// The SHA-256 of members.csv its manifest and study.toml recorded.
+    members_sha256: String,
 }
 
 /// What [`merge_studies`] did.
@@ -39,7 +52,8 @@ fn input(msg: impl Into<String>) -> StudyError {
 }
 
 fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
-    if let Some(m) = super::durable::Manifest::read(dir)? {
+    let manifest = Manifest::read(dir)?;
+    if let Some(m) = &manifest {
         if m.complete.is_none() {
             let done: u64 = m.chunks.iter().map(|c| c.end - c.first).sum();
             let [a, b] = m.member_range;
@@ -88,11 +102,40 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
             path.display()
         )));
     }
+    let study = Study::load(&path, None, None)?;
+    let members_sha256 = recorded_hash(dir, manifest.as_ref(), &provenance)?;
     Ok(ShardDir {
         dir: dir.to_owned(),
         resolved: resolved.to_owned(),
         provenance,
+        study,
+        members_sha256,
     })
+}
+
+/// The SHA-256 of members.csv that the shard recorded: its manifest's and
+/// its study.toml's, which must agree; refused when neither has one.
+fn recorded_hash(
+    dir: &Path,
+    manifest: Option<&Manifest>,
+    provenance: &Provenance,
+) -> Result<String, StudyError> {
+    let in_manifest = manifest.and_then(|m| m.complete.as_ref().map(|c| c.sha256.clone()));
+    match (in_manifest, provenance.members_sha256.clone()) {
+        (Some(a), Some(b)) if a != b => Err(input(format!(
+            "{}: the SHA-256 of members.csv in {MANIFEST_JSON} ({}...) and in {STUDY_TOML} ({}...) differ (one was \
+             edited); rerun that shard",
+            dir.display(),
+            &a[..a.len().min(12)],
+            &b[..b.len().min(12)]
+        ))),
+        (Some(h), _) | (None, Some(h)) => Ok(h),
+        (None, None) => Err(input(format!(
+            "{}: neither {MANIFEST_JSON} nor {STUDY_TOML} records the SHA-256 of its members.csv (written by an older \
+             gearsim?), so its content cannot be checked; rerun that shard",
+            dir.display()
+        ))),
+    }
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
@@ -110,8 +153,23 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 ///
 /// Refused ([`StudyError::Input`]): shards of different studies (config,
 /// members, seed or precision differ), overlapping or missing member ranges,
-/// and an `out_dir` that is one of the shard directories.
+/// a shard whose members.csv differs from its recorded SHA-256 or holds
+/// parameter columns that its (seed, member) does not give, an `out_dir`
+/// that is one of the shard directories, and an `out_dir` that holds files
+/// (see [`merge_studies_with`]). A failed merge leaves nothing in `out_dir`.
 pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, StudyError> {
+    merge_studies_with(dirs, out_dir, false)
+}
+
+/// [`merge_studies`]; with `force`, an `out_dir` holding files is merged
+/// into: gearsim's files there (manifest.json, chunks/, members.csv,
+/// summary.csv, summary.json, study.toml) are replaced or removed once the
+/// merge has succeeded, other files are left.
+pub fn merge_studies_with(
+    dirs: &[PathBuf],
+    out_dir: &Path,
+    force: bool,
+) -> Result<MergeReport, StudyError> {
     if dirs.is_empty() {
         return Err(input("merge needs at least one shard directory"));
     }
@@ -178,20 +236,86 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         )));
     }
 
-    fs::create_dir_all(out_dir)
-        .map_err(|e| StudyError::Run(format!("cannot create {}: {e}", out_dir.display())))?;
-    let out_path = out_dir.join(MEMBERS_CSV);
-    let partial = out_path.with_extension("csv.partial");
-    concatenate(&shards, &partial)?;
-    fs::rename(&partial, &out_path)
-        .map_err(|e| StudyError::Run(format!("cannot write {}: {e}", out_path.display())))?;
-    super::durable::sync_dir(out_dir)
-        .map_err(|e| StudyError::Run(format!("cannot sync {}: {e}", out_dir.display())))?;
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err(input(format!(
+            "--out {}: exists and is not a directory",
+            out_dir.display()
+        )));
+    }
+    let _lock = DirLock::acquire(out_dir)?;
+    refuse_unless_forced(out_dir, force)?;
+    let mut out = DurableFile::create(&out_dir.join(MEMBERS_CSV))?;
+    let merged = concatenate(&shards, &mut out)?;
+    if force {
+        remove_old_study(out_dir)?;
+    }
+    out.commit()?;
+    let written = finish(&shards, out_dir, members, merged);
+    if written.is_err() {
+        // Leave nothing half done: no members.csv without its summaries.
+        for name in [MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON, STUDY_TOML] {
+            let _ = fs::remove_file(out_dir.join(name));
+        }
+    }
+    written
+}
+
+/// An `out_dir` that holds files (other than the lock) is refused unless `force`.
+fn refuse_unless_forced(out_dir: &Path, force: bool) -> Result<(), StudyError> {
+    let mut names: Vec<String> = fs::read_dir(out_dir)
+        .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", out_dir.display())))?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n != LOCK_FILE)
+        .collect();
+    if names.is_empty() || force {
+        return Ok(());
+    }
+    names.sort();
+    let more = if names.len() > 5 { ", ..." } else { "" };
+    names.truncate(5);
+    Err(input(format!(
+        "--out {} already holds files ({}{more}); merge into a new or empty directory, or pass --force to replace \
+         the study files there (manifest.json, chunks/, members.csv, summaries, study.toml; other files are left)",
+        out_dir.display(),
+        names.join(", ")
+    )))
+}
+
+/// Removes the files of a study that `out_dir` held (--force), but members.csv
+/// (replaced by the merge's).
+fn remove_old_study(out_dir: &Path) -> Result<(), StudyError> {
+    for name in [MANIFEST_JSON, SUMMARY_CSV, SUMMARY_JSON, STUDY_TOML] {
+        let path = out_dir.join(name);
+        match fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(StudyError::Run(format!(
+                    "cannot remove {}: {e}",
+                    path.display()
+                )))
+            }
+            _ => {}
+        }
+    }
+    let chunks = out_dir.join(CHUNKS_DIR);
+    if chunks.is_dir() {
+        fs::remove_dir_all(&chunks)
+            .map_err(|e| StudyError::Run(format!("cannot remove {}: {e}", chunks.display())))?;
+    }
+    Ok(())
+}
+
+/// The summaries and study.toml of a merged members.csv.
+fn finish(
+    shards: &[ShardDir],
+    out_dir: &Path,
+    members: u64,
+    merged: FileRecord,
+) -> Result<MergeReport, StudyError> {
     let summary = write_summaries(out_dir)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {
         let mut v: Vec<&str> = Vec::new();
-        for s in &shards {
+        for s in shards {
             let x = f(&s.provenance);
             if !v.contains(&x) {
                 v.push(x);
@@ -200,6 +324,10 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         v.join(", ")
     };
     let p0 = &shards[0].provenance;
+    let mut devices = Vec::new();
+    for s in shards {
+        DeviceShare::add_all(&mut devices, &s.provenance.devices);
+    }
     let provenance = Provenance {
         gearsim_version: join_unique(&|p| &p.gearsim_version),
         device: join_unique(&|p| &p.device),
@@ -215,6 +343,8 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
         fallback_error: shards
             .iter()
             .find_map(|s| s.provenance.fallback_error.clone()),
+        members_sha256: Some(merged.sha256),
+        devices,
     };
     write_file(
         &out_dir.join(STUDY_TOML),
@@ -229,23 +359,27 @@ pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, St
     })
 }
 
-/// Joins the shards' members.csv into `path`: one header, the rows copied as
-/// they are, each checked to be the member expected next.
-fn concatenate(shards: &[ShardDir], path: &Path) -> Result<(), StudyError> {
-    let run = |e: std::io::Error, p: &Path| StudyError::Run(format!("{}: {e}", p.display()));
-    let file = fs::File::create(path).map_err(|e| run(e, path))?;
-    let mut out = BufWriter::with_capacity(1 << 20, file);
+/// Joins the shards' members.csv into `out`: one header, the rows copied as
+/// they are, each checked to be the member expected next with the parameter
+/// columns of its (seed, member), and each shard's file against its recorded
+/// SHA-256. Returns the merged file's length and hash.
+fn concatenate(shards: &[ShardDir], out: &mut DurableFile) -> Result<FileRecord, StudyError> {
+    let mut merged = Hasher::default();
     let mut header: Option<Vec<u8>> = None;
     let mut line = Vec::new();
     for s in shards {
         let src = s.dir.join(MEMBERS_CSV);
+        let run = |e: std::io::Error| StudyError::Run(format!("{}: {e}", src.display()));
         let f = fs::File::open(&src).map_err(|e| input(format!("{}: {e}", src.display())))?;
         let mut r = BufReader::with_capacity(1 << 20, f);
+        let mut own = Hasher::default();
         line.clear();
-        r.read_until(b'\n', &mut line).map_err(|e| run(e, &src))?;
+        r.read_until(b'\n', &mut line).map_err(run)?;
+        own.update(&line);
         match &header {
             None => {
-                out.write_all(&line).map_err(|e| run(e, path))?;
+                out.write(&line)?;
+                merged.update(&line);
                 header = Some(line.clone());
             }
             Some(h) if *h == line => {}
@@ -258,10 +392,11 @@ fn concatenate(shards: &[ShardDir], path: &Path) -> Result<(), StudyError> {
             }
         }
         let [a, b] = s.provenance.member_range;
+        let shard = &s.provenance.shard;
         let mut expected = a;
         loop {
             line.clear();
-            if r.read_until(b'\n', &mut line).map_err(|e| run(e, &src))? == 0 {
+            if r.read_until(b'\n', &mut line).map_err(run)? == 0 {
                 break;
             }
             let id = line
@@ -270,22 +405,41 @@ fn concatenate(shards: &[ShardDir], path: &Path) -> Result<(), StudyError> {
                 .and_then(|f| std::str::from_utf8(f).ok()?.parse::<u64>().ok());
             if id != Some(expected) || expected >= b || line.last() != Some(&b'\n') {
                 return Err(input(format!(
-                    "{}: line {} should be member {expected} of the shard's members {a}..{b}; the file is damaged or \
-                     incomplete, rerun that shard",
+                    "{} (shard {shard}): line {} should be member {expected} of the shard's members {a}..{b}; the \
+                     file is damaged or incomplete, rerun that shard",
                     src.display(),
                     expected - a + 2
                 )));
             }
-            out.write_all(&line).map_err(|e| run(e, path))?;
+            s.study.check_row(expected, &line).map_err(|why| {
+                input(format!(
+                    "{} (shard {shard}): line {}: {why}; this is not the shard's own result, rerun that shard",
+                    src.display(),
+                    expected - a + 2
+                ))
+            })?;
+            own.update(&line);
+            out.write(&line)?;
+            merged.update(&line);
             expected += 1;
         }
         if expected != b {
             return Err(input(format!(
-                "{}: holds members {a}..{expected}, its study.toml says {a}..{b}; the file is incomplete, rerun that shard",
+                "{} (shard {shard}): holds members {a}..{expected}, its study.toml says {a}..{b}; the file is \
+                 incomplete, rerun that shard",
                 src.display()
             )));
         }
+        let got = own.finish().sha256;
+        if got != s.members_sha256 {
+            return Err(input(format!(
+                "{} (shard {shard}): its SHA-256 is {}..., the shard recorded {}... when it finished (members.csv \
+                 was changed since); rerun that shard",
+                src.display(),
+                &got[..12],
+                &s.members_sha256[..s.members_sha256.len().min(12)]
+            )));
+        }
     }
-    out.flush().map_err(|e| run(e, path))?;
-    out.get_ref().sync_all().map_err(|e| run(e, path))
+    Ok(merged.finish())
 }

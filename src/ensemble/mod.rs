@@ -28,6 +28,7 @@
 //!   the bytes of an uninterrupted run;
 //! * [`durable`]: the study directory's chunk files and manifest, written so
 //!   that a kill at any instant leaves only whole, checksummed chunks;
+//! * [`lock`]: the advisory lock that keeps a second process off a directory;
 //! * [`members`]: the members.csv format;
 //! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
 //! * [`merge`]: [`merge_studies`], shards back into one study;
@@ -38,6 +39,7 @@ pub mod command;
 pub mod durable;
 pub mod gpu_runner;
 pub mod keys;
+pub mod lock;
 pub mod members;
 pub mod merge;
 pub mod order_stats;
@@ -57,7 +59,7 @@ pub use runner::{
     RunnerInfo, StopFlag,
 };
 pub use shard::Shard;
-pub use study::{Provenance, StudyConfig, Tolerances};
+pub use study::{DeviceShare, Provenance, StudyConfig, Tolerances};
 pub use summary::{summarize, Summary};
 
 /// Why a study could not run: bad input (a config, a key, a distribution, an
@@ -79,4 +81,13 @@ pub enum StudyError {
         /// Members of the shard.
         total: u64,
     },
+}
+
+impl From<lock::LockError> for StudyError {
+    fn from(e: lock::LockError) -> Self {
+        match e {
+            lock::LockError::Held { .. } => StudyError::Input(e.to_string()),
+            lock::LockError::Io { .. } => StudyError::Run(e.to_string()),
+        }
+    }
 }

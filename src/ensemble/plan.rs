@@ -9,6 +9,7 @@ use crate::config::Config;
 use crate::integrate::SimSettings;
 use crate::model::PairParams;
 use sha2::{Digest, Sha256};
+use std::ops::Range;
 use std::path::Path;
 
 /// One varied `[ensemble.vary]` parameter.
@@ -235,6 +236,58 @@ impl Study {
             backlash_m: b_mm * 1e-3,
             params,
         })
+    }
+
+    /// Checks that `rows` (members.csv rows, each ending in a newline) are
+    /// the members `members`, in order, with the parameter columns (member,
+    /// varied values, `backlash_m`) that (seed, member) gives: rows of
+    /// another seed or study are told from this one's by their parameters
+    /// alone. Else the first row that differs, its column and both values.
+    pub fn check_param_columns(&self, rows: &[u8], members: Range<u64>) -> Result<(), String> {
+        let mut next = members.start;
+        for line in rows.split_inclusive(|&c| c == b'\n') {
+            if next >= members.end {
+                return Err(format!(
+                    "rows past member {} (it should end there)",
+                    members.end - 1
+                ));
+            }
+            self.check_row(next, line)?;
+            next += 1;
+        }
+        if next != members.end {
+            return Err(format!(
+                "{} rows, members {}..{} need {}",
+                next - members.start,
+                members.start,
+                members.end,
+                members.end - members.start
+            ));
+        }
+        Ok(())
+    }
+
+    /// One row of [`Study::check_param_columns`].
+    pub fn check_row(&self, i: u64, line: &[u8]) -> Result<(), String> {
+        let m = self.member(i).map_err(|e| e.to_string())?;
+        let mut want = vec![i.to_string()];
+        want.extend(m.values.iter().map(|&v| super::members::format_number(v)));
+        want.push(super::members::format_number(m.backlash_m));
+        let mut names = vec!["member"];
+        names.extend(self.columns.iter().map(String::as_str));
+        names.push(super::members::BACKLASH_COLUMN);
+        let mut got = line.split(|&c| c == b',' || c == b'\n');
+        for (name, want) in names.iter().zip(&want) {
+            let field = got.next().unwrap_or_default();
+            if field != want.as_bytes() {
+                return Err(format!(
+                    "member {i}: {name} is {:?}, seed {} gives {want} (rows of another seed or study, or edited)",
+                    String::from_utf8_lossy(field),
+                    self.ensemble.seed
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The error for an invalid member: names the key whose value alone makes

@@ -39,15 +39,17 @@
 //! `device`).
 
 use super::durable::{
-    self, check_file, chunk_file_name, parse_chunk_file_name, ChunkPlan, ChunkRecord, DurableFile,
-    FallbackRecord, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL,
-    MANIFEST_JSON, PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV,
+    self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
+    write_chunk_record, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord, FileRecord, Hasher,
+    Manifest, CHUNKS_DIR, CHUNK_DELAY_ENV, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
+    PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV, RECORD_SUFFIX,
 };
+use super::lock::{DirLock, LOCK_FILE};
 use super::members;
 use super::plan::Study;
 use super::runner::{ChunkContext, MemberRunner, RunnerInfo, StopFlag};
 use super::shard::Shard;
-use super::study::Provenance;
+use super::study::{DeviceShare, Provenance};
 use super::summary::{summarize, Summary};
 use super::StudyError;
 use crate::metrics::Metrics;
@@ -198,6 +200,14 @@ pub fn run_study_with_notes(
     let precision = info.precision.name();
     let study_hash = study.hash(precision);
     let dir = options.out_dir.clone();
+    if dir.exists() && !dir.is_dir() {
+        return Err(input(format!(
+            "--out {}: exists and is not a directory",
+            dir.display()
+        )));
+    }
+    // One process at a time (dropped, it goes: on return, on a panic).
+    let _lock = DirLock::acquire(&dir)?;
 
     // 1. The directory, read only.
     let prior = inspect(&dir, options, &study_hash, precision, &range)?;
@@ -233,6 +243,7 @@ pub fn run_study_with_notes(
                 fallback: None,
                 chunks: Vec::new(),
                 complete: None,
+                outputs: Default::default(),
             };
             let chunks_dir = dir.join(CHUNKS_DIR);
             fs::create_dir_all(&chunks_dir)
@@ -256,7 +267,7 @@ pub fn run_study_with_notes(
                 return Ok(done);
             }
             let mut session = Session::new(&dir, *manifest, started);
-            session.verify(study.columns().len(), &info, note)?;
+            session.verify(study, note)?;
             session.save()?;
             session
         }
@@ -268,6 +279,10 @@ pub fn run_study_with_notes(
     let pause_at: Option<u64> = std::env::var(PAUSE_MID_WRITE_ENV)
         .ok()
         .and_then(|v| v.trim().parse().ok());
+    let delay = std::env::var(CHUNK_DELAY_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .map(Duration::from_millis);
     let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
     let found_done = done;
     progress(done, total);
@@ -337,22 +352,16 @@ pub fn run_study_with_notes(
         done += members.end - members.start;
         session.save_if_due()?;
         progress(done, total);
+        if let Some(d) = delay {
+            // Testing hook (see CHUNK_DELAY_ENV).
+            std::thread::sleep(d);
+        }
     }
     session.save()?;
 
     // 5. The study's files.
     let computed_members = done - found_done;
-    let members_record = session.assemble(study)?;
-    let summary = write_summaries(&dir)?;
-    session.manifest.wall_time_s = session.wall_time();
-    let provenance = provenance(&session.manifest, session.done.values(), &info, &study_hash);
-    write_file(
-        &dir.join(STUDY_TOML),
-        &study_toml(&study.resolved_toml(), &provenance),
-    )?;
-    session.manifest.complete = Some(members_record);
-    session.save()?;
-    remove_chunks_dir(&dir)?;
+    let summary = session.finish(study, &info, &study_hash)?;
     Ok(StudyReport {
         out_dir: dir,
         members: range,
@@ -406,7 +415,8 @@ fn inspect(
             dir.display()
         )));
     }
-    let names = listing(dir)?;
+    let mut names = listing(dir)?;
+    names.retain(|n| n != LOCK_FILE);
     let shown = || {
         let mut s = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
         if names.len() > 5 {
@@ -474,7 +484,7 @@ fn inspect(
                     &study_hash[..12]
                 )));
             }
-            if m.shard != options.shard.to_string() || m.member_range != [range.start, range.end] {
+            if m.shard != options.shard.to_string() {
                 return Err(input(format!(
                     "--resume: {} holds shard {} (members {}..{}), this run is shard {}; give --shard {}",
                     dir.display(),
@@ -483,6 +493,20 @@ fn inspect(
                     m.member_range[1],
                     options.shard,
                     m.shard
+                )));
+            }
+            if m.member_range != [range.start, range.end] {
+                return Err(input(format!(
+                    "--resume: {} lists members {}..{} for shard {}, but shard {} of this study is members {}..{}: \
+                     the shard and study agree, the member range does not (the manifest was edited or damaged); \
+                     use --force to start anew in it",
+                    mpath.display(),
+                    m.member_range[0],
+                    m.member_range[1],
+                    m.shard,
+                    options.shard,
+                    range.start,
+                    range.end
                 )));
             }
             if m.chunk_size == 0 {
@@ -527,12 +551,72 @@ fn remove_chunks_dir(dir: &Path) -> Result<(), StudyError> {
         return Ok(());
     }
     for name in listing(&chunks)? {
-        if name.ends_with(PARTIAL_SUFFIX) || parse_chunk_file_name(&name).is_some() {
+        if name.ends_with(PARTIAL_SUFFIX) || is_chunk_or_record(&name) {
             remove_if_exists(&chunks.join(name))?;
         }
     }
     let _ = fs::remove_dir(&chunks);
     durable::sync_dir(dir).map_err(|e| io_error("sync", dir, e))
+}
+
+/// A chunk file's name or its record's.
+fn is_chunk_or_record(name: &str) -> bool {
+    let chunk = name.strip_suffix(RECORD_SUFFIX).unwrap_or(name);
+    parse_chunk_file_name(chunk).is_some()
+}
+
+/// The files a finished study records the hashes of, besides members.csv.
+const OUTPUTS: [&str; 3] = [SUMMARY_CSV, SUMMARY_JSON, STUDY_TOML];
+
+/// The lengths and hashes of [`OUTPUTS`] in `dir`.
+fn record_outputs(dir: &Path) -> Result<BTreeMap<String, FileRecord>, StudyError> {
+    let mut out = BTreeMap::new();
+    for name in OUTPUTS {
+        let path = dir.join(name);
+        let rec = durable::hash_file(&path).map_err(|e| io_error("read", &path, e))?;
+        out.insert(name.to_owned(), rec);
+    }
+    Ok(out)
+}
+
+/// Rewrites those of [`OUTPUTS`] of a finished study that are missing or
+/// differ from their recorded hashes (all three are functions of
+/// members.csv and the manifest, so they come back byte for byte).
+fn restore_outputs(
+    study: &Study,
+    dir: &Path,
+    manifest: &Manifest,
+    info: &RunnerInfo,
+    note: &mut dyn FnMut(&str),
+) -> Result<(), StudyError> {
+    let differs = |name: &str| {
+        let now = durable::hash_file(&dir.join(name)).ok();
+        match manifest.outputs.get(name) {
+            Some(rec) => now.as_ref() != Some(rec),
+            None => now.is_none(),
+        }
+    };
+    let bad: Vec<&str> = OUTPUTS.into_iter().filter(|n| differs(n)).collect();
+    if bad.is_empty() {
+        return Ok(());
+    }
+    note(&format!(
+        "{} of the finished study in {} missing or changed since it finished (their SHA-256 differs from the \
+         manifest's); rewritten from members.csv and the manifest",
+        bad.join(", "),
+        dir.display()
+    ));
+    if bad.contains(&SUMMARY_CSV) || bad.contains(&SUMMARY_JSON) {
+        write_summaries(dir)?;
+    }
+    if bad.contains(&STUDY_TOML) {
+        let p = provenance(manifest, info, &manifest.study_hash);
+        write_file(
+            &dir.join(STUDY_TOML),
+            &study_toml(&study.resolved_toml(), &p),
+        )?;
+    }
+    Ok(())
 }
 
 /// A resumed directory whose manifest says complete: the report when
@@ -569,19 +653,9 @@ fn finished(
         dir.display()
     ));
     remove_chunks_dir(dir)?;
-    let summary = if dir.join(SUMMARY_CSV).is_file() && dir.join(SUMMARY_JSON).is_file() {
-        summarize(&path).map_err(StudyError::Run)?
-    } else {
-        write_summaries(dir)?
-    };
+    restore_outputs(study, dir, manifest, info, note)?;
+    let summary = summarize(&path).map_err(StudyError::Run)?;
     let study_hash = manifest.study_hash.clone();
-    if !dir.join(STUDY_TOML).is_file() {
-        let p = provenance(manifest, manifest.chunks.iter(), info, &study_hash);
-        write_file(
-            &dir.join(STUDY_TOML),
-            &study_toml(&study.resolved_toml(), &p),
-        )?;
-    }
     let [a, b] = manifest.member_range;
     Ok(Some(StudyReport {
         out_dir: dir.to_owned(),
@@ -596,26 +670,33 @@ fn finished(
     }))
 }
 
-/// study.toml's provenance from the manifest: the devices and adapters of the
-/// chunks (in order of first use), the fallback, the summed wall time.
-fn provenance<'a>(
-    m: &Manifest,
-    chunks: impl Iterator<Item = &'a ChunkRecord> + Clone,
-    info: &RunnerInfo,
-    study_hash: &str,
-) -> Provenance {
-    let unique = |f: &dyn Fn(&ChunkRecord) -> &str| {
-        let mut v: Vec<&str> = Vec::new();
-        for c in chunks.clone() {
-            let x = f(c);
-            if !v.contains(&x) {
-                v.push(x);
+/// study.toml's provenance from the manifest (its chunks listed): the
+/// devices, adapters and precisions of the chunks (in order of first use,
+/// with their chunk and member counts), the fallback, the summed wall time.
+fn provenance(m: &Manifest, info: &RunnerInfo, study_hash: &str) -> Provenance {
+    let mut devices: Vec<DeviceShare> = Vec::new();
+    for c in &m.chunks {
+        let at = devices.iter().position(|d| {
+            (d.device.as_str(), d.adapter.as_str(), d.precision.as_str())
+                == (c.device.as_str(), c.adapter.as_str(), c.precision.as_str())
+        });
+        let d = match at {
+            Some(i) => &mut devices[i],
+            None => {
+                devices.push(DeviceShare {
+                    device: c.device.clone(),
+                    adapter: c.adapter.clone(),
+                    precision: c.precision.clone(),
+                    chunks: 0,
+                    members: 0,
+                });
+                devices.last_mut().expect("just pushed")
             }
-        }
-        v.join(", ")
-    };
-    let mut device = unique(&|c| &c.device);
-    let mut adapter = unique(&|c| &c.adapter);
+        };
+        d.chunks += 1;
+        d.members += c.end - c.first;
+    }
+    let (mut device, mut adapter) = DeviceShare::joined(&devices);
     if device.is_empty() {
         device = info.device.clone();
         adapter = info.adapter.clone();
@@ -633,6 +714,8 @@ fn provenance<'a>(
         fallback_cpu: m.fallback.is_some(),
         fallback_from_chunk: m.fallback.as_ref().and_then(|f| f.chunk),
         fallback_error: m.fallback.as_ref().map(|f| f.error.clone()),
+        members_sha256: m.complete.as_ref().map(|c| c.sha256.clone()),
+        devices,
     }
 }
 
@@ -706,18 +789,13 @@ impl Session {
         }
     }
 
-    /// Checks the chunks of a resumed directory: listed ones against their
-    /// length and SHA-256, unlisted ones row by row; removes what fails and
-    /// the debris of killed writes.
-    /// Adopted chunks are recorded as computed by `info` (the manifest could
-    /// not record who did).
-    fn verify(
-        &mut self,
-        params: usize,
-        info: &RunnerInfo,
-        note: &mut dyn FnMut(&str),
-    ) -> Result<(), StudyError> {
-        let plan = self.plan();
+    /// Checks the chunks of a resumed directory and keeps those whose
+    /// content is proven: a listed chunk against the manifest's length and
+    /// SHA-256, an unlisted one (finished after the manifest's last update)
+    /// against its record file, and either way its rows against the members
+    /// expected and their parameter columns against (seed, member). Anything
+    /// else is removed and recomputed, with the debris of killed writes.
+    fn verify(&mut self, study: &Study, note: &mut dyn FnMut(&str)) -> Result<(), StudyError> {
         fs::create_dir_all(&self.chunks_dir)
             .map_err(|e| io_error("create the directory", &self.chunks_dir, e))?;
         for name in listing(&self.dir)? {
@@ -727,27 +805,7 @@ impl Session {
         }
         // Any members.csv of an incomplete study is stale.
         remove_if_exists(&self.dir.join(MEMBERS_CSV))?;
-        let mut on_disk = BTreeMap::new();
-        for name in listing(&self.chunks_dir)? {
-            let path = self.chunks_dir.join(&name);
-            if name.ends_with(PARTIAL_SUFFIX) {
-                remove_if_exists(&path)?;
-                continue;
-            }
-            match parse_chunk_file_name(&name) {
-                Some((a, b)) if plan.index_of(a, b).is_some() => {
-                    on_disk.insert(a, (b, path));
-                }
-                Some(_) => {
-                    note(&format!(
-                        "{}: not a chunk of this study's chunking; removed",
-                        path.display()
-                    ));
-                    remove_if_exists(&path)?;
-                }
-                None => {}
-            }
-        }
+        let mut on_disk = self.scan_chunks(note)?;
         let mut damaged = 0u64;
         let mut report = |note: &mut dyn FnMut(&str), msg: String| {
             damaged += 1;
@@ -757,61 +815,45 @@ impl Session {
         };
         let listed = std::mem::take(&mut self.done);
         for (first, rec) in listed {
-            let name = chunk_file_name(rec.first, rec.end);
-            let path = self.chunks_dir.join(&name);
-            let ok = plan.index_of(rec.first, rec.end).is_some();
-            let verdict = if !ok {
-                Err("not a chunk of this study's chunking".to_owned())
-            } else if on_disk.remove(&first).is_none() {
-                Err("missing".to_owned())
-            } else {
-                check_file(&path, rec.bytes, &rec.sha256).map(drop)
+            let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
+            let verdict = match on_disk.remove(&first) {
+                Some(end) if end == rec.end => self.prove(study, &rec),
+                _ if self.plan().index_of(rec.first, rec.end).is_none() => {
+                    Err("not a chunk of this study's chunking".to_owned())
+                }
+                _ => Err("missing".to_owned()),
             };
             match verdict {
                 Ok(()) => {
                     self.done.insert(first, rec);
                 }
                 Err(why) => {
+                    let (a, b, p) = (rec.first, rec.end, path.display());
                     report(
                         note,
-                        format!(
-                            "chunk [{}, {}) ({}) is damaged: {why}; recomputing it",
-                            rec.first,
-                            rec.end,
-                            path.display()
-                        ),
+                        format!("chunk [{a}, {b}) ({p}) is damaged: {why}; recomputing it"),
                     );
-                    self.recomputed += 1;
-                    remove_if_exists(&path)?;
+                    self.discard(rec.first, rec.end)?;
                 }
             }
         }
-        // Files renamed into place but not listed yet: whole rows of the
-        // members expected are adopted, anything else is recomputed.
-        for (first, (end, path)) in on_disk {
-            let data = fs::read(&path).map_err(|e| io_error("read", &path, e))?;
-            let name = path.display().to_string();
-            match members::check_rows(&data, params, first..end, &name) {
-                Ok(()) => {
-                    let mut h = Hasher::default();
-                    h.update(&data);
-                    let FileRecord { bytes, sha256 } = h.finish();
-                    self.done.insert(
-                        first,
-                        ChunkRecord {
-                            first,
-                            end,
-                            bytes,
-                            sha256,
-                            device: info.device.clone(),
-                            adapter: info.adapter.clone(),
-                        },
-                    );
+        for (first, end) in on_disk {
+            let proven = read_chunk_record(&self.chunks_dir, first, end)
+                .and_then(|rec| self.prove(study, &rec).map(|()| rec));
+            match proven {
+                Ok(rec) => {
+                    self.done.insert(first, rec);
                 }
                 Err(why) => {
-                    report(note, format!("{why}; recomputing that chunk"));
-                    self.recomputed += 1;
-                    remove_if_exists(&path)?;
+                    let p = self.chunks_dir.join(chunk_file_name(first, end));
+                    report(
+                        note,
+                        format!(
+                            "{} (not in the manifest yet) is not adopted: {why}; recomputing that chunk",
+                            p.display()
+                        ),
+                    );
+                    self.discard(first, end)?;
                 }
             }
         }
@@ -824,7 +866,71 @@ impl Session {
         durable::sync_dir(&self.chunks_dir).map_err(|e| io_error("sync", &self.chunks_dir, e))
     }
 
-    /// Writes chunk `k` durably and returns its record.
+    /// The chunk files of chunks/ that are chunks of the plan, by first
+    /// member; removes partial files, files of another chunking, and records
+    /// without their chunk.
+    fn scan_chunks(
+        &mut self,
+        note: &mut dyn FnMut(&str),
+    ) -> Result<BTreeMap<u64, u64>, StudyError> {
+        let plan = self.plan();
+        let names = listing(&self.chunks_dir)?;
+        let mut on_disk = BTreeMap::new();
+        for name in &names {
+            let path = self.chunks_dir.join(name);
+            if name.ends_with(PARTIAL_SUFFIX) {
+                remove_if_exists(&path)?;
+                continue;
+            }
+            match parse_chunk_file_name(name) {
+                Some((a, b)) if plan.index_of(a, b).is_some() => {
+                    on_disk.insert(a, b);
+                }
+                Some(_) => {
+                    note(&format!(
+                        "{}: not a chunk of this study's chunking; removed",
+                        path.display()
+                    ));
+                    remove_if_exists(&path)?;
+                }
+                None => {}
+            }
+        }
+        for name in &names {
+            let chunk = name
+                .strip_suffix(RECORD_SUFFIX)
+                .and_then(parse_chunk_file_name);
+            if let Some((a, b)) = chunk {
+                if on_disk.get(&a) != Some(&b) {
+                    remove_if_exists(&self.chunks_dir.join(name))?;
+                }
+            }
+        }
+        Ok(on_disk)
+    }
+
+    /// Ok when the chunk file of `rec` has its length and SHA-256, whole rows
+    /// of its members, and their parameter columns; else why not.
+    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), String> {
+        if self.plan().index_of(rec.first, rec.end).is_none() {
+            return Err("not a chunk of this study's chunking".to_owned());
+        }
+        let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
+        let data = check_file(&path, rec.bytes, &rec.sha256)?;
+        let name = path.display().to_string();
+        members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
+        study.check_param_columns(&data, rec.first..rec.end)
+    }
+
+    /// Removes a chunk that is not kept, and its record.
+    fn discard(&mut self, first: u64, end: u64) -> Result<(), StudyError> {
+        self.recomputed += 1;
+        remove_if_exists(&self.chunks_dir.join(chunk_file_name(first, end)))?;
+        remove_if_exists(&self.chunks_dir.join(chunk_record_name(first, end)))
+    }
+
+    /// Writes chunk `k` durably, its record first (so that a chunk file
+    /// under its final name always has one), and returns the record.
     fn write_chunk(
         &mut self,
         k: u64,
@@ -836,6 +942,19 @@ impl Session {
         let path = self
             .chunks_dir
             .join(chunk_file_name(members.start, members.end));
+        let mut h = Hasher::default();
+        h.update(bytes);
+        let FileRecord { bytes: len, sha256 } = h.finish();
+        let record = ChunkRecord {
+            first: members.start,
+            end: members.end,
+            bytes: len,
+            sha256,
+            device: info.device.clone(),
+            adapter: info.adapter.clone(),
+            precision: info.precision.name().to_owned(),
+        };
+        write_chunk_record(&self.chunks_dir, &record)?;
         let mut f = DurableFile::create(&path)?;
         if pause_at == Some(k) {
             // Testing hook (see PAUSE_MID_WRITE_ENV).
@@ -849,17 +968,32 @@ impl Session {
             f.write(bytes)?;
         }
         f.commit()?;
-        let mut h = Hasher::default();
-        h.update(bytes);
-        let FileRecord { bytes, sha256 } = h.finish();
-        Ok(ChunkRecord {
-            first: members.start,
-            end: members.end,
-            bytes,
-            sha256,
-            device: info.device.clone(),
-            adapter: info.adapter.clone(),
-        })
+        Ok(record)
+    }
+
+    /// The study's files: members.csv, the summaries, study.toml, then the
+    /// manifest marked complete with their hashes (its wall time the one in
+    /// study.toml), and chunks/ removed.
+    fn finish(
+        &mut self,
+        study: &Study,
+        info: &RunnerInfo,
+        study_hash: &str,
+    ) -> Result<Summary, StudyError> {
+        let members_record = self.assemble(study)?;
+        let summary = write_summaries(&self.dir)?;
+        self.manifest.wall_time_s = self.wall_time();
+        self.manifest.complete = Some(members_record);
+        self.manifest.chunks = self.done.values().cloned().collect();
+        let provenance = provenance(&self.manifest, info, study_hash);
+        write_file(
+            &self.dir.join(STUDY_TOML),
+            &study_toml(&study.resolved_toml(), &provenance),
+        )?;
+        self.manifest.outputs = record_outputs(&self.dir)?;
+        self.manifest.write(&self.dir)?;
+        remove_chunks_dir(&self.dir)?;
+        Ok(summary)
     }
 
     /// members.csv: the header and the chunks in order, each checked against

@@ -107,6 +107,63 @@ pub struct Provenance {
     /// The device's last error before the fallback.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fallback_error: Option<String>,
+    /// SHA-256 of the directory's members.csv: `gearsim merge` checks it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub members_sha256: Option<String>,
+    /// Who computed which members: one entry per device, adapter and
+    /// precision, in order of first use (`[[ensemble.provenance.devices]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<DeviceShare>,
+}
+
+/// The chunks and members of a study computed on one device, adapter and
+/// precision.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DeviceShare {
+    /// `cpu` or `gpu`.
+    pub device: String,
+    /// The adapter.
+    pub adapter: String,
+    /// `f32` or `f64`.
+    pub precision: String,
+    /// Chunks it computed.
+    pub chunks: u64,
+    /// Members it computed.
+    pub members: u64,
+}
+
+impl DeviceShare {
+    /// The distinct devices and adapters of `shares`, each joined by ", " in
+    /// order of first use.
+    pub fn joined(shares: &[DeviceShare]) -> (String, String) {
+        let unique = |f: &dyn Fn(&DeviceShare) -> &str| {
+            let mut v: Vec<&str> = Vec::new();
+            for s in shares {
+                if !v.contains(&f(s)) {
+                    v.push(f(s));
+                }
+            }
+            v.join(", ")
+        };
+        (unique(&|s| &s.device), unique(&|s| &s.adapter))
+    }
+
+    /// `shares` with `more` added (counts summed where device, adapter and
+    /// precision agree).
+    pub fn add_all(shares: &mut Vec<DeviceShare>, more: &[DeviceShare]) {
+        for m in more {
+            let same = |s: &&mut DeviceShare| {
+                (&s.device, &s.adapter, &s.precision) == (&m.device, &m.adapter, &m.precision)
+            };
+            match shares.iter_mut().find(same) {
+                Some(s) => {
+                    s.chunks += m.chunks;
+                    s.members += m.members;
+                }
+                None => shares.push(m.clone()),
+            }
+        }
+    }
 }
 
 fn is_zero(n: &u32) -> bool {
@@ -171,10 +228,17 @@ impl StudyConfig {
 }
 
 impl Provenance {
-    /// The `[ensemble.provenance]` table as TOML text.
+    /// The `[ensemble.provenance]` table (and its `devices` array of
+    /// tables) as TOML text.
     pub fn to_toml_string(&self) -> String {
         let mut out = String::from("[ensemble.provenance]\n");
-        out.push_str(&toml::to_string(self).expect("provenance serialises"));
+        let mut plain = self.clone();
+        let devices = std::mem::take(&mut plain.devices);
+        out.push_str(&toml::to_string(&plain).expect("provenance serialises"));
+        for d in &devices {
+            out.push_str("\n[[ensemble.provenance.devices]]\n");
+            out.push_str(&toml::to_string(d).expect("a device share serialises"));
+        }
         out
     }
 }
