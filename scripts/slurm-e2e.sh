@@ -85,7 +85,7 @@ SlurmctldPort=16817
 SlurmdPort=16818
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$WORK/munge/munge.socket.2
+AuthInfo=socket=$WORK/munge/munge.socket.2,cred_expire=10
 SlurmUser=root
 SlurmdUser=root
 StateSaveLocation=$WORK/state
@@ -176,7 +176,8 @@ pass "merge of $SHARDS shards: members.csv, summary.csv, summary.json byte-ident
 # 2. Again, the chunks slowed by the test hook, and task 1 requeued once it
 # has some chunks and before it finishes.
 make_job_script "$WORK/out2" >"$WORK/job2.sbatch"
-JOB=$(sbatch --parsable --chdir="$ROOT" --export=ALL,GEARSIM_TEST_CHUNK_DELAY_MS=400 "$WORK/job2.sbatch")
+JOB=$(sbatch --parsable --chdir="$ROOT" --open-mode=append \
+    --export=ALL,GEARSIM_TEST_CHUNK_DELAY_MS=400 "$WORK/job2.sbatch")
 say "submitted job array $JOB (chunks slowed) to requeue task 1"
 SHARD1=$WORK/out2/shard_1
 deadline=$(($(date +%s) + TIMEOUT))
@@ -189,8 +190,9 @@ scontrol requeue "${JOB}_1"
 say "requeued task ${JOB}_1 with $before of its 10 chunks done"
 wait_for_job "$JOB" "job array $JOB"
 grep -q '^resumed = 1$' "$SHARD1/study.toml" || fail "shard 1 was not resumed: $(cat "$SHARD1/study.toml")"
-grep -q 'interrupted: ' "$WORK/logs/out2_1.log" 2>/dev/null ||
-    say "(the first run's log was replaced by the requeued run's)"
+stopped=$(grep -m1 '^interrupted: ' "$WORK/logs/out2_1.log") ||
+    fail "task 1's log does not show the SIGTERM stop: $(cat "$WORK/logs/out2_1.log")"
+say "task 1's first run, in its log: $stopped"
 pass "task ${JOB}_1 requeued mid-run (after $before chunks) and finished by its --resume (resumed = 1 in study.toml)"
 "$BIN" merge "$WORK"/out2/shard_* --out "$WORK/merged2" --quiet >/dev/null
 cmp "$WORK/merged2/members.csv" "$WORK/whole/members.csv" ||

@@ -476,3 +476,38 @@ fn a_second_process_on_the_same_directory_is_refused_at_once_naming_the_holder()
     let m = Manifest::read(&dir).unwrap().unwrap();
     assert!(m.complete.is_some());
 }
+
+#[test]
+fn a_slurm_array_task_names_its_shard_and_a_gappy_array_is_refused() {
+    use gearsim::ensemble::command::slurm_shard;
+    let env = |pairs: &'static [(&'static str, &'static str)]| {
+        move |k: &str| {
+            pairs
+                .iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v.to_string())
+        }
+    };
+    assert_eq!(slurm_shard(&env(&[])).unwrap(), None);
+    let task = env(&[
+        ("SLURM_ARRAY_TASK_ID", "7"),
+        ("SLURM_ARRAY_TASK_MIN", "4"),
+        ("SLURM_ARRAY_TASK_MAX", "7"),
+        ("SLURM_ARRAY_TASK_COUNT", "4"),
+    ]);
+    let (shard, why) = slurm_shard(&task).unwrap().unwrap();
+    assert_eq!(shard, Shard::new(3, 4).unwrap());
+    assert!(why.contains("SLURM_ARRAY_TASK_ID=7"), "{why}");
+    // --array=0-6:2 (0, 2, 4, 6): not contiguous.
+    let gappy = env(&[
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_MIN", "0"),
+        ("SLURM_ARRAY_TASK_MAX", "6"),
+        ("SLURM_ARRAY_TASK_COUNT", "4"),
+    ]);
+    let e = slurm_shard(&gappy).unwrap_err();
+    assert!(e.contains("not contiguous") && e.contains("--shard"), "{e}");
+    let partial = env(&[("SLURM_ARRAY_TASK_ID", "2")]);
+    let e = slurm_shard(&partial).unwrap_err();
+    assert!(e.contains("SLURM_ARRAY_TASK_MIN"), "{e}");
+}

@@ -222,67 +222,24 @@ pub fn run_study_with_notes(
     // 3. Set up or verify.
     let mut session = match prior {
         Prior::Fresh { clean } => {
-            fs::create_dir_all(&dir).map_err(|e| io_error("create the directory", &dir, e))?;
-            if clean {
-                remove_study_files(&dir)?;
-            }
             let chunk = options
                 .chunk_size
                 .unwrap_or_else(|| runner.preferred_chunk())
                 .max(1) as u64;
-            let manifest = Manifest {
-                format: MANIFEST_FORMAT.to_owned(),
-                gearsim_version: env!("CARGO_PKG_VERSION").to_owned(),
-                study_hash: study_hash.clone(),
-                precision: precision.to_owned(),
-                shard: options.shard.to_string(),
-                member_range: [range.start, range.end],
-                chunk_size: chunk,
-                sessions: 1,
-                wall_time_s: 0.0,
-                fallback: None,
-                chunks: Vec::new(),
-                complete: None,
-                outputs: Default::default(),
-            };
-            let chunks_dir = dir.join(CHUNKS_DIR);
-            fs::create_dir_all(&chunks_dir)
-                .map_err(|e| io_error("create the directory", &chunks_dir, e))?;
-            manifest.write(&dir)?;
+            let manifest = new_manifest(&study_hash, precision, options.shard, &range, chunk);
+            start_fresh(&dir, clean, &manifest)?;
             Session::new(&dir, manifest, started)
         }
-        Prior::Resume(mut manifest) => {
-            manifest.sessions += 1;
-            if let Some(c) = options.chunk_size {
-                if c as u64 != manifest.chunk_size {
-                    note(&format!(
-                        "--chunk {c} ignored: the study in {} was started with chunks of {} members, and a resumed \
-                         study keeps them",
-                        dir.display(),
-                        manifest.chunk_size
-                    ));
-                }
-            }
-            if let Some(done) = finished(study, &dir, &mut manifest, &info, note)? {
-                return Ok(done);
-            }
-            let mut session = Session::new(&dir, *manifest, started);
-            session.verify(study, note)?;
-            session.save()?;
-            session
-        }
+        Prior::Resume(manifest) => match resume(study, options, *manifest, &info, started, note)? {
+            Ok(session) => session,
+            Err(report) => return Ok(*report),
+        },
     };
     let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
 
     // 4. The missing chunks.
-    let sim = *study.sim_settings();
-    let pause_at: Option<u64> = std::env::var(PAUSE_MID_WRITE_ENV)
-        .ok()
-        .and_then(|v| v.trim().parse().ok());
-    let delay = std::env::var(CHUNK_DELAY_ENV)
-        .ok()
-        .and_then(|v| v.trim().parse().ok())
-        .map(Duration::from_millis);
+    let pause_at: Option<u64> = env_number(PAUSE_MID_WRITE_ENV);
+    let delay = env_number(CHUNK_DELAY_ENV).map(Duration::from_millis);
     let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
     let found_done = done;
     progress(done, total);
@@ -296,56 +253,16 @@ pub fn run_study_with_notes(
             session.save()?;
             return Err(StudyError::Interrupted { done, total });
         }
-        let sampled: Vec<_> = members
-            .clone()
-            .into_par_iter()
-            .map(|i| study.member(i))
-            .collect::<Result<_, _>>()?;
-        let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
-        let ctx = ChunkContext {
-            index: k,
-            members: members.clone(),
-            stop: options.stop.clone(),
-        };
-        let results = if to_run.is_empty() {
-            Ok(Vec::new())
-        } else {
-            runner.run_chunk(&ctx, &to_run, &sim)
-        };
-        session.note_fallback(runner);
-        let results = match results {
-            Ok(r) => r,
-            Err(e) => {
-                session.save()?;
-                if options.stop.is_set() {
-                    return Err(StudyError::Interrupted { done, total });
-                }
-                return Err(StudyError::Run(format!(
-                    "chunk {k} (members [{}, {})) failed: {e}\n{done} of {total} members are done and kept in {}",
-                    members.start,
-                    members.end,
-                    dir.display()
-                )));
-            }
-        };
-        if results.len() != to_run.len() {
-            session.save()?;
-            return Err(StudyError::Run(format!(
-                "the {} runner returned {} results for {} members",
-                info.device,
-                results.len(),
-                to_run.len()
-            )));
-        }
-        let mut results = results.into_iter();
-        text.clear();
-        for m in &sampled {
-            let metrics = match m.params {
-                Some(_) => results.next().expect("one result per member"),
-                None => Metrics::jammed(),
-            };
-            members::push_row(&mut text, m.index, &m.values, m.backlash_m, &metrics);
-        }
+        let (sampled, results) = compute_chunk(
+            study,
+            options,
+            runner,
+            &mut session,
+            k,
+            &members,
+            (done, total),
+        )?;
+        chunk_rows(&mut text, &sampled, results);
         let now = runner.describe();
         let record = session.write_chunk(k, &members, text.as_bytes(), pause_at, &now)?;
         session.done.insert(members.start, record);
@@ -373,6 +290,154 @@ pub fn run_study_with_notes(
         recomputed_chunks: session.recomputed,
         fallback: session.manifest.fallback.clone(),
     })
+}
+
+/// Samples chunk `k` and runs it: its members and the results of those
+/// simulated. A failure saves the manifest and says how far the study got
+/// (`progress`: members done, of total).
+fn compute_chunk(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    session: &mut Session,
+    k: u64,
+    members: &Range<u64>,
+    progress: (u64, u64),
+) -> Result<(Vec<super::plan::Member>, Vec<Metrics>), StudyError> {
+    let (done, total) = progress;
+    let sim = *study.sim_settings();
+    let info = runner.describe();
+    let dir = &options.out_dir;
+    let sampled: Vec<_> = members
+        .clone()
+        .into_par_iter()
+        .map(|i| study.member(i))
+        .collect::<Result<_, _>>()?;
+    let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
+    let ctx = ChunkContext {
+        index: k,
+        members: members.clone(),
+        stop: options.stop.clone(),
+    };
+    let results = if to_run.is_empty() {
+        Ok(Vec::new())
+    } else {
+        runner.run_chunk(&ctx, &to_run, &sim)
+    };
+    session.note_fallback(runner);
+    let results = match results {
+        Ok(r) => r,
+        Err(e) => {
+            session.save()?;
+            if options.stop.is_set() {
+                return Err(StudyError::Interrupted { done, total });
+            }
+            return Err(StudyError::Run(format!(
+                "chunk {k} (members [{}, {})) failed: {e}\n{done} of {total} members are done and kept in {}",
+                members.start,
+                members.end,
+                dir.display()
+            )));
+        }
+    };
+    if results.len() != to_run.len() {
+        session.save()?;
+        return Err(StudyError::Run(format!(
+            "the {} runner returned {} results for {} members",
+            info.device,
+            results.len(),
+            to_run.len()
+        )));
+    }
+    Ok((sampled, results))
+}
+
+/// A testing hook's number from the environment.
+fn env_number(name: &str) -> Option<u64> {
+    std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
+}
+
+/// The members.csv rows of a chunk into `text`: the results in order for
+/// the simulated members, jammed metrics for the others.
+fn chunk_rows(text: &mut String, sampled: &[super::plan::Member], results: Vec<Metrics>) {
+    let mut results = results.into_iter();
+    text.clear();
+    for m in sampled {
+        let metrics = match m.params {
+            Some(_) => results.next().expect("one result per member"),
+            None => Metrics::jammed(),
+        };
+        members::push_row(text, m.index, &m.values, m.backlash_m, &metrics);
+    }
+}
+
+/// The session of a resumed directory, or, when it is complete, the report
+/// (its files checked and restored).
+fn resume(
+    study: &Study,
+    options: &StudyOptions,
+    mut manifest: Manifest,
+    info: &RunnerInfo,
+    started: Instant,
+    note: &mut dyn FnMut(&str),
+) -> Result<Result<Session, Box<StudyReport>>, StudyError> {
+    let dir = &options.out_dir;
+    manifest.sessions += 1;
+    if let Some(c) = options.chunk_size {
+        if c as u64 != manifest.chunk_size {
+            note(&format!(
+                "--chunk {c} ignored: the study in {} was started with chunks of {} members, and a resumed \
+                 study keeps them",
+                dir.display(),
+                manifest.chunk_size
+            ));
+        }
+    }
+    if let Some(done) = finished(study, dir, &mut manifest, info, note)? {
+        return Ok(Err(Box::new(done)));
+    }
+    let mut session = Session::new(dir, manifest, started);
+    session.verify(study, note)?;
+    session.save()?;
+    Ok(Ok(session))
+}
+
+/// The manifest of a study starting in a directory.
+fn new_manifest(
+    study_hash: &str,
+    precision: &str,
+    shard: Shard,
+    range: &Range<u64>,
+    chunk: u64,
+) -> Manifest {
+    Manifest {
+        format: MANIFEST_FORMAT.to_owned(),
+        gearsim_version: env!("CARGO_PKG_VERSION").to_owned(),
+        study_hash: study_hash.to_owned(),
+        precision: precision.to_owned(),
+        shard: shard.to_string(),
+        member_range: [range.start, range.end],
+        chunk_size: chunk,
+        sessions: 1,
+        wall_time_s: 0.0,
+        fallback: None,
+        chunks: Vec::new(),
+        complete: None,
+        outputs: Default::default(),
+    }
+}
+
+/// Creates the directory and chunks/ (`clean`: gearsim's old files removed
+/// first) and writes the first manifest.
+fn start_fresh(dir: &Path, clean: bool, manifest: &Manifest) -> Result<(), StudyError> {
+    fs::create_dir_all(dir).map_err(|e| io_error("create the directory", dir, e))?;
+    if clean {
+        remove_study_files(dir)?;
+    }
+    let chunks_dir = dir.join(CHUNKS_DIR);
+    fs::create_dir_all(&chunks_dir)
+        .map_err(|e| io_error("create the directory", &chunks_dir, e))?;
+    manifest.write(dir)
 }
 
 /// Damaged chunks named one by one in the notes of a resume.
