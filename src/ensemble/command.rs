@@ -57,7 +57,9 @@ pub struct EnsembleArgs {
     #[arg(long, value_name = "I/N")]
     pub shard: Option<Shard>,
     /// Output directory [default: CONFIG-STEM-ensemble, or
-    /// CONFIG-STEM-ensemble-shard-I-of-N with --shard].
+    /// CONFIG-STEM-ensemble-shard-I-of-N with --shard]. One gearsim at a time:
+    /// a DIR in use by another (DIR/.gearsim.lock) is refused, naming its PID
+    /// and host.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Members handed to the device at a time (results do not depend on it).
@@ -91,7 +93,10 @@ pub struct MergeArgs {
     /// The shard directories (written by `gearsim ensemble --shard I/N`), in any order.
     #[arg(required = true, value_name = "DIR")]
     pub dirs: Vec<PathBuf>,
-    /// Where to write the merged members.csv, summary.csv, summary.json and study.toml.
+    /// Where to write the merged members.csv, summary.csv, summary.json and
+    /// study.toml: a new or empty directory (see --force). Each shard's
+    /// members.csv is checked against its recorded SHA-256 and its members'
+    /// parameters; a failed merge leaves nothing there.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// No messages on stderr.

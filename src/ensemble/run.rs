@@ -3,21 +3,25 @@
 //! for the directory's layout and its guarantees).
 //!
 //! A run
+//! 0. locks the directory ([`super::lock`]): a second process is refused;
 //! 1. looks at the directory: an existing non-empty one is refused unless
 //!    [`Existing::Resume`] (`--resume`: it must hold a manifest of the same
 //!    study hash, gearsim version and shard) or [`Existing::Overwrite`]
 //!    (`--force`: gearsim's files in it are removed; other files are left);
 //! 2. samples and checks every member (an invalid one stops it before
 //!    anything is written);
-//! 3. verifies the chunks a resumed directory holds (a listed chunk whose
-//!    length or SHA-256 differs, or an unlisted one whose rows are not whole,
-//!    is removed and recomputed);
+//! 3. verifies the chunks a resumed directory holds: a chunk is kept only
+//!    when its file matches its record (the manifest's, or for one not
+//!    listed yet its own record file) and its parameter columns are those of
+//!    (seed, member); anything else is removed and recomputed;
 //! 4. computes the missing chunks in member order, each written durably to
-//!    `chunks/`, the manifest following at most every second;
+//!    `chunks/` after its record, the manifest following at most every second;
 //! 5. assembles members.csv (header + chunks in order, each checked against
 //!    its SHA-256 again), writes summary.csv, summary.json and study.toml,
-//!    marks the manifest complete (with members.csv's SHA-256) and removes
-//!    `chunks/`. A complete directory resumes as a no-op.
+//!    marks the manifest complete (with the SHA-256 of all four) and removes
+//!    `chunks/`. A complete directory resumes as a no-op, but for files that
+//!    no longer match their hashes: the summaries and study.toml are
+//!    rewritten, a changed members.csv is computed again.
 //!
 //! Between chunks the run checks its [`StopFlag`] (SIGINT/SIGTERM from the
 //! command line): when set it writes the manifest and returns
@@ -36,7 +40,8 @@
 //! resumed, absent when never). A study that fell back to the CPU
 //! (`--fallback-cpu`) or was resumed on another device holds that device's
 //! results from there on, and says so in study.toml (`fallback_cpu`,
-//! `device`).
+//! `device`, and `[[ensemble.provenance.devices]]`: the chunks and members of
+//! each device, adapter and precision, from the chunks' records).
 
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
