@@ -53,12 +53,21 @@ export SLURM_CONF=$WORK/slurm.conf
 HOST=$(hostname -s)
 
 stop_daemons() {
-    local rc=$?
-    scancel --quiet --user=root >/dev/null 2>&1 || true
+    local rc=$? pids=() pid pidfile
+    set +e
+    scancel --quiet --user=root >/dev/null 2>&1
     for pidfile in "$WORK/slurmd.pid" "$WORK/slurmctld.pid" "$WORK/munge/munged.pid"; do
-        if [ -s "$pidfile" ]; then
-            kill "$(cat "$pidfile")" 2>/dev/null || true
-        fi
+        [ -s "$pidfile" ] && pids+=("$(cat "$pidfile")")
+    done
+    for pid in "${pids[@]}"; do
+        kill "$pid" 2>/dev/null
+    done
+    # They save their state as they go: wait before removing it.
+    for pid in "${pids[@]}"; do
+        for _ in $(seq 100); do
+            kill -0 "$pid" 2>/dev/null || break
+            sleep 0.1
+        done
     done
     if [ "$rc" != 0 ]; then
         echo "--- logs in $WORK (kept) ---" >&2
