@@ -7,7 +7,9 @@
 //!
 //! The kill instants are random (printed; set GEARSIM_KILL_SEED to replay).
 
-use gearsim::ensemble::durable::{parse_chunk_file_name, Manifest, CHUNKS_DIR};
+use gearsim::ensemble::durable::{
+    parse_chunk_file_name, read_chunk_record, sha256_hex, Manifest, CHUNKS_DIR,
+};
 use gearsim::ensemble::members::check_rows;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -79,8 +81,10 @@ fn chunk_files(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
 }
 
 /// After a kill: every chunk under its final name is whole (the rows of
-/// exactly its members), and a manifest, if any, parses and lists only
-/// files that are there with their recorded length.
+/// exactly its members) and has its record file, whose SHA-256 it matches
+/// (the record is written before the chunk's rename), and a manifest, if
+/// any, parses and lists only files that are there with their recorded
+/// length.
 fn assert_only_whole_chunks(dir: &Path) {
     let (whole, _) = chunk_files(dir);
     for p in &whole {
@@ -88,6 +92,9 @@ fn assert_only_whole_chunks(dir: &Path) {
         let (a, b) = parse_chunk_file_name(&name).unwrap();
         let bytes = std::fs::read(p).unwrap();
         check_rows(&bytes, PARAMS, a..b, &name).unwrap_or_else(|e| panic!("{e}"));
+        let rec = read_chunk_record(&dir.join(CHUNKS_DIR), a, b)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(rec.sha256, sha256_hex(&bytes), "{name}: its record");
     }
     if let Some(m) = Manifest::read(dir).unwrap_or_else(|e| panic!("{e}")) {
         for c in &m.chunks {
