@@ -153,3 +153,36 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
     assert!(!t.path().join("off").join(CHECK_CSV).exists());
     assert!(!read(&t.path().join("off/summary.json")).contains("\"check\""));
 }
+
+/// check.csv is part of what a finished study proves: an edited one is run
+/// again on --resume (the summaries come back byte for byte), and a merge
+/// refuses a shard whose check.csv is not the one its manifest recorded.
+#[test]
+fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
+    let t = tempfile::tempdir().unwrap();
+    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let out = t.path().join("out");
+    run(&study, &out, Shard::WHOLE);
+    let (check, summary) = (read(&out.join(CHECK_CSV)), read(&out.join("summary.csv")));
+    std::fs::write(out.join(CHECK_CSV), check.replacen(",0.", ",1.", 1)).unwrap();
+    let options = StudyOptions {
+        existing: gearsim::ensemble::Existing::Resume,
+        ..StudyOptions::new(&out)
+    };
+    let mut runner = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    run_study(&study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(read(&out.join(CHECK_CSV)), check);
+    assert_eq!(read(&out.join("summary.csv")), summary);
+
+    let dirs: Vec<_> = (0..2)
+        .map(|i| {
+            let dir = t.path().join(format!("s{i}"));
+            run(&study, &dir, Shard::new(i, 2).unwrap());
+            dir
+        })
+        .collect();
+    let edited = read(&dirs[1].join(CHECK_CSV)).replacen(",0.", ",1.", 1);
+    std::fs::write(dirs[1].join(CHECK_CSV), edited).unwrap();
+    let e = merge_studies(&dirs, &t.path().join("merged")).unwrap_err();
+    assert!(e.to_string().contains("check.csv"), "{e}");
+}
