@@ -40,7 +40,8 @@ impl fmt::Display for CliError {
 /// Where a run is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum DeviceChoice {
-    /// A hardware GPU when there is one, else the CPU.
+    /// By rule, not by timing: a hardware GPU if there is one, else the CPU
+    /// in f64; software adapters (llvmpipe, lavapipe) only with gpu.
     Auto,
     /// The CPU reference (multi-threaded for studies).
     Cpu,
@@ -67,8 +68,9 @@ pub struct RunArgs {
     /// Write the metrics as one JSON object to this file instead of printing a table.
     #[arg(long, value_name = "FILE.json")]
     pub metrics: Option<PathBuf>,
-    /// Where to compute: cpu (default for one member), gpu (any adapter), or
-    /// auto (a hardware GPU if there is one, else the CPU).
+    /// Where to compute: cpu (default for one member), gpu (any adapter,
+    /// software ones included), or auto (by rule: a hardware GPU if there is
+    /// one, else the CPU in f64; a software adapter only with gpu).
     #[arg(long, value_enum, default_value_t = DeviceChoice::Cpu)]
     pub device: DeviceChoice,
     /// With --device gpu/auto: take the adapter whose name contains this text.
@@ -158,6 +160,9 @@ fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
 /// `gearsim run`: simulates one member; exit 1 if it diverged.
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let config = load_config(&args.config)?;
+    for warning in crate::config::warnings(&config) {
+        eprintln!("warning: {}", warning.in_file(&args.config));
+    }
     let params = config.pair_params();
     let sim = config.sim_settings();
     if let Some(fig) = &args.plot {
@@ -198,12 +203,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 .map_err(CliError::Input)?
         }
         DeviceChoice::Gpu | DeviceChoice::Auto => {
-            let on_gpu = args.device == DeviceChoice::Gpu || {
-                let selection = crate::gpu::select_auto(args.adapter.as_deref());
-                eprintln!("{}", selection.describe());
-                matches!(selection, crate::gpu::DeviceSelection::Gpu(_))
+            // the adapter --device gpu filters by, or the one auto chose (None: the CPU)
+            let gpu_filter = match args.device {
+                DeviceChoice::Auto => auto_gpu(args),
+                _ => Some(args.adapter.clone()),
             };
-            if on_gpu {
+            if let Some(gpu_filter) = gpu_filter {
                 if args.integrator == Integrator::Adaptive {
                     return Err(CliError::Input(
                         "--integrator adaptive runs on the CPU only; use --device cpu, or --integrator rk4 on the GPU".into(),
@@ -211,7 +216,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 }
                 let precision = args.precision.unwrap_or(Precision::F32);
                 let options = crate::gpu::GpuOptions {
-                    adapter: args.adapter.clone(),
+                    adapter: gpu_filter,
                     precision,
                     ..Default::default()
                 };
@@ -259,10 +264,27 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `run --device auto`: the adapter to pin (`Some(Some(name))`) when the
+/// rule takes a hardware GPU, `None` for the CPU; says which on stderr.
+/// The adaptive integrator runs on the CPU only, so auto takes the CPU for it.
+fn auto_gpu(args: &RunArgs) -> Option<Option<String>> {
+    if args.integrator == Integrator::Adaptive {
+        eprintln!("device auto: CPU: --integrator adaptive runs on the CPU only");
+        return None;
+    }
+    let choice = crate::ensemble::auto::detect(args.adapter.as_deref(), args.precision);
+    eprintln!("{}", choice.describe(args.precision));
+    match choice {
+        crate::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
+        crate::ensemble::auto::Choice::Cpu { .. } => None,
+    }
+}
+
 /// `gearsim info`.
 #[derive(clap::Args, Debug)]
 pub struct InfoArgs {
-    /// Print the adapters as a JSON array instead of text.
+    /// Print the adapters and what --device auto takes as a JSON object
+    /// ({"adapters": [...], "auto": {device, precision, reason, rule, adapter}}) instead of text.
     #[arg(long)]
     pub json: bool,
 }
@@ -271,16 +293,17 @@ pub struct InfoArgs {
 /// allows), what each offers, and what `--device auto` would take.
 pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
     let adapters = crate::gpu::list_adapters();
-    let selection = crate::gpu::select_auto(None);
+    let choice = crate::ensemble::auto::choose_device(&adapters, None, None);
     if args.json {
-        let auto = match &selection {
-            crate::gpu::DeviceSelection::Gpu(r) => {
-                serde_json::json!({ "device": "gpu", "adapter": r.label() })
-            }
-            crate::gpu::DeviceSelection::Cpu { reason } => {
-                serde_json::json!({ "device": "cpu", "reason": reason })
-            }
-        };
+        let mut auto = serde_json::json!({
+            "device": choice.device(),
+            "precision": if choice.device() == "gpu" { "f32" } else { "f64" },
+            "reason": choice.reason(),
+            "rule": crate::ensemble::auto::RULE,
+        });
+        if let crate::ensemble::auto::Choice::Gpu { adapter, .. } = &choice {
+            auto["adapter"] = serde_json::Value::from(adapter.label());
+        }
         let out = serde_json::json!({ "adapters": adapters, "auto": auto });
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));
         return Ok(ExitCode::SUCCESS);
@@ -308,7 +331,11 @@ pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
             a.max_compute_workgroups_per_dimension
         );
     }
-    println!("{}", selection.describe());
+    println!("{}", choice.describe(None));
+    println!(
+        "  the rule of --device auto: {}",
+        crate::ensemble::auto::RULE
+    );
     Ok(ExitCode::SUCCESS)
 }
 

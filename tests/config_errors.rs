@@ -590,20 +590,34 @@ fn nan_and_inf() {
         "load.torque1_nm.mean",
         &["= nan must be a finite number"],
     );
-    // huge or tiny but finite inputs whose derived quantities leave f64's range
-    let e = refused(&with("gears.youngs_modulus_mpa", "1e308"));
+    // huge but finite inputs whose derived quantities leave f64's range
+    let e = refused(&with("gears.face_width_mm", "1e305"));
     assert_names(&e, "gears", &["Hertz stiffness K", "inf N/m"]);
-    for module in ["1e-300", "1e300"] {
-        let e = refused(&with("gears.module_mm", module));
-        assert_names(
-            &e,
-            "gears",
-            &[
-                "overflow or underflow",
-                "gears.module_mm to a realistic magnitude",
-            ],
-        );
-    }
+    let e = refused(&with("gears.module_mm", "1e300"));
+    assert_names(
+        &e,
+        "gears",
+        &[
+            "overflow or underflow",
+            "gears.module_mm to a realistic magnitude",
+        ],
+    );
+    // far outside any plausible range, and in no other unit either
+    let e = refused(&with("gears.youngs_modulus_mpa", "1e308"));
+    assert_names(
+        &e,
+        "gears.youngs_modulus_mpa",
+        &[
+            "implausibly large",
+            "give youngs_modulus_mpa in MPa, e.g. 206800",
+        ],
+    );
+    let e = refused(&with("gears.module_mm", "1e-300"));
+    assert_names(
+        &e,
+        "gears.module_mm",
+        &["implausibly small", "give module_mm in mm, e.g. 2.0"],
+    );
 }
 
 #[test]
@@ -775,4 +789,167 @@ fn interference_refused() {
         "gears",
         &["gears.teeth = [10, 80]", "gear 1 interferes", "more teeth"],
     );
+}
+
+/// A value off by a unit factor is refused with the value it was meant to
+/// be, before the step's stability (which such a value would break) is
+/// blamed: each of these, as given, is also an unstable or a meaningless dt.
+#[test]
+fn unit_slips_are_named_before_the_step() {
+    for (key, value, hint) in [
+        (
+            "gears.youngs_modulus_mpa",
+            "2.068e11",
+            "it looks like Pa: 206800000000.0 Pa = 206800.0 MPa; give youngs_modulus_mpa = 206800.0",
+        ),
+        (
+            "gears.youngs_modulus_mpa",
+            "[206800.0, 2.068e11]",
+            "it looks like Pa: 206800000000.0 Pa = 206800.0 MPa",
+        ),
+        (
+            "gears.module_mm",
+            "0.002",
+            "it looks like metres: 0.002 m = 2.0 mm; give module_mm = 2.0",
+        ),
+        (
+            "gears.face_width_mm",
+            "0.01",
+            "it looks like metres: 0.01 m = 10.0 mm; give face_width_mm = 10.0",
+        ),
+        (
+            "gears.density_kg_m3",
+            "7.85",
+            "it looks like g/cm^3: 7.85 g/cm^3 = 7850.0 kg/m^3; give density_kg_m3 = 7850.0",
+        ),
+    ] {
+        let e = refused(&with(key, value));
+        assert_names(&e, key, &["implausibly", hint]);
+        println!("{e}");
+    }
+    // as the issue found them: E in Pa and the module in m were reported as an unstable dt
+    let e = refused(&with("gears.youngs_modulus_mpa", "2.068e11"));
+    assert!(!e.to_string().contains("dt_s"), "{e}");
+    // the bounds themselves are plausible
+    for (key, value) in [
+        ("gears.youngs_modulus_mpa", "1e7"),
+        ("gears.module_mm", "0.05"),
+        ("gears.face_width_mm", "0.1"),
+    ] {
+        let e = Config::from_toml_str(&with(key, value)).err();
+        assert!(
+            e.as_ref().is_none_or(|e| e.key() != Some(key)),
+            "{key} = {value}: {e:?}"
+        );
+    }
+}
+
+/// A backlash beyond the tooth thickness (s cos a0 = pi m / 2 cos a0 =
+/// 2.952 mm for the paper's module of 2 mm) is refused; in micrometres by
+/// mistake, with the hint.
+#[test]
+fn backlash_beyond_the_tooth_thickness() {
+    let e = refused(&with("contact.backlash_mm", "50"));
+    assert_names(
+        &e,
+        "contact.backlash_mm",
+        &[
+            "= 50.0 is larger than the tooth thickness",
+            "s = pi m / 2 = 3.14159265 mm",
+            "s cos a0 = 2.95213143 mm",
+            "it looks like micrometres: 50.0 um = 0.05 mm; give backlash_mm = 0.05",
+        ],
+    );
+    println!("{e}");
+    let e = refused(&with("contact.backlash_mm", "5000"));
+    assert_names(
+        &e,
+        "contact.backlash_mm",
+        &[
+            "larger than the tooth thickness",
+            "give backlash_mm in mm, e.g. 0.05",
+        ],
+    );
+    // just below the limit: refused by nothing here
+    assert!(Config::from_toml_str(&with("contact.backlash_mm", "2.95")).is_ok());
+    assert_eq!(
+        refused(&with("contact.backlash_mm", "2.96")).key(),
+        Some("contact.backlash_mm")
+    );
+}
+
+/// Paper case 1 (its config's text and the config) at the step `dt_s`, its
+/// samples every step.
+fn case1_at(dt_s: f64, duration_s: f64) -> (String, Config) {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper_case1_free.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut c = Config::from_toml_str(&text).unwrap();
+    c.simulation.dt_s = dt_s;
+    c.simulation.duration_s = duration_s;
+    c.simulation.output_interval_s = Some(dt_s);
+    c.validate().unwrap_or_else(|e| panic!("{e}"));
+    (c.to_toml_string(), c)
+}
+
+/// Fewer than 20 steps per contact half-period pi/omega_c(2K) (12.0 us for
+/// the paper's pair) is run, with a warning naming dt and the dt for 20.
+#[test]
+fn coarse_steps_are_warned_about() {
+    let (_, case1) = case1_at(2e-7, 0.02);
+    assert_eq!(gearsim::config::warnings(&case1), vec![]);
+    let (_, coarse) = case1_at(5e-6, 0.02);
+    let w = gearsim::config::warnings(&coarse);
+    assert_eq!(w.len(), 1, "{w:?}");
+    let shown = w[0]
+        .clone()
+        .in_file(std::path::Path::new("case1.toml"))
+        .to_string();
+    println!("{shown}");
+    assert_eq!(w[0].key(), "simulation.dt_s");
+    for part in [
+        "case1.toml: simulation.dt_s = 5e-6 gives 2.4 steps per contact",
+        "pi/omega_c = 1.206e-5 s",
+        "2K",
+        "choose dt_s <= 6.02e-7 for 20 steps per contact",
+    ] {
+        assert!(shown.contains(part), "{part:?} missing in: {shown}");
+    }
+    // at the dt it names, no warning
+    let (_, fine) = case1_at(6.02e-7, 33_300.0 * 6.02e-7);
+    assert_eq!(gearsim::config::warnings(&fine), vec![]);
+    // K instead of 2K with a constant mesh: sqrt(2) more steps
+    let mut constant = coarse.clone();
+    constant.contact.mesh_stiffness = MeshStiffnessMode::Constant;
+    let shown = gearsim::config::warnings(&constant)[0].to_string();
+    assert!(
+        shown.contains("3.4 steps") && shown.contains("at the largest mesh stiffness, K)"),
+        "{shown}"
+    );
+}
+
+/// `gearsim run` prints the warning on stderr and runs (the issue's case:
+/// dt_s = 5e-6 in paper case 1).
+#[test]
+fn run_prints_the_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    for (dt, warned) in [(5e-6, true), (2e-7, false)] {
+        let (text, _) = case1_at(dt, 0.02);
+        let path = dir.path().join("case1.toml");
+        std::fs::write(&path, text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+            .args(["run", path.to_str().unwrap(), "--metrics"])
+            .arg(dir.path().join("m.json"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        let line = format!(
+            "warning: {}: simulation.dt_s = {}",
+            path.display(),
+            if warned { "5e-6" } else { "" }
+        );
+        assert_eq!(stderr.contains(&line), warned, "{stderr}");
+        assert_eq!(stderr.contains("warning:"), warned, "{stderr}");
+    }
 }

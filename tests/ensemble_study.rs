@@ -718,3 +718,122 @@ fn the_command_lines_parse() {
         .unwrap();
     assert_eq!(MergeArgs::from_arg_matches(&m).unwrap().dirs.len(), 2);
 }
+
+/// `--device auto` decides by rule, not by a timing: with only software
+/// adapters (this machine, CI) a study large enough for the old calibration
+/// (2e8 member-steps: 40 000 members x 5000 steps) runs on the CPU in f64,
+/// study.toml records it, and stderr states the rule's reason.
+#[test]
+fn auto_without_a_hardware_gpu_runs_on_the_cpu_in_f64() {
+    let adapters = gearsim::gpu::list_adapters();
+    if adapters
+        .iter()
+        .any(|a| !gearsim::ensemble::auto::is_software(a))
+    {
+        // the rule takes the GPU there: checked by the unit tests of
+        // src/ensemble/auto.rs with made-up adapters
+        println!("a hardware GPU is present: this test is for machines without one");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let config = write_config(t, "auto.toml", STUDY);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(["ensemble", config.to_str().unwrap(), "--device", "auto"])
+        .args(["--members", "40000", "--out"])
+        .arg(t.join("auto"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let want = if adapters.is_empty() {
+        "device auto: CPU in f64: no GPU adapter"
+    } else {
+        "device auto: CPU in f64: no hardware GPU, only software adapters"
+    };
+    assert!(stderr.contains(want), "{stderr}");
+    assert!(!stderr.contains("calibrat"), "{stderr}");
+    let study_toml = read(&t.join("auto/study.toml"));
+    for want in ["device = \"cpu\"", "precision = \"f64\"", "members = 40000"] {
+        assert!(study_toml.contains(want), "study.toml lacks {want:?}");
+    }
+}
+
+/// A sampled backlash beyond the tooth thickness (2.952 mm for a module of
+/// 2 mm) makes its member invalid, named with key and value, before
+/// anything runs; so does one from the tolerance stack.
+#[test]
+fn a_sampled_backlash_beyond_the_tooth_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    for (name, ensemble, culprit) in [
+        (
+            "vary",
+            "[ensemble]\nmembers = 40\nseed = 3\n[ensemble.vary]\n\"contact.backlash_mm\" = { uniform = [0.02, 5.0] }\n",
+            "contact.backlash_mm = ",
+        ),
+        (
+            "stack",
+            "[ensemble]\nmembers = 40\nseed = 3\n[ensemble.tolerances]\nthickness_reduction_mm = [{ uniform = [0.0, 6.0] }, 0.0]\n",
+            "tolerances.thickness_reduction_mm.0 = ",
+        ),
+    ] {
+        let study = load(&write_config(t, &format!("{name}.toml"), ensemble));
+        let options = StudyOptions::new(t.join(name));
+        let e = run_study(
+            &study,
+            &options,
+            &mut CpuRunner::new(Precision::F64),
+            &mut |_, _| {},
+        )
+        .unwrap_err();
+        let StudyError::Input(m) = e else {
+            panic!("{e:?}")
+        };
+        println!("{m}");
+        assert!(
+            m.contains("member ")
+                && m.contains(culprit)
+                && m.contains("is larger than the tooth thickness"),
+            "{m}"
+        );
+        assert!(!t.join(name).join("members.csv").exists());
+    }
+}
+
+/// The coarse-step warning of a study: at the nominal config, or, where
+/// only the varied members are too coarse, at the coarsest one sampled.
+#[test]
+fn a_study_warns_about_a_coarse_step() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = load(&write_config(t, "fine.toml", STUDY));
+    assert_eq!(study.warnings(), vec![]);
+    // 5.5e-7 s: 21.9 steps per contact at E = 206800 MPa, fewer than 20
+    // above E = 248000 MPa (omega_c grows as sqrt(E))
+    let base = BASE.replace("dt_s = 4e-7", "dt_s = 5e-7");
+    let path = t.join("stiff.toml");
+    let ensemble = "[ensemble]\nmembers = 100\nseed = 1\n[ensemble.vary]\n\
+                    \"gears.youngs_modulus_mpa\" = { uniform = [150000.0, 400000.0] }\n";
+    std::fs::write(&path, format!("{base}\n{ensemble}")).unwrap();
+    let w = load(&path).warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    let shown = w[0].to_string();
+    println!("{shown}");
+    assert!(
+        shown.starts_with("simulation.dt_s = 5e-7 gives ")
+            && shown.contains("at member ")
+            && shown.contains("at the nominal config the step is fine"),
+        "{shown}"
+    );
+    std::fs::write(
+        &path,
+        format!("{}\n{ensemble}", base.replace("dt_s = 5e-7", "dt_s = 2e-6")),
+    )
+    .unwrap();
+    let w = load(&path).warnings();
+    assert!(
+        w.len() == 1 && !w[0].to_string().contains("at member"),
+        "{w:?}"
+    );
+}

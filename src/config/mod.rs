@@ -27,9 +27,11 @@ mod emit;
 mod error;
 mod source;
 mod validate;
+mod warn;
 
 pub use error::{ConfigError, ConfigErrorKind};
 pub use validate::MAX_STEPS;
+pub use warn::{coarse_step, steps_per_contact, warnings, ConfigWarning, MIN_STEPS_PER_CONTACT};
 
 use crate::integrate::SimSettings;
 use crate::model::params::disc_inertia;

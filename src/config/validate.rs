@@ -16,13 +16,33 @@ pub const MAX_STEPS: f64 = 1e12;
 /// Fewest teeth a gear may have.
 const MIN_TEETH: u32 = 5;
 
+/// Smallest plausible module \[mm\]: the finest instrument gears have about
+/// 0.05 mm; a module given in metres (0.002 for 2 mm) lies far below.
+const MIN_MODULE_MM: f64 = 0.05;
+
+/// Smallest plausible face width \[mm\]; one in metres (0.01 for 10 mm) lies below.
+const MIN_FACE_WIDTH_MM: f64 = 0.1;
+
+/// Largest plausible Young's modulus \[MPa\]: diamond's is about 1.2e6 MPa;
+/// one given in Pa (2.068e11 for steel) lies far above.
+const MAX_YOUNGS_MODULUS_MPA: f64 = 1e7;
+
+/// Smallest plausible density \[kg/m^3\]: gear polymers have about 900; one
+/// given in g/cm^3 (7.85 for steel) lies below.
+const MIN_DENSITY_KG_M3: f64 = 100.0;
+
+/// Smallest backlash \[mm\] that a value in micrometres is taken for (10 um, a
+/// fine gear's): a backlash above the tooth thickness is shown as micrometres
+/// only when that gives at least this much.
+const MIN_HINTED_BACKLASH_MM: f64 = 0.01;
+
 /// A time is a whole number n of steps when |time / dt - n| <= this * max(1, n).
 const WHOLE_STEPS_TOLERANCE: f64 = 1e-6;
 
 /// All checks, in the order of the tables; the pair's parameters when they pass.
 pub(super) fn validate(config: &Config) -> Result<PairParams, ConfigError> {
     gears(&config.gears)?;
-    contact(&config.contact)?;
+    contact(&config.contact, &config.gears)?;
     load(&config.load)?;
     let pair = pair(config)?;
     simulation(config, &pair)?;
@@ -105,6 +125,16 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
         return Err(refuse("gears.teeth", shown, why));
     }
     positive("gears.module_mm", g.module_mm, "the module in mm, e.g. 2.0")?;
+    if g.module_mm < MIN_MODULE_MM {
+        return Err(unit_slip(
+            "gears.module_mm",
+            g.module_mm,
+            &format!("is implausibly small for a module in mm (the finest gears have about {MIN_MODULE_MM} mm)"),
+            ("metres", "m", 1e3, "mm"),
+            |m| m >= MIN_MODULE_MM,
+            "2.0",
+        ));
+    }
     let angle = g.pressure_angle_deg;
     if !(angle > 0.0 && angle < 45.0) {
         let why = "must lie strictly between 0 and 45 degrees (20 is standard)";
@@ -115,6 +145,16 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
         g.face_width_mm,
         "the face width in mm, e.g. 10.0",
     )?;
+    if g.face_width_mm < MIN_FACE_WIDTH_MM {
+        return Err(unit_slip(
+            "gears.face_width_mm",
+            g.face_width_mm,
+            &format!("is implausibly small for a face width in mm (below {MIN_FACE_WIDTH_MM} mm)"),
+            ("metres", "m", 1e3, "mm"),
+            |w| w >= MIN_FACE_WIDTH_MM,
+            "10.0",
+        ));
+    }
     positive(
         "gears.addendum_coefficient",
         g.addendum_coefficient,
@@ -127,6 +167,24 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
         is_positive,
         rule,
     )?;
+    if let Some(&e) = g
+        .youngs_modulus_mpa
+        .values()
+        .iter()
+        .find(|&&e| e > MAX_YOUNGS_MODULUS_MPA)
+    {
+        return Err(unit_slip(
+            "gears.youngs_modulus_mpa",
+            e,
+            &format!(
+                "is implausibly large for a Young's modulus in MPa = N/mm^2 (diamond has about 1.2e6 MPa; \
+                 above {MAX_YOUNGS_MODULUS_MPA:e} is refused)"
+            ),
+            ("Pa", "Pa", 1e-6, "MPa"),
+            |e| e <= MAX_YOUNGS_MODULUS_MPA,
+            "206800 for steel",
+        ));
+    }
     let rule = "must lie in [0, 0.5) (0.3 for steel)";
     per_gear(
         "gears.poisson_ratio",
@@ -139,6 +197,16 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
         g.density_kg_m3,
         "the density in kg/m^3, 7850 for steel",
     )?;
+    if g.density_kg_m3 < MIN_DENSITY_KG_M3 {
+        return Err(unit_slip(
+            "gears.density_kg_m3",
+            g.density_kg_m3,
+            &format!("is implausibly small for a gear's density in kg/m^3 (below {MIN_DENSITY_KG_M3}; polymers have about 900)"),
+            ("g/cm^3", "g/cm^3", 1e3, "kg/m^3"),
+            |rho| rho >= MIN_DENSITY_KG_M3,
+            "7850 for steel",
+        ));
+    }
     if let Some(inertia) = g.inertia_kg_m2 {
         let rule = "must be positive and finite (an inertia in kg m^2; leave inertia_kg_m2 out for solid steel discs)";
         each("gears.inertia_kg_m2", inertia, false, is_positive, rule)?;
@@ -146,11 +214,81 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
     Ok(())
 }
 
-fn contact(c: &ContactConfig) -> Result<(), ConfigError> {
+/// A value in another unit than its key's: the unit's name and symbol, the
+/// factor that converts to the key's unit and that unit, e.g. metres for a
+/// key in mm: `("metres", "m", 1e3, "mm")`.
+type OtherUnit<'a> = (&'a str, &'a str, f64, &'a str);
+
+/// The refusal of a value `x` of `key` outside its plausible range (`why`):
+/// when `x` in `unit` converts to a value that passes `plausible`, the hint
+/// names it ("it looks like metres: 0.002 m = 2.0 mm; give module_mm =
+/// 2.0"), else the fix is `example`.
+fn unit_slip(
+    key: &str,
+    x: f64,
+    why: &str,
+    unit: OtherUnit,
+    plausible: impl Fn(f64) -> bool,
+    example: &str,
+) -> ConfigError {
+    let (name, symbol, factor, key_unit) = unit;
+    let field = key.rsplit('.').next().unwrap_or(key);
+    let meant = x * factor;
+    let fix = if plausible(meant) {
+        let meant = short(meant);
+        format!(
+            "it looks like {name}: {} {symbol} = {meant} {key_unit}; give {field} = {meant}",
+            float(x)
+        )
+    } else {
+        format!("give {field} in {key_unit}, e.g. {example}")
+    };
+    refuse(key, float(x), format!("{why}; {fix}"))
+}
+
+/// Largest normal backlash \[mm\]: the tooth thickness on the pitch circle,
+/// s = pi m / 2, along the line of action (s cos a0), which is the gap a
+/// mating tooth of zero thickness would leave in a standard mesh. The
+/// backlash is measured along the line of action (MODEL.md §3), hence the cos a0.
+fn max_backlash_mm(g: &GearsConfig) -> f64 {
+    std::f64::consts::FRAC_PI_2 * g.module_mm * g.pressure_angle_deg.to_radians().cos()
+}
+
+/// A backlash larger than [`max_backlash_mm`], with a hint when it looks
+/// like micrometres.
+fn backlash_within_tooth(c: &ContactConfig, g: &GearsConfig) -> Result<(), ConfigError> {
+    let limit = max_backlash_mm(g);
+    let b = c.backlash_mm;
+    if b <= limit {
+        return Ok(());
+    }
+    let thickness = std::f64::consts::FRAC_PI_2 * g.module_mm;
+    let why = format!(
+        "is larger than the tooth thickness: with gears.module_mm = {} a tooth is s = pi m / 2 = {} mm thick on \
+         the pitch circle, s cos a0 = {} mm along the line of action (pressure_angle_deg = {}), and the backlash \
+         (along the line of action) must be less",
+        float(g.module_mm),
+        short(thickness),
+        short(limit),
+        float(g.pressure_angle_deg)
+    );
+    Err(unit_slip(
+        "contact.backlash_mm",
+        b,
+        &why,
+        ("micrometres", "um", 1e-3, "mm"),
+        // a slip only if the value meant is a backlash one would specify
+        |mm| (MIN_HINTED_BACKLASH_MM..=limit).contains(&mm),
+        "0.05",
+    ))
+}
+
+fn contact(c: &ContactConfig, g: &GearsConfig) -> Result<(), ConfigError> {
     if !is_positive(c.backlash_mm) {
         let why = "must be positive and finite: with a backlash B <= 0 the pair jams (MODEL.md §9); give B in mm, e.g. 0.05";
         return Err(refuse("contact.backlash_mm", float(c.backlash_mm), why));
     }
+    backlash_within_tooth(c, g)?;
     let cr = c.restitution_coefficient;
     if !(cr.is_finite() && cr >= 0.0) {
         let why = "must be finite and >= 0 (c in e = 1 - c (V / 1 mm/s)^p; 0.022 for steel)";
@@ -483,7 +621,7 @@ fn short(x: f64) -> String {
 
 /// `x` > 0 rounded down to 3 significant digits (`1.07e-5`), so that the
 /// number shown is itself within the limit `x`.
-fn three_digits_down(x: f64) -> String {
+pub(super) fn three_digits_down(x: f64) -> String {
     if !is_positive(x) {
         return float(x);
     }

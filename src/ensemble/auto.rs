@@ -1,242 +1,285 @@
-//! `--device auto` for a study on a machine without a hardware GPU: the
-//! faster of a software adapter (llvmpipe/lavapipe) and the CPU reference,
-//! decided by a short calibration.
+//! `--device auto`: where a run goes, by a fixed rule.
 //!
-//! The rule, in order:
-//! 1. A hardware GPU (discrete or integrated) is taken at once
-//!    ([`crate::gpu::select_auto`]); no calibration.
-//! 2. Without one, a study of fewer than [`CALIBRATE_FROM_MEMBER_STEPS`]
-//!    member-steps runs on the CPU: it is over in seconds, and a software
-//!    adapter's start-up and the calibration would cost more than it could
-//!    save.
-//! 3. Otherwise the first software adapter (Vulkan before GL; with f64 one
-//!    that offers SHADER_F64) and the CPU on all threads each run
-//!    [`CALIBRATION_MEMBERS`] members of the bench study
-//!    ([`crate::bench::bench_members`]) over [`CALIBRATION_STEPS`] steps, each
-//!    in the precision the study would get there (GPU f32, CPU f64 unless
-//!    `--precision` says otherwise), and the faster one runs the study. The
-//!    calibration takes about a second; stderr says what was measured and
-//!    which was taken.
+//! The rule ([`RULE`]): a hardware GPU if there is one, else the CPU in f64.
+//! A software adapter (Mesa's llvmpipe and lavapipe, SwiftShader, WARP:
+//! wgpu device type `Cpu`) is taken only when asked for, with
+//! `--device gpu`. Nothing is timed: a timing would let the machine's load
+//! pick the device, and with it the precision and every member's numbers
+//! (a software adapter runs in f32 by default). `gearsim bench` compares
+//! the devices.
 //!
-//! Software adapters and the CPU path are within a factor of about 1.5 of each
-//! other on the machines measured (see the README's throughput table), so
-//! which is faster depends on the machine, and measuring beats a fixed rule.
+//! Among hardware GPUs the same order as `--device gpu`: discrete,
+//! integrated, virtual, other; then Vulkan, Metal, DX12, GL. With
+//! `--precision f64` only a GPU that offers SHADER_F64 counts; without one
+//! the run goes to the CPU (in f64), not to a software adapter.
 
-use crate::bench::{bench_members, bench_sim, prepare, BenchDevice};
 use crate::gpu::{self, AdapterReport};
 use crate::simulate::Precision;
 
-/// Members of the calibration run (enough to fill the SIMD lanes of all
-/// cores of a software adapter many times over).
-pub const CALIBRATION_MEMBERS: usize = 8192;
-/// Steps of the calibration run.
-pub const CALIBRATION_STEPS: u64 = 500;
-/// Smallest study (members x steps) that is calibrated for; smaller ones run
-/// on the CPU (rule 2 of the module docs). 2e8 member-steps are about 5 s of
-/// the CPU path on two cores, ten times the calibration's cost.
-pub const CALIBRATE_FROM_MEMBER_STEPS: f64 = 2e8;
+/// The rule, as `--help`, `gearsim info` and the README state it.
+pub const RULE: &str = "a hardware GPU if there is one, else the CPU in f64; a software adapter \
+                        (llvmpipe, lavapipe) only with --device gpu; no timing (compare devices \
+                        with gearsim bench)";
 
-/// What the calibration measured.
+/// Parts of adapter names that mark a software renderer, whatever device
+/// type its driver reports.
+const SOFTWARE_NAMES: [&str; 5] = [
+    "llvmpipe",
+    "lavapipe",
+    "softpipe",
+    "swiftshader",
+    "microsoft basic render",
+];
+
+/// Where `--device auto` runs, and why.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Calibration {
-    /// The software adapter's label.
-    pub adapter: String,
-    /// Its backend's name (`vulkan`, `gl`): the adapter filter that picks it.
-    pub backend: String,
-    /// Member-steps per second of the software adapter.
-    pub gpu_member_steps_per_s: f64,
-    /// Member-steps per second of the CPU path on all threads.
-    pub cpu_member_steps_per_s: f64,
-    /// Precision of each side.
-    pub gpu_precision: Precision,
-    /// Precision of the CPU side.
-    pub cpu_precision: Precision,
-    /// CPU threads of the CPU side.
-    pub cpu_threads: usize,
-    /// Wall time of the calibration \[s\].
-    pub took_s: f64,
-}
-
-impl Calibration {
-    /// Whether the software adapter was the faster.
-    pub fn gpu_is_faster(&self) -> bool {
-        self.gpu_member_steps_per_s > self.cpu_member_steps_per_s
-    }
-
-    /// One line for stderr: what was measured and what was taken.
-    pub fn describe(&self) -> String {
-        let taken = if self.gpu_is_faster() {
-            format!("GPU {}", self.adapter)
-        } else {
-            format!("CPU ({} threads)", self.cpu_threads)
-        };
-        format!(
-            "device auto: {taken}: no hardware GPU; calibration ({} members x {} steps, {:.2} s): \
-             {} {} {:.3e} member-steps/s, CPU {} on {} threads {:.3e} member-steps/s",
-            CALIBRATION_MEMBERS,
-            CALIBRATION_STEPS,
-            self.took_s,
-            self.adapter,
-            self.gpu_precision.name(),
-            self.gpu_member_steps_per_s,
-            self.cpu_precision.name(),
-            self.cpu_threads,
-            self.cpu_member_steps_per_s
-        )
-    }
-}
-
-/// The software adapter auto would calibrate: matching `filter`, with
-/// SHADER_F64 when `need_f64`, Vulkan before GL.
-pub fn software_adapter(filter: Option<&str>, need_f64: bool) -> Option<wgpu::Adapter> {
-    let mut found: Vec<(AdapterReport, wgpu::Adapter)> =
-        gpu::enumerate_adapters(gpu::adapter::env_backends())
-            .into_iter()
-            .map(|a| (AdapterReport::of(&a), a))
-            .filter(|(r, a)| {
-                !r.is_hardware()
-                    && gpu::matches_filter(r, filter)
-                    && (!need_f64 || a.features().contains(wgpu::Features::SHADER_F64))
-            })
-            .collect();
-    found.sort_by_key(|(r, _)| r.backend.to_lowercase() != "vulkan");
-    found.into_iter().next().map(|(_, a)| a)
-}
-
-/// Runs the calibration of rule 3 on `adapter` against the CPU on
-/// `cpu_threads` threads.
-pub fn calibrate(
-    adapter: &wgpu::Adapter,
-    gpu_precision: Precision,
-    cpu_precision: Precision,
-    cpu_threads: usize,
-) -> Result<Calibration, String> {
-    let started = std::time::Instant::now();
-    let members = bench_members(CALIBRATION_MEMBERS);
-    let sim = bench_sim(CALIBRATION_STEPS);
-    let work = CALIBRATION_MEMBERS as f64 * CALIBRATION_STEPS as f64;
-    let rate = |device: BenchDevice| -> Result<f64, String> {
-        let mut ready = prepare(&device)?;
-        let (_, wall_s) = ready.run_timed(&members, &sim)?;
-        Ok(work / wall_s.max(1e-9))
-    };
-    let gpu_rate = rate(BenchDevice::Gpu {
-        adapter: adapter.clone(),
-        precision: gpu_precision,
-    })?;
-    let cpu_rate = rate(BenchDevice::Cpu {
-        precision: cpu_precision,
-        threads: cpu_threads,
-    })?;
-    let report = AdapterReport::of(adapter);
-    Ok(Calibration {
-        adapter: report.label(),
-        backend: report.backend.to_lowercase(),
-        gpu_member_steps_per_s: gpu_rate,
-        cpu_member_steps_per_s: cpu_rate,
-        gpu_precision,
-        cpu_precision,
-        cpu_threads,
-        took_s: started.elapsed().as_secs_f64(),
-    })
-}
-
-/// Where auto runs a study without a hardware GPU.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SoftwareChoice {
-    /// On the software adapter this filter picks (the user's, or the
-    /// calibrated adapter's backend), with the line for stderr.
+pub enum Choice {
+    /// On this hardware GPU.
     Gpu {
-        /// Adapter filter for the GPU runner.
-        filter: String,
-        /// What was measured and taken.
-        note: String,
+        /// The adapter.
+        adapter: AdapterReport,
+        /// Why it was taken.
+        reason: String,
     },
-    /// On the CPU, with the line for stderr.
+    /// On the CPU reference.
     Cpu {
-        /// Why.
-        note: String,
+        /// Why no GPU was taken.
+        reason: String,
     },
 }
 
-/// Rules 2 and 3 of the module docs for a study of `member_steps`;
-/// `no_hardware` is the line saying that there is no hardware GPU.
-/// `precision`: the study's `--precision`, if any.
-pub fn choose_without_hardware(
-    member_steps: f64,
+impl Choice {
+    /// `gpu` or `cpu`, as study.toml's provenance records it.
+    pub fn device(&self) -> &'static str {
+        match self {
+            Choice::Gpu { .. } => "gpu",
+            Choice::Cpu { .. } => "cpu",
+        }
+    }
+
+    /// Why this device was taken.
+    pub fn reason(&self) -> &str {
+        match self {
+            Choice::Gpu { reason, .. } | Choice::Cpu { reason } => reason,
+        }
+    }
+
+    /// One line for stderr: what was taken, in which precision, and why;
+    /// `precision` is the run's `--precision`, if given.
+    pub fn describe(&self, precision: Option<Precision>) -> String {
+        match self {
+            Choice::Gpu { adapter, reason } => format!(
+                "device auto: GPU {} in {}: {reason}",
+                adapter.label(),
+                precision.unwrap_or(Precision::F32).name()
+            ),
+            Choice::Cpu { reason } => format!(
+                "device auto: CPU in {}: {reason}",
+                precision.unwrap_or(Precision::F64).name()
+            ),
+        }
+    }
+}
+
+/// Whether `report` is a software adapter: device type `Cpu`, or a name of
+/// a known software renderer.
+pub fn is_software(report: &AdapterReport) -> bool {
+    let name = report.name.to_lowercase();
+    report.device_type == "Cpu" || SOFTWARE_NAMES.iter().any(|s| name.contains(s))
+}
+
+/// Preference among hardware GPUs (lower first), as `--device gpu` ranks them.
+fn rank(report: &AdapterReport) -> (u32, u32) {
+    let kind = match report.device_type.as_str() {
+        "DiscreteGpu" => 0,
+        "IntegratedGpu" => 1,
+        "VirtualGpu" => 2,
+        _ => 3,
+    };
+    let backend = match report.backend.to_lowercase().as_str() {
+        "vulkan" => 0,
+        "metal" => 1,
+        "dx12" => 2,
+        "gl" => 3,
+        _ => 4,
+    };
+    (kind, backend)
+}
+
+/// The rule applied to `adapters`: those matching `filter` (a part of the
+/// name or a backend, as `--adapter`), with SHADER_F64 when `precision` is
+/// f64.
+pub fn choose_device(
+    adapters: &[AdapterReport],
     filter: Option<&str>,
     precision: Option<Precision>,
-    cpu_threads: usize,
-    no_hardware: &str,
-) -> SoftwareChoice {
-    if member_steps < CALIBRATE_FROM_MEMBER_STEPS {
-        return SoftwareChoice::Cpu {
-            note: format!(
-                "{no_hardware}; the study ({member_steps:.2e} member-steps) is below \
-                 {CALIBRATE_FROM_MEMBER_STEPS:.0e}, too small to calibrate a software adapter for"
-            ),
+) -> Choice {
+    let need_f64 = precision == Some(Precision::F64);
+    let matching: Vec<&AdapterReport> = adapters
+        .iter()
+        .filter(|a| gpu::matches_filter(a, filter))
+        .collect();
+    let hardware: Vec<&AdapterReport> = matching
+        .iter()
+        .copied()
+        .filter(|a| !is_software(a))
+        .collect();
+    let usable = hardware
+        .iter()
+        .copied()
+        .filter(|a| !need_f64 || a.shader_f64)
+        .min_by_key(|a| rank(a));
+    if let Some(adapter) = usable {
+        return Choice::Gpu {
+            adapter: adapter.clone(),
+            reason: "a hardware GPU".to_owned(),
         };
     }
-    let gpu_precision = precision.unwrap_or(Precision::F32);
-    let cpu_precision = precision.unwrap_or(Precision::F64);
-    let Some(adapter) = software_adapter(filter, gpu_precision == Precision::F64) else {
-        return SoftwareChoice::Cpu {
-            note: format!("{no_hardware}; no software adapter to calibrate"),
-        };
+    let matching_text = filter
+        .map(|f| format!(" matching --adapter {f:?}"))
+        .unwrap_or_default();
+    let reason = if !hardware.is_empty() {
+        format!(
+            "no hardware GPU{matching_text} offers f64 (SHADER_F64: {})",
+            labels(&hardware)
+        )
+    } else if matching.is_empty() {
+        format!("no GPU adapter{matching_text}")
+    } else {
+        format!(
+            "no hardware GPU{matching_text}, only software adapters ({}; --device gpu runs on them)",
+            labels(&matching)
+        )
     };
-    match calibrate(&adapter, gpu_precision, cpu_precision, cpu_threads) {
-        Ok(c) if c.gpu_is_faster() => SoftwareChoice::Gpu {
-            filter: filter.map_or_else(|| c.backend.clone(), str::to_owned),
-            note: c.describe(),
-        },
-        Ok(c) => SoftwareChoice::Cpu { note: c.describe() },
-        Err(e) => SoftwareChoice::Cpu {
-            note: format!("{no_hardware}; the software adapter's calibration failed ({e})"),
-        },
-    }
+    Choice::Cpu { reason }
+}
+
+/// "label; label".
+fn labels(adapters: &[&AdapterReport]) -> String {
+    let names: Vec<String> = adapters.iter().map(|a| a.label()).collect();
+    names.join("; ")
+}
+
+/// The rule applied to the adapters wgpu finds (the backends `WGPU_BACKEND`
+/// allows).
+pub fn detect(filter: Option<&str>, precision: Option<Precision>) -> Choice {
+    choose_device(&gpu::list_adapters(), filter, precision)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A small study goes to the CPU without touching any adapter.
-    #[test]
-    fn small_studies_run_on_the_cpu() {
-        match choose_without_hardware(1e6, None, None, 1, "no hardware GPU") {
-            SoftwareChoice::Cpu { note } => {
-                assert!(note.contains("too small to calibrate"), "{note}")
-            }
-            other => panic!("{other:?}"),
+    fn adapter(name: &str, backend: &str, device_type: &str, shader_f64: bool) -> AdapterReport {
+        AdapterReport {
+            name: name.into(),
+            backend: backend.into(),
+            device_type: device_type.into(),
+            driver: String::new(),
+            driver_info: String::new(),
+            shader_f64,
+            max_storage_buffer_binding_size: 1 << 30,
+            max_compute_workgroup_size_x: 256,
+            max_compute_invocations_per_workgroup: 256,
+            max_compute_workgroups_per_dimension: 65535,
         }
     }
 
-    /// The line names both rates and what was taken.
+    /// What this machine and CI have: Mesa's software adapters.
+    fn software() -> Vec<AdapterReport> {
+        vec![
+            adapter("llvmpipe (LLVM 15.0.6, 256 bits)", "gl", "Cpu", false),
+            adapter("llvmpipe (LLVM 15.0.6, 256 bits)", "vulkan", "Cpu", true),
+        ]
+    }
+
+    fn gpu_name(choice: &Choice) -> Option<(&str, &str)> {
+        match choice {
+            Choice::Gpu { adapter, .. } => Some((&adapter.name, &adapter.backend)),
+            Choice::Cpu { .. } => None,
+        }
+    }
+
     #[test]
-    fn describe_names_both_rates() {
-        let c = Calibration {
-            adapter: "llvmpipe (vulkan, Cpu)".into(),
-            backend: "vulkan".into(),
-            gpu_member_steps_per_s: 3e7,
-            cpu_member_steps_per_s: 2e7,
-            gpu_precision: Precision::F32,
-            cpu_precision: Precision::F64,
-            cpu_threads: 2,
-            took_s: 0.5,
-        };
-        assert!(c.gpu_is_faster());
-        let line = c.describe();
-        assert!(line.starts_with("device auto: GPU llvmpipe"), "{line}");
-        assert!(
-            line.contains("3.000e7") && line.contains("2.000e7"),
-            "{line}"
+    fn only_software_adapters_give_the_cpu_in_f64() {
+        for precision in [None, Some(Precision::F32), Some(Precision::F64)] {
+            let choice = choose_device(&software(), None, precision);
+            assert_eq!(choice.device(), "cpu", "{choice:?}");
+            assert!(
+                choice.reason().contains("only software adapters"),
+                "{choice:?}"
+            );
+        }
+        let line = choose_device(&software(), None, None).describe(None);
+        assert!(line.starts_with("device auto: CPU in f64: "), "{line}");
+        assert_eq!(choose_device(&[], None, None).reason(), "no GPU adapter");
+    }
+
+    #[test]
+    fn a_hardware_gpu_is_taken_before_software_ones() {
+        let mut all = software();
+        all.push(adapter("NVIDIA H100 80GB HBM3", "gl", "DiscreteGpu", false));
+        all.push(adapter(
+            "NVIDIA H100 80GB HBM3",
+            "vulkan",
+            "DiscreteGpu",
+            true,
+        ));
+        all.push(adapter(
+            "Intel(R) UHD Graphics",
+            "vulkan",
+            "IntegratedGpu",
+            true,
+        ));
+        let choice = choose_device(&all, None, None);
+        assert_eq!(
+            gpu_name(&choice),
+            Some(("NVIDIA H100 80GB HBM3", "vulkan")),
+            "{choice:?}"
         );
-        let slower = Calibration {
-            gpu_member_steps_per_s: 1e7,
-            ..c
-        };
-        assert!(slower
-            .describe()
-            .starts_with("device auto: CPU (2 threads)"));
+        assert!(choice.describe(None).contains(" in f32: a hardware GPU"));
+        // a virtual GPU (virtio, a cloud VM's) is hardware too
+        let virt = vec![
+            software()[1].clone(),
+            adapter("Virtio-GPU Venus", "vulkan", "VirtualGpu", true),
+        ];
+        assert_eq!(
+            gpu_name(&choose_device(&virt, None, None)).map(|n| n.0),
+            Some("Virtio-GPU Venus")
+        );
+    }
+
+    #[test]
+    fn a_software_renderer_is_known_by_its_name_too() {
+        let odd = vec![adapter("llvmpipe (LLVM 17)", "gl", "Other", false)];
+        assert_eq!(choose_device(&odd, None, None).device(), "cpu");
+    }
+
+    #[test]
+    fn f64_needs_a_hardware_gpu_with_shader_f64() {
+        let mut all = software();
+        all.push(adapter("Apple M2", "metal", "IntegratedGpu", false));
+        let choice = choose_device(&all, None, Some(Precision::F64));
+        assert_eq!(choice.device(), "cpu", "{choice:?}");
+        assert!(choice.reason().contains("offers f64"), "{choice:?}");
+        assert_eq!(
+            choose_device(&all, None, Some(Precision::F32)).device(),
+            "gpu"
+        );
+    }
+
+    #[test]
+    fn the_adapter_filter_applies_to_hardware_gpus() {
+        let mut all = software();
+        all.push(adapter("NVIDIA H100", "vulkan", "DiscreteGpu", true));
+        all.push(adapter("AMD Radeon", "vulkan", "DiscreteGpu", true));
+        let amd = choose_device(&all, Some("radeon"), None);
+        assert_eq!(gpu_name(&amd).map(|n| n.0), Some("AMD Radeon"));
+        let none = choose_device(&all, Some("llvmpipe"), None);
+        assert_eq!(none.device(), "cpu");
+        assert!(
+            none.reason().contains("matching --adapter \"llvmpipe\""),
+            "{none:?}"
+        );
     }
 }

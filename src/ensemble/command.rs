@@ -31,8 +31,11 @@ use std::time::{Duration, Instant};
 pub struct EnsembleArgs {
     /// The study config: a config (TOML) with an [ensemble] table.
     pub config: PathBuf,
-    /// Where to compute: auto (a hardware GPU if there is one, else the CPU),
-    /// cpu (all cores), or gpu (any adapter, software ones included).
+    /// Where to compute: auto (by rule, not by timing: a hardware GPU if
+    /// there is one, else the CPU in f64; a software adapter such as
+    /// llvmpipe or lavapipe only with --device gpu; `gearsim info` says
+    /// which auto takes, `gearsim bench` compares the devices), cpu (all
+    /// cores), or gpu (any adapter, software ones included).
     #[arg(long, value_enum, default_value_t = DeviceChoice::Auto)]
     pub device: DeviceChoice,
     /// With --device gpu/auto: take the adapter whose name contains this text.
@@ -106,9 +109,8 @@ impl From<StudyError> for CliError {
 }
 
 /// The runner for `--device`, `--precision`, `--threads`, `--adapter`,
-/// `--fallback-cpu`, and for `auto` without a hardware GPU the line saying
-/// what it took and why (for stderr; [`super::auto`] decides from the
-/// study's `member_steps`). A GPU runner retries a failed chunk once on a fresh device (see
+/// `--fallback-cpu`, and for `auto` the line saying what it took and why
+/// (for stderr; [`super::auto`] states the rule). A GPU runner retries a failed chunk once on a fresh device (see
 /// [`super::runner::RetryingRunner`]); [`FaultPlan::from_env`] is its testing hook.
 pub fn make_runner(
     device: DeviceChoice,
@@ -116,7 +118,6 @@ pub fn make_runner(
     threads: Option<usize>,
     adapter: Option<&str>,
     fallback_cpu: bool,
-    member_steps: f64,
 ) -> Result<(Box<dyn MemberRunner>, Option<String>), CliError> {
     if threads == Some(0) {
         return Err(CliError::Input("--threads must be at least 1".into()));
@@ -161,28 +162,22 @@ pub fn make_runner(
             }
             Ok((cpu(precision)?, None))
         }
-        DeviceChoice::Auto => match super::gpu_runner::hardware_runner(&gpu()?)? {
-            Ok(r) => Ok((r, None)),
-            Err(why) => {
-                let cpu_threads = threads.unwrap_or_else(rayon::current_num_threads);
-                match super::auto::choose_without_hardware(
-                    member_steps,
-                    adapter,
-                    precision,
-                    cpu_threads,
-                    &why,
-                ) {
-                    super::auto::SoftwareChoice::Gpu { filter, note } => {
-                        let choice = GpuChoice {
-                            adapter: Some(filter),
-                            ..gpu()?
-                        };
-                        Ok((super::gpu_runner::any_runner(&choice)?, Some(note)))
-                    }
-                    super::auto::SoftwareChoice::Cpu { note } => Ok((cpu(precision)?, Some(note))),
+        DeviceChoice::Auto => {
+            let choice = super::auto::detect(adapter, precision);
+            let note = choice.describe(precision);
+            match choice {
+                super::auto::Choice::Gpu { adapter, .. } => {
+                    // pinned by name, so that a software adapter that ranks
+                    // higher for f64 cannot be taken instead
+                    let pinned = GpuChoice {
+                        adapter: Some(adapter.name),
+                        ..gpu()?
+                    };
+                    Ok((super::gpu_runner::any_runner(&pinned)?, Some(note)))
                 }
+                super::auto::Choice::Cpu { .. } => Ok((cpu(precision)?, Some(note))),
             }
-        },
+        }
         DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(&gpu()?)?, None)),
     }
 }
@@ -342,12 +337,6 @@ fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
     }
 }
 
-/// Members x steps of the shard (or study) to run.
-fn shard_member_steps(study: &Study, shard: Option<Shard>) -> f64 {
-    let members = study.members() as f64 / shard.map_or(1.0, |s| s.count as f64);
-    members * study.sim_settings().steps as f64
-}
-
 /// `gearsim ensemble`: runs the study (or one shard), writes its directory,
 /// prints the summary table on stdout. Exit 0 even when members diverged or
 /// jammed (they are results; stderr says how many); 2 for a bad config or
@@ -356,6 +345,9 @@ fn shard_member_steps(study: &Study, shard: Option<Shard>) -> f64 {
 /// SIGINT/SIGTERM. After 1 and 130 stderr says how to resume.
 pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let study = Study::load(&args.config, args.members, args.seed)?;
+    for warning in study.warnings() {
+        eprintln!("warning: {}", warning.in_file(&args.config));
+    }
     if args.chunk == Some(0) {
         return Err(CliError::Input("--chunk must be at least 1".into()));
     }
@@ -366,7 +358,6 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         args.threads,
         args.adapter.as_deref(),
         args.fallback_cpu,
-        shard_member_steps(&study, args.shard),
     )?;
     if let (Some(note), false) = (note, args.quiet) {
         eprintln!("{note}");

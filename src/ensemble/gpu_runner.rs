@@ -15,7 +15,7 @@
 
 use super::runner::{ChunkContext, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo};
 use crate::cli::CliError;
-use crate::gpu::{self, GpuEngine, GpuError, GpuOptions};
+use crate::gpu::{GpuEngine, GpuError, GpuOptions};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;
@@ -183,22 +183,8 @@ impl GpuChoice {
     }
 }
 
-/// For `--device auto`: a runner on the best hardware GPU (matching
-/// `choice.adapter` where given), or `None` and the reason when there is
-/// none (the study then runs on the CPU).
-pub fn hardware_runner(
-    choice: &GpuChoice,
-) -> Result<Result<Box<dyn MemberRunner>, String>, CliError> {
-    match gpu::select_auto(choice.adapter.as_deref()) {
-        gpu::DeviceSelection::Gpu(_) => {
-            let r = choice.retrying().map_err(CliError::Run)?;
-            Ok(Ok(Box::new(r)))
-        }
-        sel @ gpu::DeviceSelection::Cpu { .. } => Ok(Err(sel.describe())),
-    }
-}
-
-/// For `--device gpu`: a runner on any adapter, software ones included.
+/// For `--device gpu`, and `--device auto` on the adapter it chose: a
+/// runner on any adapter, software ones included.
 pub fn any_runner(choice: &GpuChoice) -> Result<Box<dyn MemberRunner>, CliError> {
     let r = choice.retrying().map_err(CliError::Run)?;
     Ok(Box::new(r))

@@ -237,6 +237,38 @@ impl Study {
         })
     }
 
+    /// The warnings of the study's config ([`crate::config::warnings`]): at
+    /// the nominal config, and for the coarse step also at up to
+    /// [`WARNING_SAMPLE_MEMBERS`] members spread over the study (the one
+    /// with the fewest steps per contact is named), since varied
+    /// stiffnesses and inertias move the contact frequency. Members that
+    /// fail to sample are left to the run, which reports them.
+    pub fn warnings(&self) -> Vec<crate::config::ConfigWarning> {
+        let nominal = crate::config::warnings(&self.config);
+        if !nominal.is_empty() || self.vary.is_empty() {
+            return nominal;
+        }
+        let total = self.members();
+        let sample = total.min(WARNING_SAMPLE_MEMBERS);
+        let dt = self.sim.dt_s;
+        let coarsest = (0..sample)
+            .map(|j| j * total / sample)
+            .filter_map(|i| Some((i, self.member(i).ok()?.params?)))
+            .map(|(i, p)| (i, crate::config::steps_per_contact(&p, dt).0, p))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, _, p)) = coarsest else {
+            return nominal;
+        };
+        crate::config::coarse_step(&p, dt)
+            .map(|w| {
+                w.with_note(&format!(
+                    "at member {i}, the coarsest of {sample} members sampled; at the nominal config the step is fine"
+                ))
+            })
+            .into_iter()
+            .collect()
+    }
+
     /// The error for an invalid member: names the key whose value alone makes
     /// the base config invalid where there is one, else all varied values.
     fn invalid_member(&self, i: u64, values: &[f64], why: &str) -> StudyError {
@@ -261,6 +293,9 @@ impl Study {
         ))
     }
 }
+
+/// Members [`Study::warnings`] looks at, spread over the study.
+pub const WARNING_SAMPLE_MEMBERS: u64 = 256;
 
 /// The entries of `[ensemble.tolerances]`, as error messages name them.
 const TOLERANCE_FIELDS: [&str; 3] = [
