@@ -2,78 +2,50 @@
 mod gpu_support;
 
 use gearsim::gpu::{AdapterReport, Precision};
-use gearsim::integrate::rk4::run_rk4;
-use gearsim::integrate::TrajectoryPoint;
-use gearsim::metrics::Metrics;
-use gpu_support::{adapters, engine, engine_with, paper_case};
+use gpu_support::{
+    adapters, compare, compare_members, cpu_run, engine, engine_with, max_ds_over_b, paper_case,
+    Run,
+};
 use std::time::Instant;
 
-fn cpu<T: gearsim::model::Real>(case: u32) -> (Vec<TrajectoryPoint>, Metrics) {
-    let (p, sim) = paper_case(case);
-    let mut rows = Vec::new();
-    let m = run_rk4::<T>(&p, &sim, &mut |x| rows.push(*x));
-    (rows, m)
-}
-
-/// max |dS| / B between two trajectories with the same rows.
-fn max_ds(a: &[TrajectoryPoint], b: &[TrajectoryPoint], backlash: f64) -> f64 {
-    assert_eq!(a.len(), b.len(), "row counts");
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| {
-            assert_eq!(x.t_s, y.t_s);
-            (x.s_m - y.s_m).abs() / backlash
-        })
-        .fold(0.0, f64::max)
-}
-
-fn compare(precision: Precision) {
+/// The three cases on every adapter against the CPU path: bit for bit on
+/// Mesa's software adapters, within the stated band of CPU f64 elsewhere
+/// (gpu_support::compare); prints how far each lies from CPU f32 and f64.
+fn paper_cases(precision: Precision) {
     for adapter in adapters(precision == Precision::F64) {
+        let info = adapter.get_info();
         let label = AdapterReport::of(&adapter).label();
         let mut gpu = engine(adapter, precision);
         for case in 1..=3 {
             let (p, sim) = paper_case(case);
             let started = Instant::now();
             let mut rows = Vec::new();
-            let m = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
+            let metrics = gpu.run_single(&p, &sim, &mut |x| rows.push(*x)).unwrap();
             let took = started.elapsed();
-            let (rows32, m32) = cpu::<f32>(case);
-            let (rows64, m64) = cpu::<f64>(case);
-            let d32 = max_ds(&rows, &rows32, p.backlash_m);
-            let d64 = max_ds(&rows, &rows64, p.backlash_m);
-            let bits = rows.iter().zip(&rows32).filter(|(a, b)| a != b).count();
+            let on_gpu = Run { rows, metrics };
+            let cpu32 = cpu_run(&p, &sim, Precision::F32);
+            let cpu64 = cpu_run(&p, &sim, Precision::F64);
+            let d32 = max_ds_over_b(&on_gpu.rows, &cpu32.rows, p.backlash_m);
+            let d64 = max_ds_over_b(&on_gpu.rows, &cpu64.rows, p.backlash_m);
+            let (m, m32, m64) = (&on_gpu.metrics, &cpu32.metrics, &cpu64.metrics);
             println!(
-                "{label} {} case {case}: max|dS| vs CPU f32 {d32:.3e} B, vs CPU f64 {d64:.3e} B; rows differing from CPU f32: {bits}/{}; impacts gpu {}/{} cpu32 {}/{} cpu64 {}/{}; {took:?}",
-                precision.name(), rows.len(), m.impacts_drive, m.impacts_back, m32.impacts_drive, m32.impacts_back, m64.impacts_drive, m64.impacts_back
+                "{label} {} case {case}: max|dS| vs CPU f32 {d32:.3e} B, vs CPU f64 {d64:.3e} B; impacts gpu {}/{} cpu32 {}/{} cpu64 {}/{}; {took:?}",
+                precision.name(), m.impacts_drive, m.impacts_back, m32.impacts_drive, m32.impacts_back, m64.impacts_drive, m64.impacts_back
             );
-            match precision {
-                Precision::F32 => {
-                    assert!(
-                        d32 <= 1e-4,
-                        "{label} case {case}: GPU f32 vs CPU f32 {d32:e} B"
-                    );
-                    assert!(
-                        d64 <= 1e-3,
-                        "{label} case {case}: GPU f32 vs CPU f64 {d64:e} B"
-                    );
-                    assert_eq!(
-                        (m.impacts_drive, m.impacts_back),
-                        (m32.impacts_drive, m32.impacts_back),
-                        "{label} case {case}"
-                    );
-                }
-                Precision::F64 => {
-                    assert!(
-                        d64 <= 1e-6,
-                        "{label} case {case}: GPU f64 vs CPU f64 {d64:e} B"
-                    );
-                    assert_eq!(
-                        (m.impacts_drive, m.impacts_back),
-                        (m64.impacts_drive, m64.impacts_back),
-                        "{label} case {case}"
-                    );
-                }
-            }
+            let same_precision = match precision {
+                Precision::F32 => &cpu32,
+                Precision::F64 => &cpu64,
+            };
+            let what = format!("{label} {} case {case}", precision.name());
+            compare(
+                &info,
+                precision,
+                &what,
+                (&p, &sim),
+                &on_gpu,
+                same_precision,
+                &cpu64,
+            );
         }
     }
 }
@@ -108,44 +80,28 @@ fn configs_are_the_paper_cases() {
     }
 }
 
-/// Runs `p` on `gpu` and on the CPU path with its trajectory, prints how
-/// many rows differ, and on a software adapter asserts that none does and
-/// that the metrics are equal.
+/// Runs `p` on `gpu` and on the CPU path with its trajectory and checks the
+/// GPU's run with gpu_support::compare: bit for bit on Mesa's software
+/// adapters, within the stated band of CPU f64 elsewhere.
 fn same_as_cpu(
     gpu: &mut gearsim::gpu::GpuEngine,
-    p: &gearsim::model::PairParams,
-    sim: &gearsim::integrate::SimSettings,
+    info: &wgpu::AdapterInfo,
+    (p, sim): (
+        &gearsim::model::PairParams,
+        &gearsim::integrate::SimSettings,
+    ),
     precision: Precision,
-    software: bool,
     what: &str,
 ) {
     let mut rows = Vec::new();
-    let m = gpu.run_single(p, sim, &mut |x| rows.push(*x)).unwrap();
-    let mut cpu_rows = Vec::new();
-    let cpu_m = match precision {
-        Precision::F32 => run_rk4::<f32>(p, sim, &mut |x| cpu_rows.push(*x)),
-        Precision::F64 => run_rk4::<f64>(p, sim, &mut |x| cpu_rows.push(*x)),
+    let metrics = gpu.run_single(p, sim, &mut |x| rows.push(*x)).unwrap();
+    let on_gpu = Run { rows, metrics };
+    let cpu = cpu_run(p, sim, precision);
+    let reference = match precision {
+        Precision::F32 => cpu_run(p, sim, Precision::F64),
+        Precision::F64 => cpu.clone(),
     };
-    // Debug text tells every two floats apart that differ in a bit (-0 from
-    // +0 too), which `==` does not
-    let same =
-        |a: &dyn std::fmt::Debug, b: &dyn std::fmt::Debug| format!("{a:?}") == format!("{b:?}");
-    let differing = rows
-        .iter()
-        .zip(&cpu_rows)
-        .filter(|(a, b)| !same(a, b))
-        .count();
-    let metrics_same = same(&m, &cpu_m);
-    println!(
-        "{what}: {differing} of {} rows differ from the CPU path, metrics {}",
-        rows.len(),
-        if metrics_same { "equal" } else { "differ" }
-    );
-    if software {
-        assert_eq!(rows.len(), cpu_rows.len(), "{what}");
-        assert_eq!(differing, 0, "{what}");
-        assert!(metrics_same, "{what}: {m:?} against {cpu_m:?}");
-    }
+    compare(info, precision, what, (p, sim), &on_gpu, &cpu, &reference);
 }
 
 /// The kernel and the CPU path compute sin, cos and pow with the same functions
@@ -154,15 +110,17 @@ fn same_as_cpu(
 /// same to the bit, in f32 and f64, with the configured damping, without
 /// it, (case 3) with the kernel's other switches: constant mesh
 /// stiffness, a restitution exponent other than 1/4, a varying T2, and
-/// (case 1) at rest with signed zeros. (A hardware GPU that contracts a*b + c into an FMA would not: this
-/// checks the kernel and its guards against the shader compilers' rewrites,
-/// see the head of shaders/gearsim.wgsl.)
+/// (case 1) at rest with signed zeros: this checks the kernel and its
+/// guards against the shader compilers' rewrites (see the head of
+/// shaders/gearsim.wgsl). A hardware GPU that contracts a*b + c into an FMA
+/// would not give the same bits; there every variant must lie within the
+/// stated band of CPU f64 (gpu_support::Tolerance).
 #[test]
 fn bit_for_bit_on_software_adapters() {
     for precision in [Precision::F32, Precision::F64] {
         for adapter in adapters(precision == Precision::F64) {
             let label = AdapterReport::of(&adapter).label();
-            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+            let info = adapter.get_info();
             let mut gpu = engine(adapter, precision);
             let variants = [1, 2, 3]
                 .into_iter()
@@ -192,7 +150,7 @@ fn bit_for_bit_on_software_adapters() {
                     _ => {}
                 }
                 let what = format!("{label} {} case {case}, {variant}", precision.name());
-                same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
+                same_as_cpu(&mut gpu, &info, (&p, &sim), precision, &what);
             }
         }
     }
@@ -200,12 +158,12 @@ fn bit_for_bit_on_software_adapters() {
 
 #[test]
 fn paper_cases_f32() {
-    compare(Precision::F32);
+    paper_cases(Precision::F32);
 }
 
 #[test]
 fn paper_cases_f64() {
-    compare(Precision::F64);
+    paper_cases(Precision::F64);
 }
 
 /// With the phase table (`GpuOptions::phase_table`, the default) whole-step
@@ -214,7 +172,7 @@ fn paper_cases_f64() {
 /// CPU path's, bit for bit, for a sine T1 (case 3), a varying T2 as well,
 /// and many members with varied phases, one of them at another frequency
 /// (which computes its own, through the kernel's general path, when the
-/// run has a table).
+/// run has a table). On other adapters: within the stated band of CPU f64.
 #[test]
 fn phase_table_gives_the_same_bits() {
     use gearsim::integrate::rk4::run_rk4_group;
@@ -226,7 +184,7 @@ fn phase_table_gives_the_same_bits() {
     ] {
         for adapter in adapters(precision == Precision::F64) {
             let label = AdapterReport::of(&adapter).label();
-            let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+            let info = adapter.get_info();
             let options = gearsim::gpu::GpuOptions {
                 precision,
                 phase_table: Some(phase_table),
@@ -243,7 +201,7 @@ fn phase_table_gives_the_same_bits() {
                     "{label} {} case 3 (T2 varies: {varying_t2}), phase table: {phase_table}",
                     precision.name()
                 );
-                same_as_cpu(&mut gpu, &p, &sim, precision, software, &what);
+                same_as_cpu(&mut gpu, &info, (&p, &sim), precision, &what);
             }
             let mut members = gearsim::bench::bench_members(96);
             members[7].torque[0].frequency = 6000.0;
@@ -254,14 +212,59 @@ fn phase_table_gives_the_same_bits() {
                 Precision::F64 => run_rk4_group::<f64>(&members, &sim, &|| false),
             }
             .unwrap();
-            let differing = gpu_m.iter().zip(&cpu_m).filter(|(a, b)| a != b).count();
-            println!(
-                "{label} {}, phase table {phase_table}: {differing} of 96 bench members differ",
+            let reference = run_rk4_group::<f64>(&members, &sim, &|| false).unwrap();
+            let what = format!(
+                "{label} {}, phase table {phase_table}, 96 bench members",
                 precision.name()
             );
-            if software {
-                assert_eq!(differing, 0, "{label}");
-            }
+            compare_members(
+                &info,
+                precision,
+                &what,
+                (&members, &sim),
+                &gpu_m,
+                &cpu_m,
+                &reference,
+            );
         }
+    }
+}
+
+/// The band of gpu_support::compare holds the CPU path's own f32 against
+/// f64 on the damped cases (what a correct f32 kernel on a hardware GPU
+/// must meet with margin) and refuses a run that is off: a metric 1e-3
+/// away, an impact more, a trajectory shifted by 1e-2 B, or f32's error
+/// held to f64's band.
+#[test]
+fn the_hardware_band_holds_f32_and_catches_errors() {
+    use gpu_support::{metrics_outside, F32_TOLERANCE, F64_TOLERANCE};
+    for case in 1..=3 {
+        let (p, sim) = paper_case(case);
+        let at = (p.backlash_m, sim.dt_s);
+        let f32_run = cpu_run(&p, &sim, Precision::F32);
+        let f64_run = cpu_run(&p, &sim, Precision::F64);
+        let (m32, m64) = (&f32_run.metrics, &f64_run.metrics);
+        let ds = max_ds_over_b(&f32_run.rows, &f64_run.rows, p.backlash_m);
+        // the fixed band alone (own = the reference: no round-off allowance)
+        let own = metrics_outside(m32, m64, m64, &F32_TOLERANCE, at);
+        assert!(
+            ds <= F32_TOLERANCE.s_over_b / 4.0 && own.is_none(),
+            "case {case}: {ds:e} B, {own:?}"
+        );
+        let tight = metrics_outside(m32, m64, m64, &F64_TOLERANCE, at);
+        assert!(
+            tight.is_some() && ds > F64_TOLERANCE.s_over_b,
+            "case {case}"
+        );
+        let mut off = *m64;
+        off.max_force_n *= 1.0 + 1e-3;
+        assert!(metrics_outside(&off, m64, m32, &F32_TOLERANCE, at).is_some());
+        let mut off = *m64;
+        off.impacts_back += 1;
+        assert!(metrics_outside(&off, m64, m32, &F32_TOLERANCE, at).is_some());
+        let mut shifted = f64_run.rows.clone();
+        let middle = shifted.len() / 2;
+        shifted[middle].s_m += 1e-2 * p.backlash_m;
+        assert!(max_ds_over_b(&shifted, &f64_run.rows, p.backlash_m) > F32_TOLERANCE.s_over_b);
     }
 }

@@ -141,3 +141,274 @@ pub fn rattle_sim(steps: u64) -> SimSettings {
         output_every_steps: 0,
     }
 }
+
+// ------------------------------------------------------------ GPU vs CPU
+
+/// Whether `info` is one of Mesa's software adapters (llvmpipe on GL,
+/// lavapipe on Vulkan: device type Cpu, name "llvmpipe (...)"). They round
+/// every operation as the CPU does and contract nothing, and the kernel
+/// computes sin, cos and pow with the CPU path's own functions, so there
+/// the GPU reproduces the CPU path bit for bit, and the tests assert it.
+/// `GEARSIM_TEST_AS_HARDWARE=1` treats every adapter as a hardware one,
+/// so that the tolerance checks can be run on the software adapters too.
+pub fn rounds_like_the_cpu(info: &wgpu::AdapterInfo) -> bool {
+    if std::env::var("GEARSIM_TEST_AS_HARDWARE").as_deref() == Ok("1") {
+        return false;
+    }
+    let mesa = |s: &str| {
+        let s = s.to_lowercase();
+        s.contains("llvmpipe") || s.contains("lavapipe")
+    };
+    info.device_type == wgpu::DeviceType::Cpu && (mesa(&info.name) || mesa(&info.driver))
+}
+
+/// How far a GPU run may lie from the CPU f64 reference on any other
+/// adapter: a hardware GPU may contract a*b + c into FMAs and flush
+/// subnormals, so its numbers differ from the CPU path's in the last bits
+/// and those differences grow through the impacts. The bands are the
+/// precision's own error with a margin, not a licence for a wrong kernel:
+/// a member mixed up, a step lost or a wrong branch is off by orders of
+/// magnitude more.
+///
+/// A run's allowance is the larger of the fixed band and
+/// [`ROUNDOFF_FACTOR`] times how far the CPU path in the same precision
+/// lies from f64 (per metric, and in S): a kernel in f32 must be about as
+/// accurate as the CPU's f32, which in the undamped paper cases drifts by
+/// up to 5e-2 B (elastic bounces never stop, and a phase error grows with
+/// every one; CPU f64 at dt/2 drifts by 1e-2 B there) and whose f32
+/// accumulators are off by up to 9e-3 in dte_mean_m. In f64 the CPU path is
+/// the reference, so the band alone applies.
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerance {
+    /// Largest |S_gpu - S_ref| over matching trajectory rows, in units of B.
+    pub s_over_b: f64,
+    /// Largest relative difference of each real-valued metric.
+    pub relative: f64,
+    /// Absolute floor added for metrics that can be near zero: the contact
+    /// fractions [-] and, in units of B, dte_mean_m and dte_rms_m.
+    pub floor: f64,
+}
+
+/// Two f32 rounding sequences of the same algorithm lie at comparable
+/// distances from f64; 4x leaves room for an unlucky one.
+pub const ROUNDOFF_FACTOR: f64 = 4.0;
+
+/// f32 against CPU f64. On the damped paper cases the CPU path in f32 lies
+/// up to 1.3e-4 B (case 3) from f64 in S and 6.2e-5 relative in a metric
+/// (case 2, dte_mean_m); another f32 rounding sequence may lie as far
+/// again on the other side, so 8x margin: 1e-3 B and 5e-4 relative.
+pub const F32_TOLERANCE: Tolerance = Tolerance {
+    s_over_b: 1e-3,
+    relative: 5e-4,
+    floor: 1e-4,
+};
+
+/// f64 against CPU f64: f32's largest amplification of round-off above
+/// (9e5 eps in S, undamped case 2) at eps = 1.1e-16 gives 1e-10 B; 1e-9 is
+/// ten times that and a million times tighter than f32.
+pub const F64_TOLERANCE: Tolerance = Tolerance {
+    s_over_b: 1e-9,
+    relative: 1e-9,
+    floor: 1e-9,
+};
+
+/// The band of `precision` on an adapter that does not round like the CPU.
+pub fn tolerance(precision: Precision) -> Tolerance {
+    match precision {
+        Precision::F32 => F32_TOLERANCE,
+        Precision::F64 => F64_TOLERANCE,
+    }
+}
+
+/// One member's run: its trajectory rows (empty when not traced) and metrics.
+#[derive(Clone, Debug, Default)]
+pub struct Run {
+    pub rows: Vec<gearsim::integrate::TrajectoryPoint>,
+    pub metrics: gearsim::metrics::Metrics,
+}
+
+/// `p` on the CPU path in `precision`, with its trajectory.
+pub fn cpu_run(p: &PairParams, sim: &SimSettings, precision: Precision) -> Run {
+    use gearsim::integrate::rk4::run_rk4;
+    let mut rows = Vec::new();
+    let metrics = match precision {
+        Precision::F32 => run_rk4::<f32>(p, sim, &mut |x| rows.push(*x)),
+        Precision::F64 => run_rk4::<f64>(p, sim, &mut |x| rows.push(*x)),
+    };
+    Run { rows, metrics }
+}
+
+/// Debug text tells every two floats apart that differ in a bit (-0 from
+/// +0 too), which `==` does not.
+fn same_bits(a: &dyn std::fmt::Debug, b: &dyn std::fmt::Debug) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
+/// Why metrics `g` lie outside the allowance of the reference `r` (None:
+/// within): impact counts those of `r` or of `own` (the CPU path in the
+/// GPU's precision), status equal, the time of a divergence within one
+/// step `dt_s`, every other metric within the band or [`ROUNDOFF_FACTOR`]
+/// times `own`'s distance from `r`.
+pub fn metrics_outside(
+    g: &gearsim::metrics::Metrics,
+    r: &gearsim::metrics::Metrics,
+    own: &gearsim::metrics::Metrics,
+    tol: &Tolerance,
+    (backlash_m, dt_s): (f64, f64),
+) -> Option<String> {
+    use gearsim::metrics::Metrics;
+    let counts = |m: &Metrics| (m.impacts_drive, m.impacts_back);
+    if counts(g) != counts(r) && counts(g) != counts(own) {
+        return Some(format!(
+            "impacts {:?} against {:?} (f64) and {:?} (CPU, same precision)",
+            counts(g),
+            counts(r),
+            counts(own)
+        ));
+    }
+    if g.status.name() != r.status.name() {
+        return Some(format!("status {:?} against {:?}", g.status, r.status));
+    }
+    if let (Some(a), Some(b)) = (g.diverged_at_s, r.diverged_at_s) {
+        if (a - b).abs() > dt_s * (1.0 + 1e-9) {
+            return Some(format!("diverged at {a} s against {b} s"));
+        }
+    }
+    let (gv, rv, ov) = (g.values(), r.values(), own.values());
+    for (k, name) in Metrics::NAMES.iter().enumerate().skip(2) {
+        let floor = match *name {
+            "dte_mean_m" | "dte_rms_m" => tol.floor * backlash_m,
+            n if n.ends_with("_fraction") => tol.floor,
+            _ => 0.0,
+        };
+        let band = tol.relative * gv[k].abs().max(rv[k].abs()) + floor;
+        let allowed = band.max(ROUNDOFF_FACTOR * (ov[k] - rv[k]).abs());
+        // NaN on either side is outside
+        let within = (gv[k] - rv[k]).abs() <= allowed;
+        if !within {
+            return Some(format!(
+                "{name} {:e} against {:e} (allowed {allowed:.3e})",
+                gv[k], rv[k]
+            ));
+        }
+    }
+    None
+}
+
+/// Largest |dS| / B over matching rows of two trajectories; panics when
+/// their rows or times differ.
+pub fn max_ds_over_b(
+    a: &[gearsim::integrate::TrajectoryPoint],
+    b: &[gearsim::integrate::TrajectoryPoint],
+    backlash_m: f64,
+) -> f64 {
+    common::max_ds(a, b) / backlash_m
+}
+
+/// The check of one member's GPU run `gpu` on `info`: on Mesa's software
+/// adapters every row and metric the same to the bit as `cpu` (the CPU
+/// path in the GPU's precision); on any other adapter within the allowance
+/// of [`Tolerance`] of `reference` (the CPU path in f64). Prints what it
+/// found; `what` names the run in messages.
+pub fn compare(
+    info: &wgpu::AdapterInfo,
+    precision: Precision,
+    what: &str,
+    (p, sim): (&PairParams, &SimSettings),
+    gpu: &Run,
+    cpu: &Run,
+    reference: &Run,
+) {
+    if rounds_like_the_cpu(info) {
+        let differing = gpu
+            .rows
+            .iter()
+            .zip(&cpu.rows)
+            .filter(|(a, b)| !same_bits(a, b))
+            .count();
+        println!(
+            "{what}: bit for bit (Mesa software adapter): {differing} of {} rows differ",
+            gpu.rows.len()
+        );
+        assert_eq!(gpu.rows.len(), cpu.rows.len(), "{what}");
+        assert_eq!(differing, 0, "{what}");
+        assert!(
+            same_bits(&gpu.metrics, &cpu.metrics),
+            "{what}: {:?} against {:?}",
+            gpu.metrics,
+            cpu.metrics
+        );
+        return;
+    }
+    let tol = tolerance(precision);
+    let ds = max_ds_over_b(&gpu.rows, &reference.rows, p.backlash_m);
+    let own = max_ds_over_b(&cpu.rows, &reference.rows, p.backlash_m);
+    let allowed = tol.s_over_b.max(ROUNDOFF_FACTOR * own);
+    println!(
+        "{what}: against CPU f64: max|dS| {ds:.3e} B (CPU {} {own:.3e} B; allowed {allowed:.3e} B) over {} rows",
+        precision.name(),
+        gpu.rows.len()
+    );
+    assert!(
+        ds <= allowed,
+        "{what}: max|dS| {ds:e} B, allowed {allowed:e} B"
+    );
+    let outside = metrics_outside(
+        &gpu.metrics,
+        &reference.metrics,
+        &cpu.metrics,
+        &tol,
+        (p.backlash_m, sim.dt_s),
+    );
+    if let Some(why) = outside {
+        panic!(
+            "{what}: {why}: {:?} against CPU f64 {:?}",
+            gpu.metrics, reference.metrics
+        );
+    }
+}
+
+/// The check of many members' metrics `gpu` on `info`: on Mesa's software
+/// adapters equal to `cpu` (the CPU path in the GPU's precision) member by
+/// member; elsewhere each within the allowance of [`Tolerance`] of
+/// `reference` (CPU f64). Prints what it found.
+pub fn compare_members(
+    info: &wgpu::AdapterInfo,
+    precision: Precision,
+    what: &str,
+    (members, sim): (&[PairParams], &SimSettings),
+    gpu: &[gearsim::metrics::Metrics],
+    cpu: &[gearsim::metrics::Metrics],
+    reference: &[gearsim::metrics::Metrics],
+) {
+    assert_eq!(gpu.len(), members.len(), "{what}");
+    if rounds_like_the_cpu(info) {
+        let differing = gpu.iter().zip(cpu).filter(|(a, b)| a != b).count();
+        println!(
+            "{what}: bit for bit (Mesa software adapter): {differing} of {} members differ",
+            gpu.len()
+        );
+        assert_eq!(differing, 0, "{what}");
+        return;
+    }
+    let tol = tolerance(precision);
+    for (i, p) in members.iter().enumerate() {
+        let outside = metrics_outside(
+            &gpu[i],
+            &reference[i],
+            &cpu[i],
+            &tol,
+            (p.backlash_m, sim.dt_s),
+        );
+        if let Some(why) = outside {
+            panic!(
+                "{what}: member {i}: {why}: {:?} against CPU f64 {:?}",
+                gpu[i], reference[i]
+            );
+        }
+    }
+    println!(
+        "{what}: all {} members within the allowance of CPU f64",
+        members.len()
+    );
+}
