@@ -284,7 +284,8 @@ fn auto_gpu(args: &RunArgs) -> Option<Option<String>> {
 #[derive(clap::Args, Debug)]
 pub struct InfoArgs {
     /// Print the adapters and what --device auto takes as a JSON object
-    /// ({"adapters": [...], "auto": {device, precision, reason, rule, adapter}}) instead of text.
+    /// ({"adapters": [...], "auto": {device, precision, reason, rule, and
+    /// with a GPU adapter (its label) and adapter_name}}) instead of text.
     #[arg(long)]
     pub json: bool,
 }
@@ -303,6 +304,8 @@ pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
         });
         if let crate::ensemble::auto::Choice::Gpu { adapter, .. } = &choice {
             auto["adapter"] = serde_json::Value::from(adapter.label());
+            // what --adapter takes to pick it (scripts/device-check.sh)
+            auto["adapter_name"] = serde_json::Value::from(adapter.name.as_str());
         }
         let out = serde_json::json!({ "adapters": adapters, "auto": auto });
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));

@@ -757,6 +757,20 @@ fn auto_without_a_hardware_gpu_runs_on_the_cpu_in_f64() {
     for want in ["device = \"cpu\"", "precision = \"f64\"", "members = 40000"] {
         assert!(study_toml.contains(want), "study.toml lacks {want:?}");
     }
+    // gearsim info --json says the same, with the rule
+    let info = std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(["info", "--json"])
+        .output()
+        .unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let auto = &info["auto"];
+    assert_eq!(auto["device"], "cpu", "{auto}");
+    assert_eq!(auto["precision"], "f64", "{auto}");
+    assert!(stderr.contains(auto["reason"].as_str().unwrap()), "{auto}");
+    assert!(
+        auto["rule"].as_str().unwrap().contains("no timing"),
+        "{auto}"
+    );
 }
 
 /// A sampled backlash beyond the tooth thickness (2.952 mm for a module of

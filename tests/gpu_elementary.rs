@@ -2,7 +2,8 @@
 //! src/model/elementary.rs give the same bits, and both are accurate: what a
 //! shared sin/pow for the CPU path would rest on. Also how often each
 //! differs from libm, which is why GPU and CPU differ in the last bit in
-//! the paper's case 3 (sin) and at some impacts (pow).
+//! the paper's case 3 (sin) and at some impacts (pow). Same bits on Mesa's
+//! software adapters; on other adapters within 4 eps of the twin.
 mod gpu_support;
 
 use gearsim::gpu::{elementary, shader, AdapterReport, GpuReal, Precision};
@@ -52,6 +53,7 @@ fn inputs<T: Real>(n: usize) -> (Vec<T>, Vec<T>, Vec<T>) {
 fn check<T: GpuReal>() {
     for adapter in gpu_support::adapters(T::PRECISION == Precision::F64) {
         let label = AdapterReport::of(&adapter).label();
+        let info = adapter.get_info();
         let mut features = wgpu::Features::empty();
         if T::PRECISION == Precision::F64 {
             features |= wgpu::Features::SHADER_F64;
@@ -128,6 +130,10 @@ fn check<T: GpuReal>() {
         let mut pow_libm = 0;
         let mut sin_err: f64 = 0.0;
         let mut pow_err: f64 = 0.0;
+        // the kernel's own distance from the twin and from f64 libm [eps]
+        let eps = T::epsilon().to_f64();
+        let mut twin_gap: f64 = 0.0;
+        let mut kernel_err: f64 = 0.0;
         for i in 0..n {
             let (s, c) = elementary::sin_cos(x[i]);
             let q = elementary::pow(a[i], p[i]);
@@ -143,17 +149,46 @@ fn check<T: GpuReal>() {
             sin_err = sin_err.max((s.to_f64() - exact_sin).abs() / T::epsilon().to_f64());
             pow_err =
                 pow_err.max(((q.to_f64() - exact_pow) / exact_pow).abs() / T::epsilon().to_f64());
+            let (ks, kc, kq) = (
+                gpu_sin[i].to_f64(),
+                gpu_cos[i].to_f64(),
+                gpu_pow[i].to_f64(),
+            );
+            twin_gap = twin_gap
+                .max((ks - s.to_f64()).abs() / eps)
+                .max((kc - c.to_f64()).abs() / eps)
+                .max(((kq - q.to_f64()) / q.to_f64()).abs() / eps);
+            kernel_err = kernel_err
+                .max((ks - exact_sin).abs() / eps)
+                .max((kc - x[i].to_f64().cos()).abs() / eps)
+                .max(((kq - exact_pow) / exact_pow).abs() / eps);
         }
         println!(
             "{label} {}: kernel vs twin: sin {sin_twin}, cos {cos_twin}, pow {pow_twin} of {n} differ; twin vs libm: \
              sin {sin_libm}, pow {pow_libm} differ; twin error: sin {sin_err:.2}, cos {cos_err:.2} eps (absolute), pow {pow_err:.2} eps",
             T::PRECISION.name()
         );
-        assert_eq!(
-            (sin_twin, cos_twin, pow_twin),
-            (0, 0, 0),
-            "{label}: kernel and twin differ"
+        println!(
+            "{label} {}: kernel vs twin at most {twin_gap:.2} eps; kernel vs f64 libm at most {kernel_err:.2} eps",
+            T::PRECISION.name()
         );
+        if gpu_support::rounds_like_the_cpu(&info) {
+            assert_eq!(
+                (sin_twin, cos_twin, pow_twin),
+                (0, 0, 0),
+                "{label}: kernel and twin differ"
+            );
+        } else {
+            // a hardware GPU may contract a*b + c in the polynomials and the
+            // range reduction, which moves a result by an ulp or two: the
+            // kernel within 4 eps of the twin, and as accurate as the
+            // twin's bounds below allow plus those 4 eps
+            assert!(
+                twin_gap <= 4.0,
+                "{label}: kernel {twin_gap} eps from the twin"
+            );
+            assert!(kernel_err < 12.0, "{label}: kernel error {kernel_err} eps");
+        }
         // sin to about 1 eps (absolute, |x| < 3000); pow to |p ln x| eps, as
         // exp(p ln x) must (about 4 eps for x < 1e5)
         assert!(

@@ -1,8 +1,9 @@
 //! Shared by the tests/gpu_*.rs: the adapters to test on, and small helpers.
 //!
-//! Each test runs on every adapter of Backends::GL and of Backends::VULKAN.
-//! With CI=true a backend without an adapter fails the test; otherwise the
-//! test prints a loud SKIPPED line for it and goes on.
+//! Each test runs on every adapter of Backends::GL and of Backends::VULKAN
+//! (those of them that WGPU_BACKEND allows, when it is set). With CI=true a
+//! backend without an adapter fails the test; otherwise the test prints a
+//! loud SKIPPED line for it and goes on.
 #![allow(dead_code)]
 
 use gearsim::gpu::{enumerate_adapters, AdapterReport, GpuEngine, GpuOptions, Precision};
@@ -39,7 +40,17 @@ pub fn adapters(f64: bool) -> Vec<wgpu::Adapter> {
             (wgpu::Backends::VULKAN, "Vulkan"),
         ]
     };
+    // WGPU_BACKEND (e.g. vulkan on a machine without GL) narrows the
+    // backends; leaving out all of them counts as missing
+    let allowed = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    if !backends.iter().any(|(b, _)| allowed.contains(*b)) {
+        missing("backend this test runs on (WGPU_BACKEND leaves out all of them)");
+    }
     for &(backends, name) in backends {
+        if !allowed.contains(backends) {
+            println!("{name}: left out by WGPU_BACKEND");
+            continue;
+        }
         let found = enumerate_adapters(backends);
         if found.is_empty() {
             missing(&format!("{name} adapter"));
