@@ -119,6 +119,18 @@ fn a_coarse_step_is_flagged_against_the_study_interval() {
         c.warnings
     );
     assert!(report.summary.table().contains("beyond its 95 % CI"));
+    // the config's own warning of a step too coarse for contact is in the summaries too
+    assert!(
+        report
+            .summary
+            .warnings
+            .iter()
+            .any(|w| w.key == "simulation.dt_s"),
+        "{:?}",
+        report.summary.warnings
+    );
+    assert!(read(&t.path().join("out/summary.csv")).contains("\nwarning,simulation.dt_s,"));
+    assert!(read(&t.path().join("out/summary.json")).contains("steps per contact"));
 }
 
 #[test]

@@ -344,7 +344,7 @@ fn finish(
 ) -> Result<MergeReport, StudyError> {
     let shard_dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
     super::check::merge_checks(&shard_dirs, out_dir)?;
-    let summary = write_summaries(out_dir)?;
+    let summary = write_summaries(out_dir, &shards[0].study)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {
         let mut v: Vec<&str> = Vec::new();

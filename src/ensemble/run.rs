@@ -161,9 +161,18 @@ pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), StudyError> {
     durable::write_durable(path, text.as_bytes())
 }
 
-/// Writes summary.csv and summary.json for the members.csv in `dir`.
-pub(crate) fn write_summaries(dir: &Path) -> Result<Summary, StudyError> {
-    let summary = super::check::summarize_dir(dir)?;
+/// Writes summary.csv and summary.json for the members.csv (and check.csv)
+/// in `dir`, with the warnings of `study`'s config.
+pub(crate) fn write_summaries(dir: &Path, study: &Study) -> Result<Summary, StudyError> {
+    let mut summary = super::check::summarize_dir(dir)?;
+    summary.warnings = study
+        .warnings()
+        .iter()
+        .map(|w| super::summary::SummaryWarning {
+            key: w.key().to_owned(),
+            message: w.message().to_owned(),
+        })
+        .collect();
     write_file(&dir.join(SUMMARY_CSV), &summary.to_csv())?;
     write_file(&dir.join(SUMMARY_JSON), &summary.to_json())?;
     Ok(summary)
@@ -696,7 +705,7 @@ fn restore_outputs(
         dir.display()
     ));
     if bad.contains(&SUMMARY_CSV) || bad.contains(&SUMMARY_JSON) {
-        write_summaries(dir)?;
+        write_summaries(dir, study)?;
     }
     if bad.contains(&STUDY_TOML) {
         let p = provenance(manifest, info, &manifest.study_hash);
@@ -751,7 +760,7 @@ fn finished(
             dir.display()
         ));
         super::check::write_check(study, &(a..b), runner, dir)?;
-        write_summaries(dir)?;
+        write_summaries(dir, study)?;
     }
     restore_outputs(study, dir, manifest, info, note)?;
     let summary = super::check::summarize_dir(dir)?;
@@ -1080,7 +1089,7 @@ impl Session {
         study_hash: &str,
     ) -> Result<Summary, StudyError> {
         let members_record = self.assemble(study)?;
-        let summary = write_summaries(&self.dir)?;
+        let summary = write_summaries(&self.dir, study)?;
         self.manifest.wall_time_s = self.wall_time();
         self.manifest.complete = Some(members_record);
         self.manifest.chunks = self.done.values().cloned().collect();

@@ -189,6 +189,18 @@ pub struct Summary {
     /// The study's own error bar, where it ran one (see [`super::check`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub check: Option<super::check::CheckSummary>,
+    /// The warnings of the study's config (e.g. a step too coarse for contact).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<SummaryWarning>,
+}
+
+/// A warning of the study's config, as the summaries record it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct SummaryWarning {
+    /// The config key it is about (`simulation.dt_s`).
+    pub key: String,
+    /// What is wrong and the fix.
+    pub message: String,
 }
 
 /// Neumaier-compensated sum.
@@ -514,6 +526,7 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
             ci95_high: ci.map(|c| c.1),
         },
         check: None,
+        warnings: Vec::new(),
         sensitivity,
     })
 }
@@ -552,7 +565,9 @@ impl Summary {
     ///   study's own interval at dt); `name` = `impact_counts`, `parameter` =
     ///   `changed` (`mean` the share changed); `name` = `rattle`,
     ///   `parameter` = `share_at_half_dt` (as `mean_at_half_dt`, with the
-    ///   Wilson interval).
+    ///   Wilson interval);
+    /// * `warning`: one row per warning of the study's config, `name` its key
+    ///   (the text is in summary.json and on stderr).
     pub fn to_csv(&self) -> String {
         let mut out = SUMMARY_CSV_HEADER.join(",");
         out.push('\n');
@@ -683,6 +698,9 @@ impl Summary {
                 c.members,
                 cells,
             );
+        }
+        for w in &self.warnings {
+            row("warning", &w.key, "", None, 0, [None; 11]);
         }
         out
     }
