@@ -26,21 +26,12 @@ use rayon::prelude::*;
 /// The paper's pair under a steady load with a fluctuating drive torque
 /// (T1 = 2 + 1.5 sin(1500 t) N m against T2 = -8 N m, balanced on average:
 /// the drive flank stays loaded), from rest, B on a grid 0.02-0.08 mm.
-const LOADED_STUDY: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
-
-[contact]
-backlash_mm = 0.05
-
+fn loaded_study() -> String {
+    format!(
+        r#"{PAPER_PAIR}
 [load]
-torque1_nm = { mean = 2.0, amplitude = 1.5, frequency_rad_s = 1500.0 }
-torque2_nm = { mean = -8.0 }
+torque1_nm = {{ mean = 2.0, amplitude = 1.5, frequency_rad_s = 1500.0 }}
+torque2_nm = {{ mean = -8.0 }}
 
 [simulation]
 dt_s = 2e-7
@@ -52,8 +43,10 @@ output_interval_s = 1e-3
 members = 32
 seed = 1
 [ensemble.vary]
-"contact.backlash_mm" = { grid = [0.02, 0.08] }
-"#;
+"contact.backlash_mm" = {{ grid = [0.02, 0.08] }}
+"#
+    )
+}
 
 /// Relative tolerance of every f32 metric against f64.
 const F32_TOLERANCE: f64 = 1e-4;
@@ -149,7 +142,7 @@ fn assert_f32_close(
 
 #[test]
 fn loaded_study_f32_within_1e4_of_f64() {
-    let (members, sim) = study_members(LOADED_STUDY);
+    let (members, sim) = study_members(&loaded_study());
     let f64 = cpu::<f64>(&members, &sim);
     let all: Vec<usize> = (0..members.len()).collect();
     assert_f32_close("loaded study", &f32_runs(&members, &sim), &f64, &all);
@@ -188,7 +181,7 @@ fn rattling_members_that_are_not_sensitive_f32_within_1e4_of_f64() {
 /// residual of large terms: see docs/PRECISION.md.)
 #[test]
 fn five_million_steps_f32_within_1e4_of_f64() {
-    let (members, sim) = study_members(LOADED_STUDY);
+    let (members, sim) = study_members(&loaded_study());
     let sim = SimSettings {
         steps: 5_000_000,
         ..sim

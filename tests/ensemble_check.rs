@@ -11,23 +11,15 @@ use gearsim::integrate::rk4::run_rk4;
 use gearsim::simulate::Precision;
 use std::path::Path;
 
+mod common;
+use common::PAPER_PAIR;
+
 /// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a
 /// narrow grid: the members barely differ, so the study's interval is narrow
 /// and a step error shows against it.
 fn free_vibration(dt_s: f64, ensemble: &str) -> String {
     format!(
-        r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
-
-[contact]
-backlash_mm = 0.05
-
+        r#"{PAPER_PAIR}
 [load]
 initial_omega_rad_s = [50.0, 0.0]
 

@@ -88,24 +88,6 @@ pub fn is_software(report: &AdapterReport) -> bool {
     report.device_type == "Cpu" || SOFTWARE_NAMES.iter().any(|s| name.contains(s))
 }
 
-/// Preference among hardware GPUs (lower first), as `--device gpu` ranks them.
-fn rank(report: &AdapterReport) -> (u32, u32) {
-    let kind = match report.device_type.as_str() {
-        "DiscreteGpu" => 0,
-        "IntegratedGpu" => 1,
-        "VirtualGpu" => 2,
-        _ => 3,
-    };
-    let backend = match report.backend.to_lowercase().as_str() {
-        "vulkan" => 0,
-        "metal" => 1,
-        "dx12" => 2,
-        "gl" => 3,
-        _ => 4,
-    };
-    (kind, backend)
-}
-
 /// The rule applied to `adapters`: those matching `filter` (a part of the
 /// name or a backend, as `--adapter`), with SHADER_F64 when `precision` is
 /// f64.
@@ -128,7 +110,7 @@ pub fn choose_device(
         .iter()
         .copied()
         .filter(|a| !need_f64 || a.shader_f64)
-        .min_by_key(|a| rank(a));
+        .min_by_key(|a| crate::gpu::adapter::rank(a));
     if let Some(adapter) = usable {
         return Choice::Gpu {
             adapter: adapter.clone(),

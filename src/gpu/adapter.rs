@@ -97,7 +97,7 @@ pub fn matches_filter(report: &AdapterReport, filter: Option<&str>) -> bool {
 
 /// Preference among adapters: discrete, integrated, virtual, software, other;
 /// then Vulkan, Metal, DX12, GL.
-fn rank(report: &AdapterReport) -> (u32, u32) {
+pub(crate) fn rank(report: &AdapterReport) -> (u32, u32) {
     let kind = match report.device_type.as_str() {
         "DiscreteGpu" => 0,
         "IntegratedGpu" => 1,

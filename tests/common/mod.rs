@@ -118,9 +118,10 @@ pub fn contact_events(p: &PairParams, traj: &[TrajectoryPoint]) -> Vec<(i32, f64
     events
 }
 
-/// The paper's pair (MODEL.md §8) with a fluctuating drive torque, 2 ms at
-/// 4e-7 s: the base config of the small studies in the study tests.
-pub const STUDY_BASE: &str = r#"
+/// The paper's pair (MODEL.md §8) as a config's `[gears]` and `[contact]` tables.
+macro_rules! paper_pair_toml {
+    () => {
+        r#"
 [gears]
 teeth = [20, 80]
 module_mm = 2.0
@@ -131,7 +132,19 @@ poisson_ratio = 0.3
 
 [contact]
 backlash_mm = 0.05
+"#
+    };
+}
 
+/// The paper's pair as config tables (`[gears]`, `[contact]`): a config
+/// adds `[load]` and `[simulation]`.
+pub const PAPER_PAIR: &str = paper_pair_toml!();
+
+/// The paper's pair (MODEL.md §8) with a fluctuating drive torque, 2 ms at
+/// 4e-7 s: the base config of the small studies in the study tests.
+pub const STUDY_BASE: &str = concat!(
+    paper_pair_toml!(),
+    r#"
 [load]
 torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
 torque2_nm = { mean = -2.0 }
@@ -139,7 +152,8 @@ torque2_nm = { mean = -2.0 }
 [simulation]
 dt_s = 4e-7
 duration_s = 0.002
-"#;
+"#
+);
 
 /// The varied keys and tolerances of the durable-study tests (after an
 /// `[ensemble]` table with members and seed).
