@@ -40,6 +40,22 @@ fn run(
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The message of the input error that running `study` into `out` must give.
+fn input_error(study: &Study, out: PathBuf) -> String {
+    let options = StudyOptions::new(out);
+    let e = run_study(
+        study,
+        &options,
+        &mut CpuRunner::new(Precision::F64),
+        &mut |_, _| {},
+    )
+    .unwrap_err();
+    let StudyError::Input(m) = e else {
+        panic!("{e:?}")
+    };
+    m
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -519,18 +535,7 @@ fn bad_keys_distributions_and_members_are_refused_with_clear_messages() {
         "poisson.toml",
         "[ensemble]\nmembers = 50\nseed = 2\n[ensemble.vary]\n\"gears.poisson_ratio\" = { normal = { mean = 0.3, sd = 0.2 } }\n",
     );
-    let study = load(&path);
-    let options = StudyOptions::new(t.join("poisson"));
-    let e = run_study(
-        &study,
-        &options,
-        &mut CpuRunner::new(Precision::F64),
-        &mut |_, _| {},
-    )
-    .unwrap_err();
-    let StudyError::Input(m) = e else {
-        panic!("{e:?}")
-    };
+    let m = input_error(&load(&path), t.join("poisson"));
     assert!(
         m.contains("member ") && m.contains("gears.poisson_ratio = ") && m.contains("min/max"),
         "{m}"
@@ -794,18 +799,10 @@ fn a_sampled_backlash_beyond_the_tooth_is_refused() {
             "tolerances.thickness_reduction_mm.0 = ",
         ),
     ] {
-        let study = load(&write_config(t, &format!("{name}.toml"), ensemble));
-        let options = StudyOptions::new(t.join(name));
-        let e = run_study(
-            &study,
-            &options,
-            &mut CpuRunner::new(Precision::F64),
-            &mut |_, _| {},
-        )
-        .unwrap_err();
-        let StudyError::Input(m) = e else {
-            panic!("{e:?}")
-        };
+        let m = input_error(
+            &load(&write_config(t, &format!("{name}.toml"), ensemble)),
+            t.join(name),
+        );
         println!("{m}");
         assert!(
             m.contains("member ")
