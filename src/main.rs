@@ -32,7 +32,35 @@ enum Command {
     Plot(cli::PlotCommand),
 }
 
+/// Mesa's Vulkan and EGL drivers print "error: XDG_RUNTIME_DIR is invalid or
+/// not set" on a headless machine without one, which users read as gearsim
+/// failing: point it at a private directory (this user's, mode 0700, under
+/// the temporary directory) when it is unset or not a directory. One that
+/// another user owns or that others may write is left alone.
+#[cfg(unix)]
+fn private_runtime_dir() {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+    let set = std::env::var_os("XDG_RUNTIME_DIR");
+    if set.is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    // SAFETY: getuid cannot fail and has no preconditions.
+    let uid = unsafe { libc::getuid() };
+    let dir = std::env::temp_dir().join(format!("gearsim-runtime-{uid}"));
+    let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+    let private = std::fs::symlink_metadata(&dir)
+        .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0);
+    if private {
+        // still one thread: nothing reads the environment concurrently
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
+#[cfg(not(unix))]
+fn private_runtime_dir() {}
+
 fn main() -> ExitCode {
+    private_runtime_dir();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => cli::run(&args),

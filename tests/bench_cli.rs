@@ -93,6 +93,20 @@ fn refused(args: &[&str], flag: &str) {
     assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
 }
 
+/// Without XDG_RUNTIME_DIR (a headless machine) Mesa's drivers print an
+/// error on every adapter enumeration; gearsim gives them a private one.
+#[test]
+fn no_runtime_dir_error_on_a_headless_machine() {
+    let out = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(["info"])
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .expect("the gearsim binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+}
+
 #[test]
 fn bad_flags_exit_2_naming_the_flag() {
     refused(&["bench", "--device", "cpu", "--members", "0"], "--members");

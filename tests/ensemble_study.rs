@@ -850,3 +850,34 @@ fn a_study_warns_about_a_coarse_step() {
         "{w:?}"
     );
 }
+
+/// `--resume` on a directory that holds no study starts one (a Slurm task's
+/// first run passes --resume too) and says so.
+#[test]
+fn resume_on_a_missing_directory_says_it_starts_a_new_study() {
+    let t = tempfile::tempdir().unwrap();
+    let t = t.path();
+    let study = load(&write_config(
+        t,
+        "s.toml",
+        "[ensemble]\nmembers = 4\nseed = 1\n",
+    ));
+    let options = StudyOptions {
+        existing: gearsim::ensemble::Existing::Resume,
+        ..StudyOptions::new(t.join("new"))
+    };
+    let mut notes = Vec::new();
+    gearsim::ensemble::run_study_with_notes(
+        &study,
+        &options,
+        &mut CpuRunner::new(Precision::F64),
+        &mut |_, _| {},
+        &mut |n| notes.push(n.to_owned()),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        notes.iter().any(|n| n.contains("holds no study yet")),
+        "{notes:?}"
+    );
+    assert!(t.join("new/members.csv").exists());
+}

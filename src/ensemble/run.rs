@@ -226,6 +226,12 @@ pub fn run_study_with_notes(
 
     // 1. The directory, read only.
     let prior = inspect(&dir, options, &study_hash, precision, &range)?;
+    if matches!(options.existing, Existing::Resume) && matches!(prior, Prior::Fresh { .. }) {
+        note(&format!(
+            "--resume: {} holds no study yet; starting a new one there",
+            dir.display()
+        ));
+    }
 
     // 2. Every member, before anything is written: a bad distribution tail
     // fails now, not hours in.

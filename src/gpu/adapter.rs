@@ -5,7 +5,7 @@
 
 use super::GpuError;
 
-/// What one adapter offers, for `gearsim devices` and for choosing one.
+/// What one adapter offers, for `gearsim info` and for choosing one.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct AdapterReport {
     /// Adapter name, e.g. "NVIDIA GeForce RTX 3060" or "llvmpipe (LLVM 15.0.6, 256 bits)".

@@ -239,7 +239,7 @@ pub enum GpuError {
     /// Adapters exist, none matches.
     #[error(
         "no {kind}adapter matches {filter:?}; available: {available}. Change the adapter filter \
-         (see `gearsim devices`), or {hint}",
+         (see `gearsim info`), or {hint}",
         kind = if *hardware_only { "hardware " } else { "" },
         hint = INSTALL_HINT
     )]
