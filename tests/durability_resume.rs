@@ -12,14 +12,12 @@ use std::path::{Path, PathBuf};
 
 mod common;
 
-use common::{read, study_toml_without_run_lines, STUDY_BASE as BASE};
+use common::{cpu, options, read, study_toml_without_run_lines, CHUNK, STUDY_BASE as BASE};
 
 /// The study: 90 members.
 fn study_text() -> String {
     format!("[ensemble]\nmembers = 90\nseed = 3\n{}", common::STUDY_VARY)
 }
-
-const CHUNK: usize = 10;
 
 fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
     let path = dir.join(name);
@@ -30,18 +28,6 @@ fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
 fn study(dir: &Path) -> Study {
     Study::load(&write_config(dir, "study.toml", &study_text()), None, None)
         .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn options(out: &Path, existing: Existing) -> StudyOptions {
-    StudyOptions {
-        chunk_size: Some(CHUNK),
-        existing,
-        ..StudyOptions::new(out)
-    }
-}
-
-fn cpu() -> CpuRunner {
-    CpuRunner::with_threads(Precision::F64, 2).unwrap()
 }
 
 /// Runs until done, collecting the notes.

@@ -5,7 +5,7 @@
 //! is refused naming the holder, and study.toml credits each chunk to the
 //! device that computed it.
 
-use gearsim::ensemble::durable::{Manifest, CHUNKS_DIR, MANIFEST_JSON};
+use gearsim::ensemble::durable::{chunk_file_name, Manifest, CHUNKS_DIR, MANIFEST_JSON};
 use gearsim::ensemble::{
     merge_studies, run_study, run_study_with_notes, ChunkContext, CpuRunner, Existing,
     MemberRunner, RunnerInfo, Shard, Study, StudyError, StudyOptions, StudyReport,
@@ -20,9 +20,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{read, study_toml_without_run_lines, STUDY_BASE, STUDY_VARY};
-
-const CHUNK: usize = 10;
+use common::{cpu, options, read, study_toml_without_run_lines, CHUNK, STUDY_BASE, STUDY_VARY};
 
 fn write_study(t: &Path, seed: u64) -> PathBuf {
     let path = t.join(format!("study-{seed}.toml"));
@@ -33,18 +31,6 @@ fn write_study(t: &Path, seed: u64) -> PathBuf {
 
 fn study(t: &Path, seed: u64) -> Study {
     Study::load(&write_study(t, seed), None, None).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn options(out: &Path, existing: Existing) -> StudyOptions {
-    StudyOptions {
-        chunk_size: Some(CHUNK),
-        existing,
-        ..StudyOptions::new(out)
-    }
-}
-
-fn cpu() -> CpuRunner {
-    CpuRunner::with_threads(Precision::F64, 2).unwrap()
 }
 
 fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
@@ -90,10 +76,18 @@ fn assert_same_results(a: &Path, b: &Path) {
 }
 
 fn chunk_path(dir: &Path, first: u64) -> PathBuf {
-    dir.join(CHUNKS_DIR).join(format!(
-        "members-{first:012}-{:012}.csv",
-        first + CHUNK as u64
-    ))
+    dir.join(CHUNKS_DIR)
+        .join(chunk_file_name(first, first + CHUNK as u64))
+}
+
+/// A temporary directory, the seed-3 study, and its uninterrupted run in
+/// `whole` (the reference every repaired run must equal).
+fn seed3_and_its_whole_run() -> (tempfile::TempDir, Study, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let s3 = study(tmp.path(), 3);
+    let whole = tmp.path().join("whole");
+    run(&s3, &whole, Shard::WHOLE);
+    (tmp, s3, whole)
 }
 
 /// Takes the chunks starting at `firsts` off the manifest, their files kept:
@@ -118,11 +112,8 @@ fn alter_one_digit(path: &Path) {
 
 #[test]
 fn unlisted_chunks_with_a_changed_digit_or_another_seeds_rows_are_recomputed() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, s3, whole) = seed3_and_its_whole_run();
     let t = tmp.path();
-    let s3 = study(t, 3);
-    let whole = t.join("whole");
-    run(&s3, &whole, Shard::WHOLE);
     // The same members of another seed, to substitute.
     let s4 = study(t, 4);
     let other = t.join("seed4");
@@ -163,11 +154,8 @@ fn unlisted_chunks_with_a_changed_digit_or_another_seeds_rows_are_recomputed() {
 
 #[test]
 fn an_unlisted_chunk_without_its_record_is_recomputed_not_adopted() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, s3, whole) = seed3_and_its_whole_run();
     let t = tmp.path();
-    let s3 = study(t, 3);
-    let whole = t.join("whole");
-    run(&s3, &whole, Shard::WHOLE);
     let dir = t.join("killed");
     run_until(&s3, &dir, &mut cpu(), 40);
     unlist(&dir, &[30]);
@@ -193,11 +181,8 @@ fn an_unlisted_chunk_without_its_record_is_recomputed_not_adopted() {
 
 #[test]
 fn a_finished_study_restores_its_edited_or_missing_summaries_on_resume() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, s3, whole) = seed3_and_its_whole_run();
     let t = tmp.path();
-    let s3 = study(t, 3);
-    let whole = t.join("whole");
-    run(&s3, &whole, Shard::WHOLE);
     let dir = t.join("edited");
     run(&s3, &dir, Shard::WHOLE);
     let toml = read(&dir.join("study.toml"));

@@ -733,10 +733,7 @@ fn the_command_lines_parse() {
 #[test]
 fn auto_without_a_hardware_gpu_runs_on_the_cpu_in_f64() {
     let adapters = gearsim::gpu::list_adapters();
-    if adapters
-        .iter()
-        .any(|a| !gearsim::ensemble::auto::is_software(a))
-    {
+    if adapters.iter().any(|a| !a.is_software()) {
         // the rule takes the GPU there: checked by the unit tests of
         // src/ensemble/auto.rs with made-up adapters
         println!("a hardware GPU is present: this test is for machines without one");

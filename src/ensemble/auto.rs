@@ -21,16 +21,6 @@ pub const RULE: &str = "a hardware GPU if there is one, else the CPU in f64; a s
                         (llvmpipe, lavapipe) only with --device gpu; no timing (compare devices \
                         with gearsim bench)";
 
-/// Parts of adapter names that mark a software renderer, whatever device
-/// type its driver reports.
-const SOFTWARE_NAMES: [&str; 5] = [
-    "llvmpipe",
-    "lavapipe",
-    "softpipe",
-    "swiftshader",
-    "microsoft basic render",
-];
-
 /// Where `--device auto` runs, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Choice {
@@ -81,13 +71,6 @@ impl Choice {
     }
 }
 
-/// Whether `report` is a software adapter: device type `Cpu`, or a name of
-/// a known software renderer.
-pub fn is_software(report: &AdapterReport) -> bool {
-    let name = report.name.to_lowercase();
-    report.device_type == "Cpu" || SOFTWARE_NAMES.iter().any(|s| name.contains(s))
-}
-
 /// The rule applied to `adapters`: those matching `filter` (a part of the
 /// name or a backend, as `--adapter`), with SHADER_F64 when `precision` is
 /// f64.
@@ -104,7 +87,7 @@ pub fn choose_device(
     let hardware: Vec<&AdapterReport> = matching
         .iter()
         .copied()
-        .filter(|a| !is_software(a))
+        .filter(|a| !a.is_software())
         .collect();
     let usable = hardware
         .iter()

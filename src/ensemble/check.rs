@@ -26,7 +26,7 @@
 use super::members::{self, MemberRow, MembersReader};
 use super::plan::Study;
 use super::runner::MemberRunner;
-use super::summary::{wilson_interval, Summary};
+use super::summary::Summary;
 use super::StudyError;
 use crate::integrate::SimSettings;
 use crate::metrics::{Metrics, Status};
@@ -82,24 +82,23 @@ pub fn run_check(
         .collect::<Result<Vec<_>, _>>()?;
     let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
     let sim = half_step(study.sim_settings());
-    let mut results = if to_run.is_empty() {
+    let results = if to_run.is_empty() {
         Vec::new()
     } else {
         runner
             .run(&to_run, &sim)
             .map_err(|e| StudyError::Run(format!("the check at dt/2 failed: {e}")))?
+    };
+    if results.len() != to_run.len() {
+        return Err(StudyError::Run(format!(
+            "the check at dt/2: the runner returned {} results for {} members",
+            results.len(),
+            to_run.len()
+        )));
     }
-    .into_iter();
-    let mut text = members::header_line(study.columns());
-    for m in &sampled {
-        let metrics = match m.params {
-            Some(_) => results.next().ok_or_else(|| {
-                StudyError::Run("the runner returned too few check results".into())
-            })?,
-            None => Metrics::jammed(),
-        };
-        members::push_row(&mut text, m.index, &m.values, m.backlash_m, &metrics);
-    }
+    let mut rows = String::new();
+    super::run::chunk_rows(&mut rows, &sampled, results);
+    let text = members::header_line(study.columns()) + &rows;
     Ok(Some(text))
 }
 
@@ -158,8 +157,12 @@ pub struct CheckSummary {
     pub warnings: Vec<String>,
 }
 
-/// (mean, standard error of the mean) of `x`; the error needs two values.
+/// (mean, standard error of the mean) of `x`; the error needs two values,
+/// and no values have a mean of 0.
 fn mean_and_se(x: &[f64]) -> (f64, Option<f64>) {
+    if x.is_empty() {
+        return (0.0, None);
+    }
     let n = x.len() as f64;
     let mean = x.iter().sum::<f64>() / n;
     if x.len() < 2 {
@@ -178,11 +181,13 @@ fn relative_change(half: f64, full: f64) -> f64 {
     }
 }
 
-/// The median of `x` (sorted in place), numpy's linear rule.
+/// The median of `x` (sorted in place), numpy's linear rule; 0 of none.
 fn median(x: &mut [f64]) -> f64 {
     x.sort_by(f64::total_cmp);
     let n = x.len();
-    if n % 2 == 1 {
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
         x[n / 2]
     } else {
         0.5 * (x[n / 2 - 1] + x[n / 2])
@@ -277,26 +282,21 @@ pub fn check_summary(
         }
         metrics.push(CheckedMetric {
             metric: (*name).to_owned(),
-            median_relative_change: if n > 0 { median(&mut rel) } else { 0.0 },
+            median_relative_change: median(&mut rel),
             max_relative_change: rel.iter().copied().fold(0.0, f64::max),
             study_mean: stats.mean,
             study_ci95,
-            change: if n > 0 { change } else { 0.0 },
+            change,
             change_se,
-            mean_at_half_dt: stats.mean.map(|m| m + if n > 0 { change } else { 0.0 }),
+            mean_at_half_dt: stats.mean.map(|m| m + change),
             exceeds_interval,
         });
     }
     let rattles = |m: &[f64; 11]| (m[1] > 0.0) as u8 as f64;
     let diffs: Vec<f64> = pairs.iter().map(|(d, h)| rattles(h) - rattles(d)).collect();
-    let (change, change_se) = if n > 0 {
-        mean_and_se(&diffs)
-    } else {
-        (0.0, None)
-    };
+    let (change, change_se) = mean_and_se(&diffs);
     let r = &summary.rattle;
-    let study_ci95 =
-        wilson_interval(r.members_with_back_impacts, r.of_members).map(|(lo, hi)| [lo, hi]);
+    let study_ci95 = r.ci95_low.zip(r.ci95_high).map(|(lo, hi)| [lo, hi]);
     let exceeds_interval = exceeds(change, change_se, r.share, study_ci95, Some(1.0));
     if exceeds_interval {
         warnings.push(format!(

@@ -383,7 +383,11 @@ fn env_number(name: &str) -> Option<u64> {
 
 /// The members.csv rows of a chunk into `text`: the results in order for
 /// the simulated members, jammed metrics for the others.
-fn chunk_rows(text: &mut String, sampled: &[super::plan::Member], results: Vec<Metrics>) {
+pub(crate) fn chunk_rows(
+    text: &mut String,
+    sampled: &[super::plan::Member],
+    results: Vec<Metrics>,
+) {
     let mut results = results.into_iter();
     text.clear();
     for m in sampled {

@@ -5,6 +5,16 @@
 
 use super::GpuError;
 
+/// Parts of adapter names that mark a software renderer, whatever device
+/// type its driver reports.
+const SOFTWARE_NAMES: [&str; 5] = [
+    "llvmpipe",
+    "lavapipe",
+    "softpipe",
+    "swiftshader",
+    "microsoft basic render",
+];
+
 /// What one adapter offers, for `gearsim info` and for choosing one.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct AdapterReport {
@@ -49,9 +59,12 @@ impl AdapterReport {
         }
     }
 
-    /// Whether this is a hardware GPU (discrete or integrated), the kind `auto` takes.
-    pub fn is_hardware(&self) -> bool {
-        self.device_type == "DiscreteGpu" || self.device_type == "IntegratedGpu"
+    /// Whether this is a software adapter: device type `Cpu`, or a name of a
+    /// known software renderer (whatever device type its driver reports).
+    /// `--device auto` never takes one.
+    pub fn is_software(&self) -> bool {
+        let name = self.name.to_lowercase();
+        self.device_type == "Cpu" || SOFTWARE_NAMES.iter().any(|s| name.contains(s))
     }
 
     /// "name (backend, device type)".
@@ -116,12 +129,11 @@ pub(crate) fn rank(report: &AdapterReport) -> (u32, u32) {
 }
 
 /// Picks the adapter `gpu` takes: the best (see `rank`) of those that match
-/// `filter` and, when `need_f64`, offer SHADER_F64.
+/// `filter`, preferring those that offer SHADER_F64 when `need_f64`.
 pub(crate) fn pick(
     adapters: Vec<wgpu::Adapter>,
     filter: Option<&str>,
     need_f64: bool,
-    hardware_only: bool,
 ) -> Result<wgpu::Adapter, GpuError> {
     let reports: Vec<AdapterReport> = adapters.iter().map(AdapterReport::of).collect();
     let available: Vec<String> = reports.iter().map(AdapterReport::label).collect();
@@ -133,72 +145,14 @@ pub(crate) fn pick(
     let mut candidates: Vec<(AdapterReport, wgpu::Adapter)> = reports
         .into_iter()
         .zip(adapters)
-        .filter(|(r, _)| matches_filter(r, filter) && (!hardware_only || r.is_hardware()))
+        .filter(|(r, _)| matches_filter(r, filter))
         .collect();
     if candidates.is_empty() {
         return Err(GpuError::NoMatchingAdapter {
             filter: filter.unwrap_or("").to_string(),
-            hardware_only,
             available: available.join("; "),
         });
     }
     candidates.sort_by_key(|(r, _)| (need_f64 && !r.shader_f64, rank(r)));
     Ok(candidates.swap_remove(0).1)
-}
-
-/// What `auto` takes.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum DeviceSelection {
-    /// A hardware GPU.
-    Gpu(AdapterReport),
-    /// The multi-threaded CPU path, and why.
-    Cpu {
-        /// Why no GPU was taken.
-        reason: String,
-    },
-}
-
-impl DeviceSelection {
-    /// One line saying what was taken, for stderr.
-    pub fn describe(&self) -> String {
-        match self {
-            DeviceSelection::Gpu(r) => format!("device auto: GPU {}", r.label()),
-            DeviceSelection::Cpu { reason } => {
-                format!("device auto: CPU (multi-threaded): {reason}")
-            }
-        }
-    }
-}
-
-/// The adapter `auto` would take: the best hardware GPU (DiscreteGpu or
-/// IntegratedGpu) matching `filter` among the backends `WGPU_BACKEND`
-/// allows; None when there is none (auto then runs on the CPU).
-pub fn auto_adapter(filter: Option<&str>) -> Option<AdapterReport> {
-    let adapters = enumerate_adapters(env_backends());
-    pick(adapters, filter, false, true)
-        .ok()
-        .map(|a| AdapterReport::of(&a))
-}
-
-/// What `auto` takes, with the reason when it is the CPU.
-pub fn select_auto(filter: Option<&str>) -> DeviceSelection {
-    match auto_adapter(filter) {
-        Some(report) => DeviceSelection::Gpu(report),
-        None => {
-            let all = list_adapters();
-            let reason = if all.is_empty() {
-                "no GPU adapter found".to_string()
-            } else {
-                let names: Vec<String> = all.iter().map(AdapterReport::label).collect();
-                format!(
-                    "no hardware GPU{} (only: {}; use --device gpu to run on one of them)",
-                    filter
-                        .map(|f| format!(" matching {f:?}"))
-                        .unwrap_or_default(),
-                    names.join("; ")
-                )
-            };
-            DeviceSelection::Cpu { reason }
-        }
-    }
 }

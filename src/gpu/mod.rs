@@ -61,10 +61,7 @@ pub mod layout;
 pub mod shader;
 pub mod specialize;
 
-pub use adapter::{
-    auto_adapter, enumerate_adapters, list_adapters, matches_filter, select_auto, AdapterReport,
-    DeviceSelection,
-};
+pub use adapter::{enumerate_adapters, list_adapters, matches_filter, AdapterReport};
 
 use crate::integrate::rk4::PhaseTable;
 use crate::integrate::step_metrics::StepMetrics;
@@ -238,16 +235,13 @@ pub enum GpuError {
     },
     /// Adapters exist, none matches.
     #[error(
-        "no {kind}adapter matches {filter:?}; available: {available}. Change the adapter filter \
+        "no adapter matches {filter:?}; available: {available}. Change the adapter filter \
          (see `gearsim info`), or {hint}",
-        kind = if *hardware_only { "hardware " } else { "" },
         hint = INSTALL_HINT
     )]
     NoMatchingAdapter {
         /// The filter.
         filter: String,
-        /// Only hardware GPUs were acceptable.
-        hardware_only: bool,
         /// Labels of all adapters.
         available: String,
     },
@@ -456,7 +450,6 @@ impl GpuEngine {
             adapters,
             options.adapter.as_deref(),
             options.precision == Precision::F64,
-            false,
         )?;
         GpuEngine::from_adapter(adapter, options)
     }

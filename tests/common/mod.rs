@@ -197,3 +197,23 @@ pub fn study_toml_without_run_lines(dir: &std::path::Path) -> String {
         .collect::<Vec<_>>()
         .join("\n")
 }
+
+/// Members per chunk of the durable-study tests.
+pub const CHUNK: usize = 10;
+
+/// A study's options into `out` with chunks of [`CHUNK`] members.
+pub fn options(
+    out: &std::path::Path,
+    existing: gearsim::ensemble::Existing,
+) -> gearsim::ensemble::StudyOptions {
+    gearsim::ensemble::StudyOptions {
+        chunk_size: Some(CHUNK),
+        existing,
+        ..gearsim::ensemble::StudyOptions::new(out)
+    }
+}
+
+/// The CPU runner of the study tests: f64 on two threads.
+pub fn cpu() -> gearsim::ensemble::CpuRunner {
+    gearsim::ensemble::CpuRunner::with_threads(gearsim::simulate::Precision::F64, 2).unwrap()
+}
