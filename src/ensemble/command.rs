@@ -485,8 +485,13 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         } else {
             String::new()
         };
+        let check = if report.summary.check.is_some() {
+            "check.csv,"
+        } else {
+            ""
+        };
         eprintln!(
-            "wrote {}/{{members.csv,summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
+            "wrote {}/{{members.csv,{check}summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
              in {:.1} s, {:.0} members/s on {} ({}), {}",
             report.out_dir.display(),
             report.members.start,
