@@ -17,8 +17,8 @@
 //!   at dt/2: the study's value plus the sample's mean paired change, with
 //!   that change's standard error. A warning when the change exceeds the
 //!   study's own 95 % interval (mean +- 1.96 sd/sqrt(n); Wilson for the
-//!   rattle probability), is itself significant (|change| > 1.96 of its
-//!   standard error) and material (above 1e-4 of the mean; 1e-4 for the
+//!   rattle probability), is itself significant (|change| > 2.87 of its
+//!   standard error: 5 % for the 12 outputs together, Bonferroni) and material (above 1e-4 of the mean; 1e-4 for the
 //!   rattle probability): then dt, not the sample size, limits the answer. Members
 //!   in a sensitive (chaotic) regime change a lot one by one at dt/2 while the
 //!   statistics do not; the paired standard error tells the two apart.
@@ -42,6 +42,10 @@ pub const CHECK_CSV: &str = "check.csv";
 pub const DEFAULT_CHECK_MEMBERS: u64 = 64;
 /// z of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
+/// z of a two-sided 5 % test of each of the 12 checked outputs (11 metrics
+/// and the rattle probability) such that the chance of any false warning
+/// is at most 5 % (Bonferroni: 0.05 / 12 per output).
+const Z_SIGNIFICANT: f64 = 2.865_260_238_532_133;
 
 /// The checked members of a study of `total` members, `n` of them (at most
 /// `total`), in ascending order.
@@ -213,7 +217,7 @@ fn exceeds(
     };
     let half_width = if change >= 0.0 { hi - c } else { c - lo };
     let material = MATERIAL_CHANGE * scale.unwrap_or(c).abs();
-    change.abs() > half_width && change.abs() > Z95 * se && change.abs() > material
+    change.abs() > half_width && change.abs() > Z_SIGNIFICANT * se && change.abs() > material
 }
 
 /// A member's metrics at dt and at dt/2.
