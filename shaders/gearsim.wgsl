@@ -9,7 +9,20 @@
 // pow are written out below from +, -, *, /, sqrt, floor, trunc.
 //
 // Keep in step with src/gpu/layout.rs: every struct shared with the host is
-// checked against its #[repr(C)] twin by tests/gpu_layout.rs.
+// checked against its #[repr(C)] twin by tests/gpu_layout.rs, and so is every
+// constant below that has a Rust twin (status codes, loop limits, the
+// elementary functions' coefficients).
+//
+// Names here and in the CPU reference:
+//   WGSL                        Rust
+//   Motion                      model::State (S, dS/dt, q, omega1)
+//   MemberState                 integrate::rk4::Rk4Member (state, carry, mode)
+//   MemberParams + Uniforms     model::MemberConsts, SimSettings, Forcing
+//   MemberMetrics               integrate::step_metrics::StepMetrics
+//   Mode, Contact, Derivative   model::{Mode, Contact, Derivative}
+//   StepTorques, ForceCubic     integrate::rk4::{StepTorques, ForceCubic}
+//   sin_cos_real, pow_real      model::elementary::{sin_cos, pow}
+//   STATUS_*                    gpu::layout::STATUS_*
 //
 // Why `u.one` and `keep()`: WGSL cannot mark an operation exact, and Mesa's
 // NIR optimiser (llvmpipe, lavapipe; other drivers have similar rules)

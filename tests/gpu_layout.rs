@@ -1,7 +1,8 @@
 //! The structs shaders/gearsim.wgsl shares with the host have the same size
 //! and field offsets as their #[repr(C)] twins in src/gpu/layout.rs, in both
-//! precisions; the shader's loop limits are the CPU path's; and both
-//! variants of the module pass naga's validation.
+//! precisions; the shader's loop limits, status codes and elementary
+//! constants are the CPU path's; and both variants of the module pass naga's
+//! validation.
 
 use gearsim::gpu::layout::{shared_layouts, StructLayout};
 use gearsim::gpu::{shader, GpuReal, Precision};
@@ -93,16 +94,24 @@ fn f64_structs_match() {
     check::<f64>();
 }
 
-/// A `u32` constant of the module, by name.
-fn constant(module: &naga::Module, name: &str) -> u32 {
+/// A constant of the module, by name, as naga evaluated it.
+fn literal(module: &naga::Module, name: &str) -> naga::Literal {
     let (_, c) = module
         .constants
         .iter()
         .find(|(_, c)| c.name.as_deref() == Some(name))
-        .expect(name);
+        .unwrap_or_else(|| panic!("the shader has no constant {name}"));
     match module.global_expressions[c.init] {
-        naga::Expression::Literal(naga::Literal::U32(v)) => v,
+        naga::Expression::Literal(l) => l,
         ref e => panic!("{name}: {e:?}"),
+    }
+}
+
+/// A `u32` constant of the module, by name.
+fn constant(module: &naga::Module, name: &str) -> u32 {
+    match literal(module, name) {
+        naga::Literal::U32(v) => v,
+        l => panic!("{name}: {l:?} is not a u32"),
     }
 }
 
@@ -130,6 +139,7 @@ fn loop_limits_match_the_cpu_path() {
     let value = |name: &str| constant(&module, name);
     assert_eq!(value("MAX_EVENTS_PER_STEP"), MAX_EVENTS_PER_STEP);
     assert_eq!(value("MAX_LOCATE_ITERATIONS"), MAX_LOCATE_ITERATIONS);
+    assert_eq!(value("PASSES_PER_STEP"), gearsim::gpu::PASSES_PER_STEP);
     // the loop budget of software adapters (gpu::LOOP_ITERATIONS_PER_STEP)
     assert_eq!(
         value("PLAIN_STEPS_PER_ROUND"),
@@ -137,4 +147,34 @@ fn loop_limits_match_the_cpu_path() {
     );
     // the phase table's uniform array (binding 5)
     assert_eq!(value("PHASE_TABLE_VEC4S"), gearsim::gpu::PHASE_TABLE_VEC4S);
+}
+
+#[test]
+fn status_codes_match_the_host() {
+    use gearsim::gpu::layout::{STATUS_CUT_SHORT, STATUS_DIVERGED, STATUS_OK};
+    let module = parse(Precision::F32);
+    assert_eq!(constant(&module, "STATUS_OK"), STATUS_OK);
+    assert_eq!(constant(&module, "STATUS_DIVERGED"), STATUS_DIVERGED);
+    assert_eq!(constant(&module, "STATUS_CUT_SHORT"), STATUS_CUT_SHORT);
+}
+
+/// The coefficients of the kernel's sin/cos/ln/exp round to the same binary
+/// value as the CPU twins' (model::elementary) in each precision: the f32
+/// module rounds the decimal text to f32 once, the CPU path rounds the f64
+/// constant to f32, and the two must not differ.
+#[test]
+fn elementary_constants_match_the_cpu_twins() {
+    use gearsim::model::elementary::SHADER_CONSTANTS;
+    let f32_module = parse(Precision::F32);
+    let f64_module = parse(Precision::F64);
+    for (name, value) in SHADER_CONSTANTS {
+        match literal(&f32_module, name) {
+            naga::Literal::F32(v) => assert_eq!(v.to_bits(), (value as f32).to_bits(), "{name}"),
+            l => panic!("{name}: {l:?} is not an f32 in the f32 module"),
+        }
+        match literal(&f64_module, name) {
+            naga::Literal::F64(v) => assert_eq!(v.to_bits(), value.to_bits(), "{name}"),
+            l => panic!("{name}: {l:?} is not an f64 in the f64 module"),
+        }
+    }
 }

@@ -187,6 +187,14 @@ shared_struct! {
     }
 }
 
+/// `MemberState::status`: the member is running or finished normally.
+pub const STATUS_OK: u32 = 0;
+/// `MemberState::status`: the state stopped being finite (diverged).
+pub const STATUS_DIVERGED: u32 = 1;
+/// `MemberState::status`: the dispatch ended before its last step (the
+/// adapter cut the kernel short).
+pub const STATUS_CUT_SHORT: u32 = 2;
+
 shared_struct! {
     /// What a member carries from step to step, besides its metrics.
     pub struct MemberState<R> {
@@ -202,7 +210,7 @@ shared_struct! {
         pub pairs: u32,
         /// Whole base pitches turned.
         pub mesh_cycles: i32,
-        /// 0 ok, 1 diverged, 2 cut short by the adapter.
+        /// [`STATUS_OK`], [`STATUS_DIVERGED`] or [`STATUS_CUT_SHORT`].
         pub status: u32,
         /// Step count at divergence.
         pub diverged_step: u32,

@@ -68,7 +68,9 @@ use crate::integrate::step_metrics::StepMetrics;
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
 use crate::model::{Forcing, Mode, PairParams, Real, Side, State};
-use layout::{MemberMetrics, MemberParams, MemberState, Sample, Uniforms};
+use layout::{
+    MemberMetrics, MemberParams, MemberState, Sample, Uniforms, STATUS_CUT_SHORT, STATUS_OK,
+};
 use specialize::Specialization;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -166,10 +168,6 @@ impl Default for GpuOptions {
         }
     }
 }
-
-/// `MemberState::status` values (shaders/gearsim.wgsl).
-const STATUS_OK: u32 = 0;
-const STATUS_CUT_SHORT: u32 = 2;
 
 /// Most steps one dispatch takes when they adapt.
 pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;

@@ -10,8 +10,9 @@
 //! the CPU (llvmpipe, lavapipe); tests/gpu_elementary.rs checks that the
 //! kernel and these agree to the bit, and that they are accurate.
 
-// The constants are written as in fdlibm and in the shader, the same decimal
-// text on both sides, so that both round them to the same binary value.
+// The constants are fdlibm's. tests/gpu_layout.rs checks that each one
+// ([`SHADER_CONSTANTS`]) rounds to the same binary value as the shader's
+// constant of that name, in f32 and in f64.
 #![allow(clippy::excessive_precision, clippy::approx_constant)]
 
 use crate::model::Real;
@@ -67,6 +68,31 @@ const LOG2E: f64 = std::f64::consts::LOG2_E;
 const LN2_HI: f64 = 0.693_145_751_953_125;
 const LN2_LO: f64 = 1.428_606_820_309_417_3e-6;
 const SQRT_HALF: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Every constant of these functions with its name in shaders/gearsim.wgsl.
+pub const SHADER_CONSTANTS: [(&str, f64); 21] = [
+    ("TWO_OVER_PI", TWO_OVER_PI),
+    ("PIO2_A", PIO2_A),
+    ("PIO2_B", PIO2_B),
+    ("PIO2_C", PIO2_C),
+    ("S1", S[0]),
+    ("S2", S[1]),
+    ("S3", S[2]),
+    ("S4", S[3]),
+    ("S5", S[4]),
+    ("S6", S[5]),
+    ("C1", C[0]),
+    ("C2", C[1]),
+    ("C3", C[2]),
+    ("C4", C[3]),
+    ("C5", C[4]),
+    ("C6", C[5]),
+    ("LN2", LN2),
+    ("LOG2E", LOG2E),
+    ("LN2_HI", LN2_HI),
+    ("LN2_LO", LN2_LO),
+    ("SQRT_HALF", SQRT_HALF),
+];
 
 /// ln(x) as the kernel's `log_real` computes it (2^-127 <= x < 2^128).
 pub fn ln<T: Real>(x: T) -> T {
