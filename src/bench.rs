@@ -6,7 +6,7 @@
 //! for the GPU, upload, every dispatch and the read-back of the metrics
 //! ([`crate::gpu::GpuEngine::run_members`] on an engine that is already
 //! built and has run once); for the CPU, the event-aware RK4 of
-//! [`crate::integrate::rk4::run_rk4_group`] on a rayon pool of 1 or all
+//! [`crate::integrate::group::run_rk4_group`] on a rayon pool of 1 or all
 //! threads ([`CpuRunner`]). A GPU's start-up (device, pipelines, and the first result
 //! of the first [`STARTUP_MEMBERS`] members over [`STARTUP_STEPS`] steps,
 //! which is when some drivers compile the kernel) is timed on its own, as

@@ -16,7 +16,8 @@
 
 use gearsim::config::{Config, ConfigErrorKind};
 use gearsim::ensemble::{Study, StudyConfig};
-use gearsim::integrate::rk4::{rk4_step, PhaseTables, Rk4Member};
+use gearsim::integrate::rk4::{rk4_step, Rk4Member};
+use gearsim::integrate::torques::PhaseTables;
 use gearsim::model::{Mode, Real, Side, State};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};

@@ -10,7 +10,7 @@
 mod gpu_support;
 
 use gearsim::gpu::{AdapterReport, GpuEngine, GpuError, GpuOptions, Precision};
-use gearsim::integrate::rk4::run_rk4_group;
+use gearsim::integrate::group::run_rk4_group;
 use gearsim::integrate::SimSettings;
 use gearsim::integrate::TrajectoryPoint;
 use gearsim::metrics::{Metrics, Status};

@@ -175,7 +175,7 @@ fn paper_cases_f64() {
 /// run has a table). On other adapters: within the stated band of CPU f64.
 #[test]
 fn phase_table_gives_the_same_bits() {
-    use gearsim::integrate::rk4::run_rk4_group;
+    use gearsim::integrate::group::run_rk4_group;
     for (precision, phase_table) in [
         (Precision::F32, true),
         (Precision::F32, false),

@@ -3,7 +3,8 @@
 
 use super::emit::float;
 use super::{Config, ConfigError, ContactConfig, GearsConfig, LoadConfig, PerGear};
-use crate::integrate::rk4::{rk4_step, PhaseTables, Rk4Member};
+use crate::integrate::rk4::{rk4_step, Rk4Member};
+use crate::integrate::torques::PhaseTables;
 use crate::model::params::RK4_STABILITY_LIMIT;
 use crate::model::{
     Derivative, GeometryError, MeshStiffnessMode, PairParams, Real, Side, State, Torque,

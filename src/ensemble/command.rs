@@ -1,5 +1,5 @@
 //! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`](super::run_study) and
-//! [`merge_studies`].
+//! [`merge_studies`](super::merge_studies).
 //!
 //! `gearsim ensemble` installs SIGINT/SIGTERM handlers that set the study's
 //! [`StopFlag`]: the study stops after (CPU: abandons) the chunk in flight,

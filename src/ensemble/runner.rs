@@ -24,7 +24,7 @@
 //! of the study runs on the fallback (the CPU at the same precision) and
 //! [`MemberRunner::fallback`] says from which chunk and why.
 
-use crate::integrate::rk4::run_rk4_group;
+use crate::integrate::group::run_rk4_group;
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;

@@ -63,8 +63,8 @@ pub mod specialize;
 
 pub use adapter::{enumerate_adapters, list_adapters, matches_filter, AdapterReport};
 
-use crate::integrate::rk4::PhaseTable;
 use crate::integrate::step_metrics::StepMetrics;
+use crate::integrate::torques::PhaseTable;
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
 use crate::model::{Forcing, Mode, PairParams, Real, Side, State};
@@ -143,7 +143,7 @@ pub struct GpuOptions {
     pub poll_timeout: Duration,
     /// Whether the first trial of each step reads sin(w t), cos(w t) from a
     /// phase table the host builds per dispatch (`PHASE_TABLE`, as the CPU
-    /// path's [`crate::integrate::rk4::PhaseTable`]) instead of computing
+    /// path's [`crate::integrate::torques::PhaseTable`]) instead of computing
     /// three sin/cos pairs. None: yes, on every adapter (the table's length
     /// fits the adapter's uniform bindings), since the kernel's
     /// plain steps (see shaders/gearsim.wgsl, "Three loops") then hold no
@@ -709,10 +709,9 @@ impl GpuEngine {
         };
         self.check_shared(members, &active)?;
         let is_traced = |i: usize| traced.contains(&i);
-        // t = 0 rows of the traced members, as Rk4Member::run gives them
+        // t = 0 rows of the traced members, as the CPU path gives them
         for &i in active.iter().filter(|&&i| is_traced(i)) {
-            let member = crate::integrate::rk4::Rk4Member::<R>::new(&members[i]);
-            sink(i, &member.observe(sim.dt_s));
+            sink(i, &crate::integrate::initial_point::<R>(&members[i]));
         }
         let uniforms = self.uniforms::<R>(&members[first], sim);
         let per_member = size_of::<MemberParams<R>>()

@@ -12,10 +12,10 @@
 //! member that diverged or is elsewhere) is left to each member's own
 //! [`Rk4Member::step`].
 
-use super::rk4::{
-    add_compensated, kahan_add, rk4_with, PhaseTable, PhaseTables, Rk4Member, StepTorques,
-};
-use super::step_metrics::{side_index, Moments};
+use super::compensated::{kahan_add, Moments};
+use super::rk4::{add_compensated, rk4_with, Rk4Member};
+use super::step_metrics::side_index;
+use super::torques::{PhaseTable, PhaseTables, StepTorques};
 use super::SimSettings;
 use crate::metrics::Status;
 use crate::model::{

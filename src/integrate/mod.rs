@@ -2,11 +2,14 @@
 //! GPU kernel mirrors ([`rk4`]) and the adaptive f64 reference ([`adaptive`]).
 
 pub mod adaptive;
+pub mod compensated;
+pub mod group;
 pub mod lanes;
 pub mod rk4;
 pub mod step_metrics;
+pub mod torques;
 
-use crate::model::{MemberConsts, Mode, Real, State};
+use crate::model::{MemberConsts, Mode, PairParams, Real, State};
 
 /// How a run is stepped and observed, in whole steps of `dt_s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,4 +92,24 @@ impl TrajectoryPoint {
             pairs: mode.reported_pairs(),
         }
     }
+}
+
+/// The state every member starts from at t = 0 in precision `T`: S = 0,
+/// q = 0, dS/dt and omega1 from the initial speeds (docs/MODEL.md §3).
+pub fn initial_state<T: Real>(params: &PairParams) -> State<T> {
+    let [w1, w2] = params.initial_omega_rad_s;
+    let rb = params.mesh.base_radius_m;
+    State {
+        s: T::zero(),
+        v: T::c(rb[0] * w1 - rb[1] * w2),
+        q: T::zero(),
+        omega1: T::c(w1),
+    }
+}
+
+/// The trajectory row at t = 0 in precision `T`: [`initial_state`] in the
+/// gap, the first row of every trajectory on the CPU and the GPU.
+pub fn initial_point<T: Real>(params: &PairParams) -> TrajectoryPoint {
+    let consts = params.consts::<T>();
+    TrajectoryPoint::observe(&consts, &Mode::gap(), &initial_state(params), 0, 0.0)
 }

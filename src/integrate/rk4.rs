@@ -21,13 +21,14 @@
 //!
 //! Time is the step index times dt (t = n dt in `T`), never a running sum.
 
-use super::lanes::run_lanes;
+use super::compensated::kahan_add;
 use super::step_metrics::StepMetrics;
-use super::{SimSettings, TrajectoryPoint};
+use super::torques::{step_torques, PhaseTables, StepTorques};
+use super::{initial_state, SimSettings, TrajectoryPoint};
 use crate::metrics::{Metrics, Status};
 use crate::model::{
-    dynamics::Contact, flank_distance_after, Arith, Derivative, Forcing, MemberConsts, Mode,
-    PairParams, Real, Side, State, LANES,
+    dynamics::Contact, flank_distance_after, Arith, Derivative, MemberConsts, Mode, PairParams,
+    Real, Side, State,
 };
 
 /// Most events located inside one step.
@@ -44,116 +45,6 @@ enum Event<T> {
     Separation,
     /// Past a one/two-pair boundary at mesh phase `q_b` [m].
     PairSwitch(T),
-}
-
-/// T1 and T2 [N m] at the three instants of an RK4 step: its start, middle and end.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepTorques<T> {
-    /// T1 at t, t + h/2, t + h.
-    pub t1: [T; 3],
-    /// T2 at t, t + h/2, t + h.
-    pub t2: [T; 3],
-}
-
-/// The three instants of an RK4 step of length `h` \[s\] from `t` \[s\], as
-/// [`rk4_increment`] takes them: t, t + h/2, t + h.
-#[inline(always)]
-pub fn step_instants<T: Real>(t: T, h: T) -> [T; 3] {
-    [t, t + h * T::c(0.5), t + h]
-}
-
-/// The torques of an RK4 step of length `h` \[s\] from `t` \[s\], computed.
-#[inline(always)]
-pub fn step_torques<T: Real>(c: &MemberConsts<T>, t: T, h: T) -> StepTorques<T> {
-    let instants = step_instants(t, h);
-    StepTorques {
-        t1: instants.map(|t| c.torque[0].at(t)),
-        t2: instants.map(|t| c.torque[1].at(t)),
-    }
-}
-
-/// sin(w t) and cos(w t) of one frequency w at the instants of the whole
-/// steps `first .. first + len` (t = n dt, n dt + dt/2, n dt + dt, as
-/// [`step_instants`] rounds them): the share of [`Forcing::at`] that does not
-/// depend on the member, computed once for all members of a run (see
-/// src/model/torque.rs for why). A cache, never a different number: a step
-/// takes its torques from the table only where it would compute these bits.
-#[derive(Clone, Debug)]
-pub struct PhaseTable<T> {
-    frequency: T,
-    first_step: u64,
-    rows: Vec<[(T, T); 3]>,
-}
-
-impl<T: Real> PhaseTable<T> {
-    /// The table of `forcing`'s frequency for steps `first .. first + len` of length `dt` \[s\].
-    pub fn new(forcing: &Forcing<T>, dt: T, first: u64, len: u64) -> Self {
-        let rows = (first..first + len)
-            .map(|n| step_instants(T::c(n as f64) * dt, dt).map(|t| forcing.phase(t)))
-            .collect();
-        PhaseTable {
-            frequency: forcing.frequency,
-            first_step: first,
-            rows,
-        }
-    }
-
-    /// (sin(w t), cos(w t)) at the three instants of each step, from the first.
-    pub fn rows(&self) -> &[[(T, T); 3]] {
-        &self.rows
-    }
-
-    /// The frequency [rad/s] of the table's rows.
-    pub fn frequency(&self) -> T {
-        self.frequency
-    }
-
-    /// The row of whole step `n`, if the table holds it.
-    #[inline(always)]
-    pub fn row(&self, n: u64) -> Option<&[(T, T); 3]> {
-        self.rows.get(n.checked_sub(self.first_step)? as usize)
-    }
-
-    /// `forcing` (not constant) at the instants of whole step `n`, if the table holds them.
-    #[inline(always)]
-    fn torques(&self, forcing: &Forcing<T>, n: u64) -> Option<[T; 3]> {
-        if forcing.frequency != self.frequency {
-            return None;
-        }
-        Some(self.row(n)?.map(|phase| forcing.at_phase(phase)))
-    }
-}
-
-/// The phase tables a run's steps may read, for T1 and T2 (see [`PhaseTable`]).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct PhaseTables<'a, T> {
-    /// T1's and T2's tables; `None`: computed.
-    pub tables: [Option<&'a PhaseTable<T>>; 2],
-}
-
-impl<T: Real> PhaseTables<'_, T> {
-    /// No tables: every torque is computed.
-    pub const NONE: PhaseTables<'static, T> = PhaseTables {
-        tables: [None, None],
-    };
-
-    /// The torques of whole step `n` (from n dt, of length `dt`).
-    #[inline(always)]
-    pub(crate) fn whole_step(&self, c: &MemberConsts<T>, n: u64, dt: T) -> StepTorques<T> {
-        let one = |i: usize| {
-            let f = &c.torque[i];
-            if f.is_constant() {
-                return [f.mean; 3];
-            }
-            self.tables[i]
-                .and_then(|table| table.torques(f, n))
-                .unwrap_or_else(|| step_instants(T::c(n as f64) * dt, dt).map(|t| f.at(t)))
-        };
-        StepTorques {
-            t1: one(0),
-            t2: one(1),
-        }
-    }
 }
 
 /// One RK4 step of length `h` \[s\] in a frozen `mode` with the step's
@@ -244,15 +135,6 @@ pub fn add_compensated<V: Arith>(y: &mut State<V>, carry: &mut State<V>, increme
     kahan_add(&mut y.v, &mut carry.v, increment.v);
     kahan_add(&mut y.q, &mut carry.q, increment.q);
     kahan_add(&mut y.omega1, &mut carry.omega1, increment.omega1);
-}
-
-/// `x` added to `sum` with Kahan compensation held in `carry`.
-#[inline(always)]
-pub fn kahan_add<V: Arith>(sum: &mut V, carry: &mut V, x: V) {
-    let y = x - *carry;
-    let t = *sum + y;
-    *carry = (t - *sum) - y;
-    *sum = t;
 }
 
 /// The event (if any) that separates `mode` from where the trial step from
@@ -429,7 +311,7 @@ pub fn penetration_peak_due<T: Real>(rate0: T, rate1: T) -> bool {
 }
 
 /// The force P / k = F(u) = p(u) (1 + mu p'(u)) on a step's Hermite cubic
-/// (see [`hermite_cubic`]; mu = lambda / h, p' = dp/du), with dF/du and
+/// (see `hermite_cubic`; mu = lambda / h, p' = dp/du), with dF/du and
 /// d2F/du2, at u in [0, 1].
 #[derive(Clone, Copy, Debug)]
 pub struct ForceCubic<T> {
@@ -519,18 +401,9 @@ pub struct Rk4Member<T> {
 impl<T: Real> Rk4Member<T> {
     /// A member at t = 0: S = 0, theta = 0, omegas from `params`, in the gap.
     pub fn new(params: &PairParams) -> Self {
-        let consts = params.consts::<T>();
-        let [w1, w2] = params.initial_omega_rad_s;
-        let rb = params.mesh.base_radius_m;
-        let state = State {
-            s: T::zero(),
-            v: T::c(rb[0] * w1 - rb[1] * w2),
-            q: T::zero(),
-            omega1: T::c(w1),
-        };
         Rk4Member {
-            consts,
-            state,
+            consts: params.consts::<T>(),
+            state: initial_state(params),
             carry: State::default(),
             mode: Mode::gap(),
             mesh_cycles: 0,
@@ -723,7 +596,7 @@ impl<T: Real> Rk4Member<T> {
 }
 
 /// Whether the member cannot move: B <= 0 (or not a number) jams the pair.
-fn is_jammed(params: &PairParams) -> bool {
+pub(crate) fn is_jammed(params: &PairParams) -> bool {
     params.backlash_m.is_nan() || params.backlash_m <= 0.0
 }
 
@@ -739,140 +612,4 @@ pub fn run_rk4<T: Real>(
     let mut member = Rk4Member::<T>::new(params);
     member.run(sim, sink);
     member.finish()
-}
-
-/// Steps per block of [`run_rk4_group`]: its phase tables hold 3 x 4096
-/// (sin, cos) pairs per torque, 196 KB in f64, so that they stay in a core's
-/// L2 cache while each member of the group reads them.
-pub const PHASE_BLOCK_STEPS: u64 = 4096;
-
-/// Simulates a group of members (no trajectories) in precision `T`, block
-/// by block of [`PHASE_BLOCK_STEPS`] steps: each block's [`PhaseTable`]s
-/// (for T1 and T2, at the frequency of the group's first member with that
-/// torque varying) are built once and read by every member of the group.
-/// The numbers are [`run_rk4`]'s, bit for bit. `stopped` is asked before
-/// each block; `None` when it said stop.
-pub fn run_rk4_group<T: Real>(
-    group: &[PairParams],
-    sim: &SimSettings,
-    stopped: &dyn Fn() -> bool,
-) -> Option<Vec<Metrics>> {
-    let live: Vec<usize> = (0..group.len())
-        .filter(|&i| !is_jammed(&group[i]))
-        .collect();
-    let mut members: Vec<Rk4Member<T>> = live.iter().map(|&i| Rk4Member::new(&group[i])).collect();
-    let dt = T::c(sim.dt_s);
-    let table_forcings =
-        [0, 1].map(|i| Forcing::first_varying(members.iter().map(|m| m.consts.torque[i])));
-    let mut first = 0;
-    while first < sim.steps {
-        if stopped() {
-            return None;
-        }
-        let len = PHASE_BLOCK_STEPS.min(sim.steps - first);
-        let tables = table_forcings.map(|f| Some(PhaseTable::new(&f?, dt, first, len)));
-        let phases = PhaseTables {
-            tables: [tables[0].as_ref(), tables[1].as_ref()],
-        };
-        // LANES members at a time in free flight (src/integrate/lanes.rs), the rest alone
-        for lanes in members.chunks_mut(LANES) {
-            if let Ok(pack) = <&mut [Rk4Member<T>; LANES]>::try_from(&mut *lanes) {
-                run_lanes(pack, sim, first + len, &phases);
-            } else {
-                for member in lanes {
-                    member.run_until(sim, first + len, &phases, &mut |_| {});
-                }
-            }
-        }
-        first += len;
-    }
-    let mut out = vec![Metrics::jammed(); group.len()];
-    for (member, &i) in members.iter().zip(&live) {
-        out[i] = member.finish();
-    }
-    Some(out)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::bench::{bench_members, bench_sim};
-
-    /// Members that take every path of the tables and the lanes: varying
-    /// phases (one shared frequency), one member at another frequency
-    /// (computed, not tabled), one with a varying T2, one that diverges
-    /// (out of lockstep), one jammed; 11 live: two packs of LANES and three
-    /// alone.
-    fn mixed_members() -> Vec<PairParams> {
-        let mut members = bench_members(12);
-        members[1].torque[0].mean = 1e6; // pressed past the tooth's depth: diverges
-        members[3].torque[0].frequency = 7000.0;
-        members[5].torque[1].amplitude = 0.3;
-        members[5].torque[1].frequency = 900.0;
-        members[5].torque[1].phase = 1.0;
-        members[8].backlash_m = 0.0;
-        members
-    }
-
-    fn group_equals_single<T: Real>() {
-        let members = mixed_members();
-        // over a block boundary, with a metrics window and samples due
-        let mut sim = bench_sim(PHASE_BLOCK_STEPS + 700);
-        sim.record_from_step = 300;
-        let group = run_rk4_group::<T>(&members, &sim, &|| false).unwrap();
-        let (_, in_contact) = crate::bench::study_shares(&group);
-        assert!(in_contact > 0.0, "some members are in contact (events)");
-        assert!(matches!(group[1].status, Status::Diverged { .. }));
-        for (i, p) in members.iter().enumerate() {
-            let single = run_rk4::<T>(p, &sim, &mut |_| {});
-            // Debug text: equal strings are equal bits (and -0 is not 0)
-            assert_eq!(
-                format!("{:?}", group[i]),
-                format!("{single:?}"),
-                "member {i}"
-            );
-        }
-    }
-
-    #[test]
-    fn group_with_phase_tables_gives_the_single_member_bits_f64() {
-        group_equals_single::<f64>();
-    }
-
-    #[test]
-    fn group_with_phase_tables_gives_the_single_member_bits_f32() {
-        group_equals_single::<f32>();
-    }
-
-    #[test]
-    fn a_table_holds_the_computed_torques_of_its_steps_only() {
-        let c = bench_members(1)[0].consts::<f32>();
-        let dt = 4e-7f32;
-        let table = PhaseTable::new(&c.torque[0], dt, 100, 50);
-        let phases = PhaseTables {
-            tables: [Some(&table), None],
-        };
-        for n in [0u64, 99, 100, 120, 149, 150, 10_000] {
-            let tabled = phases.whole_step(&c, n, dt);
-            let computed = step_torques(&c, n as f32 * dt, dt);
-            assert_eq!(tabled, computed, "step {n}");
-            assert_eq!(
-                table.torques(&c.torque[0], n).is_some(),
-                (100..150).contains(&n)
-            );
-        }
-        let mut other = c.torque[0];
-        other.frequency = 7000.0;
-        assert_eq!(
-            table.torques(&other, 120),
-            None,
-            "another frequency is computed"
-        );
-    }
-
-    #[test]
-    fn a_stopped_group_gives_nothing() {
-        let sim = bench_sim(10);
-        assert!(run_rk4_group::<f64>(&bench_members(3), &sim, &|| true).is_none());
-    }
 }

@@ -22,9 +22,9 @@
 //! - dissipated_energy_j adds up the RK4 quadrature of the dissipation power
 //!   over each piece, with Kahan compensation.
 
-use super::rk4::kahan_add;
+use super::compensated::{kahan_add, Moments};
 use crate::metrics::Metrics;
-use crate::model::{Arith, Real, Side};
+use crate::model::{Real, Side};
 
 /// Running metrics of one member.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -55,35 +55,6 @@ pub struct StepMetrics<T> {
     pub dissipated: T,
     /// Kahan compensation of `dissipated` \[J\].
     pub dissipated_carry: T,
-}
-
-/// Running mean and sum of squared deviations, each with its Kahan carry
-/// (the values are `mean - mean_carry` and `m2 - m2_carry`).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Moments<V> {
-    /// Running mean.
-    pub mean: V,
-    /// Kahan compensation of `mean`.
-    pub mean_carry: V,
-    /// Running sum of squared deviations.
-    pub m2: V,
-    /// Kahan compensation of `m2`.
-    pub m2_carry: V,
-}
-
-impl<V: Arith> Moments<V> {
-    /// Welford's update by the `count`-th sample `s`, compensated (for one
-    /// member or a pack of them). `s - mean` is exact while the two are
-    /// within a factor 2, and the carry restores the mean's lost low part,
-    /// so both the increment of the mean and the deviations keep their
-    /// digits however many samples came before.
-    #[inline(always)]
-    pub fn add(&mut self, count: V, s: V) {
-        let delta = (s - self.mean) + self.mean_carry;
-        kahan_add(&mut self.mean, &mut self.mean_carry, delta / count);
-        let deviation = (s - self.mean) + self.mean_carry;
-        kahan_add(&mut self.m2, &mut self.m2_carry, delta * deviation);
-    }
 }
 
 /// Index of a side in the [back, gap, drive] arrays.

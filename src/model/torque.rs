@@ -10,7 +10,7 @@
 //! rounded once from f64. Why: sin(w t) and cos(w t) no longer depend on the
 //! member, so all members of a run with the same frequency share them, and
 //! the CPU path reads them from a table built once per block of steps
-//! ([`crate::integrate::rk4::PhaseTable`]) instead of computing a sin in
+//! ([`crate::integrate::torques::PhaseTable`]) instead of computing a sin in
 //! every RK4 stage (sin was 58 % of the CPU path's time: measured by
 //! replacing it with a linear function, 2.95e7 -> 7.0e7 member-steps/s).
 //! Rounding: a and b carry one rounding each and the sum two, so T is
@@ -74,7 +74,7 @@ impl<T: Real> Forcing<T> {
     }
 
     /// (sin(w t), cos(w t)) at time `t` \[s\]: what [`Self::at_phase`] takes,
-    /// and what a [`crate::integrate::rk4::PhaseTable`] holds.
+    /// and what a [`crate::integrate::torques::PhaseTable`] holds.
     #[inline(always)]
     pub fn phase(&self, t: T) -> (T, T) {
         super::elementary::sin_cos(self.frequency * t)
