@@ -593,77 +593,15 @@ pub fn standard_normal(seed: u64, member: u64, param_index: u32, attempt: u32) -
 // ---------------------------------------------------------------------------
 // Special functions.
 
-const FRAC_2_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
-
-/// erf(x) for 0 <= x < 1.5 by the series
-/// `2/sqrt(pi) e^-x^2 sum 2^n x^(2n+1) / (1 3 5 ... (2n+1))` (positive terms).
-fn erf_series(x: f64) -> f64 {
-    let x2 = x * x;
-    let mut term = x;
-    let mut sum = x;
-    let mut n = 0.0;
-    while term > 1e-17 * sum {
-        term *= 2.0 * x2 / (2.0 * n + 3.0);
-        sum += term;
-        n += 1.0;
-    }
-    FRAC_2_SQRT_PI * (-x2).exp() * sum
-}
-
-/// erfc(x) for x >= 1.5 by the continued fraction
-/// `e^-x^2 / sqrt(pi) / (x + (1/2)/(x + 1/(x + (3/2)/(x + ...))))`
-/// evaluated with the modified Lentz method (under 100 terms).
-fn erfc_fraction(x: f64) -> f64 {
-    if x == f64::INFINITY {
-        return 0.0;
-    }
-    let mut f = x;
-    let mut c = x;
-    let mut d = 0.0;
-    for n in 1..500 {
-        let a = 0.5 * f64::from(n);
-        d = 1.0 / (x + a * d);
-        c = x + a / c;
-        let delta = c * d;
-        f *= delta;
-        if (delta - 1.0).abs() < 1e-16 {
-            break;
-        }
-    }
-    (-x * x).exp() / (std::f64::consts::PI.sqrt() * f)
-}
-
-/// The error function, to about 1e-15 relative.
+/// The error function (libm's, from fdlibm: under 1 ulp).
 pub fn erf(x: f64) -> f64 {
-    if x.is_nan() {
-        return f64::NAN;
-    }
-    let a = x.abs();
-    let r = if a < 1.5 {
-        erf_series(a)
-    } else {
-        1.0 - erfc_fraction(a)
-    };
-    r.copysign(x)
+    libm::erf(x)
 }
 
-/// The complementary error function `1 - erf(x)`, to about 1e-15 relative
-/// even deep in the upper tail (until it underflows near x = 26.5).
+/// The complementary error function `1 - erf(x)` (libm's), accurate in
+/// relative terms deep in the upper tail (until it underflows near x = 26.5).
 pub fn erfc(x: f64) -> f64 {
-    if x.is_nan() {
-        return f64::NAN;
-    }
-    let a = x.abs();
-    let upper = if a < 1.5 {
-        1.0 - erf_series(a)
-    } else {
-        erfc_fraction(a)
-    };
-    if x >= 0.0 {
-        upper
-    } else {
-        2.0 - upper
-    }
+    libm::erfc(x)
 }
 
 /// The standard normal density.
