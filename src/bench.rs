@@ -24,74 +24,8 @@
 //! Philox4x32-10 block of [`crate::rng`] per member), so every device and
 //! every size runs the same members.
 //!
-//! Over 10 000 steps (4 ms) 75.1 % of the members have back-flank impacts
-//! (rattle), and the pairs are in contact for 1.9 % of the member-steps
-//! (drive and back flank together): the event location and the impact
-//! damping run in most members, but most steps are free flight in the
-//! backlash, the cheapest kind of step (a loaded pair that stays in mesh
-//! costs more per step). Measured on 2048 members in f64 on the CPU with
-//! `cargo test --release --lib bench::tests::bench_study_rattles -- --nocapture`
-//! (which also checks that at least a third rattle; see [`study_shares`]).
-//!
-//! # What one step costs
-//! Counted from shaders/gearsim.wgsl and src/integrate/rk4.rs, for the
-//! common step (no event in it), in floating-point operations.
-//!
-//! The GPU kernel, per plain step (a step without events whose first trial
-//! is taken whole; 99.8 % of the bench's member-steps, see "Three loops" in
-//! shaders/gearsim.wgsl):
-//! - T1 at t, t + h/2 and t + h from the phase table, mean + a sin + b cos,
-//!   12 (T2 is constant here, and a run whose T2 never varies compiles it
-//!   out: `TORQUE2_VARIES`);
-//! - in contact, four right-hand sides with the contact force, about 22
-//!   each, 88; three stages, 24; the weighted sums of four components and
-//!   the dissipation, 26; the trial end, 4: about 155 for the RK4
-//!   evaluation. In the gap (98 % of the bench's steps) the kernel's
-//!   gap loop runs the same code with the mode a constant, so the contact
-//!   terms fold away: about 8 a right-hand side, 32 + 24 + 20 + 4 = 80;
-//! - event detection and the Hermite-peak test, 16 (2 in the gap); the
-//!   Kahan-compensated update of four components, 16; the step-end metrics
-//!   (peak, Welford DTE with one division, the dissipation sum, finiteness),
-//!   about 40;
-//!
-//! so about 230 flops per plain step in contact and 150 in the gap: about
-//! 152 per member-step on the bench study. A step with an event (or a
-//! contact peak) goes through the general path, about 350 flops a pass and
-//! 150 more of event code, one pass per RK4 evaluation (about 6 for an
-//! event step). On a SIMD adapter its code runs masked at least once per
-//! round of up to 32 plain steps, and in every SIMD group with a lane in the
-//! general path the other lanes wait for it. Measured on lavapipe f32
-//! (65536 members x 1000 steps, two alternating rounds): 9.1-9.8e7
-//! member-steps/s with the general path cut out (and so every step a plain
-//! step in the gap), 7.0-7.6e7 with its code present but never entered,
-//! 5.8-6.3e7 for the kernel as it is.
-//!
-//! At the 5.8-6.1e7 member-steps/s of lavapipe f32 in the README on the
-//! 2-core development machine (Xeon at 2.1 GHz, 8 f32 lanes, two vector
-//! ports, no FMA contraction since the kernel must round like the CPU path:
-//! a peak of 2 x 2.1e9 x 8 x 2 = 67 Gflop/s; the VM's speed drifts) that is
-//! 8.8-9.3e9 flop/s, 13-14 % of that peak. A bare RK4 kernel of this model
-//! (contact force, torques from a uniform table, no events, metrics or
-//! Kahan sums: about 125 flops a step) ran at 2.2e8 member-steps/s there,
-//! 2.8e10 flop/s, 41 % of the peak. The issue's software target, 2.5e8
-//! member-steps/s of the full kernel, is 3.8e10 flop/s at 152 flops a
-//! step: 57 % of the peak, more than the bare kernel reaches. An H100
-//! (67 Tflop/s f32 with FMA) at the target of 1e11 member-steps/s would
-//! have to reach about 23 % of its peak; it has not been measured.
-//!
-//! The CPU path, per step in free flight (98 % of the bench's steps): T1
-//! from the group's phase table, 3 x 4; the RK4 evaluation in the gap,
-//! where the contact terms drop out exactly
-//! ([`crate::model::FreeFlight`]), 4 x 5 + 24 + 26 + 4; then the same
-//! update and metrics, 16 + 2 + 40: about 145 flops. Scalar, one member at
-//! a time, that ran at about 3e7 member-steps/s per core (2.1 GHz): 70
-//! cycles a step, about 2 flops a cycle, near what one core issues. So the
-//! free-flight steps of 4 members at a time run in SIMD lanes
-//! ([`crate::integrate::lanes`], AVX2 where the CPU has it): 1.5x on the
-//! bench study (3.7e7 -> 5.6e7 member-steps/s on 2 threads, 16384 members x
-//! 2000 steps, four alternating rounds), and 1.1-1.3x more with the torques
-//! of all lanes from the table's one row in packs (7.8-9.6e7 -> 9.3-10.2e7,
-//! three alternating rounds).
+//! Why the study is representative, what one step costs in flops and how
+//! the measured rates compare with the hardware's peak: docs/PERFORMANCE.md.
 //!
 //! # Use
 //! ```no_run

@@ -4,7 +4,7 @@ use crate::integrate::TrajectoryPoint;
 use crate::metrics::Metrics;
 use std::io::Write;
 
-/// The trajectory CSV header, fixed by the issue (studies and tools read it).
+/// The trajectory CSV header, fixed (studies and tools read it).
 pub const TRAJECTORY_HEADER: [&str; 10] = [
     "t_s",
     "s_m",

@@ -1,4 +1,4 @@
-//! Durable under tampering and concurrency (issue 16): chunks are adopted on
+//! Durable under tampering and concurrency: chunks are adopted on
 //! resume only when their content is proven, a finished study's files are
 //! restored from their recorded hashes, `merge` refuses edited or substituted
 //! shards and occupied output directories, a second process on one directory

@@ -50,7 +50,7 @@ fn paper_cases(precision: Precision) {
     }
 }
 
-/// The configs are the cases as the brief states them (to round-off of the
+/// The configs are the cases as docs/MODEL.md §8 states them (to round-off of the
 /// unit conversions).
 #[test]
 fn configs_are_the_paper_cases() {

@@ -1,6 +1,5 @@
-//! The fixed-step RK4 path against closed forms and invariants (issue 2;
-//! MODEL.md §5, §6, §8). Tolerances are the issue's; bounds this path reaches
-//! beyond them are printed.
+//! The fixed-step RK4 path against closed forms and invariants
+//! (docs/MODEL.md §5, §6, §8), each within a stated tolerance.
 
 mod common;
 use common::*;

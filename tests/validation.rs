@@ -1,4 +1,4 @@
-//! The fixed-step RK4 path against the adaptive f64 reference (issue 2):
+//! The fixed-step RK4 path against the adaptive f64 reference:
 //! the paper's three cases over 0-20 ms, and single impacts.
 
 mod common;

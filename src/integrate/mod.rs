@@ -39,7 +39,7 @@ impl SimSettings {
     }
 }
 
-/// One row of the trajectory CSV (issue 2: columns
+/// One row of the trajectory CSV (columns
 /// `t_s,s_m,ds_m_s,theta1_rad,omega1_rad_s,theta2_rad,omega2_rad_s,force_n,side,pairs`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrajectoryPoint {

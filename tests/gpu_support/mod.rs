@@ -85,7 +85,7 @@ pub fn engine_with(adapter: wgpu::Adapter, options: &GpuOptions) -> GpuEngine {
     GpuEngine::from_adapter(adapter, options).unwrap_or_else(|e| panic!("{}: {e}", report.label()))
 }
 
-/// The paper's case `n` of MODEL.md §8 as the brief builds it: the paper's
+/// The paper's case `n` of docs/MODEL.md §8: the paper's
 /// pair with case 1 omega1(0) = 50 rad/s; case 2 the same plus T1 = +10,
 /// T2 = -10 N m; case 3 at rest with T1 = 0.1 sin(1000 t) N m; 0-20 ms at
 /// dt = 2e-7 s, rows every 1 us.
