@@ -281,19 +281,69 @@ pub fn percentile_ranks(n: u64, p: f64) -> (u64, u64, f64) {
 /// Summarises a members.csv (see the module docs for the definitions).
 pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
     let reader = MembersReader::open(members_csv)?;
-    let params = reader.params.clone();
+    let mut columns = Columns {
+        metrics: Metrics::NAMES.len(),
+        sensitivity: reader.params.clone(),
+    };
     drop(reader);
-    let nm = Metrics::NAMES.len();
-    let ncol = nm + params.len() + 1;
-    let mut sens_names = params.clone();
-    sens_names.push(members::BACKLASH_COLUMN.to_owned());
+    columns
+        .sensitivity
+        .push(members::BACKLASH_COLUMN.to_owned());
+    let totals = totals_pass(members_csv, columns.count())?;
+    let n = totals.counts.ok;
+    let queries = order_queries(&columns, n);
+    let (answers, squares) = order_passes(members_csv, &totals, &queries)?;
+    let mut answers = answers.iter();
+    let metrics = metric_stats(&totals, &squares, &mut answers);
+    let edges = bin_edges(&columns, n, &mut answers);
+    let bins = bins_pass(members_csv, &columns, &edges)?;
+    let ci = wilson_interval(totals.rattle, n);
+    Ok(Summary {
+        members: totals.counts,
+        percentile_rule: PERCENTILE_RULE.to_owned(),
+        metrics,
+        rattle: Rattle {
+            members_with_back_impacts: totals.rattle,
+            of_members: n,
+            share: (n > 0).then(|| totals.rattle as f64 / n as f64),
+            ci95_low: ci.map(|c| c.0),
+            ci95_high: ci.map(|c| c.1),
+        },
+        check: None,
+        warnings: Vec::new(),
+        sensitivity: bins.curves(&columns),
+    })
+}
 
-    // Pass 1: counts, min, max, sums.
+/// The value columns of the passes ([`ok_values`]): the metrics, then the
+/// sensitivity columns (the varied parameters, then backlash_m).
+struct Columns {
+    metrics: usize,
+    sensitivity: Vec<String>,
+}
+
+impl Columns {
+    fn count(&self) -> usize {
+        self.metrics + self.sensitivity.len()
+    }
+}
+
+/// What the first pass finds: counts by status, ok members that rattle,
+/// and each column's min, max and sum over the ok members.
+struct Totals {
+    counts: MemberCounts,
+    rattle: u64,
+    columns: Vec<Column>,
+    means: Vec<f64>,
+}
+
+/// Pass 1: counts, min, max, sums; members must be consecutive (a shard
+/// starts where its range does).
+fn totals_pass(members_csv: &Path, ncol: usize) -> Result<Totals, String> {
     let mut counts = MemberCounts::default();
-    let mut rattle_k = 0u64;
-    let mut cols = vec![Column::default(); ncol];
+    let mut rattle = 0u64;
+    let mut columns = vec![Column::default(); ncol];
     let mut vals = Vec::with_capacity(ncol);
-    // Members are consecutive (a shard starts where its range does).
     let mut expected: Option<u64> = None;
     pass(members_csv, |row| {
         if expected.is_some_and(|e| row.member != e) {
@@ -318,10 +368,10 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
             }
         }
         if row.metrics[1] > 0.0 {
-            rattle_k += 1;
+            rattle += 1;
         }
         ok_values(row, &mut vals);
-        for (c, &v) in cols.iter_mut().zip(&vals) {
+        for (c, &v) in columns.iter_mut().zip(&vals) {
             let k = ordered_key(v);
             c.min = c.min.min(k);
             c.max = c.max.max(k);
@@ -329,38 +379,55 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
         }
         Ok(())
     })?;
-    let n = counts.ok;
-    let means: Vec<f64> = cols.iter().map(|c| c.sum.value() / n as f64).collect();
+    let n = counts.ok as f64;
+    let means = columns.iter().map(|c| c.sum.value() / n).collect();
+    Ok(Totals {
+        counts,
+        rattle,
+        columns,
+        means,
+    })
+}
 
-    // Order statistics: percentile ranks of the metrics, bin edges of the
-    // sensitivity columns.
+/// The order statistics to find: the two ranks of every percentile of every
+/// metric, then the first sorted position of every bin but the first of
+/// every sensitivity column.
+fn order_queries(columns: &Columns, n: u64) -> Vec<Query> {
     let mut queries = Vec::new();
-    if n > 0 {
-        for m in 0..nm {
-            for p in PERCENTILES {
-                let (lo, hi, _) = percentile_ranks(n, p);
-                queries.push(Query {
-                    column: m,
-                    rank: lo,
-                });
-                queries.push(Query {
-                    column: m,
-                    rank: hi,
-                });
-            }
-        }
-        for s in 0..sens_names.len() {
-            for b in 1..SENSITIVITY_BINS {
-                queries.push(Query {
-                    column: nm + s,
-                    rank: bin_start(b, n),
-                });
-            }
+    if n == 0 {
+        return queries;
+    }
+    for column in 0..columns.metrics {
+        for p in PERCENTILES {
+            let (lo, hi, _) = percentile_ranks(n, p);
+            queries.push(Query { column, rank: lo });
+            queries.push(Query { column, rank: hi });
         }
     }
-    let ranges: Vec<(u64, u64, u64)> = cols.iter().map(|c| (c.min, c.max, n)).collect();
-    let mut selector = Selector::new(&ranges, &queries);
-    let mut sq = vec![Sum::default(); ncol];
+    for s in 0..columns.sensitivity.len() {
+        for b in 1..SENSITIVITY_BINS {
+            queries.push(Query {
+                column: columns.metrics + s,
+                rank: bin_start(b, n),
+            });
+        }
+    }
+    queries
+}
+
+/// Passes 2..: the answers to `queries` ([`super::order_stats`]) and, in the
+/// first of them, each column's sum of squared deviations from its mean.
+fn order_passes(
+    members_csv: &Path,
+    totals: &Totals,
+    queries: &[Query],
+) -> Result<(Vec<Answer>, Vec<Sum>), String> {
+    let n = totals.counts.ok;
+    let ncol = totals.columns.len();
+    let ranges: Vec<(u64, u64, u64)> = totals.columns.iter().map(|c| (c.min, c.max, n)).collect();
+    let mut selector = Selector::new(&ranges, queries);
+    let mut squares = vec![Sum::default(); ncol];
+    let mut vals = Vec::with_capacity(ncol);
     let mut first = true;
     while first || !selector.done() {
         selector.begin_pass();
@@ -372,8 +439,8 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
             ok_values(row, &mut vals);
             for (c, &v) in vals.iter().enumerate() {
                 if first {
-                    let d = v - means[c];
-                    sq[c].add(d * d);
+                    let d = v - totals.means[c];
+                    squares[c].add(d * d);
                 }
                 if wants[c] {
                     selector.observe(c, ordered_key(v));
@@ -389,146 +456,188 @@ pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
     } else {
         selector.answers()
     };
+    Ok((answers, squares))
+}
 
+/// Each metric's statistics, its percentiles from the next answers.
+fn metric_stats<'a>(
+    totals: &Totals,
+    squares: &[Sum],
+    answers: &mut impl Iterator<Item = &'a Answer>,
+) -> Vec<MetricStats> {
+    let n = totals.counts.ok;
     let opt = |x: f64| (n > 0).then_some(x);
-    let mut metrics = Vec::with_capacity(nm);
-    let mut a = answers.iter();
+    let mut metrics = Vec::with_capacity(Metrics::NAMES.len());
     for (m, name) in Metrics::NAMES.iter().enumerate() {
         let mut pct = [None; 5];
         if n > 0 {
             for (slot, p) in pct.iter_mut().zip(PERCENTILES) {
                 let (_, _, g) = percentile_ranks(n, p);
-                let lo = a.next().expect("answer").value;
-                let hi = a.next().expect("answer").value;
+                let lo = answers.next().expect("answer").value;
+                let hi = answers.next().expect("answer").value;
                 *slot = Some(lerp(lo, hi, g));
             }
         }
-        let sd = (n >= 2).then(|| (sq[m].value() / (n - 1) as f64).sqrt());
+        let sd = (n >= 2).then(|| (squares[m].value() / (n - 1) as f64).sqrt());
+        let column = &totals.columns[m];
         metrics.push(MetricStats {
             metric: name.to_string(),
             count: n,
-            mean: opt(means[m]),
+            mean: opt(totals.means[m]),
             sd,
-            min: opt(key_value(cols[m].min)),
+            min: opt(key_value(column.min)),
             p1: pct[0],
             p5: pct[1],
             p50: pct[2],
             p95: pct[3],
             p99: pct[4],
-            max: opt(key_value(cols[m].max)),
+            max: opt(key_value(column.max)),
         });
     }
-    // Per sensitivity column, its bin edges: (key of the edge value, how many
-    // of the values equal to it come before the edge in sorted order).
-    let edges: Vec<Vec<(u64, u64)>> = (0..sens_names.len())
+    metrics
+}
+
+/// Per sensitivity column, its bin edges from the next answers: (key of the
+/// edge value, how many of the values equal to it come before the edge in
+/// sorted order).
+fn bin_edges<'a>(
+    columns: &Columns,
+    n: u64,
+    answers: &mut impl Iterator<Item = &'a Answer>,
+) -> Vec<Vec<(u64, u64)>> {
+    (0..columns.sensitivity.len())
         .map(|_| {
             if n == 0 {
                 return Vec::new();
             }
             (1..SENSITIVITY_BINS)
                 .map(|b| {
-                    let e: &Answer = a.next().expect("answer");
+                    let e = answers.next().expect("answer");
                     (e.key, bin_start(b, n) - e.count_less)
                 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
 
-    // Last pass: the sensitivity bins.
-    let nb = SENSITIVITY_BINS as usize;
-    let ns = sens_names.len();
-    let mut bin_count = vec![0u64; ns * nb];
-    let mut bin_min = vec![u64::MAX; ns * nb];
-    let mut bin_max = vec![0u64; ns * nb];
-    let mut bin_psum = vec![Sum::default(); ns * nb];
-    let mut bin_msum = vec![Sum::default(); ns * nb * nm];
-    let mut bin_mmin = vec![u64::MAX; ns * nb * nm];
-    let mut bin_mmax = vec![0u64; ns * nb * nm];
-    // Per column and edge: ok members seen so far whose value equals the edge's.
-    let mut seen_equal = vec![0u64; ns * nb];
-    if n > 0 {
-        pass(members_csv, |row| {
-            if row.status != Status::Ok {
-                return Ok(());
-            }
-            ok_values(row, &mut vals);
-            for (s, e) in edges.iter().enumerate() {
-                let v = vals[nm + s];
-                let k = ordered_key(v);
-                let mut bin = 0;
-                for (j, &(edge_key, equal_before)) in e.iter().enumerate() {
-                    let seen = &mut seen_equal[s * nb + j];
-                    let past = k > edge_key || (k == edge_key && *seen >= equal_before);
-                    if k == edge_key {
-                        *seen += 1;
-                    }
-                    if past {
-                        bin = j + 1;
-                    }
-                }
-                let i = s * nb + bin;
-                bin_count[i] += 1;
-                bin_min[i] = bin_min[i].min(k);
-                bin_max[i] = bin_max[i].max(k);
-                bin_psum[i].add(v);
-                for (m, &x) in vals[..nm].iter().enumerate() {
-                    let j = i * nm + m;
-                    bin_msum[j].add(x);
-                    let k = ordered_key(x);
-                    bin_mmin[j] = bin_mmin[j].min(k);
-                    bin_mmax[j] = bin_mmax[j].max(k);
-                }
-            }
-            Ok(())
-        })?;
+/// The sensitivity bins' accumulators, flat: index (column s, bin b) at
+/// s * bins + b, and its metric m at (s * bins + b) * metrics + m.
+struct Bins {
+    metrics: usize,
+    count: Vec<u64>,
+    min: Vec<u64>,
+    max: Vec<u64>,
+    parameter_sum: Vec<Sum>,
+    metric_sum: Vec<Sum>,
+    metric_min: Vec<u64>,
+    metric_max: Vec<u64>,
+}
+
+impl Bins {
+    fn new(columns: &Columns) -> Self {
+        let cells = columns.sensitivity.len() * SENSITIVITY_BINS as usize;
+        let metric_cells = cells * columns.metrics;
+        Bins {
+            metrics: columns.metrics,
+            count: vec![0; cells],
+            min: vec![u64::MAX; cells],
+            max: vec![0; cells],
+            parameter_sum: vec![Sum::default(); cells],
+            metric_sum: vec![Sum::default(); metric_cells],
+            metric_min: vec![u64::MAX; metric_cells],
+            metric_max: vec![0; metric_cells],
+        }
     }
-    let sensitivity = sens_names
-        .iter()
-        .enumerate()
-        .map(|(s, name)| Sensitivity {
-            parameter: name.clone(),
-            bins: (0..nb)
-                .map(|b| {
-                    let i = s * nb + b;
-                    let c = bin_count[i];
-                    let mean = |sum: &Sum| (c > 0).then(|| sum.value() / c as f64);
-                    let value = |k: u64| (c > 0).then(|| key_value(k));
-                    SensitivityBin {
-                        bin: b as u64,
-                        count: c,
-                        parameter_min: value(bin_min[i]),
-                        parameter_max: value(bin_max[i]),
-                        parameter_mean: mean(&bin_psum[i]),
-                        metric_means: MetricMeans(
-                            (0..nm).map(|m| mean(&bin_msum[i * nm + m])).collect(),
-                        ),
-                        metric_min: MetricMeans(
-                            (0..nm).map(|m| value(bin_mmin[i * nm + m])).collect(),
-                        ),
-                        metric_max: MetricMeans(
-                            (0..nm).map(|m| value(bin_mmax[i * nm + m])).collect(),
-                        ),
-                    }
-                })
-                .collect(),
-        })
-        .collect();
-    let ci = wilson_interval(rattle_k, n);
-    Ok(Summary {
-        members: counts,
-        percentile_rule: PERCENTILE_RULE.to_owned(),
-        metrics,
-        rattle: Rattle {
-            members_with_back_impacts: rattle_k,
-            of_members: n,
-            share: (n > 0).then(|| rattle_k as f64 / n as f64),
-            ci95_low: ci.map(|c| c.0),
-            ci95_high: ci.map(|c| c.1),
-        },
-        check: None,
-        warnings: Vec::new(),
-        sensitivity,
-    })
+
+    /// Adds a member with parameter value `v` and `metrics` to bin `i`.
+    fn add(&mut self, i: usize, v: f64, metrics: &[f64]) {
+        let k = ordered_key(v);
+        self.count[i] += 1;
+        self.min[i] = self.min[i].min(k);
+        self.max[i] = self.max[i].max(k);
+        self.parameter_sum[i].add(v);
+        for (m, &x) in metrics.iter().enumerate() {
+            let j = i * self.metrics + m;
+            self.metric_sum[j].add(x);
+            let k = ordered_key(x);
+            self.metric_min[j] = self.metric_min[j].min(k);
+            self.metric_max[j] = self.metric_max[j].max(k);
+        }
+    }
+
+    /// The curves of every sensitivity column.
+    fn curves(&self, columns: &Columns) -> Vec<Sensitivity> {
+        let nb = SENSITIVITY_BINS as usize;
+        let nm = self.metrics;
+        let bin = |i: usize| {
+            let c = self.count[i];
+            let mean = |sum: &Sum| (c > 0).then(|| sum.value() / c as f64);
+            let value = |k: u64| (c > 0).then(|| key_value(k));
+            let per_metric = |f: &dyn Fn(usize) -> Option<f64>| {
+                MetricMeans((0..nm).map(|m| f(i * nm + m)).collect())
+            };
+            SensitivityBin {
+                bin: (i % nb) as u64,
+                count: c,
+                parameter_min: value(self.min[i]),
+                parameter_max: value(self.max[i]),
+                parameter_mean: mean(&self.parameter_sum[i]),
+                metric_means: per_metric(&|j| mean(&self.metric_sum[j])),
+                metric_min: per_metric(&|j| value(self.metric_min[j])),
+                metric_max: per_metric(&|j| value(self.metric_max[j])),
+            }
+        };
+        columns
+            .sensitivity
+            .iter()
+            .enumerate()
+            .map(|(s, name)| Sensitivity {
+                parameter: name.clone(),
+                bins: (s * nb..(s + 1) * nb).map(bin).collect(),
+            })
+            .collect()
+    }
+}
+
+/// Last pass: every ok member into its bin of every sensitivity column.
+fn bins_pass(
+    members_csv: &Path,
+    columns: &Columns,
+    edges: &[Vec<(u64, u64)>],
+) -> Result<Bins, String> {
+    let nb = SENSITIVITY_BINS as usize;
+    let nm = columns.metrics;
+    let mut bins = Bins::new(columns);
+    if edges.iter().all(Vec::is_empty) {
+        return Ok(bins);
+    }
+    // Per column and edge: ok members seen so far whose value equals the edge's.
+    let mut seen_equal = vec![0u64; columns.sensitivity.len() * nb];
+    let mut vals = Vec::with_capacity(columns.count());
+    pass(members_csv, |row| {
+        if row.status != Status::Ok {
+            return Ok(());
+        }
+        ok_values(row, &mut vals);
+        for (s, e) in edges.iter().enumerate() {
+            let v = vals[nm + s];
+            let k = ordered_key(v);
+            let mut bin = 0;
+            for (j, &(edge_key, equal_before)) in e.iter().enumerate() {
+                let seen = &mut seen_equal[s * nb + j];
+                let past = k > edge_key || (k == edge_key && *seen >= equal_before);
+                if k == edge_key {
+                    *seen += 1;
+                }
+                if past {
+                    bin = j + 1;
+                }
+            }
+            bins.add(s * nb + bin, v, &vals[..nm]);
+        }
+        Ok(())
+    })?;
+    Ok(bins)
 }
 
 /// The first sorted position of bin `b` of [`SENSITIVITY_BINS`] over `n` values.
@@ -569,140 +678,25 @@ impl Summary {
     /// * `warning`: one row per warning of the study's config, `name` its key
     ///   (the text is in summary.json and on stderr).
     pub fn to_csv(&self) -> String {
-        let mut out = SUMMARY_CSV_HEADER.join(",");
-        out.push('\n');
-        let mut row = |section: &str,
-                       name: &str,
-                       parameter: &str,
-                       bin: Option<u64>,
-                       count: u64,
-                       cells: [Option<f64>; 11]| {
-            let _ = write!(out, "{section},{name},{parameter},");
-            if let Some(b) = bin {
-                let _ = write!(out, "{b}");
-            }
-            let _ = write!(out, ",{count}");
-            for c in cells {
-                out.push(',');
-                push_opt(&mut out, c);
-            }
-            out.push('\n');
-        };
-        let c = &self.members;
-        for (name, v) in [
-            ("total", c.total),
-            ("ok", c.ok),
-            ("jammed", c.jammed),
-            ("diverged", c.diverged),
-        ] {
-            row("members", name, "", None, v, [None; 11]);
-        }
+        let mut csv = SummaryCsv::new();
+        csv.members(&self.members);
         for m in &self.metrics {
-            row(
-                "metric",
-                &m.metric,
-                "",
-                None,
-                m.count,
-                [
-                    m.mean, m.sd, m.min, m.p1, m.p5, m.p50, m.p95, m.p99, m.max, None, None,
-                ],
-            );
+            let stats = [
+                m.mean, m.sd, m.min, m.p1, m.p5, m.p50, m.p95, m.p99, m.max, None, None,
+            ];
+            csv.row("metric", &m.metric, "", None, m.count, stats);
         }
-        let r = &self.rattle;
-        let mut cells = [None; 11];
-        cells[0] = r.share;
-        cells[9] = r.ci95_low;
-        cells[10] = r.ci95_high;
-        row(
-            "rattle",
-            "back_flank_impacts",
-            "",
-            None,
-            r.of_members,
-            cells,
-        );
-        row(
-            "rattle",
-            "members_with_back_impacts",
-            "",
-            None,
-            r.members_with_back_impacts,
-            [None; 11],
-        );
-        let stat = |mean, min, max| {
-            let mut cells = [None; 11];
-            cells[0] = mean;
-            cells[2] = min;
-            cells[8] = max;
-            cells
-        };
+        csv.rattle(&self.rattle);
         for s in &self.sensitivity {
-            for b in &s.bins {
-                let p = &s.parameter;
-                row(
-                    "sensitivity",
-                    p,
-                    p,
-                    Some(b.bin),
-                    b.count,
-                    stat(b.parameter_mean, b.parameter_min, b.parameter_max),
-                );
-                for (k, name) in Metrics::NAMES.iter().enumerate() {
-                    let cells = stat(b.metric_means.0[k], b.metric_min.0[k], b.metric_max.0[k]);
-                    row("sensitivity", name, p, Some(b.bin), b.count, cells);
-                }
-            }
+            csv.sensitivity(s);
         }
         if let Some(c) = &self.check {
-            let shifted = |mean: Option<f64>, se: Option<f64>, ci: Option<[f64; 2]>| {
-                let mut cells = [None; 11];
-                cells[0] = mean;
-                cells[1] = se;
-                cells[9] = ci.map(|c| c[0]);
-                cells[10] = ci.map(|c| c[1]);
-                cells
-            };
-            for m in &c.metrics {
-                let mut cells = [None; 11];
-                cells[5] = Some(m.median_relative_change);
-                cells[8] = Some(m.max_relative_change);
-                row(
-                    "check",
-                    &m.metric,
-                    "relative_change",
-                    None,
-                    c.members,
-                    cells,
-                );
-                let cells = shifted(m.mean_at_half_dt, m.change_se, m.study_ci95);
-                row(
-                    "check",
-                    &m.metric,
-                    "mean_at_half_dt",
-                    None,
-                    c.members,
-                    cells,
-                );
-            }
-            let mut cells = [None; 11];
-            cells[0] = Some(c.impact_counts_changed);
-            row("check", "impact_counts", "changed", None, c.members, cells);
-            let r = &c.rattle;
-            let cells = shifted(r.share_at_half_dt, r.change_se, r.study_ci95);
-            row(
-                "check",
-                "rattle",
-                "share_at_half_dt",
-                None,
-                c.members,
-                cells,
-            );
+            csv.check(c);
         }
         for w in &self.warnings {
-            row("warning", &w.key, "", None, 0, [None; 11]);
+            csv.row("warning", &w.key, "", None, 0, [None; 11]);
         }
-        out
+        csv.out
     }
 
     /// summary.json (pretty-printed, with a final newline).
@@ -781,5 +775,123 @@ fn short(x: f64) -> String {
         format!("{x:.digits$}")
     } else {
         format!("{x:.4e}")
+    }
+}
+/// The cells after `count` of a summary.csv row: mean, sd, min, p1, p5,
+/// p50, p95, p99, max, ci95_low, ci95_high.
+type Cells = [Option<f64>; 11];
+
+/// Cells with only the given (index, value) set.
+fn cells(set: &[(usize, Option<f64>)]) -> Cells {
+    let mut cells = [None; 11];
+    for &(i, v) in set {
+        cells[i] = v;
+    }
+    cells
+}
+
+/// summary.csv being written, section by section ([`Summary::to_csv`]).
+struct SummaryCsv {
+    out: String,
+}
+
+impl SummaryCsv {
+    fn new() -> Self {
+        let mut out = SUMMARY_CSV_HEADER.join(",");
+        out.push('\n');
+        SummaryCsv { out }
+    }
+
+    fn row(
+        &mut self,
+        section: &str,
+        name: &str,
+        parameter: &str,
+        bin: Option<u64>,
+        count: u64,
+        cells: Cells,
+    ) {
+        let out = &mut self.out;
+        let _ = write!(out, "{section},{name},{parameter},");
+        if let Some(b) = bin {
+            let _ = write!(out, "{b}");
+        }
+        let _ = write!(out, ",{count}");
+        for c in cells {
+            out.push(',');
+            push_opt(out, c);
+        }
+        out.push('\n');
+    }
+
+    fn members(&mut self, c: &MemberCounts) {
+        for (name, v) in [
+            ("total", c.total),
+            ("ok", c.ok),
+            ("jammed", c.jammed),
+            ("diverged", c.diverged),
+        ] {
+            self.row("members", name, "", None, v, [None; 11]);
+        }
+    }
+
+    fn rattle(&mut self, r: &Rattle) {
+        let share = cells(&[(0, r.share), (9, r.ci95_low), (10, r.ci95_high)]);
+        self.row(
+            "rattle",
+            "back_flank_impacts",
+            "",
+            None,
+            r.of_members,
+            share,
+        );
+        let k = r.members_with_back_impacts;
+        self.row(
+            "rattle",
+            "members_with_back_impacts",
+            "",
+            None,
+            k,
+            [None; 11],
+        );
+    }
+
+    fn sensitivity(&mut self, s: &Sensitivity) {
+        let stat = |mean, min, max| cells(&[(0, mean), (2, min), (8, max)]);
+        let p = &s.parameter;
+        for b in &s.bins {
+            let own = stat(b.parameter_mean, b.parameter_min, b.parameter_max);
+            self.row("sensitivity", p, p, Some(b.bin), b.count, own);
+            for (k, name) in Metrics::NAMES.iter().enumerate() {
+                let metric = stat(b.metric_means.0[k], b.metric_min.0[k], b.metric_max.0[k]);
+                self.row("sensitivity", name, p, Some(b.bin), b.count, metric);
+            }
+        }
+    }
+
+    fn check(&mut self, c: &super::check::CheckSummary) {
+        let shifted = |mean: Option<f64>, se: Option<f64>, ci: Option<[f64; 2]>| {
+            cells(&[
+                (0, mean),
+                (1, se),
+                (9, ci.map(|c| c[0])),
+                (10, ci.map(|c| c[1])),
+            ])
+        };
+        let n = c.members;
+        for m in &c.metrics {
+            let change = cells(&[
+                (5, Some(m.median_relative_change)),
+                (8, Some(m.max_relative_change)),
+            ]);
+            self.row("check", &m.metric, "relative_change", None, n, change);
+            let half = shifted(m.mean_at_half_dt, m.change_se, m.study_ci95);
+            self.row("check", &m.metric, "mean_at_half_dt", None, n, half);
+        }
+        let changed = cells(&[(0, Some(c.impact_counts_changed))]);
+        self.row("check", "impact_counts", "changed", None, n, changed);
+        let r = &c.rattle;
+        let half = shifted(r.share_at_half_dt, r.change_se, r.study_ci95);
+        self.row("check", "rattle", "share_at_half_dt", None, n, half);
     }
 }
