@@ -97,8 +97,6 @@ fn free_flight_avx2<T: Real>(
 /// A group's free flight in packs, from the members' common step until a
 /// step that a member must take on its own (a trial that meets an event)
 /// or `end`; the members are brought up to date when it stops.
-// lane loops index several packs and arrays at once
-#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn free_flight<T: Real>(
     group: &mut [Rk4Member<T>; LANES],
@@ -113,26 +111,9 @@ fn free_flight<T: Real>(
         rb1: lane(&|m| m.consts.rb1),
         inv_j1: lane(&|m| m.consts.inv_j1),
     };
-    let state = |f: &dyn Fn(&Rk4Member<T>) -> &State<T>| State {
-        s: lane(&|m| f(m).s),
-        v: lane(&|m| f(m).v),
-        q: lane(&|m| f(m).q),
-        omega1: lane(&|m| f(m).omega1),
-    };
-    let mut y = state(&|m| &m.state);
-    let mut carry = state(&|m| &m.carry);
-    let mut dte = Moments {
-        mean: lane(&|m| m.metrics.dte_mean),
-        mean_carry: lane(&|m| m.metrics.dte_mean_carry),
-        m2: lane(&|m| m.metrics.dte_m2),
-        m2_carry: lane(&|m| m.metrics.dte_m2_carry),
-    };
-    let mut dissipated = lane(&|m| m.metrics.dissipated);
-    let mut dissipated_carry = lane(&|m| m.metrics.dissipated_carry);
     let backlash: [T; LANES] = std::array::from_fn(|l| group[l].consts.backlash);
     let pitch: [T; LANES] = std::array::from_fn(|l| group[l].consts.zones.base_pitch);
-    let mut cycles: [i64; LANES] = std::array::from_fn(|l| group[l].mesh_cycles);
-    let mut dte_count = group[0].metrics.dte_count;
+    let mut packs = Packs::load(group);
     let dt = T::c(sim.dt_s);
     let h = P::<T>::c(sim.dt_s);
     let plans = [0, 1].map(|i| TorquePlan::of(group, i, phases));
@@ -143,91 +124,149 @@ fn free_flight<T: Real>(
             t1: plans[0].at(0, n, group, phases, dt),
             t2: plans[1].at(1, n, group, phases, dt),
         };
-        let (increment, energy) =
-            rk4_with(&y, &tq, h, |state, t1, t2| ff.derivative(state, t1, t2));
-        // Rk4Member's detect in the gap: an onset on either flank
-        let mut event = false;
-        for l in 0..LANES {
-            let flank = |sigma: f64| {
-                flank_distance_after(
-                    T::c(sigma),
-                    y.s.0[l],
-                    carry.s.0[l],
-                    increment.s.0[l],
-                    backlash[l],
-                )
-            };
-            event |= flank(1.0) > T::zero() || flank(-1.0) > T::zero();
-        }
-        if event {
+        let (increment, energy) = rk4_with(&packs.y, &tq, h, |state, t1, t2| {
+            ff.derivative(state, t1, t2)
+        });
+        if onset_in_any_lane(&packs.y, &packs.carry, &increment, &backlash) {
             break;
         }
-        let start_s = y.s;
-        add_compensated(&mut y, &mut carry, &increment);
+        let start_s = packs.y.s;
+        add_compensated(&mut packs.y, &mut packs.carry, &increment);
         let in_window = n >= sim.record_from_step;
         if in_window {
-            kahan_add(&mut dissipated, &mut dissipated_carry, energy);
+            kahan_add(&mut packs.dissipated, &mut packs.dissipated_carry, energy);
         }
-        // keep the mesh phase in [0, pb): whole pitches go to the counter
-        for l in 0..LANES {
-            if y.q.0[l] >= pitch[l] {
-                y.q.0[l] = y.q.0[l] - pitch[l];
-                cycles[l] += 1;
-            } else if y.q.0[l] < T::zero() {
-                y.q.0[l] = y.q.0[l] + pitch[l];
-                cycles[l] -= 1;
-            }
-        }
+        wrap_mesh_phase(&mut packs.y, &mut packs.cycles, &pitch);
         n += 1;
         if in_window {
             window_steps += 1;
-            dte_count += 1;
-            let count = P::c(dte_count as f64);
-            dte.add(count, P::c(0.5) * (start_s + y.s));
+            packs.dte_count += 1;
+            let count = P::c(packs.dte_count as f64);
+            packs.dte.add(count, P::c(0.5) * (start_s + packs.y.s));
         }
-        // x * 0 is 0 unless x is infinite or NaN
-        let zero = P::c(0.0);
-        let finite = y.s * zero + y.v * zero + y.q * zero + y.omega1 * zero;
-        let mut all_finite = true;
-        for z in finite.0 {
-            all_finite &= z == T::zero();
-        }
-        if !all_finite {
+        if !all_finite(&packs.y) {
             break;
         }
     }
-    for (l, m) in group.iter_mut().enumerate() {
-        m.state = State {
-            s: y.s.0[l],
-            v: y.v.0[l],
-            q: y.q.0[l],
-            omega1: y.omega1.0[l],
+    packs.store(group, n, window_steps, dt);
+}
+
+/// What a group's free flight carries from step to step, one lane per member.
+struct Packs<T> {
+    y: State<P<T>>,
+    carry: State<P<T>>,
+    dte: Moments<P<T>>,
+    dte_count: u32,
+    dissipated: P<T>,
+    dissipated_carry: P<T>,
+    cycles: [i64; LANES],
+}
+
+impl<T: Real> Packs<T> {
+    /// The group's members in lanes (they are at the same step).
+    #[inline(always)]
+    fn load(group: &[Rk4Member<T>; LANES]) -> Self {
+        let lane = |f: &dyn Fn(&Rk4Member<T>) -> T| P::<T>::from_fn(|l| f(&group[l]));
+        let state = |f: &dyn Fn(&Rk4Member<T>) -> &State<T>| State {
+            s: lane(&|m| f(m).s),
+            v: lane(&|m| f(m).v),
+            q: lane(&|m| f(m).q),
+            omega1: lane(&|m| f(m).omega1),
         };
-        m.carry = State {
-            s: carry.s.0[l],
-            v: carry.v.0[l],
-            q: carry.q.0[l],
-            omega1: carry.omega1.0[l],
-        };
-        m.mesh_cycles = cycles[l];
-        m.step = n;
-        m.metrics.dte_count = dte_count;
-        m.metrics.set_dte_moments(&Moments {
-            mean: dte.mean.0[l],
-            mean_carry: dte.mean_carry.0[l],
-            m2: dte.m2.0[l],
-            m2_carry: dte.m2_carry.0[l],
-        });
-        m.metrics.dissipated = dissipated.0[l];
-        m.metrics.dissipated_carry = dissipated_carry.0[l];
-        if window_steps > 0 {
-            m.metrics.whole_steps[side_index(Side::Gap)] += window_steps;
-            // the step ends' contact in the gap: max(x, 0) once is max(x, 0) every time
-            m.metrics.peak(T::zero(), T::zero());
+        Packs {
+            y: state(&|m| &m.state),
+            carry: state(&|m| &m.carry),
+            dte: Moments {
+                mean: lane(&|m| m.metrics.dte_mean),
+                mean_carry: lane(&|m| m.metrics.dte_mean_carry),
+                m2: lane(&|m| m.metrics.dte_m2),
+                m2_carry: lane(&|m| m.metrics.dte_m2_carry),
+            },
+            dte_count: group[0].metrics.dte_count,
+            dissipated: lane(&|m| m.metrics.dissipated),
+            dissipated_carry: lane(&|m| m.metrics.dissipated_carry),
+            cycles: std::array::from_fn(|l| group[l].mesh_cycles),
         }
-        // the gap's penetration, 0, is never past the tooth's depth
-        m.check_divergence(T::zero(), dt);
     }
+
+    /// Back into the members, at step `n`, with `window_steps` whole steps
+    /// in the gap inside the metrics window.
+    #[inline(always)]
+    fn store(&self, group: &mut [Rk4Member<T>; LANES], n: u64, window_steps: u32, dt: T) {
+        let unpack = |p: &State<P<T>>, l: usize| State {
+            s: p.s.0[l],
+            v: p.v.0[l],
+            q: p.q.0[l],
+            omega1: p.omega1.0[l],
+        };
+        for (l, m) in group.iter_mut().enumerate() {
+            m.state = unpack(&self.y, l);
+            m.carry = unpack(&self.carry, l);
+            m.mesh_cycles = self.cycles[l];
+            m.step = n;
+            m.metrics.dte_count = self.dte_count;
+            m.metrics.set_dte_moments(&Moments {
+                mean: self.dte.mean.0[l],
+                mean_carry: self.dte.mean_carry.0[l],
+                m2: self.dte.m2.0[l],
+                m2_carry: self.dte.m2_carry.0[l],
+            });
+            m.metrics.dissipated = self.dissipated.0[l];
+            m.metrics.dissipated_carry = self.dissipated_carry.0[l];
+            if window_steps > 0 {
+                m.metrics.whole_steps[side_index(Side::Gap)] += window_steps;
+                // the step ends' contact in the gap: max(x, 0) once is max(x, 0) every time
+                m.metrics.peak(T::zero(), T::zero());
+            }
+            // the gap's penetration, 0, is never past the tooth's depth
+            m.check_divergence(T::zero(), dt);
+        }
+    }
+}
+
+/// Rk4Member's detect in the gap: whether the trial `increment` from `y`
+/// (compensation `carry`) reaches either flank in some lane.
+#[inline(always)]
+fn onset_in_any_lane<T: Real>(
+    y: &State<P<T>>,
+    carry: &State<P<T>>,
+    increment: &State<P<T>>,
+    backlash: &[T; LANES],
+) -> bool {
+    let mut event = false;
+    for (l, &b) in backlash.iter().enumerate() {
+        let flank = |sigma: f64| {
+            flank_distance_after(T::c(sigma), y.s.0[l], carry.s.0[l], increment.s.0[l], b)
+        };
+        event |= flank(1.0) > T::zero() || flank(-1.0) > T::zero();
+    }
+    event
+}
+
+/// Keeps each lane's mesh phase in [0, pb): whole pitches go to its counter.
+#[inline(always)]
+fn wrap_mesh_phase<T: Real>(y: &mut State<P<T>>, cycles: &mut [i64; LANES], pitch: &[T; LANES]) {
+    for ((q, cycle), &pb) in y.q.0.iter_mut().zip(cycles.iter_mut()).zip(pitch) {
+        if *q >= pb {
+            *q = *q - pb;
+            *cycle += 1;
+        } else if *q < T::zero() {
+            *q = *q + pb;
+            *cycle -= 1;
+        }
+    }
+}
+
+/// Whether every lane's state is finite (x * 0 is 0 unless x is infinite or NaN).
+#[inline(always)]
+fn all_finite<T: Real>(y: &State<P<T>>) -> bool {
+    let zero = P::c(0.0);
+    let finite = y.s * zero + y.v * zero + y.q * zero + y.omega1 * zero;
+    let mut all_finite = true;
+    for z in finite.0 {
+        all_finite &= z == T::zero();
+    }
+    all_finite
 }
 
 /// How a free-flight group gets one torque at a step's three instants: the
