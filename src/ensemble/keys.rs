@@ -50,7 +50,12 @@ pub enum Param {
     Backlash,
     /// load.torqueN_nm.FIELD: gear (0, 1) and field (0 mean, 1 amplitude,
     /// 2 frequency_rad_s, 3 phase_rad).
-    Torque { gear: usize, field: usize },
+    Torque {
+        /// 0 for T1, 1 for T2.
+        gear: usize,
+        /// 0 mean, 1 amplitude, 2 frequency_rad_s, 3 phase_rad.
+        field: usize,
+    },
     /// load.initial_omega_rad_s.N
     InitialOmega(usize),
     /// gears.face_width_mm

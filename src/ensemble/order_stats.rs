@@ -46,7 +46,9 @@ pub fn key_value(k: u64) -> f64 {
 /// The value of rank `rank` (0-based, ascending) in `column`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Query {
+    /// The column's index.
     pub column: usize,
+    /// The rank, 0 the smallest.
     pub rank: u64,
 }
 

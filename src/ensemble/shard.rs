@@ -8,7 +8,9 @@ use std::str::FromStr;
 /// `[floor(I M / N), floor((I + 1) M / N))` of a study of `M` members.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// I, zero-based.
     pub index: u64,
+    /// N, the number of shards.
     pub count: u64,
 }
 

@@ -71,9 +71,13 @@ pub const SUMMARY_CSV_HEADER: [&str; 16] = [
 /// Member counts by status.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct MemberCounts {
+    /// Every member of members.csv.
     pub total: u64,
+    /// Status ok: the members the statistics use.
     pub ok: u64,
+    /// Status jammed (B <= 0, not simulated).
     pub jammed: u64,
+    /// Status diverged.
     pub diverged: u64,
 }
 
@@ -81,16 +85,27 @@ pub struct MemberCounts {
 /// no ok member, or `sd` with fewer than two).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricStats {
+    /// The metric's members.csv column.
     pub metric: String,
+    /// Ok members.
     pub count: u64,
+    /// Arithmetic mean.
     pub mean: Option<f64>,
+    /// Sample standard deviation (divisor n - 1).
     pub sd: Option<f64>,
+    /// Smallest value.
     pub min: Option<f64>,
+    /// 1st percentile (numpy's linear rule).
     pub p1: Option<f64>,
+    /// 5th percentile.
     pub p5: Option<f64>,
+    /// Median.
     pub p50: Option<f64>,
+    /// 95th percentile.
     pub p95: Option<f64>,
+    /// 99th percentile.
     pub p99: Option<f64>,
+    /// Largest value.
     pub max: Option<f64>,
 }
 
@@ -158,10 +173,15 @@ impl Serialize for MetricMeans {
 /// One equal-count bin of a sensitivity curve.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SensitivityBin {
+    /// The bin, 0 for the smallest parameter values.
     pub bin: u64,
+    /// Ok members in the bin.
     pub count: u64,
+    /// The parameter's smallest value in the bin.
     pub parameter_min: Option<f64>,
+    /// The parameter's largest value in the bin.
     pub parameter_max: Option<f64>,
+    /// The parameter's mean over the bin.
     pub parameter_mean: Option<f64>,
     /// Each metric's mean over the bin's members: the sensitivity curve.
     pub metric_means: MetricMeans,
@@ -174,17 +194,24 @@ pub struct SensitivityBin {
 /// The sensitivity curve of one parameter column.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sensitivity {
+    /// The parameter's members.csv column.
     pub parameter: String,
+    /// Its [`SENSITIVITY_BINS`] bins, ascending.
     pub bins: Vec<SensitivityBin>,
 }
 
 /// Everything summary.csv and summary.json hold.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
+    /// Member counts by status.
     pub members: MemberCounts,
+    /// The percentile rule in words ([`PERCENTILE_RULE`]).
     pub percentile_rule: String,
+    /// Every metric's statistics, in members.csv order.
     pub metrics: Vec<MetricStats>,
+    /// The rattle probability.
     pub rattle: Rattle,
+    /// The binned curves of every varied parameter and of backlash_m.
     pub sensitivity: Vec<Sensitivity>,
     /// The study's own error bar, where it ran one (see [`super::check`]).
     #[serde(skip_serializing_if = "Option::is_none")]

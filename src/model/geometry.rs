@@ -23,7 +23,10 @@ pub enum GeometryError {
         "contact ratio {contact_ratio:.6} is outside [1, 2): the model covers one- and two-pair \
          contact only; change gears.teeth, gears.pressure_angle_deg or gears.addendum_coefficient"
     )]
-    ContactRatio { contact_ratio: f64 },
+    ContactRatio {
+        /// epsilon, the contact ratio.
+        contact_ratio: f64,
+    },
     /// The contact path runs past a tangent point of the line of action: the
     /// tip of one gear cuts into the other's flank below its base circle.
     #[error(
@@ -32,15 +35,21 @@ pub enum GeometryError {
          gear {gear}, a larger pressure angle or a smaller addendum"
     )]
     Interference {
+        /// The gear (1 or 2).
         gear: usize,
+        /// The contact path's length from the pitch point on its side [m].
         path_m: f64,
+        /// The distance to its base circle's tangent point [m].
         limit_m: f64,
     },
     /// A tip circle at or inside the base circle has no involute to contact on.
     #[error("gear {gear}: tip radius {tip_radius_m:e} m is not outside the base radius {base_radius_m:e} m")]
     TipInsideBase {
+        /// The gear (1 or 2).
         gear: usize,
+        /// Its tip radius [m].
         tip_radius_m: f64,
+        /// Its base radius [m].
         base_radius_m: f64,
     },
 }
