@@ -23,6 +23,9 @@ enum Command {
     Info(cli::InfoArgs),
     /// Run a Monte-Carlo study (or one shard): members.csv, summary.csv/json, study.toml.
     Ensemble(gearsim::ensemble::command::EnsembleArgs),
+    /// Run one member of a study again (its row of members.csv, exactly), with
+    /// its trajectory, plot or single-run config on request.
+    Member(cli::MemberArgs),
     /// Join the shard directories of one study into one.
     Merge(gearsim::ensemble::command::MergeArgs),
     /// Measure member-steps per second on the CPU and the GPU adapters (a table, or --json).
@@ -68,6 +71,7 @@ fn main() -> ExitCode {
         Command::Info(args) => cli::info(&args),
         Command::Ensemble(args) => gearsim::ensemble::command::ensemble(&args),
         Command::Merge(args) => gearsim::ensemble::command::merge(&args),
+        Command::Member(args) => cli::member(&args),
         Command::Bench(args) => cli::bench(&args),
     };
     match result {

@@ -420,12 +420,8 @@ centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
         assert!((b - want).abs() < 1e-15, "{b} {want}");
         if r[status] == "jammed" {
             assert!(b <= 0.0);
-            assert!(
-                r[5..status]
-                    .iter()
-                    .all(|v| v.parse::<f64>().unwrap() == 0.0),
-                "{r:?}"
-            );
+            // not simulated: no metric, empty fields (NA to pandas), not 0
+            assert!(r[5..status].iter().all(|v| v.is_empty()), "{r:?}");
             assert_eq!(r[ncol - 1], "");
         } else {
             assert!(b > 0.0);
@@ -471,6 +467,8 @@ seed = 9
                 assert!(at > 0.0 && at <= sim.duration_s(), "{at}");
                 assert_eq!(alone.diverged_at_s, Some(at));
                 assert!(torque > 1e4, "{torque}");
+                // stopped part-way: its metrics are empty, not partial sums
+                assert!(r[3..r.len() - 2].iter().all(|v| v.is_empty()), "{r:?}");
             }
             "ok" => {
                 n_ok += 1;

@@ -346,7 +346,7 @@ fn write_study(dir: &Path, ok: usize, jammed: usize, diverged: usize) {
         member += 1;
     }
     for _ in 0..diverged {
-        write!(s, "{member},0.05,0.1,5e-5{}", ",0".repeat(METRICS.len())).unwrap();
+        write!(s, "{member},0.05,0.1,5e-5{}", ",".repeat(METRICS.len())).unwrap();
         s.push_str(",diverged,0.0123\n");
         member += 1;
     }

@@ -524,10 +524,22 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
             c.diverged
         );
     }
+    if c.jammed > 0 {
+        eprintln!("note: {}", jammed_note(c.jammed, c.total));
+    }
     for w in report.summary.check.iter().flat_map(|c| &c.warnings) {
         eprintln!("warning: {w}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What stderr says of the `jammed` of `total` members of a study.
+pub fn jammed_note(jammed: u64, total: u64) -> String {
+    format!(
+        "{jammed} of {total} member(s) jammed (effective backlash B <= 0: the teeth interfere, nothing to \
+         simulate): status jammed with empty metrics in members.csv, left out of the statistics and counted \
+         in the summary's members section"
+    )
 }
 
 /// `gearsim merge`: checks the shards and writes the whole study's files.
@@ -541,6 +553,10 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
             report.members,
             report.out_dir.display()
         );
+    }
+    let c = &report.summary.members;
+    if c.jammed > 0 {
+        eprintln!("note: {}", jammed_note(c.jammed, c.total));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -4,7 +4,8 @@
 //! [`crate::ensemble::keys`]: the `[ensemble.vary]` keys, then the tolerance
 //! keys), the effective backlash `backlash_m`, every metric of MODEL.md §10 in
 //! [`Metrics::NAMES`] order, `status` (`ok`, `jammed`, `diverged`) and
-//! `diverged_at_s` (empty unless diverged).
+//! `diverged_at_s` (empty unless diverged). The metric fields of a jammed or
+//! diverged member are empty (NA to pandas and R).
 //!
 //! Numbers are written by [`format_number`]: Rust's shortest representation
 //! that reads back to the same `f64`, so the file is byte-for-byte a function
@@ -66,7 +67,10 @@ pub fn header_line(params: &[String]) -> String {
     line
 }
 
-/// Appends one row, with its newline, to `out`.
+/// Appends one row, with its newline, to `out`. The metric fields of a
+/// member that is not ok (jammed: not simulated; diverged: stopped part-way)
+/// are empty, so that a reader that averages a column (pandas, R, a
+/// spreadsheet) reads NA there, not 0.
 pub fn push_row(out: &mut String, member: u64, params: &[f64], backlash_m: f64, metrics: &Metrics) {
     let _ = write!(out, "{member}");
     for &v in params {
@@ -75,22 +79,19 @@ pub fn push_row(out: &mut String, member: u64, params: &[f64], backlash_m: f64, 
     }
     out.push(',');
     push_number(out, backlash_m);
-    let values = metrics.values();
-    for (i, v) in values.iter().enumerate() {
+    let ok = metrics.status == Status::Ok;
+    for (i, v) in metrics.values().iter().enumerate() {
         out.push(',');
-        if i < 2 {
+        match (ok, i) {
+            (false, _) => {}
             // impacts_drive, impacts_back: counts
-            let _ = write!(
-                out,
-                "{}",
-                if i == 0 {
-                    metrics.impacts_drive
-                } else {
-                    metrics.impacts_back
-                }
-            );
-        } else {
-            push_number(out, *v);
+            (true, 0) => {
+                let _ = write!(out, "{}", metrics.impacts_drive);
+            }
+            (true, 1) => {
+                let _ = write!(out, "{}", metrics.impacts_back);
+            }
+            (true, _) => push_number(out, *v),
         }
     }
     out.push(',');
@@ -111,7 +112,8 @@ pub struct MemberRow {
     pub params: Vec<f64>,
     /// Effective backlash \[m\].
     pub backlash_m: f64,
-    /// The metrics in [`Metrics::NAMES`] order.
+    /// The metrics in [`Metrics::NAMES`] order; NaN where the field is
+    /// empty (a member that is not ok).
     pub metrics: [f64; 11],
     /// ok, jammed or diverged (with its time).
     pub status: Status,
@@ -206,9 +208,6 @@ pub fn parse_record(
         row.params.push(num(1 + j)?);
     }
     row.backlash_m = num(1 + p)?;
-    for k in 0..11 {
-        row.metrics[k] = num(2 + p + k)?;
-    }
     let status_col = 13 + p;
     row.status = match field(status_col) {
         "ok" => Status::Ok,
@@ -218,6 +217,21 @@ pub fn parse_record(
         },
         _ => return Err(bad(status_col, "not a status (ok, jammed, diverged)")),
     };
+    // an ok member has every metric; the others none (see push_row)
+    let ok = row.status == Status::Ok;
+    for k in 0..11 {
+        let col = 2 + p + k;
+        row.metrics[k] = match (ok, field(col)) {
+            (true, _) => num(col)?,
+            (false, "") => f64::NAN,
+            (false, _) => {
+                return Err(bad(
+                    col,
+                    "a metric of a member that is not ok (the field should be empty)",
+                ))
+            }
+        };
+    }
     Ok(())
 }
 

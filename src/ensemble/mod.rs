@@ -32,6 +32,7 @@
 //! * [`members`]: the members.csv format;
 //! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
 //! * [`check`]: the study's own error bar, a sample of members at dt/2;
+//! * [`member`]: one member of a study directory run again (`gearsim member`);
 //! * [`merge`]: [`merge_studies`], shards back into one study;
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
@@ -42,6 +43,7 @@ pub mod durable;
 pub mod gpu_runner;
 pub mod keys;
 pub mod lock;
+pub mod member;
 pub mod members;
 pub mod merge;
 pub mod order_stats;

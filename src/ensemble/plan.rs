@@ -196,6 +196,13 @@ impl Study {
     /// stack) gives a jammed member. A member whose config is invalid is a
     /// study error naming the member, the key and the value.
     pub fn member(&self, i: u64) -> Result<Member, StudyError> {
+        self.member_with_config(i).map(|(member, _)| member)
+    }
+
+    /// Member `i` and its single-run config: the base config with its varied
+    /// values and its effective backlash applied (for a jammed member, the
+    /// base backlash: B <= 0 is no valid config).
+    pub fn member_with_config(&self, i: u64) -> Result<(Member, Config), StudyError> {
         let seed = self.ensemble.seed;
         let total = self.ensemble.members;
         let mut cfg = self.config.clone();
@@ -238,12 +245,13 @@ impl Study {
             return Err(self.invalid_member(i, &values, &e.to_string()));
         }
         let params = (!jammed).then(|| cfg.pair_params());
-        Ok(Member {
+        let member = Member {
             index: i,
             values,
             backlash_m: b_mm * 1e-3,
             params,
-        })
+        };
+        Ok((member, cfg))
     }
 
     /// Checks that `rows` (members.csv rows, each ending in a newline) are

@@ -1,0 +1,307 @@
+//! One member of a finished (or partly finished) study, run again: rebuilt
+//! from the study directory's `study.toml` (its config, seed and members)
+//! by [`Study::member_with_config`], simulated alone on the device, adapter
+//! and precision that computed it (its chunk's record in the manifest, else
+//! the study's provenance), so that its members.csv row comes back byte for
+//! byte; with its trajectory and its resolved single-run config on request
+//! (`gearsim member DIR N`).
+//!
+//! The row is computed exactly as the study computed it: the study's
+//! [`SimSettings`] (no trajectory output), one member. A trajectory is a
+//! second run of the same member with the config's output interval: on the
+//! CPU and on Mesa's software adapters it gives the same metrics to the bit
+//! (tested); a hardware GPU compiles the traced kernel separately and may
+//! differ in the last bits, which [`MemberRun::traced_differs`] reports.
+
+use super::durable::Manifest;
+use super::plan::{Member, Study};
+use super::run::{split_study_toml, MEMBERS_CSV, STUDY_TOML};
+use super::study::Provenance;
+use super::{members, StudyError};
+use crate::config::Config;
+use crate::gpu::{enumerate_adapters, AdapterReport, GpuEngine, GpuOptions};
+use crate::integrate::{SimSettings, TrajectoryPoint};
+use crate::metrics::Metrics;
+use crate::simulate::{run_cpu, Integrator, Precision};
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+
+fn input(msg: impl Into<String>) -> StudyError {
+    StudyError::Input(msg.into())
+}
+
+/// A study directory, read: its study and what computed its members.
+#[derive(Clone, Debug)]
+pub struct StudyDir {
+    /// The directory.
+    pub dir: PathBuf,
+    /// The study of its study.toml.
+    pub study: Study,
+    /// Its `[ensemble.provenance]`.
+    pub provenance: Provenance,
+    manifest: Option<Manifest>,
+}
+
+/// Where and how a member was computed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MemberDevice {
+    /// `cpu` or `gpu`.
+    pub device: String,
+    /// The adapter's label (GPU) or the thread count (CPU).
+    pub adapter: String,
+    /// The working precision.
+    pub precision: Precision,
+}
+
+/// A member run again.
+#[derive(Clone, Debug)]
+pub struct MemberRun {
+    /// The member: its varied values and effective backlash.
+    pub member: Member,
+    /// Its single-run config (for a jammed member the base backlash: B <= 0
+    /// is not a valid config).
+    pub config: Config,
+    /// Its metrics, computed as the study computed them.
+    pub metrics: Metrics,
+    /// Its members.csv row, with its newline.
+    pub row: String,
+    /// With a trajectory: whether that run's metrics differ from `metrics`
+    /// in any bit (a hardware GPU's traced kernel may round differently).
+    pub traced_differs: bool,
+}
+
+impl StudyDir {
+    /// Reads `dir`: refuses (bad input) a directory without a study.toml of
+    /// `gearsim ensemble`, or one whose study.toml was edited.
+    pub fn open(dir: &Path) -> Result<StudyDir, StudyError> {
+        let path = dir.join(STUDY_TOML);
+        let not_a_study = |why: String| {
+            input(format!(
+                "{} is not a study directory ({why}); give the --out directory of `gearsim ensemble`",
+                dir.display()
+            ))
+        };
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            not_a_study(match e.kind() {
+                std::io::ErrorKind::NotFound => format!("no {STUDY_TOML}"),
+                _ => format!("cannot read {}: {e}", path.display()),
+            })
+        })?;
+        let (resolved, rest) = split_study_toml(&text).ok_or_else(|| {
+            not_a_study(format!("{} has no [ensemble.provenance]", path.display()))
+        })?;
+        let provenance =
+            parse_provenance(rest).map_err(|e| input(format!("{}: {e}", path.display())))?;
+        if super::plan::study_hash(resolved, &provenance.precision) != provenance.study_hash {
+            return Err(input(format!(
+                "{}: the study hash does not match the file (was it edited?); the members cannot be rebuilt \
+                 from it",
+                path.display()
+            )));
+        }
+        let study = Study::load(&path, None, None)?;
+        let manifest = Manifest::read(dir).ok().flatten();
+        Ok(StudyDir {
+            dir: dir.to_owned(),
+            study,
+            provenance,
+            manifest,
+        })
+    }
+
+    /// Refuses a member number outside the study.
+    pub fn check_member(&self, i: u64) -> Result<(), StudyError> {
+        let m = self.study.members();
+        if i >= m {
+            return Err(input(format!(
+                "member {i}: the study in {} has {m} members, numbered 0 to {}",
+                self.dir.display(),
+                m - 1
+            )));
+        }
+        Ok(())
+    }
+
+    /// Who computed member `i`: its chunk's record, else the one device of
+    /// the provenance; an error when neither tells.
+    pub fn member_device(&self, i: u64) -> Result<MemberDevice, StudyError> {
+        let from =
+            |device: &str, adapter: &str, precision: &str| -> Result<MemberDevice, StudyError> {
+                let precision = match precision {
+                    "f32" => Precision::F32,
+                    "f64" => Precision::F64,
+                    other => return Err(input(format!("precision {other:?} is not f32 or f64"))),
+                };
+                Ok(MemberDevice {
+                    device: device.to_owned(),
+                    adapter: adapter.to_owned(),
+                    precision,
+                })
+            };
+        let chunk = self
+            .manifest
+            .iter()
+            .flat_map(|m| &m.chunks)
+            .find(|c| (c.first..c.end).contains(&i));
+        if let Some(c) = chunk {
+            return from(&c.device, &c.adapter, &c.precision);
+        }
+        let p = &self.provenance;
+        match p.devices.as_slice() {
+            [one] => from(&one.device, &one.adapter, &one.precision),
+            [] if !p.device.contains(',') => from(&p.device, &p.adapter, &p.precision),
+            _ => Err(input(format!(
+                "{}: member {i} is in no chunk of the manifest, and the study ran on several devices ({}): \
+                 which one computed it is not recorded here; run it from the shard directory that holds it",
+                self.dir.display(),
+                p.device
+            ))),
+        }
+    }
+
+    /// Row `i` of the directory's members.csv (with its newline), if the
+    /// file exists and holds it.
+    pub fn recorded_row(&self, i: u64) -> Result<Option<String>, StudyError> {
+        let path = self.dir.join(MEMBERS_CSV);
+        let file = match std::fs::File::open(&path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => {
+                return Err(StudyError::Run(format!(
+                    "cannot read {}: {e}",
+                    path.display()
+                )))
+            }
+        };
+        let prefix = format!("{i},");
+        let mut line = String::new();
+        let mut reader = std::io::BufReader::new(file);
+        loop {
+            line.clear();
+            let n = reader
+                .read_line(&mut line)
+                .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", path.display())))?;
+            if n == 0 {
+                return Ok(None);
+            }
+            if line.starts_with(&prefix) {
+                return Ok(Some(line));
+            }
+        }
+    }
+
+    /// Runs member `i` on `device` (the study's SimSettings), and, when
+    /// `sink` is given, once more with the config's output interval, its
+    /// trajectory rows handed to `sink`.
+    pub fn run_member(
+        &self,
+        i: u64,
+        device: &MemberDevice,
+        sink: Option<&mut dyn FnMut(&TrajectoryPoint)>,
+    ) -> Result<MemberRun, StudyError> {
+        self.check_member(i)?;
+        let (member, config) = self.study.member_with_config(i)?;
+        let mut traced_differs = false;
+        let metrics = match &member.params {
+            None => Metrics::jammed(),
+            Some(p) => {
+                let mut engine = Engine::new(device)?;
+                let metrics = engine.run(p, self.study.sim_settings(), None)?;
+                if let Some(sink) = sink {
+                    let traced = engine.run(p, &config.sim_settings(), Some(sink))?;
+                    traced_differs = format!("{traced:?}") != format!("{metrics:?}");
+                }
+                metrics
+            }
+        };
+        let mut row = String::new();
+        members::push_row(&mut row, i, &member.values, member.backlash_m, &metrics);
+        Ok(MemberRun {
+            member,
+            config,
+            metrics,
+            row,
+            traced_differs,
+        })
+    }
+}
+
+/// The single-run config of a member as TOML (what `gearsim run` takes),
+/// with a comment saying where it comes from.
+pub fn member_config_toml(dir: &Path, run: &MemberRun) -> String {
+    format!(
+        "# member {} of the study in {}, resolved: run it with `gearsim run FILE`\n{}",
+        run.member.index,
+        dir.display(),
+        run.config.to_toml_string()
+    )
+}
+
+fn parse_provenance(text: &str) -> Result<Provenance, String> {
+    let table: toml::Table = text.parse().map_err(|e| format!("{e}"))?;
+    table
+        .get("ensemble")
+        .and_then(|e| e.get("provenance"))
+        .cloned()
+        .ok_or_else(|| "no [ensemble.provenance] table".to_owned())?
+        .try_into()
+        .map_err(|e| format!("[ensemble.provenance]: {e}"))
+}
+
+/// The CPU reference or a GPU engine on the recorded adapter.
+enum Engine {
+    Cpu(Precision),
+    Gpu(Box<GpuEngine>),
+}
+
+impl Engine {
+    fn new(device: &MemberDevice) -> Result<Engine, StudyError> {
+        if device.device == "cpu" {
+            return Ok(Engine::Cpu(device.precision));
+        }
+        let adapters = enumerate_adapters(crate::gpu::adapter::env_backends());
+        let labels: Vec<String> = adapters
+            .iter()
+            .map(|a| AdapterReport::of(a).label())
+            .collect();
+        let Some(at) = labels.iter().position(|l| *l == device.adapter) else {
+            return Err(StudyError::Run(format!(
+                "the member was computed on the adapter {:?}, which this machine does not offer (adapters: {}); \
+                 its row is reproducible only there",
+                device.adapter,
+                if labels.is_empty() { "none".to_owned() } else { labels.join("; ") }
+            )));
+        };
+        let adapter = adapters.into_iter().nth(at).expect("found above");
+        let options = GpuOptions {
+            precision: device.precision,
+            ..GpuOptions::default()
+        };
+        let engine = GpuEngine::from_adapter(adapter, &options)
+            .map_err(|e| StudyError::Run(e.to_string()))?;
+        Ok(Engine::Gpu(Box::new(engine)))
+    }
+
+    fn run(
+        &mut self,
+        p: &crate::model::PairParams,
+        sim: &SimSettings,
+        sink: Option<&mut dyn FnMut(&TrajectoryPoint)>,
+    ) -> Result<Metrics, StudyError> {
+        match (self, sink) {
+            (Engine::Cpu(precision), sink) => {
+                let mut none = |_: &TrajectoryPoint| {};
+                let sink = sink.unwrap_or(&mut none);
+                run_cpu(p, sim, Integrator::Rk4, *precision, sink).map_err(StudyError::Run)
+            }
+            // untraced: the study's kernel, as a chunk of one member
+            (Engine::Gpu(engine), None) => engine
+                .run_members(std::slice::from_ref(p), sim)
+                .map(|m| m[0])
+                .map_err(|e| StudyError::Run(e.to_string())),
+            (Engine::Gpu(engine), Some(sink)) => engine
+                .run_single(p, sim, sink)
+                .map_err(|e| StudyError::Run(e.to_string())),
+        }
+    }
+}
