@@ -98,14 +98,18 @@ pub enum PlotCommand {
         out: PathBuf,
     },
     /// Histograms, metric-against-parameter scatters with binned means and 5-95 %
-    /// bands, and the rattle probability against backlash, for a study directory;
-    /// PNG and SVG, with an index.html.
+    /// bands, and the rattle probability against backlash and every varied
+    /// parameter, for a study directory; PNG (SVG too with --svg), with an index.html.
     Study {
         /// A directory written by `gearsim ensemble` or `gearsim merge`.
         dir: PathBuf,
         /// Where to write the plots (created if absent).
         #[arg(long)]
         out: PathBuf,
+        /// Each figure as SVG too (its text in the viewer's sans-serif font:
+        /// the font is not embedded).
+        #[arg(long)]
+        svg: bool,
     },
 }
 
@@ -119,11 +123,22 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
                 .transpose()?
                 .map(|c| c.pair_params());
             let points = crate::output::read_trajectory(csv).map_err(CliError::Input)?;
+            if let (Some(p), Some(path)) = (&params, config) {
+                let sim = load_config(path)?.sim_settings();
+                crate::plot::check_matches(&points, p, &sim).map_err(|why| {
+                    CliError::Input(format!(
+                        "{} does not match the trajectory {}: {why}; give the config of the run that wrote it, or no --config",
+                        path.display(),
+                        csv.display()
+                    ))
+                })?;
+            }
             crate::plot::trajectory(&points, params.as_ref(), out).map_err(plot_error)?;
             eprintln!("wrote {}", out.display());
         }
-        PlotCommand::Study { dir, out } => {
-            let plots = crate::plot::study(dir, out).map_err(plot_error)?;
+        PlotCommand::Study { dir, out, svg } => {
+            let options = crate::plot::StudyPlotOptions { svg: *svg };
+            let plots = crate::plot::study_with(dir, out, &options).map_err(plot_error)?;
             for note in &plots.notes {
                 eprintln!("note: {note}");
             }

@@ -112,10 +112,16 @@ fn trajectory_png_and_svg() {
     // a wide polyline spikes where the line turns back, as at every impact).
     let h = TRAJECTORY_SIZE.1;
     // (S and omega1 are both blue: a tolerance that tells them apart.)
+    // (the legend strips, the last 30 px of panels 1 and 3, hold an 18 px
+    // swatch of each line of their panel: left out)
+    let strips = [0, 2].map(|k| panel_rows(k).end + 20..panel_rows(k).end + 50);
     let outside = |k: u32, rgb: [u8; 3], tol: i32| {
         let rows = panel_rows(k);
-        pixels_like(&img, 0..rows.start - 5, rgb, tol)
-            + pixels_like(&img, rows.end + 5..h, rgb, tol)
+        (0..rows.start - 5)
+            .chain(rows.end + 5..h)
+            .filter(|y| !strips.iter().any(|s| s.contains(y)))
+            .map(|y| pixels_like(&img, y..y + 1, rgb, tol))
+            .sum::<usize>()
     };
     assert!(outside(0, palette::S, 20) < 10, "S strays out of panel 1");
     assert!(
@@ -371,15 +377,24 @@ fn study_writes_every_figure_and_the_index() {
     std::fs::create_dir(&study_dir).unwrap();
     write_study(&study_dir, 193, 5, 2);
     let out = dir.path().join("plots");
-    let plots = plot::study(&study_dir, &out).unwrap();
+    let options = plot::StudyPlotOptions { svg: true };
+    let plots = plot::study_with(&study_dir, &out, &options).unwrap();
     assert_eq!((plots.members, plots.ok_members), (200, 193));
-    assert!(plots.notes.is_empty(), "{:?}", plots.notes);
+    // contact.backlash_mm is backlash_m in mm (no tolerance stack): once
+    assert_eq!(
+        plots.notes,
+        ["contact.backlash_mm is backlash_m in mm for every member (no tolerance stack): plotted once, against backlash_m"]
+    );
 
-    // The predictable names: rattle, a histogram per metric, each metric
-    // against each parameter and against backlash_m.
-    let mut expected = vec!["rattle_vs_backlash_m".to_string()];
+    // The predictable names: the rattle probability against each variable,
+    // a histogram per metric, each metric against each variable.
+    let xs = ["backlash_m", "load.torque1_nm.amplitude"];
+    let mut expected: Vec<String> = xs
+        .iter()
+        .map(|x| format!("rattle_vs_{}", sanitize(x)))
+        .collect();
     expected.extend(METRICS.iter().map(|m| format!("hist_{m}")));
-    for x in PARAMS.iter().copied().chain(["backlash_m"]) {
+    for x in xs {
         expected.extend(
             METRICS
                 .iter()
@@ -388,13 +403,12 @@ fn study_writes_every_figure_and_the_index() {
     }
     let names: Vec<&str> = plots.figures.iter().map(|f| f.name.as_str()).collect();
     assert_eq!(names, expected);
-    assert!(names.contains(&"scatter_max_force_n_vs_load_torque1_nm_amplitude"));
-    assert!(names.contains(&"hist_max_force_n"));
     assert_eq!(plots.files().len(), 2 * expected.len() + 1);
 
     for f in &plots.figures {
         assert_eq!(f.png, out.join(format!("{}.png", f.name)));
-        assert_eq!(f.svg, out.join(format!("{}.svg", f.name)));
+        let svg_path = f.svg.clone().expect("asked for SVG");
+        assert_eq!(svg_path, out.join(format!("{}.svg", f.name)));
         let img = decode(&f.png);
         assert_eq!((img.width(), img.height()), STUDY_SIZE, "{}", f.name);
         let share = ink_share(&img);
@@ -404,7 +418,7 @@ fn study_writes_every_figure_and_the_index() {
             f.name,
             share * 100.0
         );
-        let svg = std::fs::read_to_string(&f.svg).unwrap();
+        let svg = std::fs::read_to_string(&svg_path).unwrap();
         assert!(svg.contains("<svg"), "{}", f.name);
         assert!(svg.contains(&f.title), "{}: no title", f.name);
     }
@@ -414,31 +428,32 @@ fn study_writes_every_figure_and_the_index() {
     assert!(pixels_like(&rattle, rows.clone(), palette::BINNED, 10) > 300);
     let scatter = decode(&out.join("scatter_max_force_n_vs_backlash_m.png"));
     assert!(pixels_like(&scatter, rows.clone(), palette::BINNED, 10) > 200);
+    let (_, alpha) = plot::cloud_style(193);
     assert!(
         pixels_like(
             &scatter,
             rows.clone(),
-            over_white(palette::MEMBERS, 0.55),
+            over_white(palette::MEMBERS, alpha),
             12
         ) > 300
     );
     let hist = decode(&out.join("hist_max_force_n.png"));
     assert!(pixels_like(&hist, rows, over_white(palette::MEMBERS, 0.75), 6) > 2000);
 
-    // Axis labels.
+    // Human names with units on the axes and in the titles.
     let svg = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
     let s = svg("scatter_max_force_n_vs_backlash_m.svg");
-    assert!(s.contains("backlash B [µm]") && s.contains("max_force_n [N]"));
+    assert!(s.contains("effective backlash B [µm]") && s.contains("peak tooth force P [N]"));
+    assert!(s.contains("Peak tooth force P against effective backlash B"));
     assert!(s.contains("binned mean") && s.contains("5-95 % band (20 equal-count bins)"));
     assert!(s.contains("ok members (n = 193)"));
-    let s = svg("scatter_dte_rms_m_vs_contact_backlash_mm.svg");
-    assert!(s.contains("contact.backlash_mm [mm]") && s.contains("dte_rms_m [µm]"));
+    let s = svg("scatter_dte_rms_m_vs_load_torque1_nm_amplitude.svg");
+    assert!(s.contains("T1 amplitude [N m]") && s.contains("RMS of S about its mean [µm]"));
     let s = svg("hist_impacts_back.svg");
-    assert!(s.contains("impacts_back") && s.contains("members"));
-    let s = svg("rattle_vs_backlash_m.svg");
-    assert!(
-        s.contains("backlash B [µm]") && s.contains("rattle probability P(impacts_back &gt; 0)")
-    );
+    assert!(s.contains("back-flank impacts (rattle) [count]") && s.contains("members"));
+    let s = svg("rattle_vs_load_torque1_nm_amplitude.svg");
+    assert!(s.contains("Rattle probability against T1 amplitude"));
+    assert!(s.contains("rattle probability P(impacts_back &gt; 0)"));
     assert!(s.contains("95 % Wilson interval"));
 
     // The index shows every image written, by relative links, and the summary.
@@ -462,18 +477,81 @@ fn study_writes_every_figure_and_the_index() {
         }
     }
     assert_eq!(images, 2 * expected.len());
+    // numbers to 4 significant digits
     for value in [
         "<th>metric</th>",
         "<th>p95</th>",
-        "1234.5678",
-        "1000.25",
-        "1500.75",
-        "3.25",
+        ">1235<",
+        ">1000<",
+        ">1501<",
+        ">3.25<",
         "note&lt;&amp;&gt;",
     ] {
         assert!(html.contains(value), "index lacks summary value {value}");
     }
+    assert!(!html.contains("1234.5678"));
     assert!(html.contains("193 ok") && html.contains("5 jammed") && html.contains("2 diverged"));
+}
+
+/// PNG only unless SVG is asked for, and the index links no SVG then.
+#[test]
+fn study_is_png_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    write_study(dir.path(), 40, 0, 0);
+    let out = dir.path().join("plots");
+    let plots = plot::study(dir.path(), &out).unwrap();
+    assert!(plots.figures.iter().all(|f| f.svg.is_none()));
+    assert_eq!(plots.files().len(), plots.figures.len() + 1);
+    let written = std::fs::read_dir(&out).unwrap().count();
+    assert_eq!(written, plots.figures.len() + 1);
+    let html = std::fs::read_to_string(&plots.index_html).unwrap();
+    assert!(!html.contains(".svg"));
+}
+
+/// With a tolerance stack contact.backlash_mm (B0) is not backlash_m, and
+/// is plotted against; 10 000 members leave the 5-95 % band and the mean
+/// visible over the cloud.
+#[test]
+fn study_of_10000_members_shows_its_band_over_the_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Lcg(7);
+    let mut s = String::from(
+        "member,contact.backlash_mm,tolerances.centre_distance_deviation_mm,backlash_m",
+    );
+    for m in METRICS {
+        write!(s, ",{m}").unwrap();
+    }
+    s.push_str(",status,diverged_at_s\n");
+    for i in 0..10_000 {
+        let b0 = 0.03 + 0.01 * rng.next();
+        let da = 0.02 * (rng.next() - 0.5);
+        let b = (b0 + 2.0 * da * 0.342) * 1e-3;
+        let force = 4000.0 + 4e7 * b + 1500.0 * (rng.next() - 0.5);
+        let metrics = format!("10,3,0.4,{force},2e-6,0.02,0.01,0.97,1e-5,2e-5,0.01");
+        writeln!(s, "{i},{b0},{da},{b},{metrics},ok,").unwrap();
+    }
+    std::fs::write(dir.path().join("members.csv"), s).unwrap();
+    let out = dir.path().join("plots");
+    let plots = plot::study(dir.path(), &out).unwrap();
+    assert!(plots.notes.is_empty(), "{:?}", plots.notes);
+    let names: Vec<&str> = plots.figures.iter().map(|f| f.name.as_str()).collect();
+    assert!(names.contains(&"scatter_max_force_n_vs_contact_backlash_mm"));
+    assert!(names.contains(&"rattle_vs_tolerances_centre_distance_deviation_mm"));
+    let img = decode(&out.join("scatter_max_force_n_vs_backlash_m.png"));
+    // the band is drawn over the cloud: most of its inside shows its own
+    // tint (about 0.76 of the plot's width by 250 px here)
+    let rows = 60..STUDY_SIZE.1 - 90;
+    let tint = over_white(palette::BINNED, palette::BAND_OPACITY);
+    let band = pixels_like(&img, rows.clone(), tint, 6);
+    assert!(band > 80_000, "{band} pixels of band tint");
+    // its edges and the mean on top of it
+    let red = pixels_like(&img, rows.clone(), palette::BINNED, 12);
+    assert!(red > 1500, "{red} red pixels");
+    // the cloud is faint: few pixels are as dark as an opaque member dot
+    let (radius, alpha) = plot::cloud_style(10_000);
+    assert!(radius == 1 && alpha < 0.2, "{radius} {alpha}");
+    let solid = pixels_like(&img, rows, palette::MEMBERS, 20);
+    assert!(solid < 2000, "{solid} pixels of solid member colour");
 }
 
 #[test]
@@ -483,12 +561,13 @@ fn study_with_one_member() {
     let out = dir.path().join("plots");
     let plots = plot::study(dir.path(), &out).unwrap();
     assert_eq!(plots.ok_members, 1);
-    assert_eq!(plots.figures.len(), 1 + 11 + 33);
+    // rattle and each metric against backlash_m and the amplitude (the
+    // backlash_mm column is backlash_m), and the histograms
+    assert_eq!(plots.figures.len(), 2 + 11 + 22);
     for f in &plots.figures {
         let img = decode(&f.png);
         assert_eq!((img.width(), img.height()), STUDY_SIZE);
         assert!(ink_share(&img) > 0.02, "{}", f.name);
-        assert!(f.svg.exists());
     }
     assert!(plots.index_html.exists());
 }
@@ -522,7 +601,7 @@ fn study_with_constant_columns_and_missing_files() {
     std::fs::write(dir.path().join("members.csv"), s).unwrap();
     // No summary.csv: the index says so instead of failing.
     let plots = plot::study(dir.path(), &dir.path().join("out")).unwrap();
-    assert_eq!(plots.figures.len(), 1 + 11 + 22);
+    assert_eq!(plots.figures.len(), 1 + 11 + 11);
     let html = std::fs::read_to_string(&plots.index_html).unwrap();
     assert!(html.contains("No summary table"));
 
@@ -535,6 +614,90 @@ fn study_with_constant_columns_and_missing_files() {
     let err = plot::study(empty.path(), &empty.path().join("out")).unwrap_err();
     assert!(
         matches!(err, PlotError::Input(_)) && err.to_string().contains("status"),
+        "{err}"
+    );
+}
+
+/// `plot trajectory --config` refuses a config that is not the run's: the
+/// check passes for the run's own params and settings and names each
+/// difference otherwise; the command exits 2.
+#[test]
+fn a_trajectory_is_checked_against_its_config() {
+    let params = case1();
+    let sim = SimSettings {
+        dt_s: 2e-7,
+        steps: 25_000,
+        record_from_step: 0,
+        output_every_steps: 5,
+    };
+    let points = simulate(&params);
+    assert!(points.iter().any(|p| p.side != 0), "the run has contact");
+    plot::check_matches(&points, &params, &sim).unwrap();
+    let mut other = params;
+    other.backlash_m *= 0.9;
+    let e = plot::check_matches(&points, &other, &sim).unwrap_err();
+    assert!(
+        e.contains("impossible with the config's backlash B = 4.5e-5 m"),
+        "{e}"
+    );
+    other = params;
+    other.initial_omega_rad_s = [0.0, 0.0];
+    let e = plot::check_matches(&points, &other, &sim).unwrap_err();
+    assert!(e.contains("initial speeds are [50, 0] rad/s"), "{e}");
+    let e = plot::check_matches(
+        &points,
+        &params,
+        &SimSettings {
+            output_every_steps: 2,
+            ..sim
+        },
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("samples are 1e-6 s apart, the config's output_interval_s is 4e-7 s"),
+        "{e}"
+    );
+    let e = plot::check_matches(
+        &points,
+        &params,
+        &SimSettings {
+            steps: 30_000,
+            ..sim
+        },
+    )
+    .unwrap_err();
+    assert!(e.contains("the config's duration_s is 6e-3 s"), "{e}");
+
+    // the command: the paper's case-1 trajectory against case 2's config
+    let dir = tempfile::tempdir().unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let traj = dir.path().join("case1.csv");
+    let bin = env!("CARGO_BIN_EXE_gearsim");
+    let run = std::process::Command::new(bin)
+        .arg("run")
+        .arg(repo.join("configs/paper_case1_free.toml"))
+        .arg("--trajectory")
+        .arg(&traj)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let plot = |config: &str| {
+        std::process::Command::new(bin)
+            .args(["plot", "trajectory"])
+            .arg(&traj)
+            .arg("--config")
+            .arg(repo.join(config))
+            .arg("--out")
+            .arg(dir.path().join("t.png"))
+            .output()
+            .unwrap()
+    };
+    assert!(plot("configs/paper_case1_free.toml").status.success());
+    let o = plot("configs/paper_case2_load.toml");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("paper_case2_load.toml does not match the trajectory"),
         "{err}"
     );
 }

@@ -86,6 +86,52 @@ where
     }
 }
 
+/// What a legend entry shows beside its text.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Swatch {
+    /// A filled square (bars, bands).
+    Fill(RGBAColor),
+    /// A dot (members).
+    Dot(RGBAColor),
+    /// A line segment.
+    Line(ShapeStyle),
+}
+
+/// Height of the legend strip under a chart \[px\].
+pub(crate) const LEGEND_HEIGHT: u32 = 30;
+
+/// Splits `root` into the chart's area and a strip along its bottom edge,
+/// below the axis labels, where `entries` are drawn in one row starting at
+/// `left` pixels: the legend never covers data.
+pub(crate) fn with_legend_strip<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    left: i32,
+    entries: &[(Swatch, String)],
+) -> Result<DrawingArea<DB, Shift>, PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let height = root.dim_in_pixel().1;
+    let (chart, strip) = root.split_vertically(height.saturating_sub(LEGEND_HEIGHT));
+    let style = TextStyle::from((FONT, 15).into_font()).color(&BLACK);
+    let mid = (LEGEND_HEIGHT / 2) as i32 - 2;
+    let mut x = left;
+    for (swatch, text) in entries {
+        match *swatch {
+            Swatch::Fill(c) => strip.draw(&Rectangle::new(
+                [(x, mid - 6), (x + 18, mid + 6)],
+                c.filled(),
+            ))?,
+            Swatch::Dot(c) => strip.draw(&Circle::new((x + 9, mid), 4, c.filled()))?,
+            Swatch::Line(s) => strip.draw(&PathElement::new(vec![(x, mid), (x + 18, mid)], s))?,
+        }
+        strip.draw(&Text::new(text.as_str(), (x + 24, mid - 8), style.clone()))?;
+        let (w, _) = strip.estimate_text_size(text, &style)?;
+        x += 24 + w as i32 + 22;
+    }
+    Ok(chart)
+}
+
 /// Draws `fig` into `path` (PNG or SVG by extension) at `size` pixels.
 pub(crate) fn save<F: Figure>(fig: &F, path: &Path, size: (u32, u32)) -> Result<(), PlotError> {
     let format = format_of(path)?;

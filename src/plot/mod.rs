@@ -9,7 +9,10 @@
 //! Everything is drawn with plotters; text uses DejaVu Sans embedded from the
 //! `dejavu` crate (Bitstream Vera / DejaVu font licence), registered with
 //! plotters' `ab_glyph` backend, so no system font (and no fontconfig) is
-//! needed. The format follows the file extension: `.png` or `.svg`.
+//! needed. The format follows the file extension: `.png` or `.svg`. An SVG
+//! names the font (`sans-serif`) in its text elements and does not embed
+//! it: a viewer draws the text in its own sans-serif font, so the PNGs are
+//! the figures as meant (the study plots are PNG unless SVG is asked for).
 
 mod figure;
 pub mod stats;
@@ -18,8 +21,12 @@ mod trajectory;
 
 use std::path::PathBuf;
 
-pub use study::{study, StudyFigure, StudyPlots, STUDY_SIZE};
-pub use trajectory::{trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE};
+pub use study::{
+    cloud_style, study, study_with, StudyFigure, StudyPlotOptions, StudyPlots, STUDY_SIZE,
+};
+pub use trajectory::{
+    check_matches, trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE,
+};
 
 /// Checks that `path` names a format the plots can be written in (.png, .svg),
 /// so that a long run can refuse a bad `--plot` before it starts.
@@ -82,4 +89,6 @@ pub mod palette {
     pub const MEMBERS: [u8; 3] = [31, 119, 180];
     /// Binned mean / rattle probability line and its band.
     pub const BINNED: [u8; 3] = [214, 39, 40];
+    /// Opacity of the 5-95 % band and the Wilson band (drawn over the members).
+    pub const BAND_OPACITY: f64 = 0.2;
 }

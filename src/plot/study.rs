@@ -1,6 +1,9 @@
 //! Plots of a study directory written by `gearsim ensemble`.
 
-use super::figure::{draw_line, padded, rgb, save, tick_formatter, Figure, FONT};
+use super::figure::{
+    draw_line, padded, rgb, save, short_number, tick_formatter, with_legend_strip, Figure, Swatch,
+    FONT,
+};
 use super::stats::{equal_count_bins, proportion_bins, Bin, ProportionBin};
 use super::{palette, PlotError};
 use plotters::coord::Shift;
@@ -19,7 +22,7 @@ const BINS: usize = 20;
 /// The column that holds the member's backlash [m].
 const BACKLASH: &str = "backlash_m";
 
-/// One figure written by [`study`], as PNG and SVG.
+/// One figure written by [`study`], as PNG (and SVG on request).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudyFigure {
     /// File stem, e.g. `scatter_max_force_n_vs_backlash_m`.
@@ -28,8 +31,8 @@ pub struct StudyFigure {
     pub title: String,
     /// The PNG file.
     pub png: PathBuf,
-    /// The SVG file.
-    pub svg: PathBuf,
+    /// The SVG file, when asked for ([`StudyPlotOptions::svg`]).
+    pub svg: Option<PathBuf>,
 }
 
 /// What [`study`] wrote.
@@ -54,7 +57,7 @@ impl StudyPlots {
         let mut v: Vec<PathBuf> = self
             .figures
             .iter()
-            .flat_map(|f| [f.png.clone(), f.svg.clone()])
+            .flat_map(|f| std::iter::once(f.png.clone()).chain(f.svg.clone()))
             .collect();
         v.push(self.index_html.clone());
         v
@@ -68,11 +71,125 @@ pub(crate) fn sanitize(name: &str) -> String {
         .collect()
 }
 
-/// How a column is shown on an axis: its label and the factor from the file's
-/// unit to the displayed one (metres are shown in µm).
-fn axis_label(column: &str) -> (String, f64) {
-    if column == BACKLASH {
-        return ("backlash B [µm]".into(), 1e6);
+/// The human name, unit and display factor (file unit to displayed unit) of
+/// every column gearsim writes: members.csv's metrics (MODEL.md §10), its
+/// effective backlash, every `[ensemble.vary]` key and the tolerance stack.
+const COLUMN_NAMES: [(&str, &str, &str, f64); 36] = [
+    (BACKLASH, "effective backlash B", "µm", 1e6),
+    ("impacts_drive", "drive-flank impacts", "count", 1.0),
+    ("impacts_back", "back-flank impacts (rattle)", "count", 1.0),
+    ("max_impact_velocity_m_s", "peak impact speed V", "m/s", 1.0),
+    ("max_force_n", "peak tooth force P", "N", 1.0),
+    ("max_penetration_m", "peak penetration δ", "µm", 1e6),
+    (
+        "drive_contact_fraction",
+        "time on the drive flank",
+        "%",
+        100.0,
+    ),
+    (
+        "back_contact_fraction",
+        "time on the back flank",
+        "%",
+        100.0,
+    ),
+    (
+        "separated_fraction",
+        "time with the teeth apart",
+        "%",
+        100.0,
+    ),
+    (
+        "dte_mean_m",
+        "mean of S (DTE with the backlash offset)",
+        "µm",
+        1e6,
+    ),
+    ("dte_rms_m", "RMS of S about its mean", "µm", 1e6),
+    (
+        "dissipated_energy_j",
+        "energy dissipated in impacts",
+        "mJ",
+        1e3,
+    ),
+    ("contact.backlash_mm", "nominal backlash B0", "µm", 1e3),
+    ("load.torque1_nm.mean", "mean drive torque T1", "N m", 1.0),
+    ("load.torque1_nm.amplitude", "T1 amplitude", "N m", 1.0),
+    (
+        "load.torque1_nm.frequency_rad_s",
+        "T1 frequency",
+        "rad/s",
+        1.0,
+    ),
+    ("load.torque1_nm.phase_rad", "T1 phase", "rad", 1.0),
+    (
+        "load.torque2_nm.mean",
+        "mean torque T2 on gear 2",
+        "N m",
+        1.0,
+    ),
+    ("load.torque2_nm.amplitude", "T2 amplitude", "N m", 1.0),
+    (
+        "load.torque2_nm.frequency_rad_s",
+        "T2 frequency",
+        "rad/s",
+        1.0,
+    ),
+    ("load.torque2_nm.phase_rad", "T2 phase", "rad", 1.0),
+    (
+        "load.initial_omega_rad_s.0",
+        "initial speed ω1(0)",
+        "rad/s",
+        1.0,
+    ),
+    (
+        "load.initial_omega_rad_s.1",
+        "initial speed ω2(0)",
+        "rad/s",
+        1.0,
+    ),
+    ("gears.face_width_mm", "face width L", "mm", 1.0),
+    ("gears.inertia_kg_m2.0", "inertia J1", "kg m²", 1.0),
+    ("gears.inertia_kg_m2.1", "inertia J2", "kg m²", 1.0),
+    ("gears.youngs_modulus_mpa", "Young's modulus E", "GPa", 1e-3),
+    ("gears.poisson_ratio", "Poisson ratio ν", "", 1.0),
+    ("gears.density_kg_m3", "density ρ", "kg/m³", 1.0),
+    (
+        "tolerances.centre_distance_deviation_mm",
+        "centre-distance deviation Δa",
+        "µm",
+        1e3,
+    ),
+    (
+        "tolerances.thickness_reduction_mm.0",
+        "tooth-thickness reduction s1",
+        "µm",
+        1e3,
+    ),
+    (
+        "tolerances.thickness_reduction_mm.1",
+        "tooth-thickness reduction s2",
+        "µm",
+        1e3,
+    ),
+    // the check's and summary's derived names
+    ("rattle", "rattle probability P(impacts_back > 0)", "", 1.0),
+    ("member", "member", "", 1.0),
+    ("status", "status", "", 1.0),
+    ("diverged_at_s", "time of divergence", "s", 1.0),
+];
+
+/// How a column is shown on an axis: its human name with the displayed
+/// unit ("peak tooth force P [N]"), and the factor from the file's unit to
+/// the displayed one (metres are shown in µm, fractions in %). A column the
+/// table does not know keeps its name, with a unit read from its suffix.
+pub(crate) fn axis_label(column: &str) -> (String, f64) {
+    if let Some(&(_, name, unit, scale)) = COLUMN_NAMES.iter().find(|c| c.0 == column) {
+        let label = match unit {
+            "" => name.to_owned(),
+            unit => format!("{name} [{unit}]"),
+        };
+        return (label, scale);
     }
     let units: [(&str, &str, f64); 6] = [
         ("_m_s", "m/s", 1.0),
@@ -91,6 +208,23 @@ fn axis_label(column: &str) -> (String, f64) {
         return (format!("{column} [-]"), 1.0);
     }
     (column.to_string(), 1.0)
+}
+
+/// The human name of a column without its unit ("peak tooth force P"), for titles.
+pub(crate) fn human_name(column: &str) -> String {
+    match COLUMN_NAMES.iter().find(|c| c.0 == column) {
+        Some(c) => c.1.to_owned(),
+        None => column.to_owned(),
+    }
+}
+
+/// `s` with its first letter in upper case (a title).
+fn capitalized(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) => f.to_uppercase().chain(c).collect(),
+        None => String::new(),
+    }
 }
 
 /// "1 ok member", "12 ok members".
@@ -293,7 +427,10 @@ impl Figure for Histogram {
             }
         };
         let fx: &dyn Fn(&f64) -> String = if self.integral { &whole } else { &fx };
-        let mut chart = ChartBuilder::on(root)
+        let fill = rgb(palette::MEMBERS).mix(0.75);
+        let legend = [(Swatch::Fill(fill), format!("ok members (n = {})", self.n))];
+        let area = with_legend_strip(root, 84, &legend)?;
+        let mut chart = ChartBuilder::on(&area)
             .caption(&self.title, (FONT, 22))
             .margin(14)
             .x_label_area_size(50)
@@ -310,28 +447,18 @@ impl Figure for Histogram {
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         let fill = rgb(palette::MEMBERS).mix(0.75);
-        chart
-            .draw_series(
-                self.bars
-                    .iter()
-                    .filter(|b| b.2 > 0)
-                    .map(|b| Rectangle::new([(b.0, b.2 as f64), (b.1, 0.0)], fill.filled())),
-            )?
-            .label(format!("ok members (n = {})", self.n))
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], fill.filled()));
+        chart.draw_series(
+            self.bars
+                .iter()
+                .filter(|b| b.2 > 0)
+                .map(|b| Rectangle::new([(b.0, b.2 as f64), (b.1, 0.0)], fill.filled())),
+        )?;
         chart.draw_series(self.bars.iter().filter(|b| b.2 > 0).map(|b| {
             Rectangle::new(
                 [(b.0, b.2 as f64), (b.1, 0.0)],
                 rgb(palette::MEMBERS).stroke_width(1),
             )
         }))?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, 15))
-            .draw()?;
         Ok(())
     }
 }
@@ -363,7 +490,24 @@ impl Figure for Scatter {
             0.06,
         );
         let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
-        let mut chart = ChartBuilder::on(root)
+        let (radius, alpha) = cloud_style(self.points.len());
+        let dot = rgb(palette::MEMBERS).mix(alpha);
+        let band = rgb(palette::BINNED).mix(palette::BAND_OPACITY);
+        let edge = rgb(palette::BINNED).stroke_width(1);
+        let line = rgb(palette::BINNED).stroke_width(2);
+        let legend = [
+            (
+                Swatch::Dot(rgb(palette::MEMBERS).mix(0.55)),
+                format!("ok members (n = {})", self.points.len()),
+            ),
+            (
+                Swatch::Fill(band),
+                format!("5-95 % band ({} equal-count bins)", self.bins.len()),
+            ),
+            (Swatch::Line(line), "binned mean".to_owned()),
+        ];
+        let area = with_legend_strip(root, 104, &legend)?;
+        let mut chart = ChartBuilder::on(&area)
             .caption(&self.title, (FONT, 22))
             .margin(14)
             .x_label_area_size(50)
@@ -379,40 +523,43 @@ impl Figure for Scatter {
             .axis_desc_style((FONT, 17))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
-        let band = rgb(palette::BINNED).mix(0.2);
-        let mut outline: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_q95)).collect();
-        outline.extend(self.bins.iter().rev().map(|b| (b.x_mean, b.y_q05)));
-        chart
-            .draw_series(std::iter::once(Polygon::new(outline, band.filled())))?
-            .label(format!(
-                "5-95 % band ({} equal-count bins)",
-                self.bins.len()
-            ))
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], band.filled()));
-        let dot = rgb(palette::MEMBERS).mix(0.55);
-        chart
-            .draw_series(self.points.iter().map(|&p| Circle::new(p, 3, dot.filled())))?
-            .label(format!("ok members (n = {})", self.points.len()))
-            .legend(move |(x, y)| Circle::new((x + 9, y), 4, dot.filled()));
-        let line = rgb(palette::BINNED).stroke_width(2);
+        // the cloud first, then the band and the mean over it: at 10 000
+        // members the cloud would otherwise hide them
+        chart.draw_series(
+            self.points
+                .iter()
+                .map(|&p| Circle::new(p, radius, dot.filled())),
+        )?;
+        let q95: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_q95)).collect();
+        let q05: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_q05)).collect();
+        let mut outline = q95.clone();
+        outline.extend(q05.iter().rev());
+        chart.draw_series(std::iter::once(Polygon::new(outline, band.filled())))?;
+        draw_line(&mut chart, &q95, edge, raster)?;
+        draw_line(&mut chart, &q05, edge, raster)?;
         let mean: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_mean)).collect();
-        draw_line(&mut chart, &mean, line, raster)?
-            .label("binned mean")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], line));
+        draw_line(&mut chart, &mean, line, raster)?;
         chart.draw_series(
             self.bins
                 .iter()
                 .map(|b| Circle::new((b.x_mean, b.y_mean), 3, rgb(palette::BINNED).filled())),
         )?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, 15))
-            .draw()?;
         Ok(())
     }
+}
+
+/// Radius \[px\] and opacity of a scatter plot's member dots for `n`
+/// members: 3 px at 0.55 up to 300 members, then smaller and fainter
+/// (opacity as 1/sqrt(n), at least 0.12) so that a cloud of 10 000 members
+/// shows its density instead of a solid blot.
+pub fn cloud_style(n: usize) -> (u32, f64) {
+    let radius = match n {
+        0..=300 => 3,
+        301..=3000 => 2,
+        _ => 1,
+    };
+    let alpha = (0.55 * (300.0 / n.max(1) as f64).sqrt()).clamp(0.12, 0.55);
+    (radius, alpha)
 }
 
 /// Rattle probability against backlash with its Wilson band.
@@ -437,9 +584,24 @@ impl Figure for Rattle {
             super::figure::finite_range(self.bins.iter().map(|b| b.x_mean)),
             0.05,
         );
-        let (y0, y1) = (-0.02, 1.12);
+        let (y0, y1) = (-0.02, 1.05);
         let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(0.0, 1.0));
-        let mut chart = ChartBuilder::on(root)
+        let band = rgb(palette::BINNED).mix(palette::BAND_OPACITY);
+        let line = rgb(palette::BINNED).stroke_width(2);
+        let legend = [
+            (
+                Swatch::Line(line),
+                format!(
+                    "share rattling, {} equal-count bins ({} of {} ok members)",
+                    self.bins.len(),
+                    self.rattling,
+                    self.n
+                ),
+            ),
+            (Swatch::Fill(band), "95 % Wilson interval".to_owned()),
+        ];
+        let area = with_legend_strip(root, 94, &legend)?;
+        let mut chart = ChartBuilder::on(&area)
             .caption(&self.title, (FONT, 22))
             .margin(14)
             .x_label_area_size(50)
@@ -455,36 +617,17 @@ impl Figure for Rattle {
             .axis_desc_style((FONT, 17))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
-        let band = rgb(palette::BINNED).mix(0.2);
         let mut outline: Vec<(f64, f64)> =
             self.bins.iter().map(|b| (b.x_mean, b.wilson95.1)).collect();
         outline.extend(self.bins.iter().rev().map(|b| (b.x_mean, b.wilson95.0)));
-        chart
-            .draw_series(std::iter::once(Polygon::new(outline, band.filled())))?
-            .label("95 % Wilson interval")
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], band.filled()));
-        let line = rgb(palette::BINNED).stroke_width(2);
+        chart.draw_series(std::iter::once(Polygon::new(outline, band.filled())))?;
         let share: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.share)).collect();
-        draw_line(&mut chart, &share, line, raster)?
-            .label(format!(
-                "share rattling, {} equal-count bins ({} of {} ok members)",
-                self.bins.len(),
-                self.rattling,
-                self.n
-            ))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], line));
+        draw_line(&mut chart, &share, line, raster)?;
         chart.draw_series(
             self.bins
                 .iter()
                 .map(|b| Circle::new((b.x_mean, b.share), 4, rgb(palette::BINNED).filled())),
         )?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, 15))
-            .draw()?;
         Ok(())
     }
 }
@@ -522,16 +665,35 @@ impl Job {
     }
 }
 
-/// Plots the study in `dir` (its `members.csv` and `summary.csv`) into
-/// `out_dir` (created if needed), each figure as PNG and SVG, and writes
-/// `out_dir/index.html` showing them with the summary table.
-///
-/// Files: `hist_<metric>`, `scatter_<metric>_vs_<variable>` for every varied
-/// parameter and for `backlash_m`, and `rattle_vs_backlash_m`, with names
-/// sanitised (every character but ASCII letters and digits becomes `_`).
-/// Only members with status `ok` enter the statistics; a study without any is
-/// refused with [`PlotError::NoData`].
+/// What [`study_with`] writes besides the PNG figures and the index.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StudyPlotOptions {
+    /// Each figure as SVG too (its text names the font, DejaVu Sans, rather
+    /// than embedding it: a viewer without it substitutes another).
+    pub svg: bool,
+}
+
+/// [`study_with`] with the default options: PNG figures and the index.
 pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
+    study_with(dir, out_dir, &StudyPlotOptions::default())
+}
+
+/// Plots the study in `dir` (its `members.csv` and `summary.csv`) into
+/// `out_dir` (created if needed), each figure as PNG (and SVG on request),
+/// and writes `out_dir/index.html` showing them with the summary tables.
+///
+/// Files: `rattle_vs_<variable>` and `scatter_<metric>_vs_<variable>` for
+/// `backlash_m` and every varied parameter, and `hist_<metric>`, with names
+/// sanitised (every character but ASCII letters and digits becomes `_`). A
+/// parameter that is `backlash_m` in other units (`contact.backlash_mm`
+/// without a tolerance stack) is plotted once, as `backlash_m`. Only members
+/// with status `ok` enter the statistics; a study without any is refused
+/// with [`PlotError::NoData`].
+pub fn study_with(
+    dir: &Path,
+    out_dir: &Path,
+    options: &StudyPlotOptions,
+) -> Result<StudyPlots, PlotError> {
     let members_path = dir.join("members.csv");
     let members = Members::read(&members_path)?;
     if members.total == 0 {
@@ -553,6 +715,7 @@ pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
     })?;
 
     let mut notes = Vec::new();
+    let xvars = x_variables(&members, &mut notes);
     let mut jobs: Vec<(String, Group, Job)> = Vec::new();
     let mut used = HashSet::new();
     let mut name = |stem: String| -> String {
@@ -565,99 +728,15 @@ pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
         }
         candidate
     };
-
-    // Rattle probability against backlash.
-    let (backlash_label, backlash_scale) = axis_label(BACKLASH);
-    match members.metrics.iter().position(|m| m == "impacts_back") {
-        None => notes.push("rattle probability: members.csv has no impacts_back column".into()),
-        Some(i) => {
-            let flags: Vec<(f64, bool)> = members
-                .backlash
-                .iter()
-                .zip(members.metric(i))
-                .filter(|(b, v)| b.is_finite() && v.is_finite())
-                .map(|(b, v)| (b * backlash_scale, v > 0.0))
-                .collect();
-            if flags.is_empty() {
-                notes.push(
-                    "rattle probability: no ok member has both backlash_m and impacts_back".into(),
-                );
-            } else {
-                let rattling = flags.iter().filter(|f| f.1).count();
-                let bins = proportion_bins(&flags, BINS);
-                jobs.push((
-                    name(format!("rattle_vs_{BACKLASH}")),
-                    Group::Rattle,
-                    Job::Rattle(Rattle {
-                        title: "Rattle probability against backlash".into(),
-                        x_label: backlash_label.clone(),
-                        n: flags.len(),
-                        rattling,
-                        bins,
-                    }),
-                ));
-            }
-        }
+    for (stem, job) in rattle_jobs(&members, &xvars, &mut notes) {
+        jobs.push((name(stem), Group::Rattle, job));
     }
-
-    // Histograms.
-    for (i, metric) in members.metrics.iter().enumerate() {
-        let (label, scale) = axis_label(metric);
-        let values: Vec<f64> = members
-            .metric(i)
-            .into_iter()
-            .filter(|v| v.is_finite())
-            .map(|v| v * scale)
-            .collect();
-        if values.is_empty() {
-            notes.push(format!("histogram of {metric}: no ok member has a value"));
-            continue;
-        }
-        let title = format!("Distribution of {metric} ({})", members_text(values.len()));
-        jobs.push((
-            name(format!("hist_{metric}")),
-            Group::Hist,
-            Job::Hist(Histogram::new(title, label, &values)),
-        ));
+    for (stem, job) in histogram_jobs(&members, &mut notes) {
+        jobs.push((name(stem), Group::Hist, job));
     }
-
-    // Each metric against each varied parameter and against backlash.
-    let mut xvars: Vec<(String, XVar)> = members
-        .params
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.clone(), XVar::Param(i)))
-        .collect();
-    xvars.push((BACKLASH.to_string(), XVar::Backlash));
-    for (xi, (xname, xvar)) in xvars.iter().enumerate() {
-        let (x_label, x_scale) = axis_label(xname);
-        let xs = members.x_values(xvar);
-        for (i, metric) in members.metrics.iter().enumerate() {
-            let (y_label, y_scale) = axis_label(metric);
-            let points: Vec<(f64, f64)> = xs
-                .iter()
-                .zip(members.metric(i))
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(x, y)| (x * x_scale, y * y_scale))
-                .collect();
-            if points.is_empty() {
-                notes.push(format!(
-                    "{metric} against {xname}: no ok member has both values"
-                ));
-                continue;
-            }
-            let bins = equal_count_bins(&points, BINS);
-            jobs.push((
-                name(format!("scatter_{metric}_vs_{xname}")),
-                Group::Against(xi),
-                Job::Scatter(Scatter {
-                    title: format!("{metric} against {xname}"),
-                    x_label: x_label.clone(),
-                    y_label,
-                    points,
-                    bins,
-                }),
-            ));
+    for (xi, x) in xvars.iter().enumerate() {
+        for (stem, job) in scatter_jobs(&members, x, &mut notes) {
+            jobs.push((name(stem), Group::Against(xi), job));
         }
     }
 
@@ -665,22 +744,26 @@ pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
         .par_iter()
         .map(|(stem, group, job)| {
             let png = out_dir.join(format!("{stem}.png"));
-            let svg = out_dir.join(format!("{stem}.svg"));
             job.save(&png)?;
-            job.save(&svg)?;
-            Ok((
-                StudyFigure {
-                    name: stem.clone(),
-                    title: job.title().to_string(),
-                    png,
-                    svg,
-                },
-                *group,
-            ))
+            let svg = match options.svg {
+                true => {
+                    let svg = out_dir.join(format!("{stem}.svg"));
+                    job.save(&svg)?;
+                    Some(svg)
+                }
+                false => None,
+            };
+            let figure = StudyFigure {
+                name: stem.clone(),
+                title: job.title().to_string(),
+                png,
+                svg,
+            };
+            Ok((figure, *group))
         })
         .collect::<Result<_, PlotError>>()?;
 
-    let summary = summary_table(&dir.join("summary.csv"));
+    let summary = summary_tables(&dir.join("summary.csv"));
     let html = index_html(dir, &members, &figures, &xvars, summary, &notes);
     let index_html = out_dir.join("index.html");
     std::fs::write(&index_html, html).map_err(|source| PlotError::Io {
@@ -695,6 +778,145 @@ pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
         members: members.total,
         ok_members: members.ok(),
     })
+}
+
+/// The variables the metrics are plotted against: `backlash_m`, then every
+/// varied parameter that is not `backlash_m` itself in other units.
+fn x_variables(members: &Members, notes: &mut Vec<String>) -> Vec<(String, XVar)> {
+    let mut xvars = vec![(BACKLASH.to_string(), XVar::Backlash)];
+    for (i, p) in members.params.iter().enumerate() {
+        if same_as_backlash(members, i) {
+            notes.push(format!(
+                "{p} is {BACKLASH} in mm for every member (no tolerance stack): plotted once, against {BACKLASH}"
+            ));
+            continue;
+        }
+        xvars.push((p.clone(), XVar::Param(i)));
+    }
+    xvars
+}
+
+/// Whether parameter `i` is `contact.backlash_mm` and equal to `backlash_m`
+/// (in mm) for every ok member, as it is in a study without a tolerance
+/// stack (B = B0).
+fn same_as_backlash(members: &Members, i: usize) -> bool {
+    members.params[i] == "contact.backlash_mm"
+        && members
+            .param_values
+            .iter()
+            .zip(&members.backlash)
+            .all(|(row, b)| (row[i] * 1e-3 - b).abs() <= 1e-12 * b.abs())
+}
+
+/// The rattle probability against each variable.
+fn rattle_jobs(
+    members: &Members,
+    xvars: &[(String, XVar)],
+    notes: &mut Vec<String>,
+) -> Vec<(String, Job)> {
+    let Some(back) = members.metrics.iter().position(|m| m == "impacts_back") else {
+        notes.push("rattle probability: members.csv has no impacts_back column".into());
+        return Vec::new();
+    };
+    let mut jobs = Vec::new();
+    for (xname, xvar) in xvars {
+        let (x_label, x_scale) = axis_label(xname);
+        let flags: Vec<(f64, bool)> = members
+            .x_values(xvar)
+            .into_iter()
+            .zip(members.metric(back))
+            .filter(|(x, v)| x.is_finite() && v.is_finite())
+            .map(|(x, v)| (x * x_scale, v > 0.0))
+            .collect();
+        if flags.is_empty() {
+            notes.push(format!(
+                "rattle probability against {xname}: no ok member has both {xname} and impacts_back"
+            ));
+            continue;
+        }
+        let rattling = flags.iter().filter(|f| f.1).count();
+        let bins = proportion_bins(&flags, BINS);
+        let rattle = Rattle {
+            title: format!("Rattle probability against {}", human_name(xname)),
+            x_label,
+            n: flags.len(),
+            rattling,
+            bins,
+        };
+        jobs.push((format!("rattle_vs_{xname}"), Job::Rattle(rattle)));
+    }
+    jobs
+}
+
+/// A histogram of each metric.
+fn histogram_jobs(members: &Members, notes: &mut Vec<String>) -> Vec<(String, Job)> {
+    let mut jobs = Vec::new();
+    for (i, metric) in members.metrics.iter().enumerate() {
+        let (label, scale) = axis_label(metric);
+        let values: Vec<f64> = members
+            .metric(i)
+            .into_iter()
+            .filter(|v| v.is_finite())
+            .map(|v| v * scale)
+            .collect();
+        if values.is_empty() {
+            notes.push(format!("histogram of {metric}: no ok member has a value"));
+            continue;
+        }
+        let title = format!(
+            "Distribution of the {} ({})",
+            human_name(metric),
+            members_text(values.len())
+        );
+        jobs.push((
+            format!("hist_{metric}"),
+            Job::Hist(Histogram::new(title, label, &values)),
+        ));
+    }
+    jobs
+}
+
+/// Each metric against the variable `x`.
+fn scatter_jobs(
+    members: &Members,
+    (xname, xvar): &(String, XVar),
+    notes: &mut Vec<String>,
+) -> Vec<(String, Job)> {
+    let (x_label, x_scale) = axis_label(xname);
+    let xs = members.x_values(xvar);
+    let mut jobs = Vec::new();
+    for (i, metric) in members.metrics.iter().enumerate() {
+        let (y_label, y_scale) = axis_label(metric);
+        let points: Vec<(f64, f64)> = xs
+            .iter()
+            .zip(members.metric(i))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|(x, y)| (x * x_scale, y * y_scale))
+            .collect();
+        if points.is_empty() {
+            notes.push(format!(
+                "{metric} against {xname}: no ok member has both values"
+            ));
+            continue;
+        }
+        let bins = equal_count_bins(&points, BINS);
+        let scatter = Scatter {
+            title: format!(
+                "{} against {}",
+                capitalized(&human_name(metric)),
+                human_name(xname)
+            ),
+            x_label: x_label.clone(),
+            y_label,
+            points,
+            bins,
+        };
+        jobs.push((
+            format!("scatter_{metric}_vs_{xname}"),
+            Job::Scatter(scatter),
+        ));
+    }
+    jobs
 }
 
 fn escape(s: &str) -> String {
@@ -712,18 +934,76 @@ fn escape(s: &str) -> String {
     out
 }
 
-/// summary.csv as an HTML table (first row the header), or a paragraph that
-/// says why there is none.
-fn summary_table(path: &Path) -> String {
+/// The headings of summary.csv's sections in the index.
+const SECTION_HEADINGS: [(&str, &str); 5] = [
+    ("members", "Members by status"),
+    (
+        "metric",
+        "Metrics over the ok members (members.csv's units)",
+    ),
+    ("rattle", "Rattle probability (95 % Wilson interval)"),
+    ("check", "The study's check at dt/2"),
+    ("warning", "Warnings"),
+];
+
+/// A table cell: a number to 4 significant digits (whole numbers, such as
+/// counts, as they are), anything else as it is.
+fn cell_text(v: &str) -> String {
+    let whole = !v.is_empty()
+        && v.trim_start_matches('-')
+            .bytes()
+            .all(|b| b.is_ascii_digit());
+    match v.parse::<f64>() {
+        Ok(x) if !whole && x.is_finite() => short_number(x, 4),
+        _ => v.to_owned(),
+    }
+}
+
+/// One HTML table of `rows` under `head`, without the columns `skip` and
+/// those empty in every row.
+fn html_table(s: &mut String, head: &[String], rows: &[&Vec<String>], skip: Option<usize>) {
+    let shown: Vec<usize> = (0..head.len())
+        .filter(|&j| Some(j) != skip)
+        .filter(|&j| rows.iter().any(|r| r.get(j).is_some_and(|v| !v.is_empty())))
+        .collect();
+    s.push_str("<table class=\"summary\">\n<thead><tr>");
+    for &j in &shown {
+        let _ = write!(s, "<th>{}</th>", escape(&head[j]));
+    }
+    s.push_str("</tr></thead>\n<tbody>\n");
+    for row in rows {
+        s.push_str("<tr>");
+        for (k, &j) in shown.iter().enumerate() {
+            let v = row.get(j).map_or("", String::as_str);
+            if k == 0 {
+                let _ = write!(
+                    s,
+                    "<th title=\"{}\">{}</th>",
+                    escape(&human_name(v)),
+                    escape(v)
+                );
+            } else {
+                let _ = write!(s, "<td>{}</td>", escape(&cell_text(v)));
+            }
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</tbody>\n</table>\n");
+}
+
+/// summary.csv as HTML tables, one per section of gearsim's summary (or
+/// one for any other CSV), or a paragraph that says why there is none.
+fn summary_tables(path: &Path) -> String {
+    let no_table = |why: &dyn std::fmt::Display| {
+        format!(
+            "<p class=\"note\">No summary table: {}: {}</p>\n",
+            escape(&path.display().to_string()),
+            escape(&why.to_string())
+        )
+    };
     let file = match std::fs::File::open(path) {
         Ok(f) => f,
-        Err(e) => {
-            return format!(
-                "<p class=\"note\">No summary table: {}: {}</p>\n",
-                escape(&path.display().to_string()),
-                escape(&e.to_string())
-            )
-        }
+        Err(e) => return no_table(&e),
     };
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -733,44 +1013,42 @@ fn summary_table(path: &Path) -> String {
     for r in reader.records() {
         match r {
             Ok(r) => rows.push(r.iter().map(str::to_string).collect()),
-            Err(e) => {
-                return format!(
-                    "<p class=\"note\">No summary table: {}: {}</p>\n",
-                    escape(&path.display().to_string()),
-                    escape(&e.to_string())
-                )
-            }
+            Err(e) => return no_table(&e),
         }
     }
     let Some((head, body)) = rows.split_first() else {
         return "<p class=\"note\">summary.csv is empty.</p>\n".into();
     };
-    let mut s = String::from("<table class=\"summary\">\n<thead><tr>");
-    for h in head {
-        let _ = write!(s, "<th>{}</th>", escape(h));
-    }
-    s.push_str("</tr></thead>\n<tbody>\n");
-    // gearsim's summary.csv also holds the sensitivity curves, one row per
-    // bin: they are the binned lines of the scatter plots, so the table
-    // keeps the member counts, metric statistics and rattle rows.
-    let section = head.iter().position(|h| h == "section");
-    let mut omitted = 0;
-    for row in body {
-        if section
-            .and_then(|i| row.get(i))
-            .is_some_and(|v| v == "sensitivity")
-        {
-            omitted += 1;
-            continue;
+    let mut s = String::new();
+    let Some(section) = head.iter().position(|h| h == "section") else {
+        html_table(&mut s, head, &body.iter().collect::<Vec<_>>(), None);
+        return s;
+    };
+    // the sensitivity curves (one row per bin) are the binned lines of the
+    // scatter plots: summary.csv keeps them
+    let in_section = |name: &str| -> Vec<&Vec<String>> {
+        body.iter()
+            .filter(|r| r.get(section).is_some_and(|v| v == name))
+            .collect()
+    };
+    let mut known: Vec<&str> = vec!["sensitivity"];
+    for (name, heading) in SECTION_HEADINGS {
+        known.push(name);
+        let rows = in_section(name);
+        if !rows.is_empty() {
+            let _ = writeln!(s, "<h3>{}</h3>", escape(heading));
+            html_table(&mut s, head, &rows, Some(section));
         }
-        s.push_str("<tr>");
-        for (j, v) in row.iter().enumerate() {
-            let tag = if j == 0 { "th" } else { "td" };
-            let _ = write!(s, "<{tag}>{}</{tag}>", escape(v));
-        }
-        s.push_str("</tr>\n");
     }
-    s.push_str("</tbody>\n</table>\n");
+    let others: Vec<&Vec<String>> = body
+        .iter()
+        .filter(|r| !known.contains(&r.get(section).map_or("", String::as_str)))
+        .collect();
+    if !others.is_empty() {
+        s.push_str("<h3>Other rows</h3>\n");
+        html_table(&mut s, head, &others, None);
+    }
+    let omitted = in_section("sensitivity").len();
     if omitted > 0 {
         let _ = writeln!(
             s,
@@ -786,11 +1064,16 @@ fn figure_html(s: &mut String, f: &StudyFigure) {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
     };
-    let (png, svg) = (escape(&file(&f.png)), escape(&file(&f.svg)));
+    let png = escape(&file(&f.png));
+    let svg = f
+        .svg
+        .as_ref()
+        .map(|p| format!(", <a href=\"{0}\">SVG</a>", escape(&file(p))))
+        .unwrap_or_default();
     let _ = writeln!(
         s,
-        "<figure><a href=\"{svg}\"><img src=\"{png}\" alt=\"{title}\" width=\"{w}\" height=\"{h}\"></a>\
-         <figcaption>{title} (<a href=\"{png}\">PNG</a>, <a href=\"{svg}\">SVG</a>)</figcaption></figure>",
+        "<figure><a href=\"{png}\"><img src=\"{png}\" alt=\"{title}\" width=\"{w}\" height=\"{h}\"></a>\
+         <figcaption>{title} (<a href=\"{png}\">PNG</a>{svg})</figcaption></figure>",
         title = escape(&f.title),
         w = STUDY_SIZE.0 / 2,
         h = STUDY_SIZE.1 / 2,
@@ -810,10 +1093,13 @@ fn index_html(
     let _ = write!(
         s,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>gearsim study {name}</title>\n\
-         <style>\nbody {{ font-family: sans-serif; margin: 1.5em; }}\n\
-         table.summary {{ border-collapse: collapse; }}\n\
-         table.summary th, table.summary td {{ border: 1px solid #bbb; padding: 0.2em 0.6em; text-align: right; }}\n\
+         <meta name=\"viewport\" content=\"width=device-width\">\n\
+         <style>\nbody {{ font-family: sans-serif; margin: 1em; max-width: 100%; }}\n\
+         table.summary {{ border-collapse: collapse; font-size: 0.85em; margin-bottom: 0.8em; }}\n\
+         table.summary th, table.summary td {{ border: 1px solid #bbb; padding: 0.15em 0.45em; text-align: right; white-space: nowrap; }}\n\
+         table.summary tbody th {{ text-align: left; white-space: normal; max-width: 40em; }}\n\
          table.summary thead th {{ background: #eee; }}\n\
+         h3 {{ font-size: 1em; margin: 0.8em 0 0.3em; }}\n\
          figure {{ display: inline-block; margin: 0.4em; vertical-align: top; }}\n\
          figcaption {{ font-size: 0.9em; max-width: {w}px; }}\n.note {{ color: #a40; }}\n</style>\n</head>\n<body>\n\
          <h1>gearsim study {name}</h1>\n<p>{status}. Statistics and plots use the {ok} members with status ok.</p>\n",
@@ -839,7 +1125,10 @@ fn index_html(
     section("Rattle probability".into(), Group::Rattle);
     section("Distributions of the metrics".into(), Group::Hist);
     for (i, (xname, _)) in xvars.iter().enumerate() {
-        section(format!("Metrics against {xname}"), Group::Against(i));
+        section(
+            format!("Metrics against the {} ({xname})", human_name(xname)),
+            Group::Against(i),
+        );
     }
     if !notes.is_empty() {
         s.push_str("<h2>Not plotted</h2>\n<ul>\n");
@@ -866,21 +1155,57 @@ mod tests {
     }
 
     #[test]
-    fn labels() {
-        assert_eq!(
-            axis_label("max_penetration_m"),
-            ("max_penetration_m [µm]".into(), 1e6)
-        );
-        assert_eq!(
-            axis_label("max_impact_velocity_m_s").0,
-            "max_impact_velocity_m_s [m/s]"
-        );
-        assert_eq!(axis_label("backlash_m").1, 1e6);
-        assert_eq!(
-            axis_label("contact.backlash_mm"),
-            ("contact.backlash_mm [mm]".into(), 1.0)
-        );
-        assert_eq!(axis_label("impacts_back"), ("impacts_back".into(), 1.0));
+    fn every_column_has_a_human_name_with_its_unit() {
+        use crate::ensemble::keys::{TOLERANCE_KEYS, VARY_KEYS};
+        let columns = crate::metrics::Metrics::NAMES
+            .iter()
+            .chain(&VARY_KEYS)
+            .chain(&TOLERANCE_KEYS)
+            .chain(&[BACKLASH]);
+        for c in columns {
+            assert!(
+                COLUMN_NAMES.iter().any(|e| e.0 == *c),
+                "{c} has no human name"
+            );
+            assert_ne!(human_name(c), *c, "{c}");
+        }
+        // display factor: file unit to displayed unit
+        let cases: [(&str, &str, f64); 8] = [
+            ("max_force_n", "peak tooth force P [N]", 1.0),
+            ("max_penetration_m", "peak penetration δ [µm]", 1e6),
+            ("backlash_m", "effective backlash B [µm]", 1e6),
+            ("contact.backlash_mm", "nominal backlash B0 [µm]", 1e3),
+            (
+                "drive_contact_fraction",
+                "time on the drive flank [%]",
+                100.0,
+            ),
+            (
+                "dissipated_energy_j",
+                "energy dissipated in impacts [mJ]",
+                1e3,
+            ),
+            ("gears.youngs_modulus_mpa", "Young's modulus E [GPa]", 1e-3),
+            ("gears.poisson_ratio", "Poisson ratio ν", 1.0),
+        ];
+        for (column, label, factor) in cases {
+            assert_eq!(axis_label(column), (label.to_owned(), factor), "{column}");
+        }
+        // unknown columns keep their name, with a unit from their suffix
+        assert_eq!(axis_label("other_m"), ("other_m [µm]".into(), 1e6));
+        assert_eq!(axis_label("other"), ("other".into(), 1.0));
+        assert_eq!(capitalized("peak tooth force P"), "Peak tooth force P");
+    }
+
+    #[test]
+    fn cells_keep_four_significant_digits_and_whole_numbers() {
+        assert_eq!(cell_text("5629.062063386165"), "5629");
+        assert_eq!(cell_text("1.5579319529358005e-6"), "1.558e-6");
+        assert_eq!(cell_text("0.9500000000000002"), "0.95");
+        assert_eq!(cell_text("10000"), "10000");
+        assert_eq!(cell_text("-12"), "-12");
+        assert_eq!(cell_text("max_force_n"), "max_force_n");
+        assert_eq!(cell_text(""), "");
     }
 
     #[test]

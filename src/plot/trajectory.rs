@@ -1,11 +1,11 @@
 //! One trajectory on one sheet: the analogues of Yang and Sun's figures 8-10.
 
 use super::figure::{
-    decimate, draw_line, finite_range, padded, rgb, save, short_number, tick_formatter, Figure,
-    FONT,
+    decimate, draw_line, finite_range, padded, rgb, save, short_number, tick_formatter,
+    with_legend_strip, Figure, Swatch, FONT,
 };
 use super::{palette, PlotError};
-use crate::integrate::TrajectoryPoint;
+use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Torque};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -174,16 +174,6 @@ impl TrajectorySheet {
     }
 }
 
-/// A legend swatch: a filled box.
-fn swatch(c: RGBAColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
-    move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled())
-}
-
-/// A legend swatch: a line.
-fn line_swatch(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
-    move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style)
-}
-
 impl Figure for TrajectorySheet {
     fn draw<DB: DrawingBackend>(
         &self,
@@ -208,7 +198,30 @@ impl Figure for TrajectorySheet {
             }
             let (y0, y1) = padded(finite_range(values), 0.08);
             let fy = tick_formatter(y0, y1);
-            let mut chart = ChartBuilder::on(&panels[0])
+            let s_style = rgb(palette::S).stroke_width(2);
+            let band_style = BLACK.stroke_width(1);
+            let mut legend = Vec::new();
+            for (side, colour, name) in [
+                (1, palette::DRIVE, "drive-flank contact"),
+                (-1, palette::BACK, "back-flank contact"),
+            ] {
+                let none = !self.contacts.iter().any(|c| c.2 == side);
+                let label = if none {
+                    format!("{name} (none)")
+                } else {
+                    name.into()
+                };
+                legend.push((Swatch::Fill(rgb(colour).mix(0.3)), label));
+            }
+            if let Some(b) = self.backlash_um {
+                legend.push((
+                    Swatch::Line(band_style),
+                    format!("±B = ±{} µm", short_number(b, 4)),
+                ));
+            }
+            legend.push((Swatch::Line(s_style), "S = Rb1 θ1 - Rb2 θ2".to_owned()));
+            let area = with_legend_strip(&panels[0], 97, &legend)?;
+            let mut chart = ChartBuilder::on(&area)
                 .margin(12)
                 .x_label_area_size(45)
                 .y_label_area_size(85)
@@ -223,53 +236,24 @@ impl Figure for TrajectorySheet {
                 .axis_desc_style(desc_font)
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()?;
-            for (side, colour, name) in [
-                (1, palette::DRIVE, "drive-flank contact"),
-                (-1, palette::BACK, "back-flank contact"),
-            ] {
+            for (side, colour) in [(1, palette::DRIVE), (-1, palette::BACK)] {
                 let fill = rgb(colour).mix(0.3);
-                let spans: Vec<_> = self.contacts.iter().filter(|c| c.2 == side).collect();
-                let label = if spans.is_empty() {
-                    format!("{name} (none)")
-                } else {
-                    name.into()
-                };
-                chart
-                    .draw_series(
-                        spans
-                            .into_iter()
-                            .map(|c| Rectangle::new([(c.0, y1), (c.1, y0)], fill.filled())),
-                    )?
-                    .label(label)
-                    .legend(swatch(fill));
+                let spans = self.contacts.iter().filter(|c| c.2 == side);
+                chart.draw_series(
+                    spans.map(|c| Rectangle::new([(c.0, y1), (c.1, y0)], fill.filled())),
+                )?;
             }
             if let Some(b) = self.backlash_um {
-                let style = BLACK.stroke_width(1);
                 for level in [b, -b] {
-                    let series = chart.draw_series(DashedLineSeries::new(
+                    chart.draw_series(DashedLineSeries::new(
                         vec![(t0, level), (t1, level)],
                         8,
                         5,
-                        style,
+                        band_style,
                     ))?;
-                    if level > 0.0 {
-                        series
-                            .label(format!("±B = ±{} µm", short_number(b, 4)))
-                            .legend(line_swatch(style));
-                    }
                 }
             }
-            let style = rgb(palette::S).stroke_width(2);
-            draw_line(&mut chart, &self.s_um, style, raster)?
-                .label("S = Rb1 θ1 - Rb2 θ2")
-                .legend(line_swatch(style));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(160, 160, 160))
-                .label_font(label_font)
-                .draw()?;
+            draw_line(&mut chart, &self.s_um, s_style, raster)?;
         }
 
         // Panel 2: contact force.
@@ -309,7 +293,17 @@ impl Figure for TrajectorySheet {
                 0.08,
             );
             let fy = tick_formatter(y0, y1);
-            let mut chart = ChartBuilder::on(&panels[2])
+            let styles = [palette::OMEGA1, palette::OMEGA2].map(|c| rgb(c).stroke_width(2));
+            let legend: Vec<(Swatch, String)> = (0..2)
+                .map(|i| {
+                    (
+                        Swatch::Line(styles[i]),
+                        format!("ω{} (gear {})", i + 1, i + 1),
+                    )
+                })
+                .collect();
+            let area = with_legend_strip(&panels[2], 97, &legend)?;
+            let mut chart = ChartBuilder::on(&area)
                 .margin(12)
                 .x_label_area_size(45)
                 .y_label_area_size(85)
@@ -324,20 +318,121 @@ impl Figure for TrajectorySheet {
                 .axis_desc_style(desc_font)
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()?;
-            for (i, colour) in [palette::OMEGA1, palette::OMEGA2].into_iter().enumerate() {
-                let style = rgb(colour).stroke_width(2);
-                draw_line(&mut chart, &self.omega[i], style, raster)?
-                    .label(format!("ω{} (gear {})", i + 1, i + 1))
-                    .legend(line_swatch(style));
+            for (series, style) in self.omega.iter().zip(styles) {
+                draw_line(&mut chart, series, style, raster)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(160, 160, 160))
-                .label_font(label_font)
-                .draw()?;
         }
         Ok(())
     }
+}
+
+/// Why the trajectory `points` cannot come from a run of `params` and
+/// `sim`, or `Ok` when nothing says so: its sampling interval, its end
+/// (the duration, unless the run diverged), its initial speeds, and its
+/// contact states against the backlash B (|S| >= B in contact, |S| <= B in
+/// the gap, up to 1e-5 B). `gearsim plot trajectory --config` refuses a
+/// config that fails, so that the band and the title are the run's.
+pub fn check_matches(
+    points: &[TrajectoryPoint],
+    params: &PairParams,
+    sim: &SimSettings,
+) -> Result<(), String> {
+    let near = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.abs().max(b.abs());
+    let interval = sim.output_every_steps as f64 * sim.dt_s;
+    let mut why = Vec::new();
+    if let [a, b, ..] = points {
+        if !near(b.t_s - a.t_s, interval, 1e-6) {
+            why.push(format!(
+                "its samples are {:e} s apart, the config's output_interval_s is {interval:e} s",
+                b.t_s - a.t_s
+            ));
+        }
+    }
+    let diverged = points
+        .iter()
+        .any(|p| !(p.s_m.is_finite() && p.force_n.is_finite()));
+    if let Some(last) = points.last() {
+        let end = sim.duration_s();
+        let early = !diverged && last.t_s < end - interval * 1.000001;
+        if last.t_s > end * (1.0 + 1e-9) || early {
+            why.push(format!(
+                "it ends at t = {:e} s, the config's duration_s is {end:e} s",
+                last.t_s
+            ));
+        }
+    }
+    if let Some(first) = points.first().filter(|p| p.t_s == 0.0) {
+        let [w1, w2] = params.initial_omega_rad_s;
+        if !near(first.omega1_rad_s, w1, 1e-9) || !near(first.omega2_rad_s, w2, 1e-9) {
+            why.push(format!(
+                "its initial speeds are [{}, {}] rad/s, the config's initial_omega_rad_s = [{w1}, {w2}]",
+                first.omega1_rad_s, first.omega2_rad_s
+            ));
+        }
+    }
+    why.extend(contact_mismatch(points, params.backlash_m));
+    why.extend(torque_mismatch(points, params));
+    match why.is_empty() {
+        true => Ok(()),
+        false => Err(why.join("; ")),
+    }
+}
+
+/// The first sample whose contact state is impossible with backlash `b`.
+fn contact_mismatch(points: &[TrajectoryPoint], b: f64) -> Option<String> {
+    let slack = 1e-5 * b + 1e-15;
+    let p = points
+        .iter()
+        .filter(|p| p.s_m.is_finite())
+        .find(|p| match p.side {
+            0 => p.s_m.abs() > b + slack,
+            side => p.s_m * f64::from(side) < b - slack,
+        })?;
+    Some(format!(
+        "at t = {:e} s it has S = {:e} m on side {}, impossible with the config's backlash B = {:e} m \
+         (contact needs |S| >= B, the gap |S| <= B)",
+        p.t_s, p.s_m, p.side, b
+    ))
+}
+
+/// Whether the free flights of `points` (both ends of a sample interval in
+/// the gap, no force) accelerate the gears as the config's torques do:
+/// Δω_i = ∫ T_i dt / J_i over the interval (RK4 is exact to far better than
+/// the 1e-3 allowed here). A contact between two samples breaks this for
+/// its interval only, so the trajectory is refused when most intervals
+/// disagree; the first one is named.
+fn torque_mismatch(points: &[TrajectoryPoint], params: &PairParams) -> Option<String> {
+    let impulse = |t: &crate::model::Torque<f64>, a: f64, b: f64| {
+        let swing = match t.frequency {
+            0.0 => t.amplitude * t.phase.sin() * (b - a),
+            w => t.amplitude * ((w * a + t.phase).cos() - (w * b + t.phase).cos()) / w,
+        };
+        t.mean * (b - a) + swing
+    };
+    let free = |p: &TrajectoryPoint| p.side == 0 && p.force_n == 0.0 && p.omega1_rad_s.is_finite();
+    let (mut checked, mut off, mut first) = (0usize, 0usize, None);
+    for w in points.windows(2).filter(|w| free(&w[0]) && free(&w[1])) {
+        let (a, b) = (&w[0], &w[1]);
+        checked += 1;
+        let observed = [
+            b.omega1_rad_s - a.omega1_rad_s,
+            b.omega2_rad_s - a.omega2_rad_s,
+        ];
+        let speed = [a.omega1_rad_s, a.omega2_rad_s];
+        let differs = (0..2).any(|i| {
+            let expected = impulse(&params.torque[i], a.t_s, b.t_s) / params.inertia_kg_m2[i];
+            let slack = 1e-3 * expected.abs() + 1e-6 * speed[i].abs() + 1e-9;
+            (observed[i] - expected).abs() > slack
+        });
+        if differs {
+            off += 1;
+            first.get_or_insert((a.t_s, b.t_s, observed));
+        }
+    }
+    let (t0, t1, dw) = first.filter(|_| 2 * off > checked)?;
+    Some(format!(
+        "in free flight from t = {t0:e} s to {t1:e} s its speeds change by [{:e}, {:e}] rad/s, not as the \
+         config's torques and inertias would have them ({off} of {checked} free-flight intervals disagree)",
+        dw[0], dw[1]
+    ))
 }
