@@ -1,6 +1,6 @@
 //! `gearsim member DIR N`: one member of a study run again reproduces its
-//! members.csv row byte for byte (CPU f64 and f32, and the GL software
-//! adapter in f32), its `--config` is a single-run config that `gearsim run`
+//! members.csv row byte for byte (CPU f64 and f32, and the GL and Vulkan
+//! software adapters in f32), its `--config` is a single-run config that `gearsim run`
 //! accepts and that gives the same metrics, and bad input is refused with
 //! exit 2. Also the members.csv of jammed members: empty metric fields.
 
@@ -120,21 +120,26 @@ fn a_member_reproduces_its_row_on_the_cpu_in_f64_and_f32() {
 }
 
 #[test]
-fn a_member_reproduces_its_row_on_the_gl_software_adapter_in_f32() {
+fn a_member_reproduces_its_row_on_the_software_adapters_in_f32() {
     let tmp = tempfile::tempdir().unwrap();
     let config = write_study_config(tmp.path());
-    let dir = tmp.path().join("gl");
-    let gl = [("WGPU_BACKEND", "gl")];
-    let flags = ["--device", "gpu", "--precision", "f32", "--chunk", "10"];
-    if !run_study(&config, &dir, &flags, &gl, true) {
-        return;
+    for backend in ["gl", "vulkan"] {
+        let dir = tmp.path().join(backend);
+        let env = [("WGPU_BACKEND", backend)];
+        let flags = ["--device", "gpu", "--precision", "f32", "--chunk", "10"];
+        if !run_study(&config, &dir, &flags, &env, true) {
+            continue;
+        }
+        let study_toml = std::fs::read_to_string(dir.join("study.toml")).unwrap();
+        assert!(
+            study_toml.contains(&format!("({backend}, Cpu)")),
+            "{study_toml}"
+        );
+        // across its three chunks; the adapter is picked by its recorded
+        // label whatever WGPU_BACKEND says
+        rows_reproduced(&dir, [0, 9, 10, 17, 23].into_iter(), &env);
+        rows_reproduced(&dir, [11].into_iter(), &[]);
     }
-    let study_toml = std::fs::read_to_string(dir.join("study.toml")).unwrap();
-    assert!(study_toml.contains("(gl, Cpu)"), "{study_toml}");
-    // across its three chunks; the adapter is picked by its recorded label
-    // whatever WGPU_BACKEND says
-    rows_reproduced(&dir, [0, 9, 10, 17, 23].into_iter(), &gl);
-    rows_reproduced(&dir, [11].into_iter(), &[]);
 }
 
 #[test]

@@ -7,7 +7,11 @@
 //! (`gearsim member DIR N`).
 //!
 //! The row is computed exactly as the study computed it: the study's
-//! [`SimSettings`] (no trajectory output), one member. A trajectory is a
+//! [`SimSettings`] (no trajectory output); on the CPU the member alone (a
+//! member's bits do not depend on its neighbours there), on a GPU the
+//! member's whole chunk when the manifest records it, since the kernel is
+//! compiled per chunk with switches fixed by the chunk's members
+//! (src/gpu/specialize.rs). A trajectory is a
 //! second run of the same member with the config's output interval: on the
 //! CPU and on Mesa's software adapters it gives the same metrics to the bit
 //! (tested); a hardware GPU compiles the traced kernel separately and may
@@ -51,6 +55,8 @@ pub struct MemberDevice {
     pub adapter: String,
     /// The working precision.
     pub precision: Precision,
+    /// The members of its chunk, [first, end), when the manifest records it.
+    pub chunk: Option<std::ops::Range<u64>>,
 }
 
 /// A member run again.
@@ -125,31 +131,31 @@ impl StudyDir {
     /// Who computed member `i`: its chunk's record, else the one device of
     /// the provenance; an error when neither tells.
     pub fn member_device(&self, i: u64) -> Result<MemberDevice, StudyError> {
-        let from =
-            |device: &str, adapter: &str, precision: &str| -> Result<MemberDevice, StudyError> {
-                let precision = match precision {
-                    "f32" => Precision::F32,
-                    "f64" => Precision::F64,
-                    other => return Err(input(format!("precision {other:?} is not f32 or f64"))),
-                };
-                Ok(MemberDevice {
-                    device: device.to_owned(),
-                    adapter: adapter.to_owned(),
-                    precision,
-                })
+        let from = |device: &str, adapter: &str, precision: &str, chunk| {
+            let precision = match precision {
+                "f32" => Precision::F32,
+                "f64" => Precision::F64,
+                other => return Err(input(format!("precision {other:?} is not f32 or f64"))),
             };
-        let chunk = self
+            Ok(MemberDevice {
+                device: device.to_owned(),
+                adapter: adapter.to_owned(),
+                precision,
+                chunk,
+            })
+        };
+        let record = self
             .manifest
             .iter()
             .flat_map(|m| &m.chunks)
             .find(|c| (c.first..c.end).contains(&i));
-        if let Some(c) = chunk {
-            return from(&c.device, &c.adapter, &c.precision);
+        if let Some(c) = record {
+            return from(&c.device, &c.adapter, &c.precision, Some(c.first..c.end));
         }
         let p = &self.provenance;
         match p.devices.as_slice() {
-            [one] => from(&one.device, &one.adapter, &one.precision),
-            [] if !p.device.contains(',') => from(&p.device, &p.adapter, &p.precision),
+            [one] => from(&one.device, &one.adapter, &one.precision, None),
+            [] if !p.device.contains(',') => from(&p.device, &p.adapter, &p.precision, None),
             _ => Err(input(format!(
                 "{}: member {i} is in no chunk of the manifest, and the study ran on several devices ({}): \
                  which one computed it is not recorded here; run it from the shard directory that holds it",
@@ -206,7 +212,13 @@ impl StudyDir {
             None => Metrics::jammed(),
             Some(p) => {
                 let mut engine = Engine::new(device)?;
-                let metrics = engine.run(p, self.study.sim_settings(), None)?;
+                let metrics = match (&mut engine, &device.chunk) {
+                    // a GPU compiles its kernel per chunk, specialised to the
+                    // chunk's members (src/gpu/specialize.rs): the member is
+                    // run in its chunk, as the study ran it
+                    (Engine::Gpu(gpu), Some(chunk)) => self.run_in_chunk(gpu, i, chunk)?,
+                    (engine, _) => engine.run(p, self.study.sim_settings(), None)?,
+                };
                 if let Some(sink) = sink {
                     let traced = engine.run(p, &config.sim_settings(), Some(sink))?;
                     traced_differs = format!("{traced:?}") != format!("{metrics:?}");
@@ -223,6 +235,34 @@ impl StudyDir {
             row,
             traced_differs,
         })
+    }
+}
+
+impl StudyDir {
+    /// Member `i`'s metrics from a run of its whole chunk `chunk` on `gpu`
+    /// (the members simulated: jammed ones left out, as the study ran them).
+    fn run_in_chunk(
+        &self,
+        gpu: &mut GpuEngine,
+        i: u64,
+        chunk: &std::ops::Range<u64>,
+    ) -> Result<Metrics, StudyError> {
+        let mut to_run = Vec::new();
+        let mut at = None;
+        for k in chunk.clone() {
+            if let Some(p) = self.study.member(k)?.params {
+                if k == i {
+                    at = Some(to_run.len());
+                }
+                to_run.push(p);
+            }
+        }
+        let at =
+            at.ok_or_else(|| StudyError::Run(format!("member {i} is not simulated in its chunk")))?;
+        let metrics = gpu
+            .run_members(&to_run, self.study.sim_settings())
+            .map_err(|e| StudyError::Run(e.to_string()))?;
+        Ok(metrics[at])
     }
 }
 
