@@ -580,18 +580,21 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
         eprintln!("note: member {n} diverged at t = {t:.6e} s, as in the study");
     }
     match study.recorded_row(n)? {
-        Some(row) if row == run.row => {
-            eprintln!("the row equals row {n} of members.csv byte for byte");
+        Some((file, row)) if row == run.row => {
+            eprintln!("the row equals row {n} of {} byte for byte", file.display());
             Ok(ExitCode::SUCCESS)
         }
-        Some(row) => Err(CliError::Run(format!(
-            "member {n} does not reproduce its row of {}:\n  members.csv: {}\n  now:         {}",
-            args.dir.join("members.csv").display(),
+        Some((file, row)) => Err(CliError::Run(format!(
+            "member {n} does not reproduce its row of {}:\n  recorded: {}\n  now:      {}",
+            file.display(),
             row.trim_end(),
             run.row.trim_end()
         ))),
         None => {
-            eprintln!("note: {} holds no row of member {n} (an unfinished study, or another shard's member): nothing to compare with", args.dir.join("members.csv").display());
+            eprintln!(
+                "note: {} holds no row of member {n} (another shard's member): nothing to compare with",
+                args.dir.join("members.csv").display()
+            );
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -95,7 +95,10 @@ fn rows_reproduced(dir: &Path, members: impl Iterator<Item = u64>, env: &[(&str,
             "member {n}"
         );
         assert!(
-            err.contains(&format!("row {n} of members.csv byte for byte")),
+            err.contains(&format!(
+                "row {n} of {} byte for byte",
+                dir.join("members.csv").display()
+            )),
             "{err}"
         );
         jammed += lines[n as usize + 1].contains(",jammed,") as usize;
@@ -342,5 +345,33 @@ fn jammed_members_have_empty_metrics_and_stderr_counts_them() {
     assert!(
         text.contains(&format!("\"count\":{}", 24 - jammed)),
         "{text}"
+    );
+}
+
+/// A shard directory rebuilds any member of the study; it checks the rows
+/// it holds and says when it holds none.
+#[test]
+fn a_shard_reproduces_its_rows_and_names_the_others() {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = write_study_config(tmp.path());
+    let dir = tmp.path().join("shard1");
+    run_study(
+        &config,
+        &dir,
+        &["--device", "cpu", "--shard", "1/2"],
+        &[],
+        false,
+    );
+    let lines = members_lines(&dir);
+    assert!(lines[1].starts_with("12,"), "{}", lines[1]);
+    let o = gearsim(&["member", dir.to_str().unwrap(), "12"], &[]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(text(&o.stdout).lines().nth(1), Some(lines[1].as_str()));
+    let o = gearsim(&["member", dir.to_str().unwrap(), "3"], &[]);
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("holds no row of member 3 (another shard's member)"),
+        "{err}"
     );
 }

@@ -165,34 +165,18 @@ impl StudyDir {
         }
     }
 
-    /// Row `i` of the directory's members.csv (with its newline), if the
-    /// file exists and holds it.
-    pub fn recorded_row(&self, i: u64) -> Result<Option<String>, StudyError> {
+    /// Row `i` of the directory's members.csv (with its newline) and that
+    /// file's path; `None` when the file does not hold it (a shard holds
+    /// its own members only).
+    pub fn recorded_row(&self, i: u64) -> Result<Option<(PathBuf, String)>, StudyError> {
         let path = self.dir.join(MEMBERS_CSV);
-        let file = match std::fs::File::open(&path) {
-            Ok(f) => f,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => {
-                return Err(StudyError::Run(format!(
-                    "cannot read {}: {e}",
-                    path.display()
-                )))
-            }
-        };
-        let prefix = format!("{i},");
-        let mut line = String::new();
-        let mut reader = std::io::BufReader::new(file);
-        loop {
-            line.clear();
-            let n = reader
-                .read_line(&mut line)
-                .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", path.display())))?;
-            if n == 0 {
-                return Ok(None);
-            }
-            if line.starts_with(&prefix) {
-                return Ok(Some(line));
-            }
+        match std::fs::File::open(&path) {
+            Ok(file) => Ok(find_row(file, i, &path)?.map(|row| (path, row))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(StudyError::Run(format!(
+                "cannot read {}: {e}",
+                path.display()
+            ))),
         }
     }
 
@@ -275,6 +259,25 @@ pub fn member_config_toml(dir: &Path, run: &MemberRun) -> String {
         dir.display(),
         run.config.to_toml_string()
     )
+}
+
+/// The line of member `i` in a members.csv (or a chunk of one) `file`.
+fn find_row(file: std::fs::File, i: u64, path: &Path) -> Result<Option<String>, StudyError> {
+    let prefix = format!("{i},");
+    let mut line = String::new();
+    let mut reader = std::io::BufReader::new(file);
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", path.display())))?;
+        if n == 0 {
+            return Ok(None);
+        }
+        if line.starts_with(&prefix) {
+            return Ok(Some(line));
+        }
+    }
 }
 
 fn parse_provenance(text: &str) -> Result<Provenance, String> {
