@@ -375,3 +375,41 @@ fn a_shard_reproduces_its_rows_and_names_the_others() {
         "{err}"
     );
 }
+
+/// members.csv's reader takes a not-ok member's empty metric fields as NaN,
+/// and refuses an ok member without a metric and a jammed one with one.
+#[test]
+fn the_reader_takes_empty_metrics_of_members_that_are_not_ok_only() {
+    use gearsim::ensemble::members::{parse_record, push_row, MemberRow};
+    use gearsim::metrics::{Metrics, Status};
+    let parse = |line: &str| {
+        let rec = csv::ByteRecord::from(line.trim_end().split(',').collect::<Vec<_>>());
+        let mut row = MemberRow::default();
+        parse_record(&rec, 1, "members.csv", 2, &mut row).map(|_| row)
+    };
+    let mut line = String::new();
+    push_row(&mut line, 7, &[0.5], -1e-6, &Metrics::jammed());
+    assert_eq!(line, format!("7,0.5,-1e-6{},jammed,\n", ",".repeat(11)));
+    let row = parse(&line).unwrap();
+    assert_eq!(row.status, Status::Jammed);
+    assert!(row.metrics.iter().all(|m| m.is_nan()));
+    let diverged = Metrics {
+        status: Status::Diverged { time_s: 0.0125 },
+        max_force_n: 3.0,
+        ..Metrics::default()
+    };
+    line.clear();
+    push_row(&mut line, 8, &[0.5], 5e-5, &diverged);
+    assert_eq!(
+        line,
+        format!("8,0.5,5e-5{},diverged,0.0125\n", ",".repeat(11))
+    );
+    assert_eq!(
+        parse(&line).unwrap().status,
+        Status::Diverged { time_s: 0.0125 }
+    );
+    let e = parse(&format!("9,0.5,-1e-6,3{},jammed,", ",".repeat(10))).unwrap_err();
+    assert!(e.contains("a metric of a member that is not ok"), "{e}");
+    let e = parse(&format!("9,0.5,5e-5{},ok,", ",".repeat(11))).unwrap_err();
+    assert!(e.contains("not a number"), "{e}");
+}
