@@ -701,3 +701,56 @@ fn a_trajectory_is_checked_against_its_config() {
         "{err}"
     );
 }
+
+/// The index of a real study (the default study's members.csv and
+/// summary.csv kept for the README): one table per section of summary.csv,
+/// each without the columns that are empty in it, numbers to 4 significant
+/// digits, whole numbers as they are.
+#[test]
+fn the_index_shows_each_summary_section_without_its_empty_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures/study/data");
+    let plots = plot::study(&data, dir.path()).unwrap();
+    let html = std::fs::read_to_string(&plots.index_html).unwrap();
+    let table_after = |heading: &str| -> String {
+        let at = html
+            .find(&format!("<h3>{heading}</h3>"))
+            .unwrap_or_else(|| panic!("no {heading}"));
+        let rest = &html[at..];
+        rest[..rest.find("</table>").unwrap()].to_owned()
+    };
+    let header = |table: &str| -> Vec<String> {
+        let head = &table[table.find("<thead>").unwrap()..table.find("</thead>").unwrap()];
+        head.split("<th>")
+            .skip(1)
+            .map(|h| h[..h.find("</th>").unwrap()].to_owned())
+            .collect()
+    };
+    let members = table_after("Members by status");
+    assert_eq!(header(&members), ["name", "count"]);
+    assert!(members.contains("<td>10000</td>"), "{members}");
+    let metrics = table_after("Metrics over the ok members (members.csv&#39;s units)");
+    assert_eq!(
+        header(&metrics),
+        ["name", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max"]
+    );
+    let rattle = table_after("Rattle probability (95 % Wilson interval)");
+    assert_eq!(
+        header(&rattle),
+        ["name", "count", "mean", "ci95_low", "ci95_high"]
+    );
+    // every number cell has at most 4 significant digits, or is whole
+    let summary = &html[..html.find("sensitivity rows").unwrap()];
+    for cell in summary
+        .split("<td>")
+        .skip(1)
+        .map(|c| &c[..c.find("</td>").unwrap()])
+    {
+        let mantissa = cell.split('e').next().unwrap().trim_start_matches('-');
+        let digits: String = mantissa.chars().filter(char::is_ascii_digit).collect();
+        let significant = digits.trim_start_matches('0').len();
+        let whole = !mantissa.contains('.') && !cell.contains('e');
+        assert!(cell.is_empty() || whole || significant <= 4, "{cell}");
+    }
+    assert!(!summary.contains("<th>section</th>") && !summary.contains("<td>sensitivity</td>"));
+}
