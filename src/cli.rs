@@ -557,15 +557,43 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
         device.precision.name()
     );
     let traced = args.trajectory.is_some() || args.plot.is_some();
-    let mut points = Vec::new();
-    let mut sink = |p: &crate::integrate::TrajectoryPoint| points.push(*p);
-    let run = study.run_member(n, &device, traced.then_some(&mut sink as _))?;
-    if run.member.params.is_none() && (traced || args.config.is_some()) {
+    let (member, _) = study.study.member_with_config(n)?;
+    if member.params.is_none() && (traced || args.config.is_some()) {
         return Err(CliError::Input(format!(
             "member {n} jammed (effective backlash B = {} m <= 0): it is not simulated, so it has no trajectory \
              and no valid single-run config; drop --trajectory, --plot and --config",
-            crate::ensemble::members::format_number(run.member.backlash_m)
+            crate::ensemble::members::format_number(member.backlash_m)
         )));
+    }
+    // the trajectory streams to its file (created before the run); the
+    // points are kept only for a plot
+    let mut writer = args
+        .trajectory
+        .as_deref()
+        .map(trajectory_writer)
+        .transpose()?;
+    let (mut points, mut write_error) = (Vec::new(), None);
+    let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        if args.plot.is_some() {
+            points.push(*p);
+        }
+        if let (Some(w), None) = (writer.as_mut(), &write_error) {
+            write_error = w.write(p).err().map(|e| e.to_string());
+        }
+    };
+    let run = study.run_member(n, &device, traced.then_some(&mut sink as _))?;
+    if let (Some(path), Some(w)) = (&args.trajectory, writer) {
+        let failed = |e: &dyn fmt::Display| {
+            CliError::Run(format!(
+                "writing the trajectory {} failed: {e}",
+                path.display()
+            ))
+        };
+        if let Some(e) = write_error {
+            return Err(failed(&e));
+        }
+        w.finish().map_err(|e| failed(&e))?;
+        eprintln!("wrote {}", path.display());
     }
     write_member_outputs(args, &study, &run, &points)?;
     let header = crate::ensemble::members::header_line(study.study.columns());
@@ -600,7 +628,25 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
     }
 }
 
-/// The files `gearsim member` was asked for.
+/// A trajectory CSV writer on a new file at `path`.
+fn trajectory_writer(
+    path: &std::path::Path,
+) -> Result<TrajectoryWriter<std::io::BufWriter<std::fs::File>>, CliError> {
+    let file = std::fs::File::create(path).map_err(|e| {
+        CliError::Run(format!(
+            "cannot create the trajectory file {}: {e}",
+            path.display()
+        ))
+    })?;
+    TrajectoryWriter::new(std::io::BufWriter::new(file)).map_err(|e| {
+        CliError::Run(format!(
+            "writing the trajectory {} failed: {e}",
+            path.display()
+        ))
+    })
+}
+
+/// The files of `gearsim member` besides the trajectory: plot, config, metrics.
 fn write_member_outputs(
     args: &MemberArgs,
     study: &crate::ensemble::member::StudyDir,
@@ -614,26 +660,6 @@ fn write_member_outputs(
         eprintln!("wrote {}", path.display());
         Ok::<(), CliError>(())
     };
-    if let Some(path) = &args.trajectory {
-        let file = std::fs::File::create(path).map_err(|e| {
-            CliError::Run(format!(
-                "cannot create the trajectory file {}: {e}",
-                path.display()
-            ))
-        })?;
-        let fail = |e: &dyn fmt::Display| {
-            CliError::Run(format!(
-                "writing the trajectory {} failed: {e}",
-                path.display()
-            ))
-        };
-        let mut w = TrajectoryWriter::new(std::io::BufWriter::new(file)).map_err(|e| fail(&e))?;
-        for p in points {
-            w.write(p).map_err(|e| fail(&e))?;
-        }
-        w.finish().map_err(|e| fail(&e))?;
-        eprintln!("wrote {}", path.display());
-    }
     let params = run.member.params.as_ref();
     if let Some(fig) = &args.plot {
         crate::plot::trajectory(points, params, fig).map_err(plot_error)?;
