@@ -220,9 +220,7 @@ impl StudyDir {
             traced_differs,
         })
     }
-}
 
-impl StudyDir {
     /// Member `i`'s metrics from a run of its whole chunk `chunk` on `gpu`
     /// (the members simulated: jammed ones left out, as the study ran them).
     fn run_in_chunk(
