@@ -62,7 +62,22 @@ fn private_runtime_dir() {
 #[cfg(not(unix))]
 fn private_runtime_dir() {}
 
+/// A closed stdout (`gearsim member DIR 3 | head -1`) ends the process
+/// quietly, as it does other Unix tools, instead of a panic in `println!`
+/// (Rust ignores SIGPIPE by default).
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: called before any other thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn default_sigpipe() {}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     private_runtime_dir();
     let cli = Cli::parse();
     let result = match cli.command {

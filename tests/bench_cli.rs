@@ -107,6 +107,31 @@ fn no_runtime_dir_error_on_a_headless_machine() {
     assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
 }
 
+/// A reader that closes stdout early (`gearsim info | head -0`) ends gearsim
+/// by SIGPIPE, as it ends other Unix tools, never by a panic.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_is_no_panic() {
+    use std::os::fd::FromRawFd;
+    use std::os::unix::process::ExitStatusExt;
+    let mut fds = [0i32; 2];
+    // SAFETY: fds has room for the two descriptors pipe(2) writes.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    // SAFETY: fds[0] is the pipe's read end, open and owned by nobody else.
+    unsafe { libc::close(fds[0]) };
+    // SAFETY: fds[1] is the pipe's write end, handed over to the child's stdout.
+    let stdout = unsafe { std::process::Stdio::from_raw_fd(fds[1]) };
+    let out = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(["info"])
+        .stdout(stdout)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("the gearsim binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{stderr}");
+}
+
 #[test]
 fn bad_flags_exit_2_naming_the_flag() {
     refused(&["bench", "--device", "cpu", "--members", "0"], "--members");
