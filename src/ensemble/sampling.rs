@@ -73,7 +73,9 @@ pub const MAX_ATTEMPTS: u32 = 1 << 20;
 /// Optional inclusive bounds on a distribution's values.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Bounds {
+    /// The smallest value allowed.
     pub min: Option<f64>,
+    /// The largest value allowed.
     pub max: Option<f64>,
 }
 
@@ -99,7 +101,9 @@ impl Bounds {
 /// `mu = ln median`). Kept so that serialisation gives back the input form.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LognormalScale {
+    /// `mu`, the mean of ln X.
     Mu(f64),
+    /// `median`, the median of X.
     Median(f64),
 }
 
@@ -119,22 +123,47 @@ impl LognormalScale {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Distribution {
     /// Every member gets `value` (`v` or `{ fixed = v }`).
-    Fixed { value: f64, bounds: Bounds },
+    Fixed {
+        /// The value.
+        value: f64,
+        /// min/max as written (they must contain the value).
+        bounds: Bounds,
+    },
     /// Uniform on `[low, high]` (`{ uniform = [low, high] }`).
-    Uniform { low: f64, high: f64, bounds: Bounds },
+    Uniform {
+        /// The lower end.
+        low: f64,
+        /// The upper end.
+        high: f64,
+        /// min/max as written (they must not cut the range).
+        bounds: Bounds,
+    },
     /// Evenly spaced from `first` (member 0) to `last` (member M - 1)
     /// (`{ grid = [first, last] }`).
     Grid {
+        /// Member 0's value.
         first: f64,
+        /// The last member's value.
         last: f64,
+        /// min/max as written (they must not cut the range).
         bounds: Bounds,
     },
     /// Normal, truncated to `bounds` (`{ normal = { mean, sd }, min, max }`).
-    Normal { mean: f64, sd: f64, bounds: Bounds },
+    Normal {
+        /// The untruncated mean.
+        mean: f64,
+        /// The untruncated standard deviation.
+        sd: f64,
+        /// The truncation.
+        bounds: Bounds,
+    },
     /// Lognormal, `ln X ~ N(mu, sigma^2)`, truncated to `bounds` (on X).
     Lognormal {
+        /// mu or the median, as written.
         scale: LognormalScale,
+        /// The standard deviation of ln X.
         sigma: f64,
+        /// The truncation (on X).
         bounds: Bounds,
     },
 }
@@ -652,6 +681,7 @@ pub struct SamplingError {
     pub key: String,
     /// The distribution, written in its TOML form.
     pub distribution: String,
+    /// What is wrong.
     pub kind: SamplingErrorKind,
 }
 
@@ -682,27 +712,56 @@ pub enum SamplingErrorKind {
         "{field} = {value} is not a finite number; give a finite value \
          (leave min/max out for no bound)"
     )]
-    NotFinite { field: &'static str, value: f64 },
+    /// A value that is NaN or infinite.
+    NotFinite {
+        /// The field (`sd`, `min`, ...).
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
     #[error(
         "{field} = {value} must be > 0; give a positive {field} \
          (for a constant, write a plain number or {{ fixed = .. }})"
     )]
-    NotPositive { field: &'static str, value: f64 },
+    /// A scale (sd, sigma, median) that is not positive.
+    NotPositive {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
     #[error(
         "uniform = [{low}, {high}] needs low < high; write the lower bound first \
          (for a constant, write a plain number or {{ fixed = .. }})"
     )]
-    EmptyUniform { low: f64, high: f64 },
+    /// `uniform = [low, high]` with low >= high.
+    EmptyUniform {
+        /// The lower end as written.
+        low: f64,
+        /// The upper end as written.
+        high: f64,
+    },
     #[error("min = {min} must be < max = {max}; swap them or widen the interval")]
-    InvertedBounds { min: f64, max: f64 },
+    /// min >= max.
+    InvertedBounds {
+        /// min as written.
+        min: f64,
+        /// max as written.
+        max: f64,
+    },
     #[error(
         "{bound} = {value} cuts its range [{lo}, {hi}], but only normal and lognormal \
          can be truncated; move {bound} outside [{lo}, {hi}] or remove it"
     )]
+    /// A bound inside the range of a form that cannot be truncated.
     CutsUntruncatable {
+        /// `min` or `max`.
         bound: &'static str,
+        /// Its value.
         value: f64,
+        /// The form's lowest value.
         lo: f64,
+        /// The form's highest value.
         hi: f64,
     },
     #[error(
@@ -710,22 +769,36 @@ pub enum SamplingErrorKind {
          (at least 1e-4 is needed, or sampling by rejection would stall); widen \
          min/max towards the bulk of the distribution or change its parameters"
     )]
-    TinyMass { mass: f64 },
+    /// A truncation that keeps under [`MIN_KEPT_MASS`] of the probability.
+    TinyMass {
+        /// The probability kept.
+        mass: f64,
+    },
     #[error(
         "no draw fell inside [min, max] in {attempts} attempts (member {member}, \
          parameter index {param_index}); widen min/max (validate the distribution \
          first: it refuses truncations keeping under 1e-4 of the probability)"
     )]
+    /// No draw of [`MAX_ATTEMPTS`] fell inside the truncation.
     RejectionExhausted {
+        /// The member.
         member: u64,
+        /// The parameter's stream index.
         param_index: u32,
+        /// Draws tried.
         attempts: u32,
     },
     #[error(
         "grid member {member} is outside the study's members 0..{members_total}; \
          pass the member count of the whole study"
     )]
-    MemberOutOfRange { member: u64, members_total: u64 },
+    /// A grid asked for a member outside the study.
+    MemberOutOfRange {
+        /// The member asked for.
+        member: u64,
+        /// The study's member count.
+        members_total: u64,
+    },
 }
 
 // ---------------------------------------------------------------------------

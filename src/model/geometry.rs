@@ -37,9 +37,9 @@ pub enum GeometryError {
     Interference {
         /// The gear (1 or 2).
         gear: usize,
-        /// The contact path's length from the pitch point on its side [m].
+        /// The contact path's length from the pitch point on its side \[m\].
         path_m: f64,
-        /// The distance to its base circle's tangent point [m].
+        /// The distance to its base circle's tangent point \[m\].
         limit_m: f64,
     },
     /// A tip circle at or inside the base circle has no involute to contact on.
@@ -47,9 +47,9 @@ pub enum GeometryError {
     TipInsideBase {
         /// The gear (1 or 2).
         gear: usize,
-        /// Its tip radius [m].
+        /// Its tip radius \[m\].
         tip_radius_m: f64,
-        /// Its base radius [m].
+        /// Its base radius \[m\].
         base_radius_m: f64,
     },
 }
