@@ -623,6 +623,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         resume: false,
         force: false,
         fallback_cpu: false,
+        allow_large: false,
     };
     ensemble(&args(None, "whole")).unwrap_or_else(|e| panic!("{e}"));
     for f in ["members.csv", "summary.csv", "summary.json", "study.toml"] {

@@ -13,9 +13,10 @@ use super::durable::MANIFEST_JSON;
 use super::gpu_runner::{FaultPlan, GpuChoice};
 use super::merge::merge_studies_with;
 use super::plan::Study;
-use super::run::{run_study_with_notes, Existing, StudyOptions};
+use super::run::{run_study_with_hooks, Existing, StudyHooks, StudyOptions};
 use super::runner::{CpuRunner, MemberRunner, StopFlag};
 use super::shard::Shard;
+use super::size::{format_duration, format_rate, StudySize};
 use super::StudyError;
 use crate::cli::{CliError, DeviceChoice};
 use crate::simulate::Precision;
@@ -88,6 +89,11 @@ pub struct EnsembleArgs {
     /// (recorded in study.toml) instead of stopping.
     #[arg(long)]
     pub fallback_cpu: bool,
+    /// Start a study even when its estimate passes the limits (more than 7
+    /// days on the chosen device, or a members.csv of more than 200 GB);
+    /// without it such a study is refused with the estimate.
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// `gearsim merge`.
@@ -269,15 +275,44 @@ pub fn resume_command(args: &EnsembleArgs, out_dir: &Path) -> String {
     if args.fallback_cpu {
         w.push("--fallback-cpu".into());
     }
+    if args.allow_large {
+        w.push("--allow-large".into());
+    }
     w.join(" ")
 }
 
+/// Columns of the progress bar itself; the text after it is at most
+/// [`PROGRESS_TEXT_COLUMNS`], so that the line fits 80 columns.
+pub const PROGRESS_BAR_COLUMNS: usize = 20;
+/// See [`PROGRESS_BAR_COLUMNS`].
+pub const PROGRESS_TEXT_COLUMNS: usize = 80 - PROGRESS_BAR_COLUMNS - 1;
+
+/// The progress text: `done/total what, rate, elapsed, ETA`, e.g.
+/// `2500/10000 members 694/s 3.6 s ETA 11 s`, cut to
+/// [`PROGRESS_TEXT_COLUMNS`] (the rate formatted by [`format_rate`]).
+pub fn progress_text(done: u64, total: u64, what: &str, rate: f64, elapsed_s: f64) -> String {
+    let eta = if rate > 0.0 && done < total {
+        format!(" ETA {}", format_duration((total - done) as f64 / rate))
+    } else {
+        String::new()
+    };
+    let text = format!(
+        "{done}/{total} {what} {} {}{eta}",
+        format_rate(rate),
+        format_duration(elapsed_s)
+    );
+    text.chars().take(PROGRESS_TEXT_COLUMNS).collect()
+}
+
 /// Progress on stderr: a bar on a terminal, a line every few seconds
-/// otherwise, nothing when quiet.
+/// otherwise, nothing when quiet. Two phases: checking the members before
+/// the first chunk, then computing them.
 struct Progress {
     bar: Option<ProgressBar>,
     plain: bool,
+    phase: &'static str,
     started: Instant,
+    first_done: Option<u64>,
     last: Option<Instant>,
 }
 
@@ -286,25 +321,44 @@ impl Progress {
         let terminal = std::io::stderr().is_terminal();
         let bar = (!quiet && terminal).then(|| {
             let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
-            let style = ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} members  {per_sec:>12}  elapsed {elapsed}  ETA {eta}",
-            )
-            .expect("valid template");
-            bar.set_style(style);
+            let template = format!("{{bar:{PROGRESS_BAR_COLUMNS}}} {{msg}}");
+            bar.set_style(ProgressStyle::with_template(&template).expect("valid template"));
             bar
         });
         Progress {
             bar,
             plain: !quiet && !terminal,
+            phase: "members checked",
             started: Instant::now(),
+            first_done: None,
             last: None,
         }
     }
 
+    /// From here on the members are computed (the rate starts anew).
+    fn computing(&mut self) {
+        if self.phase != "members" {
+            self.phase = "members";
+            self.started = Instant::now();
+            self.first_done = None;
+            self.last = None;
+        }
+    }
+
     fn update(&mut self, done: u64, total: u64) {
+        // the rate counts the members of this run, not those found done
+        let first = *self.first_done.get_or_insert(done);
+        let secs = self.started.elapsed().as_secs_f64();
+        let rate = if secs > 0.0 {
+            (done - first.min(done)) as f64 / secs
+        } else {
+            0.0
+        };
+        let text = progress_text(done, total, self.phase, rate, secs);
         if let Some(bar) = &self.bar {
             bar.set_length(total);
             bar.set_position(done);
+            bar.set_message(text);
             return;
         }
         if !self.plain {
@@ -312,25 +366,10 @@ impl Progress {
         }
         let now = Instant::now();
         let due = self.last.is_none_or(|t| now - t >= Duration::from_secs(5)) || done == total;
-        if !due {
-            return;
+        if due {
+            self.last = Some(now);
+            eprintln!("ensemble: {text}");
         }
-        self.last = Some(now);
-        let secs = self.started.elapsed().as_secs_f64();
-        let rate = if secs > 0.0 { done as f64 / secs } else { 0.0 };
-        let eta = if rate > 0.0 {
-            format!("{:.0} s", (total - done) as f64 / rate)
-        } else {
-            "-".to_owned()
-        };
-        let share = if total > 0 {
-            100.0 * done as f64 / total as f64
-        } else {
-            100.0
-        };
-        eprintln!(
-            "ensemble: {done}/{total} members ({share:.1} %), {rate:.0} members/s, ETA {eta}"
-        );
     }
 
     fn finish(&self) {
@@ -449,15 +488,23 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         },
         stop,
     };
-    let mut progress = Progress::new(args.quiet);
-    let result = run_study_with_notes(
+    check_size(&study, args, shard, runner.as_ref())?;
+    let progress = std::cell::RefCell::new(Progress::new(args.quiet));
+    let result = run_study_with_hooks(
         &study,
         &options,
         runner.as_mut(),
-        &mut |d, t| progress.update(d, t),
-        &mut |m| eprintln!("note: {m}"),
+        StudyHooks {
+            progress: &mut |d, t| {
+                let mut p = progress.borrow_mut();
+                p.computing();
+                p.update(d, t)
+            },
+            note: &mut |m| eprintln!("note: {m}"),
+            checking: &mut |d, t| progress.borrow_mut().update(d, t),
+        },
     );
-    progress.finish();
+    progress.borrow().finish();
     let report = match result {
         Ok(r) => r,
         Err(StudyError::Interrupted { done, total }) => {
@@ -528,6 +575,32 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         eprintln!("warning: {w}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the study's size and estimate (unless quiet) and refuses one past
+/// the limits of [`super::size`] without `--allow-large` (exit 2).
+fn check_size(
+    study: &Study,
+    args: &EnsembleArgs,
+    shard: Shard,
+    runner: &dyn MemberRunner,
+) -> Result<(), CliError> {
+    let size = StudySize::estimate(study, &shard.range(study.members()), runner.estimated_rate())?;
+    let info = runner.describe();
+    let device = format!("{} ({}, {})", info.device, info.adapter, info.precision.name());
+    let line = size.describe(&device);
+    if let (Some(why), false) = (size.refusal(), args.allow_large) {
+        return Err(CliError::Input(format!(
+            "{}: the study is too large to start: {why}.\n{line}\nRun fewer members (--members N, or shards of it with \
+             --shard I/N on several machines), a larger simulation.dt_s or a shorter simulation.duration_s; or pass \
+             --allow-large to start it anyway",
+            args.config.display()
+        )));
+    }
+    if !args.quiet {
+        eprintln!("{line}");
+    }
+    Ok(())
 }
 
 /// `gearsim merge`: checks the shards and writes the whole study's files.

@@ -15,7 +15,8 @@
 
 use super::runner::{ChunkContext, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo};
 use crate::cli::CliError;
-use crate::gpu::{GpuEngine, GpuError, GpuOptions};
+use super::size;
+use crate::gpu::{GpuEngine, GpuError, GpuOptions, Watch};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;
@@ -26,6 +27,10 @@ use std::sync::Arc;
 /// Most members handed to the GPU at once (bounds the study's memory per
 /// chunk; a hardware GPU is kept busy well below it).
 pub const GPU_CHUNK_MEMBERS: usize = 1 << 18;
+
+/// Fewest members in a study chunk on a hardware GPU when chunks are sized
+/// by time ([`MemberRunner::chunk_for`]): fewer leave most of its cores idle.
+pub const GPU_MIN_CHUNK_MEMBERS: usize = 1 << 14;
 
 /// The environment variable of the fault-injection testing hook.
 pub const INJECT_FAULT_ENV: &str = "GEARSIM_INJECT_GPU_FAULT";
@@ -125,7 +130,17 @@ impl MemberRunner for GpuRunner {
             }
             .to_string());
         }
-        self.run(members, sim)
+        // progress after each dispatch, a stop between dispatches: the
+        // chunk is then discarded (an error while the flag is set)
+        let mut report = |done: u64, _total: u64| {
+            if let Some(progress) = chunk.progress {
+                progress(done);
+            }
+        };
+        let mut watch = Watch::new(Some(chunk.stop.as_arc().as_ref()), Some(&mut report));
+        self.engine
+            .run_watched(members, sim, &mut watch)
+            .map_err(|e| e.to_string())
     }
 
     fn describe(&self) -> RunnerInfo {
@@ -138,6 +153,32 @@ impl MemberRunner for GpuRunner {
 
     fn preferred_chunk(&self) -> usize {
         (self.engine.options().chunk_members as usize).clamp(1, GPU_CHUNK_MEMBERS)
+    }
+
+    /// About [`size::CHUNK_TARGET_S`] of work at [`MemberRunner::estimated_rate`]
+    /// ([`size::chunk_for_rate`]), at least [`GPU_MIN_CHUNK_MEMBERS`] (a
+    /// hardware GPU needs many members to be busy) and at most
+    /// [`MemberRunner::preferred_chunk`]: so a stop or a kill loses seconds,
+    /// not the whole study, and the progress of a long study moves chunk by
+    /// chunk as well as dispatch by dispatch.
+    fn chunk_for(&self, steps: u64) -> usize {
+        let rate = self.estimated_rate().unwrap_or(size::HARDWARE_GPU_MEMBER_STEPS_S);
+        let floor = if self.is_software() { 1024 } else { GPU_MIN_CHUNK_MEMBERS };
+        size::chunk_for_rate(rate, steps, floor, self.preferred_chunk())
+    }
+
+    fn estimated_rate(&self) -> Option<f64> {
+        Some(if self.is_software() {
+            size::SOFTWARE_GPU_MEMBER_STEPS_S
+        } else {
+            size::HARDWARE_GPU_MEMBER_STEPS_S
+        })
+    }
+}
+
+impl GpuRunner {
+    fn is_software(&self) -> bool {
+        self.engine.adapter_info().device_type == wgpu::DeviceType::Cpu
     }
 }
 

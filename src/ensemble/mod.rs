@@ -31,6 +31,8 @@
 //! * [`lock`]: the advisory lock that keeps a second process off a directory;
 //! * [`members`]: the members.csv format;
 //! * [`summary`]: [`summarize`], statistics of a members.csv in bounded memory;
+//! * [`size`]: a study's size and time estimate before it starts, and the
+//!   limits past which it is refused unless asked;
 //! * [`check`]: the study's own error bar, a sample of members at dt/2;
 //! * [`merge`]: [`merge_studies`], shards back into one study;
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
@@ -50,12 +52,16 @@ pub mod run;
 pub mod runner;
 pub mod sampling;
 pub mod shard;
+pub mod size;
 pub mod study;
 pub mod summary;
 
 pub use merge::{merge_studies, MergeReport};
 pub use plan::{Member, Study};
-pub use run::{run_study, run_study_with_notes, Existing, StudyOptions, StudyReport};
+pub use run::{
+    run_study, run_study_with_hooks, run_study_with_notes, Existing, StudyHooks, StudyOptions,
+    StudyReport,
+};
 pub use runner::{
     ChunkContext, CpuRunner, Fallback, MemberRunner, Notifier, RetryingRunner, RunnerFactory,
     RunnerInfo, StopFlag,

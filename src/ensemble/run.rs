@@ -83,8 +83,11 @@ pub enum Existing {
     #[default]
     Refuse,
     /// Continue the study it holds (`--resume`): refused unless its manifest
-    /// has the same study hash, gearsim version and shard. An empty or
-    /// missing directory starts the study.
+    /// has the same study hash, gearsim version and shard. A missing
+    /// directory is refused (there is nothing to continue, and a mistyped
+    /// DIR would start a new study unseen); an existing empty one starts the
+    /// study (one command that starts and continues a Slurm array task whose
+    /// job script creates the directory).
     Resume,
     /// Start anew (`--force`): gearsim's files in it (manifest.json,
     /// chunks/, members.csv, summary.csv, summary.json, `*.partial`) are
@@ -208,6 +211,47 @@ pub fn run_study_with_notes(
     progress: &mut dyn FnMut(u64, u64),
     note: &mut dyn FnMut(&str),
 ) -> Result<StudyReport, StudyError> {
+    let hooks = StudyHooks {
+        progress,
+        note,
+        checking: &mut |_, _| {},
+    };
+    run_study_with_hooks(study, options, runner, hooks)
+}
+
+/// What a caller of [`run_study_with_hooks`] is told while the study runs.
+pub struct StudyHooks<'a> {
+    /// `(done, total)` members of the shard: after each chunk, and while a
+    /// runner that reports its progress (the GPU, per dispatch) computes a
+    /// chunk, the members done plus the share of the chunk's member-steps
+    /// done.
+    pub progress: &'a mut dyn FnMut(u64, u64),
+    /// One line for each thing worth telling the user (see
+    /// [`run_study_with_notes`]).
+    pub note: &'a mut dyn FnMut(&str),
+    /// `(checked, total)` members, while every member of the shard is
+    /// sampled and checked before the first chunk (every
+    /// [`CHECK_BLOCK_MEMBERS`]).
+    pub checking: &'a mut dyn FnMut(u64, u64),
+}
+
+/// Members sampled and checked between two looks at the stop flag (and two
+/// calls of [`StudyHooks::checking`]) before the first chunk: about 0.1 s
+/// on 2 cores for the default study.
+pub const CHECK_BLOCK_MEMBERS: u64 = 1 << 16;
+
+/// [`run_study`] with all of [`StudyHooks`].
+pub fn run_study_with_hooks(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    hooks: StudyHooks,
+) -> Result<StudyReport, StudyError> {
+    let StudyHooks {
+        progress,
+        note,
+        checking,
+    } = hooks;
     let started = Instant::now();
     let range = options.shard.range(study.members());
     let total = range.end - range.start;
@@ -218,6 +262,13 @@ pub fn run_study_with_notes(
     if dir.exists() && !dir.is_dir() {
         return Err(input(format!(
             "--out {}: exists and is not a directory",
+            dir.display()
+        )));
+    }
+    if matches!(options.existing, Existing::Resume) && !dir.exists() {
+        return Err(input(format!(
+            "--resume: {} does not exist, so there is no study to continue; check the directory, or drop \
+             --resume to start a new study there (an existing empty directory with --resume starts one too)",
             dir.display()
         )));
     }
@@ -235,17 +286,14 @@ pub fn run_study_with_notes(
 
     // 2. Every member, before anything is written: a bad distribution tail
     // fails now, not hours in.
-    range
-        .clone()
-        .into_par_iter()
-        .try_for_each(|i| study.member(i).map(drop))?;
+    check_members(study, &range, &options.stop, checking)?;
 
     // 3. Set up or verify.
     let mut session = match prior {
         Prior::Fresh { clean } => {
             let chunk = options
                 .chunk_size
-                .unwrap_or_else(|| runner.preferred_chunk())
+                .unwrap_or_else(|| runner.chunk_for(study.sim_settings().steps))
                 .max(1) as u64;
             let manifest = new_manifest(&study_hash, precision, options.shard, &range, chunk);
             start_fresh(&dir, clean, &manifest)?;
@@ -284,6 +332,7 @@ pub fn run_study_with_notes(
             k,
             &members,
             (done, total),
+            progress,
         )?;
         chunk_rows(&mut text, &sampled, results);
         let now = runner.describe();
@@ -316,9 +365,36 @@ pub fn run_study_with_notes(
     })
 }
 
+/// Samples and checks every member of `range` before the first chunk, in
+/// blocks of [`CHECK_BLOCK_MEMBERS`]: `checking(checked, total)` after each,
+/// and a stop between two ([`StudyError::Interrupted`], nothing done).
+fn check_members(
+    study: &Study,
+    range: &Range<u64>,
+    stop: &StopFlag,
+    checking: &mut dyn FnMut(u64, u64),
+) -> Result<(), StudyError> {
+    let total = range.end - range.start;
+    let mut start = range.start;
+    while start < range.end {
+        if stop.is_set() {
+            return Err(StudyError::Interrupted { done: 0, total });
+        }
+        let end = range.end.min(start.saturating_add(CHECK_BLOCK_MEMBERS));
+        (start..end)
+            .into_par_iter()
+            .try_for_each(|i| study.member(i).map(drop))?;
+        checking(end - range.start, total);
+        start = end;
+    }
+    Ok(())
+}
+
 /// Samples chunk `k` and runs it: its members and the results of those
 /// simulated. A failure saves the manifest and says how far the study got
-/// (`progress`: members done, of total).
+/// (`at`: members done, of total). While the runner computes, `progress`
+/// hears of the chunk's member-steps done as members (see [`StudyHooks`]).
+#[allow(clippy::too_many_arguments)]
 fn compute_chunk(
     study: &Study,
     options: &StudyOptions,
@@ -326,9 +402,10 @@ fn compute_chunk(
     session: &mut Session,
     k: u64,
     members: &Range<u64>,
-    progress: (u64, u64),
+    at: (u64, u64),
+    progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(Vec<super::plan::Member>, Vec<Metrics>), StudyError> {
-    let (done, total) = progress;
+    let (done, total) = at;
     let sim = *study.sim_settings();
     let info = runner.describe();
     let dir = &options.out_dir;
@@ -338,10 +415,19 @@ fn compute_chunk(
         .map(|i| study.member(i))
         .collect::<Result<_, _>>()?;
     let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
+    // member-steps of the simulated members -> members of the chunk
+    let chunk_members = (members.end - members.start) as u128;
+    let chunk_steps = (to_run.len() as u128 * sim.steps as u128).max(1);
+    let progress = std::cell::RefCell::new(progress);
+    let in_chunk = |member_steps: u64| {
+        let part = (chunk_members * member_steps as u128 / chunk_steps) as u64;
+        (progress.borrow_mut())(done + part.min(chunk_members as u64), total);
+    };
     let ctx = ChunkContext {
         index: k,
         members: members.clone(),
         stop: options.stop.clone(),
+        progress: Some(&in_chunk),
     };
     let results = if to_run.is_empty() {
         Ok(Vec::new())

@@ -79,8 +79,8 @@ impl StopFlag {
 }
 
 /// The chunk of the study a [`MemberRunner::run_chunk`] call computes.
-#[derive(Clone, Debug)]
-pub struct ChunkContext {
+#[derive(Clone)]
+pub struct ChunkContext<'a> {
     /// The chunk's number in the study directory (0 for the first chunk of
     /// the shard).
     pub index: u64,
@@ -88,16 +88,33 @@ pub struct ChunkContext {
     pub members: Range<u64>,
     /// The study's stop flag.
     pub stop: StopFlag,
+    /// Called, by a runner that can tell, as the chunk advances: with the
+    /// member-steps done so far of the members handed over (at most their
+    /// count x the steps). The GPU calls it after each dispatch; the CPU,
+    /// whose chunks are small, does not.
+    pub progress: Option<&'a dyn Fn(u64)>,
 }
 
-impl ChunkContext {
+impl std::fmt::Debug for ChunkContext<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ChunkContext")
+            .field("index", &self.index)
+            .field("members", &self.members)
+            .field("stop", &self.stop)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+impl ChunkContext<'static> {
     /// A context for `n` members outside a study (chunk 0, members [0, n),
-    /// a flag nobody sets).
+    /// a flag nobody sets, no progress).
     pub fn standalone(n: usize) -> Self {
         ChunkContext {
             index: 0,
             members: 0..n as u64,
             stop: StopFlag::new(),
+            progress: None,
         }
     }
 }
@@ -143,6 +160,22 @@ pub trait MemberRunner {
     /// the study's results do not depend on it).
     fn preferred_chunk(&self) -> usize {
         1024
+    }
+
+    /// The members per chunk for members of `steps` steps each: by default
+    /// [`MemberRunner::preferred_chunk`]; a device whose chunks could take
+    /// minutes sizes them by [`MemberRunner::estimated_rate`] instead (a stop
+    /// loses the chunk in flight, and a kill all since the last one).
+    fn chunk_for(&self, steps: u64) -> usize {
+        let _ = steps;
+        self.preferred_chunk()
+    }
+
+    /// A planning estimate of the member-steps per second (for the study's
+    /// size and time estimate before it starts), from documented
+    /// measurements of the device kind ([`super::size`]); `None`: unknown.
+    fn estimated_rate(&self) -> Option<f64> {
+        None
     }
 
     /// Whether this runner moved to a fallback device, and why.
@@ -247,6 +280,10 @@ impl MemberRunner for CpuRunner {
     fn preferred_chunk(&self) -> usize {
         (64 * self.threads()).max(256)
     }
+
+    fn estimated_rate(&self) -> Option<f64> {
+        Some(super::size::CPU_MEMBER_STEPS_PER_THREAD_S * self.threads() as f64)
+    }
 }
 
 /// Builds a runner: for [`RetryingRunner`], each call a fresh device.
@@ -330,6 +367,14 @@ impl RetryingRunner {
     pub fn on_notice(mut self, notify: Notifier) -> Self {
         self.notify = notify;
         self
+    }
+
+    /// The runner that computes now: the fallback once there is one.
+    fn active(&self) -> Option<&dyn MemberRunner> {
+        match &self.fallen_back {
+            Some((fb, _)) => Some(fb.as_ref()),
+            None => self.current.as_deref(),
+        }
     }
 
     fn device_name(info: &RunnerInfo) -> String {
@@ -432,6 +477,15 @@ impl MemberRunner for RetryingRunner {
 
     fn preferred_chunk(&self) -> usize {
         self.preferred
+    }
+
+    fn chunk_for(&self, steps: u64) -> usize {
+        self.active()
+            .map_or(self.preferred, |r| r.chunk_for(steps))
+    }
+
+    fn estimated_rate(&self) -> Option<f64> {
+        self.active().and_then(|r| r.estimated_rate())
     }
 
     fn fallback(&self) -> Option<&Fallback> {

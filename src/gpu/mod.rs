@@ -71,6 +71,7 @@ use crate::model::{Forcing, Mode, PairParams, Real, Side, State};
 use layout::{MemberMetrics, MemberParams, MemberState, Sample, Uniforms};
 use specialize::Specialization;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -352,6 +353,13 @@ pub enum GpuError {
         /// Its steps taken.
         steps: u32,
     },
+    /// The caller's stop flag ([`Watch`]) was set: the run stopped between
+    /// two dispatches and its results are discarded.
+    #[error("adapter {adapter}: stopped between dispatches, as asked; the run's results are discarded")]
+    Interrupted {
+        /// The adapter.
+        adapter: String,
+    },
     /// Settings the kernel cannot take.
     #[error("adapter {adapter}: {message}")]
     Settings {
@@ -360,6 +368,51 @@ pub enum GpuError {
         /// What is wrong and what to do.
         message: String,
     },
+}
+
+/// What the caller of [`GpuEngine::run_watched`] sees and controls while a
+/// run goes: a run is many dispatches (each a slice of the steps of one
+/// chunk of members, sized to [`GpuOptions::dispatch_target`]), and between
+/// two of them the engine reports its progress and looks at the stop flag.
+/// The engine neither prints nor reads signals: the caller does, e.g. a
+/// signal handler that sets the flag and a callback that draws a bar.
+#[derive(Default)]
+pub struct Watch<'a> {
+    /// When set (from another thread or a signal handler), the run stops
+    /// after the dispatch in flight with [`GpuError::Interrupted`].
+    pub stop: Option<&'a AtomicBool>,
+    /// Called after each dispatch with the member-steps done so far and
+    /// in all (simulated members x steps; jammed members count nothing).
+    pub progress: Option<&'a mut dyn FnMut(u64, u64)>,
+    done: u64,
+    total: u64,
+}
+
+impl<'a> Watch<'a> {
+    /// A watch with this stop flag and progress callback.
+    pub fn new(
+        stop: Option<&'a AtomicBool>,
+        progress: Option<&'a mut dyn FnMut(u64, u64)>,
+    ) -> Self {
+        Watch {
+            stop,
+            progress,
+            done: 0,
+            total: 0,
+        }
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
+    /// `member_steps` more are done; reports them.
+    fn advance(&mut self, member_steps: u64) {
+        self.done = (self.done + member_steps).min(self.total);
+        if let Some(progress) = self.progress.as_mut() {
+            progress(self.done, self.total);
+        }
+    }
 }
 
 /// A chunk whose results are being copied to its read buffers.
@@ -654,11 +707,36 @@ impl GpuEngine {
         traced: &[usize],
         sink: &mut dyn FnMut(usize, &TrajectoryPoint),
     ) -> Result<Vec<Metrics>, GpuError> {
+        self.run_traced_watched(members, sim, traced, sink, &mut Watch::default())
+    }
+
+    /// [`GpuEngine::run_members`] with a [`Watch`]: progress after every
+    /// dispatch, and a stop between dispatches ([`GpuError::Interrupted`];
+    /// the results of the whole call are then discarded). The results do
+    /// not depend on the watch.
+    pub fn run_watched(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+        watch: &mut Watch,
+    ) -> Result<Vec<Metrics>, GpuError> {
+        self.run_traced_watched(members, sim, &[], &mut |_, _| {}, watch)
+    }
+
+    /// [`GpuEngine::run_traced`] with a [`Watch`] (see [`GpuEngine::run_watched`]).
+    pub fn run_traced_watched(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+        traced: &[usize],
+        sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+        watch: &mut Watch,
+    ) -> Result<Vec<Metrics>, GpuError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let result = match self.options.precision {
-            Precision::F32 => self.run_typed::<f32>(members, sim, traced, sink),
-            Precision::F64 => self.run_typed::<f64>(members, sim, traced, sink),
+            Precision::F32 => self.run_typed::<f32>(members, sim, traced, sink, watch),
+            Precision::F64 => self.run_typed::<f64>(members, sim, traced, sink, watch),
         };
         let oom = pollster::block_on(oom.pop());
         let validation = pollster::block_on(scope.pop());
@@ -691,6 +769,7 @@ impl GpuEngine {
         sim: &SimSettings,
         traced: &[usize],
         sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+        watch: &mut Watch,
     ) -> Result<Vec<Metrics>, GpuError> {
         if sim.steps > u32::MAX as u64 {
             return Err(self.settings_error(format!(
@@ -710,6 +789,8 @@ impl GpuEngine {
             return Ok(out);
         };
         self.check_shared(members, &active)?;
+        watch.done = 0;
+        watch.total = active.len() as u64 * sim.steps;
         let is_traced = |i: usize| traced.contains(&i);
         // t = 0 rows of the traced members, as Rk4Member::run gives them
         for &i in active.iter().filter(|&&i| is_traced(i)) {
@@ -751,6 +832,7 @@ impl GpuEngine {
                 &mut out,
                 sink,
                 pending.take(),
+                watch,
             )?);
         }
         if let Some(last) = pending {
@@ -964,6 +1046,7 @@ impl GpuEngine {
         out: &mut [Metrics],
         sink: &mut dyn FnMut(usize, &TrajectoryPoint),
         mut previous: Option<PendingChunk>,
+        watch: &mut Watch,
     ) -> Result<PendingChunk, GpuError> {
         let n = part.len() as u32;
         let steps = sim.steps as u32;
@@ -1056,6 +1139,11 @@ impl GpuEngine {
             self.options.dispatch_target
         };
         while begin < steps {
+            if watch.stopped() {
+                return Err(GpuError::Interrupted {
+                    adapter: self.label.clone(),
+                });
+            }
             let slice = if self.options.steps_per_dispatch == 0 {
                 adaptive
             } else {
@@ -1147,6 +1235,7 @@ impl GpuEngine {
                     }
                 }
             }
+            watch.advance(n as u64 * (end - begin) as u64);
             if self.options.steps_per_dispatch == 0 && !first_of_chunk {
                 adaptive = adapt(adaptive, end - begin, elapsed, target, max_steps);
             }

@@ -1,0 +1,264 @@
+//! A study's size before it starts: members, member-steps, an estimate of
+//! the time on the chosen device and of the size of members.csv; the limits
+//! past which `gearsim ensemble` refuses a study unless asked
+//! (`--allow-large`); and the rates that size a device's chunks.
+//!
+//! The rates are planning numbers, not promises: member-steps per second of
+//! the default study (`configs/backlash_mc.toml`, mostly free flight with
+//! some contact), measured on the 2-core development machine (Intel Xeon VM
+//! at 2.1 GHz, Debian 12, Mesa 22.3.6; README "Devices and throughput"):
+//! 10 000 members x 50 000 steps in 4.9 s on the CPU (2 threads, f64) and
+//! 5.7 s on lavapipe (f32), the check at dt/2 included; `gearsim bench`
+//! measured 6.6e7 member-steps/s on one thread and 1.0e8 on lavapipe. A
+//! member-step in contact costs about twice one in free flight, so a study
+//! that is mostly in contact runs up to about 2x longer than estimated.
+
+use super::members::{format_number, header_line};
+use super::plan::Study;
+use super::StudyError;
+use std::ops::Range;
+
+/// Planning rate of the CPU path, member-steps per second per thread (f64;
+/// f32 is as fast): 1.0e8 on 2 threads for the default study, rounded down.
+pub const CPU_MEMBER_STEPS_PER_THREAD_S: f64 = 5.0e7;
+
+/// Planning rate of a software adapter (llvmpipe, lavapipe; device type
+/// Cpu), member-steps per second: 8.8e7 for the default study, rounded down.
+pub const SOFTWARE_GPU_MEMBER_STEPS_S: f64 = 6.0e7;
+
+/// Planning rate of a hardware GPU, member-steps per second. Not measured
+/// (no hardware GPU has been available to the project): a conservative
+/// guess, 1 % of the project's target of 1e11 for an H100-class GPU, so that
+/// chunks sized by it take at most [`CHUNK_TARGET_S`] on any real GPU.
+pub const HARDWARE_GPU_MEMBER_STEPS_S: f64 = 1.0e9;
+
+/// The time one chunk should take at the planning rate: a stop (Ctrl-C,
+/// SIGTERM, a Slurm grace period) loses at most the chunk in flight, and a
+/// kill everything since the last chunk.
+pub const CHUNK_TARGET_S: f64 = 10.0;
+
+/// Bytes of one members.csv row's metrics and status columns, commas and
+/// newline included: 193 on average over the default study's rows
+/// (11 metrics, `status`, `diverged_at_s`), rounded up.
+pub const METRIC_BYTES_PER_ROW: u64 = 200;
+
+/// Largest estimated time on the chosen device that a study may take
+/// without `--allow-large`: 7 days.
+pub const MAX_ESTIMATED_S: f64 = 7.0 * 86_400.0;
+
+/// Largest estimated members.csv that a study may write without
+/// `--allow-large`: 200 GB.
+pub const MAX_MEMBERS_CSV_BYTES: f64 = 200e9;
+
+/// Members of a chunk for members of `steps` steps each on a device of
+/// `rate` member-steps per second: about [`CHUNK_TARGET_S`] of work, at
+/// least `floor` (enough members to fill the device) and at most `cap`.
+pub fn chunk_for_rate(rate: f64, steps: u64, floor: usize, cap: usize) -> usize {
+    let members = rate * CHUNK_TARGET_S / steps.max(1) as f64;
+    (members as usize).clamp(floor.min(cap), cap)
+}
+
+/// The size of a study (or shard) before it runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudySize {
+    /// Members of the shard.
+    pub members: u64,
+    /// Steps of each member.
+    pub steps: u64,
+    /// Member-steps of the shard (members x steps; as f64, since it can
+    /// pass u64).
+    pub member_steps: f64,
+    /// Member-steps of the check at dt/2 (its members x 2 steps).
+    pub check_member_steps: f64,
+    /// Estimated bytes of members.csv.
+    pub members_csv_bytes: f64,
+    /// The planning rate, member-steps per second (`None`: unknown).
+    pub rate: Option<f64>,
+}
+
+impl StudySize {
+    /// The size of the members `range` of `study` on a device of planning
+    /// rate `rate`. members.csv's parameter columns are measured on (up to)
+    /// the first 64 members of the range; the metric columns take
+    /// [`METRIC_BYTES_PER_ROW`].
+    pub fn estimate(
+        study: &Study,
+        range: &Range<u64>,
+        rate: Option<f64>,
+    ) -> Result<StudySize, StudyError> {
+        let members = range.end - range.start;
+        let steps = study.sim_settings().steps;
+        let sample = range.start..range.end.min(range.start + 64);
+        let mut param_bytes = 0u64;
+        for i in sample.clone() {
+            let m = study.member(i)?;
+            // member, each varied value and backlash_m, each after a comma
+            param_bytes += i.to_string().len() as u64 + 1;
+            for v in m.values.iter().chain([&m.backlash_m]) {
+                param_bytes += format_number(*v).len() as u64 + 1;
+            }
+        }
+        let per_row =
+            param_bytes as f64 / (sample.end - sample.start).max(1) as f64 + METRIC_BYTES_PER_ROW as f64;
+        let header = header_line(study.columns()).len() as f64;
+        let checked = study.check_members() as f64 * members as f64 / study.members().max(1) as f64;
+        Ok(StudySize {
+            members,
+            steps,
+            member_steps: members as f64 * steps as f64,
+            check_member_steps: checked.ceil() * 2.0 * steps as f64,
+            members_csv_bytes: header + per_row * members as f64,
+            rate,
+        })
+    }
+
+    /// Estimated seconds on the device (the check included).
+    pub fn seconds(&self) -> Option<f64> {
+        let rate = self.rate.filter(|r| *r > 0.0)?;
+        Some((self.member_steps + self.check_member_steps) / rate)
+    }
+
+    /// One line for stderr, e.g. `study: 10000 members x 50000 steps =
+    /// 5.00e8 member-steps (+1.28e7 for the check at dt/2); estimated 5.1 s
+    /// on cpu (2 threads) at a planning rate of 1.00e8 member-steps/s;
+    /// members.csv about 3.0 MB`.
+    pub fn describe(&self, device: &str) -> String {
+        let time = match (self.seconds(), self.rate) {
+            (Some(s), Some(r)) => format!(
+                "estimated {} on {device} at a planning rate of {r:.2e} member-steps/s",
+                format_duration(s)
+            ),
+            _ => format!("no time estimate for {device}"),
+        };
+        format!(
+            "study: {} members x {} steps = {:.2e} member-steps (+{:.2e} for the check at dt/2); {time}; \
+             members.csv about {}",
+            self.members,
+            self.steps,
+            self.member_steps,
+            self.check_member_steps,
+            format_bytes(self.members_csv_bytes)
+        )
+    }
+
+    /// Why the study is too large to start without `--allow-large`
+    /// ([`MAX_ESTIMATED_S`], [`MAX_MEMBERS_CSV_BYTES`]), or `None`.
+    pub fn refusal(&self) -> Option<String> {
+        let mut why = Vec::new();
+        if let Some(s) = self.seconds().filter(|s| *s > MAX_ESTIMATED_S) {
+            why.push(format!(
+                "it would take about {} (more than {})",
+                format_duration(s),
+                format_duration(MAX_ESTIMATED_S)
+            ));
+        }
+        if self.members_csv_bytes > MAX_MEMBERS_CSV_BYTES {
+            why.push(format!(
+                "its members.csv would be about {} (more than {})",
+                format_bytes(self.members_csv_bytes),
+                format_bytes(MAX_MEMBERS_CSV_BYTES)
+            ));
+        }
+        (!why.is_empty()).then(|| why.join(" and "))
+    }
+}
+
+/// `bytes` with an SI prefix: `850 B`, `3.0 MB`, `600 GB`.
+pub fn format_bytes(bytes: f64) -> String {
+    const UNITS: [&str; 6] = ["kB", "MB", "GB", "TB", "PB", "EB"];
+    if bytes < 1000.0 {
+        return format!("{bytes:.0} B");
+    }
+    let mut value = bytes;
+    let mut unit = "B";
+    for u in UNITS {
+        if value < 1000.0 {
+            break;
+        }
+        value /= 1000.0;
+        unit = u;
+    }
+    let digits = if value < 10.0 { 1 } else { 0 };
+    format!("{value:.digits$} {unit}")
+}
+
+/// `seconds` in the unit a person reads best: `4.9 s`, `12 min`, `3.2 h`,
+/// `41 days`.
+pub fn format_duration(seconds: f64) -> String {
+    let (value, unit) = if seconds < 60.0 {
+        (seconds, "s")
+    } else if seconds < 3600.0 {
+        (seconds / 60.0, "min")
+    } else if seconds < 86_400.0 {
+        (seconds / 3600.0, "h")
+    } else {
+        (seconds / 86_400.0, "days")
+    };
+    let digits = if value < 10.0 { 1 } else { 0 };
+    format!("{value:.digits$} {unit}")
+}
+
+/// A rate per second in 3 significant digits or fewer, with k/M/G
+/// prefixes: `694/s`, `12.3k/s`, `1.50M/s`, `0.52/s`.
+pub fn format_rate(per_s: f64) -> String {
+    if !per_s.is_finite() || per_s <= 0.0 {
+        return "0/s".to_owned();
+    }
+    let (value, prefix) = if per_s >= 1e9 {
+        (per_s / 1e9, "G")
+    } else if per_s >= 1e6 {
+        (per_s / 1e6, "M")
+    } else if per_s >= 1e4 {
+        (per_s / 1e3, "k")
+    } else {
+        (per_s, "")
+    };
+    let digits = match (prefix.is_empty(), value) {
+        (_, v) if v >= 100.0 => 0,
+        (true, v) if v >= 10.0 => 0,
+        (false, v) if v >= 10.0 => 1,
+        (true, v) if v >= 1.0 => 1,
+        _ => 2,
+    };
+    format!("{value:.digits$}{prefix}/s")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_are_short() {
+        assert_eq!(format_rate(694.094285727484), "694/s");
+        assert_eq!(format_rate(12_345.6), "12.3k/s");
+        assert_eq!(format_rate(1.5e6), "1.50M/s");
+        assert_eq!(format_rate(45.67), "46/s");
+        assert_eq!(format_rate(3.26), "3.3/s");
+        assert_eq!(format_rate(0.5), "0.50/s");
+        assert_eq!(format_rate(0.0), "0/s");
+        for x in [0.013, 1.0, 9.99, 99.9, 999.9, 9999.0, 1e5, 9.9e8, 3e11] {
+            assert!(format_rate(x).len() <= 8, "{x}: {}", format_rate(x));
+        }
+    }
+
+    #[test]
+    fn bytes_and_durations() {
+        assert_eq!(format_bytes(850.0), "850 B");
+        assert_eq!(format_bytes(3.0e6), "3.0 MB");
+        assert_eq!(format_bytes(6.0e11), "600 GB");
+        assert_eq!(format_duration(4.9), "4.9 s");
+        assert_eq!(format_duration(720.0), "12 min");
+        assert_eq!(format_duration(41.0 * 86_400.0), "41 days");
+    }
+
+    #[test]
+    fn chunks_take_about_the_target_time() {
+        // 1e9 member-steps/s, 5e4 steps: 10 s is 2e5 members
+        assert_eq!(chunk_for_rate(1e9, 50_000, 1024, 1 << 18), 200_000);
+        assert_eq!(chunk_for_rate(1e9, 10, 1024, 1 << 18), 1 << 18);
+        assert_eq!(chunk_for_rate(6e7, 1_000_000_000, 1024, 1 << 18), 1024);
+        let n = chunk_for_rate(6e7, 50_000, 1024, 1 << 18);
+        let seconds = n as f64 * 50_000.0 / 6e7;
+        assert!((seconds - CHUNK_TARGET_S).abs() < 0.01, "{seconds}");
+    }
+}
