@@ -239,8 +239,10 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(read(&other.join("notes.txt")), b"mine");
     assert_same_study(&other, &whole);
-    // --resume of an empty or missing directory just runs.
+    // --resume of an empty directory just runs (a missing one is refused:
+    // tests/ensemble_study.rs).
     let fresh = t.join("fresh");
+    std::fs::create_dir(&fresh).unwrap();
     let r = run_study(
         &study,
         &options(&fresh, Existing::Resume),

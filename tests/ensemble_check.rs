@@ -110,7 +110,30 @@ fn a_coarse_step_is_flagged_against_the_study_interval() {
         "{:?}",
         c.warnings
     );
-    assert!(report.summary.table().contains("beyond its 95 % CI"));
+    let table = report.summary.table();
+    assert!(table.contains("beyond its 95 % CI"));
+    // the table fits a terminal of 100 columns (issue 15, point 4): the
+    // metric rows, the rattle lines and the check's rows with their warnings
+    println!("{table}");
+    let widest = table.lines().map(|l| l.chars().count()).max().unwrap();
+    assert!(
+        widest <= gearsim::ensemble::summary::TABLE_COLUMNS,
+        "{widest} columns:\n{table}"
+    );
+    for m in &report.summary.metrics {
+        let row = table
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(m.metric.as_str()))
+            .unwrap_or_else(|| panic!("no row for {}", m.metric));
+        // the row's mean, to its 4 significant digits, is the summary's
+        let mean: f64 = row.split_whitespace().nth(1).unwrap().parse().unwrap();
+        let want = m.mean.unwrap();
+        assert!(
+            (mean - want).abs() <= 5e-4 * want.abs(),
+            "{}: {mean} against {want}",
+            m.metric
+        );
+    }
     // the config's own warning of a step too coarse for contact is in the summaries too
     assert!(
         report

@@ -849,10 +849,11 @@ fn a_study_warns_about_a_coarse_step() {
     );
 }
 
-/// `--resume` on a directory that holds no study starts one (a Slurm task's
-/// first run passes --resume too) and says so.
+/// `--resume` on a missing directory is refused (a mistyped DIR would start
+/// a new study unseen), naming the directory and the fix; on an existing
+/// empty one (a Slurm job script's `mkdir -p`) it starts the study and says so.
 #[test]
-fn resume_on_a_missing_directory_says_it_starts_a_new_study() {
+fn resume_refuses_a_missing_directory_and_starts_in_an_empty_one() {
     let t = tempfile::tempdir().unwrap();
     let t = t.path();
     let study = load(&write_config(
@@ -860,22 +861,54 @@ fn resume_on_a_missing_directory_says_it_starts_a_new_study() {
         "s.toml",
         "[ensemble]\nmembers = 4\nseed = 1\n",
     ));
-    let options = StudyOptions {
-        existing: gearsim::ensemble::Existing::Resume,
-        ..StudyOptions::new(t.join("new"))
+    let resume = |dir: &std::path::Path, notes: &mut Vec<String>| {
+        let options = StudyOptions {
+            existing: gearsim::ensemble::Existing::Resume,
+            ..StudyOptions::new(dir)
+        };
+        gearsim::ensemble::run_study_with_notes(
+            &study,
+            &options,
+            &mut CpuRunner::new(Precision::F64),
+            &mut |_, _| {},
+            &mut |n| notes.push(n.to_owned()),
+        )
     };
     let mut notes = Vec::new();
-    gearsim::ensemble::run_study_with_notes(
-        &study,
-        &options,
-        &mut CpuRunner::new(Precision::F64),
-        &mut |_, _| {},
-        &mut |n| notes.push(n.to_owned()),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let missing = t.join("new");
+    match resume(&missing, &mut notes) {
+        Err(StudyError::Input(m)) => assert!(
+            m.contains("new does not exist")
+                && m.contains("no study to continue")
+                && m.contains("drop --resume"),
+            "{m}"
+        ),
+        other => panic!("{other:?}"),
+    }
+    assert!(!missing.exists(), "the refusal created nothing");
+    std::fs::create_dir(&missing).unwrap();
+    resume(&missing, &mut notes).unwrap_or_else(|e| panic!("{e}"));
     assert!(
         notes.iter().any(|n| n.contains("holds no study yet")),
         "{notes:?}"
     );
-    assert!(t.join("new/members.csv").exists());
+    assert!(missing.join("members.csv").exists());
+}
+
+/// The same through the binary: exit 2 and the message.
+#[test]
+fn ensemble_resume_of_a_missing_directory_exits_2() {
+    let t = tempfile::tempdir().unwrap();
+    let config = write_config(t.path(), "s.toml", "[ensemble]\nmembers = 4\nseed = 1\n");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .arg("ensemble")
+        .arg(&config)
+        .args(["--device", "cpu", "--resume", "--out"])
+        .arg(t.path().join("typo"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("typo does not exist"), "{err}");
+    assert!(!t.path().join("typo").exists());
 }

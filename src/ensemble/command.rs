@@ -245,14 +245,22 @@ fn shell_word(word: &str) -> String {
 /// --out, --resume and every flag that the study (its hash) or the device
 /// depends on.
 pub fn resume_command(args: &EnsembleArgs, out_dir: &Path) -> String {
+    study_command(args, out_dir, true)
+}
+
+/// [`resume_command`], or without `--resume` (`resume` false) the command
+/// that starts the study again.
+fn study_command(args: &EnsembleArgs, out_dir: &Path, resume: bool) -> String {
     let mut w: Vec<String> = vec![
         "gearsim".into(),
         "ensemble".into(),
         shell_word(&args.config.to_string_lossy()),
         "--out".into(),
         shell_word(&out_dir.to_string_lossy()),
-        "--resume".into(),
     ];
+    if resume {
+        w.push("--resume".into());
+    }
     let mut flag = |name: &str, value: Option<String>| {
         if let Some(v) = value {
             w.push(format!("--{name}"));
@@ -283,7 +291,7 @@ pub fn resume_command(args: &EnsembleArgs, out_dir: &Path) -> String {
 
 /// Columns of the progress bar itself; the text after it is at most
 /// [`PROGRESS_TEXT_COLUMNS`], so that the line fits 80 columns.
-pub const PROGRESS_BAR_COLUMNS: usize = 20;
+pub const PROGRESS_BAR_COLUMNS: usize = 16;
 /// See [`PROGRESS_BAR_COLUMNS`].
 pub const PROGRESS_TEXT_COLUMNS: usize = 80 - PROGRESS_BAR_COLUMNS - 1;
 
@@ -328,14 +336,15 @@ impl Progress {
         Progress {
             bar,
             plain: !quiet && !terminal,
-            phase: "members checked",
+            phase: "checked",
             started: Instant::now(),
-            first_done: None,
+            first_done: Some(0),
             last: None,
         }
     }
 
-    /// From here on the members are computed (the rate starts anew).
+    /// From here on the members are computed (the rate starts anew; before,
+    /// they are checked).
     fn computing(&mut self) {
         if self.phase != "members" {
             self.phase = "members";
@@ -508,10 +517,19 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let report = match result {
         Ok(r) => r,
         Err(StudyError::Interrupted { done, total }) => {
-            eprintln!(
-                "interrupted: {done} of {total} members done; resume with: {}",
-                resume_command(args, &out_dir)
-            );
+            if out_dir.is_dir() {
+                eprintln!(
+                    "interrupted: {done} of {total} members done; resume with: {}",
+                    resume_command(args, &out_dir)
+                );
+            } else {
+                // stopped before anything was written (while the members
+                // were checked): nothing to resume
+                eprintln!(
+                    "interrupted before the first chunk: nothing was computed or written; start again with: {}",
+                    study_command(args, &out_dir, false)
+                );
+            }
             return Ok(ExitCode::from(130));
         }
         Err(StudyError::Run(m)) if out_dir.join(MANIFEST_JSON).is_file() => {
@@ -616,4 +634,30 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_progress_line_fits_80_columns_and_its_rate_is_short() {
+        let text = progress_text(2500, 10_000, "members", 694.094285727484, 3.6);
+        assert_eq!(text, "2500/10000 members 694/s 3.6 s ETA 11 s");
+        // the widest: a billion members, checked, at a huge rate, for days
+        let widest = progress_text(
+            999_999_999,
+            1_000_000_000,
+            "checked",
+            1.234_567e12,
+            9.9e6,
+        );
+        assert!(widest.contains(" 1.23T/s ") && widest.contains(" ETA "), "{widest}");
+        assert!(
+            PROGRESS_BAR_COLUMNS + 1 + widest.chars().count() <= 80,
+            "{widest}"
+        );
+        let done = progress_text(10, 10, "members", 0.0, 0.0);
+        assert_eq!(done, "10/10 members 0/s 0.0 s");
+    }
 }

@@ -130,13 +130,16 @@ impl StudySize {
             ),
             _ => format!("no time estimate for {device}"),
         };
+        let check = if self.check_member_steps > 0.0 {
+            format!(" (+{:.2e} for the check at dt/2)", self.check_member_steps)
+        } else {
+            String::new()
+        };
         format!(
-            "study: {} members x {} steps = {:.2e} member-steps (+{:.2e} for the check at dt/2); {time}; \
-             members.csv about {}",
+            "study: {} members x {} steps = {:.2e} member-steps{check}; {time}; members.csv about {}",
             self.members,
             self.steps,
             self.member_steps,
-            self.check_member_steps,
             format_bytes(self.members_csv_bytes)
         )
     }
@@ -198,13 +201,15 @@ pub fn format_duration(seconds: f64) -> String {
     format!("{value:.digits$} {unit}")
 }
 
-/// A rate per second in 3 significant digits or fewer, with k/M/G
+/// A rate per second in 3 significant digits or fewer, with k/M/G/T
 /// prefixes: `694/s`, `12.3k/s`, `1.50M/s`, `0.52/s`.
 pub fn format_rate(per_s: f64) -> String {
     if !per_s.is_finite() || per_s <= 0.0 {
         return "0/s".to_owned();
     }
-    let (value, prefix) = if per_s >= 1e9 {
+    let (value, prefix) = if per_s >= 1e12 {
+        (per_s / 1e12, "T")
+    } else if per_s >= 1e9 {
         (per_s / 1e9, "G")
     } else if per_s >= 1e6 {
         (per_s / 1e6, "M")

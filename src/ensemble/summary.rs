@@ -715,14 +715,17 @@ impl Summary {
     /// The aligned table printed after a study: one line per metric, then the
     /// member counts and the rattle probability.
     pub fn table(&self) -> String {
-        let head = [
-            "metric", "count", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max",
-        ];
+        // within TABLE_COLUMNS: 4 significant digits, p1 and p99 left to
+        // summary.csv, and the count once below when all metrics share it
+        let head = ["metric", "mean", "sd", "min", "p5", "p50", "p95", "max"];
+        let picked = ["mean", "sd", "min", "p5", "p50", "p95", "max"];
         let mut rows: Vec<Vec<String>> = vec![head.iter().map(|s| s.to_string()).collect()];
         for m in &self.metrics {
-            let mut r = vec![m.metric.clone(), m.count.to_string()];
-            for (_, v) in m.named().iter().take(9) {
-                r.push(v.map_or_else(|| "-".to_owned(), short));
+            let mut r = vec![m.metric.clone()];
+            for (name, v) in m.named() {
+                if picked.contains(&name) {
+                    r.push(v.map_or_else(|| "-".to_owned(), short));
+                }
             }
             rows.push(r);
         }
@@ -742,6 +745,17 @@ impl Summary {
             out.push_str(line.trim_end());
             out.push('\n');
         }
+        let counts: Vec<u64> = self.metrics.iter().map(|m| m.count).collect();
+        if counts.windows(2).all(|w| w[0] == w[1]) {
+            if let Some(n) = counts.first() {
+                let _ = writeln!(out, "(each metric over {n} members; p1, p99 in summary.csv)");
+            }
+        } else {
+            let _ = writeln!(out, "(members per metric, p1, p99 in summary.csv)");
+            for m in &self.metrics {
+                let _ = writeln!(out, "  {}: {} members", m.metric, m.count);
+            }
+        }
         let c = &self.members;
         let _ = writeln!(
             out,
@@ -753,7 +767,7 @@ impl Summary {
             (Some(p), Some(lo), Some(hi)) => {
                 let _ = writeln!(
                     out,
-                    "rattle probability (ok members with back-flank impacts): {:.2} % ({} of {}), 95 % CI [{:.2}, {:.2}] % (Wilson)",
+                    "rattle probability (ok members with back-flank impacts): {:.2} % ({} of {})\n  95 % CI [{:.2}, {:.2}] % (Wilson)",
                     100.0 * p,
                     r.members_with_back_impacts,
                     r.of_members,
@@ -770,16 +784,21 @@ impl Summary {
     }
 }
 
-/// A compact number for the table: 5 significant digits.
+/// Most columns of a line of [`Summary::table`] (its check section
+/// included), for a terminal of 100 columns.
+pub const TABLE_COLUMNS: usize = 100;
+
+/// A compact number for the table: 4 significant digits, at most 9
+/// characters (`-4.937e-6`).
 fn short(x: f64) -> String {
     if x == 0.0 {
         "0".to_owned()
     } else if x.fract() == 0.0 && x.abs() < 1e6 {
         format!("{x}")
-    } else if (1e-2..1e5).contains(&x.abs()) {
-        let digits = (4 - x.abs().log10().floor() as i32).max(0) as usize;
+    } else if (1e-2..1e4).contains(&x.abs()) {
+        let digits = (3 - x.abs().log10().floor() as i32).max(0) as usize;
         format!("{x:.digits$}")
     } else {
-        format!("{x:.4e}")
+        format!("{x:.3e}")
     }
 }

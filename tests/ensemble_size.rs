@@ -1,0 +1,152 @@
+//! Before a study starts (issue 15, point 2): its size and estimate on
+//! stderr, a refusal of an absurd size with the estimate (exit 2) unless
+//! `--allow-large`, and the check of every member before the first chunk
+//! showing progress and stopping on SIGINT (exit 130) within a block.
+
+use gearsim::ensemble::size::{StudySize, CPU_MEMBER_STEPS_PER_THREAD_S, METRIC_BYTES_PER_ROW};
+use gearsim::ensemble::Study;
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn default_study() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/backlash_mc.toml")
+}
+
+fn gearsim() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
+    c.env_remove("SLURM_ARRAY_TASK_ID");
+    c
+}
+
+/// The estimate against the study's own numbers: members x steps, the check's
+/// 2 x steps per checked member, and members.csv from the parameter columns
+/// of real members plus the metric allowance; then the real members.csv of a
+/// small run lies within 15 % of its estimate.
+#[test]
+fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
+    let study = Study::load(&default_study(), Some(400), None).unwrap();
+    let steps = study.sim_settings().steps;
+    assert_eq!(steps, 50_000);
+    let size = StudySize::estimate(&study, &(0..400), Some(2.0 * CPU_MEMBER_STEPS_PER_THREAD_S))
+        .unwrap();
+    assert_eq!(size.member_steps, 400.0 * 50_000.0);
+    assert_eq!(size.check_member_steps, 64.0 * 2.0 * 50_000.0);
+    let seconds = (400.0 + 128.0) * 50_000.0 / (2.0 * CPU_MEMBER_STEPS_PER_THREAD_S);
+    assert!((size.seconds().unwrap() - seconds).abs() < 1e-9 * seconds);
+    assert!(size.members_csv_bytes > 400.0 * METRIC_BYTES_PER_ROW as f64);
+
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("s");
+    let o = gearsim()
+        .arg("ensemble")
+        .arg(default_study())
+        .args(["--members", "400", "--device", "cpu", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("study: "))
+        .unwrap_or_else(|| panic!("no study line: {err}"));
+    assert!(
+        line.starts_with("study: 400 members x 50000 steps = 2.00e7 member-steps (+6.40e6 for the check at dt/2); estimated ")
+            && line.contains(" on cpu (")
+            && line.contains("members.csv about "),
+        "{line}"
+    );
+    let real = std::fs::metadata(out.join("members.csv")).unwrap().len() as f64;
+    let ratio = size.members_csv_bytes / real;
+    assert!((0.85..1.15).contains(&ratio), "estimate {} against {real}", size.members_csv_bytes);
+}
+
+#[test]
+fn an_absurd_study_is_refused_with_its_estimate_unless_allowed() {
+    let started = Instant::now();
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("huge");
+    let o = gearsim()
+        .arg("ensemble")
+        .arg(default_study())
+        .args(["--members", "1000000000", "--device", "cpu", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the study is too large to start")
+            && err.contains("its members.csv would be about")
+            && err.contains("(more than 200 GB)")
+            && err.contains("study: 1000000000 members x 50000 steps = 5.00e13 member-steps")
+            && err.contains("--allow-large"),
+        "{err}"
+    );
+    assert!(!out.exists(), "the refusal wrote nothing");
+    assert!(started.elapsed() < Duration::from_secs(30), "{:?}", started.elapsed());
+}
+
+/// 5 million members: checking them all takes seconds; SIGINT during it
+/// exits 130 within a block, after progress lines, and says that nothing
+/// was written and how to start again.
+#[test]
+fn sigint_while_the_members_are_checked_exits_130_soon() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("big");
+    let mut child = gearsim()
+        .arg("ensemble")
+        .arg(default_study())
+        .args(["--members", "5000000", "--device", "cpu", "--threads", "1", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    // the first progress line of the check
+    while !lines.iter().any(|l: &String| l.contains("/5000000 checked")) {
+        assert!(Instant::now() < deadline, "no progress line: {lines:?}");
+        if let Ok(l) = rx.recv_timeout(Duration::from_secs(1)) {
+            lines.push(l);
+        }
+    }
+    // SAFETY: a plain kill(2) of our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let sent = Instant::now();
+    let status = child.wait().unwrap();
+    let took = sent.elapsed();
+    reader.join().unwrap();
+    lines.extend(rx.try_iter());
+    let err = lines.join("\n");
+    println!("{err}\nexit {took:?} after SIGINT");
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    assert!(
+        lines[0].starts_with("study: 5000000 members x 50000 steps"),
+        "{err}"
+    );
+    // nothing was written, so the hint starts the study again (a --resume
+    // of the missing directory would be refused)
+    let hint = lines
+        .iter()
+        .find(|l| l.starts_with("interrupted"))
+        .unwrap_or_else(|| panic!("no interrupted line: {err}"));
+    assert!(
+        hint.starts_with("interrupted before the first chunk: nothing was computed or written; start again with: gearsim ensemble ")
+            && !hint.contains("--resume")
+            && hint.ends_with("--members 5000000 --threads 1"),
+        "{hint}"
+    );
+    assert!(!out.exists(), "nothing was written");
+}
