@@ -80,6 +80,15 @@ pub struct RunArgs {
     /// force, both speeds) to this PNG or SVG, as `gearsim plot trajectory` does.
     #[arg(long, value_name = "FIG.png|FIG.svg")]
     pub plot: Option<PathBuf>,
+    /// Write a trajectory of more than 10 GB, or plot more than 10 million
+    /// rows (the estimate is checked before the run; without this flag such
+    /// a run is refused with the estimate and the output interval that fits).
+    #[arg(long)]
+    pub allow_large: bool,
+    /// No progress bar (it is shown only on a terminal, for runs of more
+    /// than a second or so).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// `gearsim plot`.
@@ -113,6 +122,9 @@ pub enum PlotCommand {
 pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
     match command {
         PlotCommand::Trajectory { csv, config, out } => {
+            crate::plot::check_extension(out).map_err(plot_error)?;
+            crate::output::check_output_file("--out", out, &["png", "svg"])
+                .map_err(CliError::Input)?;
             let params = config
                 .as_deref()
                 .map(load_config)
@@ -123,6 +135,7 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
             eprintln!("wrote {}", out.display());
         }
         PlotCommand::Study { dir, out } => {
+            check_study_dir(dir)?;
             let plots = crate::plot::study(dir, out).map_err(plot_error)?;
             for note in &plots.notes {
                 eprintln!("note: {note}");
@@ -135,6 +148,23 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `plot study DIR`: DIR must be a study directory (exit 2 otherwise).
+fn check_study_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    let members = dir.join(crate::ensemble::run::MEMBERS_CSV);
+    if members.is_file() {
+        return Ok(());
+    }
+    let why = if !dir.is_dir() {
+        "no such directory"
+    } else {
+        "no members.csv"
+    };
+    Err(CliError::Input(format!(
+        "not a study directory: {} ({why}); give a directory written by `gearsim ensemble` or `gearsim merge`",
+        dir.display()
+    )))
 }
 
 fn plot_error(e: crate::plot::PlotError) -> CliError {
@@ -165,9 +195,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     }
     let params = config.pair_params();
     let sim = config.sim_settings();
-    if let Some(fig) = &args.plot {
-        crate::plot::check_extension(fig).map_err(plot_error)?;
-    }
+    check_run_outputs(args, &sim)?;
+    let mut progress = RunProgress::new(args.quiet, &sim);
     let mut points = Vec::new();
     let keep_points = args.plot.is_some();
     let mut writer = match &args.trajectory {
@@ -187,6 +216,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     };
     let mut write_error = None;
     let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        progress.row(p.t_s);
         if keep_points {
             points.push(*p);
         }
@@ -220,8 +250,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     precision,
                     ..Default::default()
                 };
-                let mut engine = crate::gpu::GpuEngine::new(&options)
-                    .map_err(|e| CliError::Run(e.to_string()))?;
+                let mut engine = crate::gpu::GpuEngine::new(&options).map_err(gpu_error)?;
                 eprintln!(
                     "running on {} in {}",
                     engine.adapter_label(),
@@ -237,6 +266,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             }
         }
     };
+    drop(sink);
+    progress.finish();
     if let Some(e) = write_error {
         return Err(CliError::Run(format!("writing the trajectory failed: {e}")));
     }
@@ -262,6 +293,92 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A GPU error as a command's failure: a bad `--adapter` or f64 where it is
+/// not offered is bad input (exit 2), the rest a device failure (exit 1).
+fn gpu_error(e: crate::gpu::GpuError) -> CliError {
+    if e.is_bad_input() {
+        CliError::Input(e.to_string())
+    } else {
+        CliError::Run(e.to_string())
+    }
+}
+
+/// Before the run: `--metrics` and `--plot` (and `--trajectory`) can be
+/// written where they point, with the right extension, and the trajectory
+/// is not too large without `--allow-large` (all exit 2).
+fn check_run_outputs(args: &RunArgs, sim: &crate::integrate::SimSettings) -> Result<(), CliError> {
+    use crate::output::check_output_file;
+    if let Some(path) = &args.metrics {
+        check_output_file("--metrics", path, &["json"]).map_err(CliError::Input)?;
+    }
+    if let Some(path) = &args.plot {
+        crate::plot::check_extension(path).map_err(plot_error)?;
+        check_output_file("--plot", path, &["png", "svg"]).map_err(CliError::Input)?;
+    }
+    if let Some(path) = &args.trajectory {
+        check_output_file("--trajectory", path, &["csv"]).map_err(CliError::Input)?;
+    }
+    let size = crate::output::TrajectorySize::of(sim);
+    let refusal = size.refusal(args.trajectory.is_some(), args.plot.is_some(), sim);
+    match refusal {
+        Some(why) if !args.allow_large => Err(CliError::Input(format!(
+            "{}: the run is too large: {why}",
+            args.config.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// A progress bar for `gearsim run` on stderr: on a terminal only, not
+/// with `--quiet`, drawn from the trajectory rows' times (every
+/// [`RunProgress::EVERY_ROWS`] rows, so that it costs nothing measurable).
+struct RunProgress {
+    bar: Option<indicatif::ProgressBar>,
+    duration_s: f64,
+    rows: u64,
+}
+
+impl RunProgress {
+    const EVERY_ROWS: u64 = 4096;
+
+    fn new(quiet: bool, sim: &crate::integrate::SimSettings) -> Self {
+        use std::io::IsTerminal;
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(1000),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            let style = indicatif::ProgressStyle::with_template(
+                "{bar:30} {percent:>3} % of the simulated time  elapsed {elapsed}  ETA {eta}",
+            )
+            .expect("valid template");
+            bar.set_style(style);
+            bar
+        });
+        RunProgress {
+            bar,
+            duration_s: sim.duration_s(),
+            rows: 0,
+        }
+    }
+
+    fn row(&mut self, t_s: f64) {
+        self.rows += 1;
+        if self.rows % Self::EVERY_ROWS != 0 {
+            return;
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position((1000.0 * t_s / self.duration_s).clamp(0.0, 1000.0) as u64);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 /// `run --device auto`: the adapter to pin (`Some(Some(name))`) when the

@@ -99,3 +99,135 @@ pub fn metrics_table(m: &Metrics) -> String {
         .map(|(k, v)| format!("{k:<width$}  {v:>vwidth$}\n"))
         .collect()
 }
+
+/// Bytes of one trajectory CSV row: 145 on average over the 20 001 rows of
+/// paper case 3 (`configs/paper_case3_sine.toml`), rounded up.
+pub const TRAJECTORY_BYTES_PER_ROW: u64 = 150;
+
+/// Largest trajectory CSV that `gearsim run --trajectory` writes without
+/// `--allow-large`: 10 GB (at [`TRAJECTORY_BYTES_PER_ROW`]).
+pub const MAX_TRAJECTORY_BYTES: f64 = 10e9;
+
+/// Most rows `gearsim run --plot` holds in memory without `--allow-large`
+/// (each a [`TrajectoryPoint`], 80 bytes: 800 MB), and more than a figure
+/// can show anyway.
+pub const MAX_PLOTTED_ROWS: u64 = 10_000_000;
+
+/// The size of a run's trajectory before it runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectorySize {
+    /// Rows: t = 0 and one every output interval up to the duration.
+    pub rows: u64,
+    /// Estimated bytes of the CSV.
+    pub csv_bytes: f64,
+}
+
+impl TrajectorySize {
+    /// The rows of a run over `sim` (`output_every_steps` 0: the t = 0 row only).
+    pub fn of(sim: &crate::integrate::SimSettings) -> Self {
+        let rows = match sim.output_every_steps {
+            0 => 1,
+            every => sim.steps / every + 1,
+        };
+        TrajectorySize {
+            rows,
+            csv_bytes: rows as f64 * TRAJECTORY_BYTES_PER_ROW as f64,
+        }
+    }
+
+    /// Why the run would write (`csv`) or hold for a figure (`plot`) too
+    /// much to start without `--allow-large`, with the numbers and the fix;
+    /// `None` when it fits.
+    pub fn refusal(
+        &self,
+        csv: bool,
+        plot: bool,
+        sim: &crate::integrate::SimSettings,
+    ) -> Option<String> {
+        let mut why = Vec::new();
+        if csv && self.csv_bytes > MAX_TRAJECTORY_BYTES {
+            why.push(format!(
+                "its trajectory CSV would be about {} (more than {})",
+                crate::ensemble::size::format_bytes(self.csv_bytes),
+                crate::ensemble::size::format_bytes(MAX_TRAJECTORY_BYTES)
+            ));
+        }
+        if plot && self.rows > MAX_PLOTTED_ROWS {
+            why.push(format!(
+                "its figure would hold {} rows in memory (more than {MAX_PLOTTED_ROWS})",
+                self.rows
+            ));
+        }
+        if why.is_empty() {
+            return None;
+        }
+        // the interval that gives MAX_PLOTTED_ROWS rows, in whole steps
+        let every = (sim.steps / MAX_PLOTTED_ROWS.min(sim.steps).max(1)).max(1);
+        Some(format!(
+            "{}: {} rows, one every simulation.output_interval_s = {:e} s over {:e} s; set \
+             simulation.output_interval_s to {:e} or more ({} rows), shorten simulation.duration_s, or pass \
+             --allow-large",
+            why.join(" and "),
+            self.rows,
+            sim.output_interval_s(),
+            sim.duration_s(),
+            every as f64 * sim.dt_s,
+            sim.steps / every + 1
+        ))
+    }
+}
+
+/// Checks before a run that an output file can be written where `flag`
+/// (`--metrics`, `--plot`, ...) puts it: its extension is one of
+/// `extensions` (lower case, without the dot), it is not a directory, and
+/// its directory exists and takes a new file. The message names the flag,
+/// the path and the fix.
+pub fn check_output_file(
+    flag: &str,
+    path: &std::path::Path,
+    extensions: &[&str],
+) -> Result<(), String> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if !extensions.contains(&ext.as_str()) {
+        let want: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
+        return Err(format!(
+            "{flag} {}: the file name must end in {}",
+            path.display(),
+            want.join(" or ")
+        ));
+    }
+    if path.is_dir() {
+        return Err(format!(
+            "{flag} {}: is a directory; give a file name in it",
+            path.display()
+        ));
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(format!(
+            "{flag} {}: the directory {} does not exist; create it (mkdir -p {}) or write elsewhere",
+            path.display(),
+            parent.display(),
+            parent.display()
+        ));
+    }
+    // a probe file, removed at once: permissions, a read-only filesystem
+    let probe = parent.join(format!(".gearsim-probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "{flag} {}: cannot write in {}: {e}; write elsewhere",
+            path.display(),
+            parent.display()
+        )),
+    }
+}

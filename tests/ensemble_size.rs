@@ -29,8 +29,8 @@ fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
     let study = Study::load(&default_study(), Some(400), None).unwrap();
     let steps = study.sim_settings().steps;
     assert_eq!(steps, 50_000);
-    let size = StudySize::estimate(&study, &(0..400), Some(2.0 * CPU_MEMBER_STEPS_PER_THREAD_S))
-        .unwrap();
+    let size =
+        StudySize::estimate(&study, &(0..400), Some(2.0 * CPU_MEMBER_STEPS_PER_THREAD_S)).unwrap();
     assert_eq!(size.member_steps, 400.0 * 50_000.0);
     assert_eq!(size.check_member_steps, 64.0 * 2.0 * 50_000.0);
     let seconds = (400.0 + 128.0) * 50_000.0 / (2.0 * CPU_MEMBER_STEPS_PER_THREAD_S);
@@ -60,7 +60,11 @@ fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
     );
     let real = std::fs::metadata(out.join("members.csv")).unwrap().len() as f64;
     let ratio = size.members_csv_bytes / real;
-    assert!((0.85..1.15).contains(&ratio), "estimate {} against {real}", size.members_csv_bytes);
+    assert!(
+        (0.85..1.15).contains(&ratio),
+        "estimate {} against {real}",
+        size.members_csv_bytes
+    );
 }
 
 #[test]
@@ -86,7 +90,11 @@ fn an_absurd_study_is_refused_with_its_estimate_unless_allowed() {
         "{err}"
     );
     assert!(!out.exists(), "the refusal wrote nothing");
-    assert!(started.elapsed() < Duration::from_secs(30), "{:?}", started.elapsed());
+    assert!(
+        started.elapsed() < Duration::from_secs(30),
+        "{:?}",
+        started.elapsed()
+    );
 }
 
 /// 5 million members: checking them all takes seconds; SIGINT during it
@@ -99,7 +107,15 @@ fn sigint_while_the_members_are_checked_exits_130_soon() {
     let mut child = gearsim()
         .arg("ensemble")
         .arg(default_study())
-        .args(["--members", "5000000", "--device", "cpu", "--threads", "1", "--out"])
+        .args([
+            "--members",
+            "5000000",
+            "--device",
+            "cpu",
+            "--threads",
+            "1",
+            "--out",
+        ])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -115,7 +131,10 @@ fn sigint_while_the_members_are_checked_exits_130_soon() {
     let mut lines = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(120);
     // the first progress line of the check
-    while !lines.iter().any(|l: &String| l.contains("/5000000 checked")) {
+    while !lines
+        .iter()
+        .any(|l: &String| l.contains("/5000000 checked"))
+    {
         assert!(Instant::now() < deadline, "no progress line: {lines:?}");
         if let Ok(l) = rx.recv_timeout(Duration::from_secs(1)) {
             lines.push(l);

@@ -603,9 +603,18 @@ fn check_size(
     shard: Shard,
     runner: &dyn MemberRunner,
 ) -> Result<(), CliError> {
-    let size = StudySize::estimate(study, &shard.range(study.members()), runner.estimated_rate())?;
+    let size = StudySize::estimate(
+        study,
+        &shard.range(study.members()),
+        runner.estimated_rate(),
+    )?;
     let info = runner.describe();
-    let device = format!("{} ({}, {})", info.device, info.adapter, info.precision.name());
+    let device = format!(
+        "{} ({}, {})",
+        info.device,
+        info.adapter,
+        info.precision.name()
+    );
     let line = size.describe(&device);
     if let (Some(why), false) = (size.refusal(), args.allow_large) {
         return Err(CliError::Input(format!(
@@ -645,14 +654,11 @@ mod tests {
         let text = progress_text(2500, 10_000, "members", 694.094285727484, 3.6);
         assert_eq!(text, "2500/10000 members 694/s 3.6 s ETA 11 s");
         // the widest: a billion members, checked, at a huge rate, for days
-        let widest = progress_text(
-            999_999_999,
-            1_000_000_000,
-            "checked",
-            1.234_567e12,
-            9.9e6,
+        let widest = progress_text(999_999_999, 1_000_000_000, "checked", 1.234_567e12, 9.9e6);
+        assert!(
+            widest.contains(" 1.23T/s ") && widest.contains(" ETA "),
+            "{widest}"
         );
-        assert!(widest.contains(" 1.23T/s ") && widest.contains(" ETA "), "{widest}");
         assert!(
             PROGRESS_BAR_COLUMNS + 1 + widest.chars().count() <= 80,
             "{widest}"

@@ -14,8 +14,8 @@
 //! tests only; it is read by [`FaultPlan::from_env`] in the `ensemble` command.
 
 use super::runner::{ChunkContext, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo};
-use crate::cli::CliError;
 use super::size;
+use crate::cli::CliError;
 use crate::gpu::{GpuEngine, GpuError, GpuOptions, Watch};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
@@ -162,8 +162,14 @@ impl MemberRunner for GpuRunner {
     /// not the whole study, and the progress of a long study moves chunk by
     /// chunk as well as dispatch by dispatch.
     fn chunk_for(&self, steps: u64) -> usize {
-        let rate = self.estimated_rate().unwrap_or(size::HARDWARE_GPU_MEMBER_STEPS_S);
-        let floor = if self.is_software() { 1024 } else { GPU_MIN_CHUNK_MEMBERS };
+        let rate = self
+            .estimated_rate()
+            .unwrap_or(size::HARDWARE_GPU_MEMBER_STEPS_S);
+        let floor = if self.is_software() {
+            1024
+        } else {
+            GPU_MIN_CHUNK_MEMBERS
+        };
         size::chunk_for_rate(rate, steps, floor, self.preferred_chunk())
     }
 
@@ -227,6 +233,19 @@ impl GpuChoice {
 /// For `--device gpu`, and `--device auto` on the adapter it chose: a
 /// runner on any adapter, software ones included.
 pub fn any_runner(choice: &GpuChoice) -> Result<Box<dyn MemberRunner>, CliError> {
+    // an --adapter that matches none, or f64 where it is not offered, is a
+    // bad flag (exit 2); no adapter at all is a device failure (exit 1),
+    // unless --fallback-cpu takes the CPU instead
+    let options = GpuOptions {
+        adapter: choice.adapter.clone(),
+        precision: choice.precision.unwrap_or(Precision::F32),
+        ..GpuOptions::default()
+    };
+    if let Err(e) = crate::gpu::find_adapter(&options) {
+        if e.is_bad_input() {
+            return Err(CliError::Input(e.to_string()));
+        }
+    }
     let r = choice.retrying().map_err(CliError::Run)?;
     Ok(Box::new(r))
 }

@@ -480,8 +480,7 @@ impl MemberRunner for RetryingRunner {
     }
 
     fn chunk_for(&self, steps: u64) -> usize {
-        self.active()
-            .map_or(self.preferred, |r| r.chunk_for(steps))
+        self.active().map_or(self.preferred, |r| r.chunk_for(steps))
     }
 
     fn estimated_rate(&self) -> Option<f64> {

@@ -98,8 +98,8 @@ impl StudySize {
                 param_bytes += format_number(*v).len() as u64 + 1;
             }
         }
-        let per_row =
-            param_bytes as f64 / (sample.end - sample.start).max(1) as f64 + METRIC_BYTES_PER_ROW as f64;
+        let per_row = param_bytes as f64 / (sample.end - sample.start).max(1) as f64
+            + METRIC_BYTES_PER_ROW as f64;
         let header = header_line(study.columns()).len() as f64;
         let checked = study.check_members() as f64 * members as f64 / study.members().max(1) as f64;
         Ok(StudySize {

@@ -748,7 +748,10 @@ impl Summary {
         let counts: Vec<u64> = self.metrics.iter().map(|m| m.count).collect();
         if counts.windows(2).all(|w| w[0] == w[1]) {
             if let Some(n) = counts.first() {
-                let _ = writeln!(out, "(each metric over {n} members; p1, p99 in summary.csv)");
+                let _ = writeln!(
+                    out,
+                    "(each metric over {n} members; p1, p99 in summary.csv)"
+                );
             }
         } else {
             let _ = writeln!(out, "(members per metric, p1, p99 in summary.csv)");

@@ -355,7 +355,9 @@ pub enum GpuError {
     },
     /// The caller's stop flag ([`Watch`]) was set: the run stopped between
     /// two dispatches and its results are discarded.
-    #[error("adapter {adapter}: stopped between dispatches, as asked; the run's results are discarded")]
+    #[error(
+        "adapter {adapter}: stopped between dispatches, as asked; the run's results are discarded"
+    )]
     Interrupted {
         /// The adapter.
         adapter: String,
@@ -368,6 +370,34 @@ pub enum GpuError {
         /// What is wrong and what to do.
         message: String,
     },
+}
+
+impl GpuError {
+    /// Whether the error is the user's choice of adapter or precision
+    /// (an `--adapter` that matches none of the adapters found, f64 on an
+    /// adapter without SHADER_F64): bad input, exit 2 on the command line;
+    /// every other error is a device failure (exit 1), a missing adapter
+    /// included.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            GpuError::NoMatchingAdapter { .. } | GpuError::NoF64 { .. }
+        )
+    }
+}
+
+/// Finds the adapter that [`GpuEngine::new`] would take for `options`
+/// without building a device: its error is the one `new` would give.
+pub fn find_adapter(options: &GpuOptions) -> Result<wgpu::AdapterInfo, GpuError> {
+    let adapters = enumerate_adapters(adapter::env_backends());
+    let f64 = options.precision == Precision::F64;
+    let adapter = adapter::pick(adapters, options.adapter.as_deref(), f64)?;
+    if f64 && !adapter.features().contains(wgpu::Features::SHADER_F64) {
+        return Err(GpuError::NoF64 {
+            adapter: AdapterReport::of(&adapter).label(),
+        });
+    }
+    Ok(adapter.get_info())
 }
 
 /// What the caller of [`GpuEngine::run_watched`] sees and controls while a
