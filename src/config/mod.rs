@@ -30,6 +30,7 @@ mod validate;
 mod warn;
 
 pub use error::{ConfigError, ConfigErrorKind};
+pub use source::{cut_long_values, nearest, MAX_QUOTED_CHARS};
 pub use validate::MAX_STEPS;
 pub use warn::{coarse_step, steps_per_contact, warnings, ConfigWarning, MIN_STEPS_PER_CONTACT};
 
@@ -329,6 +330,33 @@ impl Config {
         config.simulation.output_interval_s = Some(config.simulation.output_interval());
         config.validate().map_err(|e| source.locate(e))?;
         Ok(config)
+    }
+
+    /// Checks the TOML syntax of a config's whole text (an `[ensemble]`
+    /// table included), with line and column.
+    pub fn check_syntax(text: &str) -> Result<(), ConfigError> {
+        source::Source::parse(text).map(drop)
+    }
+
+    /// A refusal of what the text holds at the key path `parts` (e.g.
+    /// `["ensemble", "vary", "contact.backlash_mn"]`), at its line and
+    /// column, with long quoted values cut: for tables outside [`Config`]
+    /// (a study's `[ensemble]` tables) that are refused like its own keys.
+    pub fn located_error(text: &str, parts: &[&str], message: &str) -> ConfigError {
+        let position = source::Source::parse(text)
+            .ok()
+            .and_then(|s| s.position_of_path(parts));
+        ConfigError::value(&parts.join("."), cut_long_values(message)).at(position)
+    }
+
+    /// A schema error of deserializing (part of) `text` with toml, located
+    /// and worded as the config's own (dotted key, position, the nearest
+    /// expected key).
+    pub fn schema_error_in(text: &str, error: &toml::de::Error) -> ConfigError {
+        match source::Source::parse(text) {
+            Ok(source) => source.schema_error(error),
+            Err(e) => e,
+        }
     }
 
     /// Reads the config file `path` and parses it; errors name the file.

@@ -77,7 +77,7 @@ impl<'a> Source<'a> {
             }
         };
         let position = span.map(|s| line_column(self.text, s.start));
-        ConfigError::schema(key, message).at(position)
+        ConfigError::schema(key, cut_long_values(&message)).at(position)
     }
 
     /// The same error, with the position of the value of its key, if the text has that key.
@@ -119,9 +119,22 @@ impl<'a> Source<'a> {
 
     /// The span of the value of the dotted `key` (its key's where the value has none).
     fn span_of(&self, key: &str) -> Option<Range<usize>> {
+        let parts: Vec<&str> = key.split('.').collect();
+        self.span_of_path(&parts)
+    }
+
+    /// 1-based (line, column) of the value at the key path `parts` (each
+    /// part one key, dots and all: a quoted `"contact.backlash_mm"` is one).
+    pub(super) fn position_of_path(&self, parts: &[&str]) -> Option<(usize, usize)> {
+        self.span_of_path(parts)
+            .map(|s| line_column(self.text, s.start))
+    }
+
+    /// [`Source::span_of`] by key path.
+    fn span_of_path(&self, parts: &[&str]) -> Option<Range<usize>> {
         let mut node = self.tree.as_ref()?;
         let mut entry_key = None;
-        for part in key.split('.') {
+        for &part in parts {
             let Node::Table(entries) = &node.value else {
                 return None;
             };
@@ -186,6 +199,49 @@ fn did_you_mean<'m>(field: &str, message: &'m str) -> Option<&'m str> {
     let names = expected.split('`').skip(1).step_by(2);
     let (distance, name) = names.map(|n| (edit_distance(field, n), n)).min()?;
     (distance <= 2.max(field.chars().count() / 3)).then_some(name)
+}
+
+/// The candidate nearest to the misspelt `word`, if it is near enough to
+/// be a typo (at most 2 edits, or a third of the word's length).
+pub fn nearest<'c>(word: &str, candidates: impl IntoIterator<Item = &'c str>) -> Option<&'c str> {
+    let (distance, name) = candidates
+        .into_iter()
+        .map(|n| (edit_distance(word, n), n))
+        .min()?;
+    (distance <= 2.max(word.chars().count() / 3)).then_some(name)
+}
+
+/// Most characters of a value or key quoted in a message; longer ones are
+/// cut ([`cut_long_values`]).
+pub const MAX_QUOTED_CHARS: usize = 80;
+
+/// `message` with every quoted text (between `"` or backquotes) longer than
+/// [`MAX_QUOTED_CHARS`] cut to its start, `…` and its length, so that a
+/// huge value is not echoed whole.
+pub fn cut_long_values(message: &str) -> String {
+    let mut out = String::with_capacity(message.len().min(4096));
+    let mut rest = message;
+    while let Some(open) = rest.find(['"', '`']) {
+        let quote = rest[open..].chars().next().expect("a quote");
+        out.push_str(&rest[..=open]);
+        let inner = &rest[open + 1..];
+        let Some(close) = inner.find(quote) else {
+            rest = inner;
+            continue;
+        };
+        let quoted = &inner[..close];
+        let n = quoted.chars().count();
+        if n > MAX_QUOTED_CHARS {
+            let head: String = quoted.chars().take(MAX_QUOTED_CHARS - 20).collect();
+            out.push_str(&format!("{head}… ({n} characters)"));
+        } else {
+            out.push_str(quoted);
+        }
+        out.push(quote);
+        rest = &inner[close + 1..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Levenshtein distance over characters.

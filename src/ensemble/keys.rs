@@ -89,16 +89,124 @@ impl Param {
 pub fn lookup(key: &str) -> Result<usize, String> {
     VARY_KEYS.iter().position(|k| *k == key).ok_or_else(|| {
         let hint = if key.starts_with("tolerances.") || key.starts_with("ensemble.") {
-            " (tolerance stacks go in [ensemble.tolerances], not in [ensemble.vary])"
+            " (tolerance stacks go in [ensemble.tolerances], not in [ensemble.vary])".to_owned()
         } else {
-            ""
+            crate::config::nearest(key, VARY_KEYS.iter().copied())
+                .map(|k| format!(" (did you mean \"{k}\"?)"))
+                .unwrap_or_default()
         };
-        format!(
+        crate::config::cut_long_values(&format!(
             "[ensemble.vary] \"{}\" is not a per-member parameter{hint}; the keys that can vary per member are: {}",
             key.escape_default(),
             VARY_KEYS.join(", ")
-        )
+        ))
     })
+}
+
+/// The fields of a distribution table (`{ normal = ..., min = ... }`).
+const DISTRIBUTION_FIELDS: [&str; 7] = [
+    "normal",
+    "lognormal",
+    "uniform",
+    "grid",
+    "fixed",
+    "min",
+    "max",
+];
+
+/// An `[ensemble.vary]` key written without quotes, `load.torque1_nm.phase_rad
+/// = { ... }`, which TOML reads as nested tables: its dotted key, if there is one.
+fn unquoted_dotted_key(vary: &toml::Table) -> Option<(String, String)> {
+    for (first, value) in vary {
+        if VARY_KEYS.contains(&first.as_str()) {
+            continue;
+        }
+        let mut dotted = first.clone();
+        let mut node = value;
+        while let toml::Value::Table(t) = node {
+            if t.len() != 1 || t.keys().any(|k| DISTRIBUTION_FIELDS.contains(&k.as_str())) {
+                break;
+            }
+            let (k, v) = t.iter().next().expect("one entry");
+            dotted.push('.');
+            dotted.push_str(k);
+            node = v;
+        }
+        if dotted != *first {
+            return Some((first.clone(), dotted));
+        }
+    }
+    None
+}
+
+/// The `[ensemble]` table of a config's text, refusals located in the text
+/// (line, column, the dotted key, the nearest valid key) as the config's
+/// own are.
+fn parse_ensemble(text: &str) -> Result<Option<StudyConfig>, crate::config::ConfigError> {
+    #[derive(serde::Deserialize)]
+    struct Doc {
+        ensemble: Option<StudyConfig>,
+    }
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e| Config::schema_error_in(text, &e))?;
+    let vary = table
+        .get("ensemble")
+        .and_then(|e| e.get("vary"))
+        .and_then(toml::Value::as_table);
+    if let Some((first, dotted)) = vary.and_then(unquoted_dotted_key) {
+        let nearest = if VARY_KEYS.contains(&dotted.as_str()) {
+            String::new()
+        } else {
+            crate::config::nearest(&dotted, VARY_KEYS.iter().copied())
+                .map(|k| format!(" (did you mean \"{k}\"?)"))
+                .unwrap_or_default()
+        };
+        let message = format!(
+            "[ensemble.vary] {dotted} is written without quotes, so TOML reads its dots as nested tables; quote \
+             the key: \"{dotted}\" = {{ ... }}{nearest}"
+        );
+        return Err(Config::located_error(
+            text,
+            &["ensemble", "vary", &first],
+            &message,
+        ));
+    }
+    let doc: Doc = toml::from_str(text).map_err(|e| Config::schema_error_in(text, &e))?;
+    if let Some(ensemble) = &doc.ensemble {
+        for key in ensemble.vary.keys() {
+            if let Err(m) = lookup(key) {
+                return Err(Config::located_error(text, &["ensemble", "vary", key], &m));
+            }
+        }
+    }
+    Ok(doc.ensemble)
+}
+
+/// Where in the text a study-level refusal of [`super::Study::new`] points:
+/// the `[ensemble.vary]` key or the `[ensemble.tolerances]` entry its
+/// message names, if any.
+pub(crate) fn locate_study_refusal(
+    text: &str,
+    ensemble: &StudyConfig,
+    message: &str,
+) -> Option<crate::config::ConfigError> {
+    let mut keys: Vec<&String> = ensemble.vary.keys().collect();
+    keys.sort_by_key(|k| std::cmp::Reverse(k.len()));
+    let parts: Vec<&str> = if let Some(k) = keys
+        .into_iter()
+        .find(|k| message.contains(&format!("\"{k}\"")))
+    {
+        vec!["ensemble", "vary", k]
+    } else if message.starts_with("[ensemble.tolerances]") {
+        let field = ["centre_distance_deviation_mm", "thickness_reduction_mm"]
+            .into_iter()
+            .find(|f| message.contains(f))?;
+        vec!["ensemble", "tolerances", field]
+    } else {
+        return None;
+    };
+    Some(Config::located_error(text, &parts, message))
 }
 
 // ---------------------------------------------------------------------------
@@ -169,14 +277,21 @@ pub fn config_toml(config: &Config) -> String {
 /// rest is parsed by [`Config::from_toml_str`] with the ensemble lines
 /// blanked out, so that its error positions are those of the file.
 pub fn load_study_config(path: &Path) -> Result<(Config, Option<StudyConfig>), StudyError> {
+    load_study_text(path).map(|(_, config, ensemble)| (config, ensemble))
+}
+
+/// [`load_study_config`] and the file's text (to locate later refusals).
+pub(crate) fn load_study_text(
+    path: &Path,
+) -> Result<(String, Config, Option<StudyConfig>), StudyError> {
     let name = path.display();
     let text = std::fs::read_to_string(path)
         .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
-    let ensemble =
-        StudyConfig::from_toml_str(&text).map_err(|e| StudyError::Input(format!("{name}: {e}")))?;
-    let config = Config::from_toml_str(&blank_ensemble_tables(&text))
-        .map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
-    Ok((config, ensemble))
+    let located = |e: crate::config::ConfigError| StudyError::Input(e.in_file(path).to_string());
+    Config::check_syntax(&text).map_err(located)?;
+    let ensemble = parse_ensemble(&text).map_err(located)?;
+    let config = Config::from_toml_str(&blank_ensemble_tables(&text)).map_err(located)?;
+    Ok((text, config, ensemble))
 }
 
 /// `text` with the lines of `[ensemble]` and `[ensemble.*]` tables made

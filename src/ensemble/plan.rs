@@ -121,7 +121,7 @@ impl Study {
     /// Reads a study config file: the config and its `[ensemble]` table, with
     /// `members` and `seed` overridden where given.
     pub fn load(path: &Path, members: Option<u64>, seed: Option<u64>) -> Result<Study, StudyError> {
-        let (config, ensemble) = keys::load_study_config(path)?;
+        let (text, config, ensemble) = keys::load_study_text(path)?;
         let mut ensemble = ensemble.ok_or_else(|| {
             input(format!(
                 "{}: no [ensemble] table; a study config needs one, e.g.\n[ensemble]\nmembers = 1000\nseed = 1\n\
@@ -136,7 +136,14 @@ impl Study {
             ensemble.seed = s;
         }
         ensemble.provenance = None;
-        Study::new(config, ensemble)
+        let located = ensemble.clone();
+        Study::new(config, ensemble).map_err(|e| match e {
+            StudyError::Input(m) => match keys::locate_study_refusal(&text, &located, &m) {
+                Some(at) => StudyError::Input(at.in_file(path).to_string()),
+                None => StudyError::Input(m),
+            },
+            e => e,
+        })
     }
 
     /// The base config (without the `[ensemble]` table).
