@@ -84,7 +84,10 @@ fn every_flag_of_every_command_is_in_the_readme_synopsis() {
             let present = text
                 .split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
                 .any(|w| w == flag);
-            assert!(present, "gearsim {command} {flag} is not in the README's synopsis:\n{text}");
+            assert!(
+                present,
+                "gearsim {command} {flag} is not in the README's synopsis:\n{text}"
+            );
         }
     }
 }
@@ -109,14 +112,21 @@ fn every_command_named_exists() {
     for path in paths {
         let text = std::fs::read_to_string(&path).unwrap();
         for piece in text.split("`gearsim ").skip(1) {
-            let word: String = piece.chars().take_while(|c| c.is_ascii_lowercase()).collect();
+            let word: String = piece
+                .chars()
+                .take_while(|c| c.is_ascii_lowercase())
+                .collect();
             if word.is_empty() {
                 continue;
             }
             let known = top
                 .lines()
                 .any(|l| l.trim_start().split_whitespace().next() == Some(word.as_str()));
-            assert!(known, "{} names `gearsim {word}`, which is no command", path.display());
+            assert!(
+                known,
+                "{} names `gearsim {word}`, which is no command",
+                path.display()
+            );
         }
     }
 }

@@ -108,6 +108,11 @@ impl GpuRunner {
         self.faults = faults;
         self
     }
+
+    /// Whether the engine runs on a software adapter (llvmpipe, lavapipe).
+    fn is_software(&self) -> bool {
+        self.engine.adapter_info().device_type == wgpu::DeviceType::Cpu
+    }
 }
 
 impl MemberRunner for GpuRunner {
@@ -179,12 +184,6 @@ impl MemberRunner for GpuRunner {
         } else {
             size::HARDWARE_GPU_MEMBER_STEPS_S
         })
-    }
-}
-
-impl GpuRunner {
-    fn is_software(&self) -> bool {
-        self.engine.adapter_info().device_type == wgpu::DeviceType::Cpu
     }
 }
 

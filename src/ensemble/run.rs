@@ -26,7 +26,10 @@
 //! Between chunks the run checks its [`StopFlag`] (SIGINT/SIGTERM from the
 //! command line): when set it writes the manifest and returns
 //! [`StudyError::Interrupted`]; the CPU runner abandons the chunk in flight,
-//! a GPU finishes it.
+//! a GPU between two dispatches (the chunk is discarded). The check of
+//! every member before the first chunk looks at the flag between blocks of
+//! [`CHECK_BLOCK_MEMBERS`]. A GPU runner also reports its progress within a
+//! chunk, per dispatch ([`StudyHooks::progress`]).
 //!
 //! # Byte-identity
 //!

@@ -12,8 +12,10 @@
 //! The study calls [`MemberRunner::run_chunk`] with a [`ChunkContext`]: the
 //! chunk's number and member range (for messages and fault injection) and the
 //! study's [`StopFlag`] (set by SIGINT/SIGTERM). [`CpuRunner`] checks the flag
-//! before each member and abandons the chunk when it is set; a GPU finishes
-//! the chunk in flight.
+//! before each member and abandons the chunk when it is set; the GPU
+//! ([`super::gpu_runner::GpuRunner`]) looks at it between two dispatches
+//! and abandons the chunk too, and reports the chunk's progress after each
+//! dispatch through [`ChunkContext::progress`].
 //!
 //! [`RetryingRunner`] wraps a factory of runners (a GPU: each call builds a
 //! fresh device). When a chunk fails it reports
