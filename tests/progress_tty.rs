@@ -64,7 +64,12 @@ fn the_run_bar_shows_the_simulated_time_within_80_columns() {
         .replace("duration_s = 0.02", "duration_s = 0.5");
     std::fs::write(&config, text).unwrap();
     let metrics = t.path().join("m.json");
-    let command = format!("{} run {} --metrics {}", bin(), config.display(), metrics.display());
+    let command = format!(
+        "{} run {} --metrics {}",
+        bin(),
+        config.display(),
+        metrics.display()
+    );
     let Some(lines) = on_a_terminal(&command) else {
         return;
     };
@@ -74,12 +79,19 @@ fn the_run_bar_shows_the_simulated_time_within_80_columns() {
         .collect();
     assert!(!bars.is_empty(), "no bar: {lines:?}");
     for l in &bars {
-        assert!(l.trim_end().chars().count() <= 80, "{} columns: {l}", l.chars().count());
+        assert!(
+            l.trim_end().chars().count() <= 80,
+            "{} columns: {l}",
+            l.chars().count()
+        );
     }
     assert!(metrics.is_file());
     // --quiet: no bar
     let quiet = on_a_terminal(&format!("{command} --quiet")).unwrap();
-    assert!(!quiet.iter().any(|l| l.contains("simulated time")), "{quiet:?}");
+    assert!(
+        !quiet.iter().any(|l| l.contains("simulated time")),
+        "{quiet:?}"
+    );
 }
 
 #[test]
@@ -95,17 +107,29 @@ fn the_ensemble_bar_fits_80_columns_with_a_formatted_rate() {
     let Some(lines) = on_a_terminal(&command) else {
         return;
     };
-    let bars: Vec<&String> = lines.iter().filter(|l| l.contains("/600 members ")).collect();
+    let bars: Vec<&String> = lines
+        .iter()
+        .filter(|l| l.contains("/600 members "))
+        .collect();
     assert!(!bars.is_empty(), "no bar: {lines:?}");
     for l in &bars {
-        assert!(l.trim_end().chars().count() <= 80, "{} columns: {l}", l.chars().count());
+        assert!(
+            l.trim_end().chars().count() <= 80,
+            "{} columns: {l}",
+            l.chars().count()
+        );
         // the rate: digits with at most 2 decimals and a k/M/G/T prefix
         let rate = l
             .split_whitespace()
             .find(|w| w.ends_with("/s"))
             .unwrap_or_else(|| panic!("no rate: {l}"));
-        let number = rate.trim_end_matches("/s").trim_end_matches(['k', 'M', 'G', 'T']);
+        let number = rate
+            .trim_end_matches("/s")
+            .trim_end_matches(['k', 'M', 'G', 'T']);
         let decimals = number.split('.').nth(1).map_or(0, str::len);
-        assert!(number.parse::<f64>().is_ok() && decimals <= 2, "{rate} in {l}");
+        assert!(
+            number.parse::<f64>().is_ok() && decimals <= 2,
+            "{rate} in {l}"
+        );
     }
 }
