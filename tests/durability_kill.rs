@@ -175,6 +175,14 @@ fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte
     std::thread::sleep(Duration::from_millis(rng.below(20)));
     kill(child, &dir, "kill 1 (at the start)");
     kills += 1;
+    if !dir.exists() {
+        // killed before it made its directory: there is nothing to resume,
+        // and --resume says so (exit 2); an empty directory resumes (starts)
+        let o = gearsim(&config, &dir, &["--resume"]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("does not exist"));
+        std::fs::create_dir(&dir).unwrap();
+    }
 
     // 2.-6. Mid-write (the test hook: half of a chunk's temporary file
     // written and fsync'd) and at random instants after a few more chunks.
