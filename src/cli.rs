@@ -266,7 +266,6 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
             }
         }
     };
-    drop(sink);
     progress.finish();
     if let Some(e) = write_error {
         return Err(CliError::Run(format!("writing the trajectory failed: {e}")));

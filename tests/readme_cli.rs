@@ -121,7 +121,7 @@ fn every_command_named_exists() {
             }
             let known = top
                 .lines()
-                .any(|l| l.trim_start().split_whitespace().next() == Some(word.as_str()));
+                .any(|l| l.split_whitespace().next() == Some(word.as_str()));
             assert!(
                 known,
                 "{} names `gearsim {word}`, which is no command",
