@@ -199,3 +199,30 @@ fn sigint_stops_a_gpu_study_between_dispatches_and_its_resume_is_byte_identical(
         );
     }
 }
+
+/// A GPU study's chunks are sized by time: about `CHUNK_TARGET_S` of work at
+/// the adapter's planning rate, within [floor, the runner's largest chunk].
+#[test]
+fn gpu_chunks_take_about_the_target_time() {
+    use gearsim::ensemble::gpu_runner::{GpuRunner, GPU_CHUNK_MEMBERS, GPU_MIN_CHUNK_MEMBERS};
+    use gearsim::ensemble::size::CHUNK_TARGET_S;
+    use gearsim::ensemble::MemberRunner;
+    if adapters(false).is_empty() {
+        return;
+    }
+    let runner = GpuRunner::new(Precision::F32, None).unwrap();
+    let rate = runner.estimated_rate().unwrap();
+    let software = runner.describe().adapter.contains("Cpu)");
+    let floor = if software { 1024 } else { GPU_MIN_CHUNK_MEMBERS };
+    // the default study's 50 000 steps
+    let n = runner.chunk_for(50_000);
+    let seconds = n as f64 * 50_000.0 / rate;
+    assert!(
+        (seconds - CHUNK_TARGET_S).abs() < 0.01 || n == GPU_CHUNK_MEMBERS || n == floor,
+        "{n} members: {seconds} s"
+    );
+    assert!(seconds <= CHUNK_TARGET_S + 0.01 || n == floor, "{seconds}");
+    // very long members: the floor; very short ones: the largest chunk
+    assert_eq!(runner.chunk_for(1_000_000_000_000), floor);
+    assert_eq!(runner.chunk_for(1), runner.preferred_chunk());
+}
