@@ -213,7 +213,11 @@ fn gpu_chunks_take_about_the_target_time() {
     let runner = GpuRunner::new(Precision::F32, None).unwrap();
     let rate = runner.estimated_rate().unwrap();
     let software = runner.describe().adapter.contains("Cpu)");
-    let floor = if software { 1024 } else { GPU_MIN_CHUNK_MEMBERS };
+    let floor = if software {
+        1024
+    } else {
+        GPU_MIN_CHUNK_MEMBERS
+    };
     // the default study's 50 000 steps
     let n = runner.chunk_for(50_000);
     let seconds = n as f64 * 50_000.0 / rate;

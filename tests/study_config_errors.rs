@@ -102,7 +102,9 @@ fn a_misspelt_distribution_or_tolerance_field_names_its_line_and_the_nearest() {
     );
     assert!(m.starts_with(&at(t.path(), line_of_tail(2), 27)), "{m}");
     assert!(
-        m.contains("unknown key `uniforn` (did you mean `uniform`?)"),
+        m.contains(
+            "unknown key `ensemble.vary.\"contact.backlash_mm\".uniforn` (did you mean `uniform`?)"
+        ),
         "{m}"
     );
     let m = refused(
@@ -111,7 +113,10 @@ fn a_misspelt_distribution_or_tolerance_field_names_its_line_and_the_nearest() {
     );
     assert!(m.starts_with(&at(t.path(), line_of_tail(2), 1)), "{m}");
     assert!(
-        m.contains("(did you mean `centre_distance_deviation_mm`?)"),
+        m.contains(
+            "unknown key `ensemble.tolerances.centre_distance_deviaton_mm` (did you mean \
+             `centre_distance_deviation_mm`?)"
+        ),
         "{m}"
     );
 }

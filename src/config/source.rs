@@ -51,7 +51,18 @@ impl<'a> Source<'a> {
                 path.push(field.to_owned());
             }
         }
-        let key = path.join(".");
+        // a key with dots in it (a quoted `"contact.backlash_mm"`) stays quoted
+        let key = path
+            .iter()
+            .map(|p| {
+                if p.contains('.') {
+                    format!("\"{p}\"")
+                } else {
+                    p.clone()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(".");
         let message = if missing.is_some() {
             match path.len() {
                 0 | 1 => format!("missing required key `{key}`: add a [{key}] table"),
@@ -269,14 +280,21 @@ fn union(a: Option<Range<usize>>, b: Option<Range<usize>>) -> Option<Range<usize
 
 /// The text a node covers: its own span, or the union of its entries'.
 fn extent(node: &Located<Node>) -> Option<Range<usize>> {
-    node.span.clone().or_else(|| match &node.value {
+    // A table's own span (its header's, for `[ensemble]`) need not hold
+    // its sub-tables' headers (`[ensemble.vary]` further down): a table
+    // covers its entries too.
+    let entries = match &node.value {
         Node::Table(entries) => entries
             .iter()
             .map(|(k, v)| entry_extent(k, v))
             .fold(None, union),
         Node::Array(items) => items.iter().map(extent).fold(None, union),
         Node::Leaf => None,
-    })
+    };
+    match &node.value {
+        Node::Table(_) => union(node.span.clone(), entries),
+        _ => node.span.clone().or(entries),
+    }
 }
 
 /// The text a `key = value` entry covers.
