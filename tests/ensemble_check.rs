@@ -213,3 +213,75 @@ fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
     let e = merge_studies(&dirs, &t.path().join("merged")).unwrap_err();
     assert!(e.to_string().contains("check.csv"), "{e}");
 }
+
+/// A runner that asks the study to stop when it is handed the check (the
+/// members at dt/2), as a SIGINT while the check runs would.
+struct StopAtTheCheck {
+    cpu: CpuRunner,
+    study_dt_s: f64,
+}
+
+impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
+    fn run(
+        &mut self,
+        members: &[gearsim::model::PairParams],
+        sim: &gearsim::integrate::SimSettings,
+    ) -> Result<Vec<gearsim::metrics::Metrics>, String> {
+        self.cpu.run(members, sim)
+    }
+
+    fn run_chunk(
+        &mut self,
+        chunk: &gearsim::ensemble::ChunkContext,
+        members: &[gearsim::model::PairParams],
+        sim: &gearsim::integrate::SimSettings,
+    ) -> Result<Vec<gearsim::metrics::Metrics>, String> {
+        if sim.dt_s < self.study_dt_s {
+            chunk.stop.stop();
+        }
+        self.cpu.run_chunk(chunk, members, sim)
+    }
+
+    fn describe(&self) -> gearsim::ensemble::RunnerInfo {
+        self.cpu.describe()
+    }
+}
+
+/// A stop while the check at dt/2 runs (after every chunk is done) stops the
+/// study (issue 15: a signal is honoured in every phase), and the resume
+/// runs the check and ends byte for byte as an uninterrupted run.
+#[test]
+fn a_stop_during_the_check_interrupts_and_the_resume_is_byte_identical() {
+    let t = tempfile::tempdir().unwrap();
+    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let whole = t.path().join("whole");
+    run(&study, &whole, Shard::WHOLE);
+    let dir = t.path().join("stopped");
+    let options = StudyOptions::new(&dir);
+    let mut stopping = StopAtTheCheck {
+        cpu: CpuRunner::with_threads(Precision::F64, 2).unwrap(),
+        study_dt_s: study.sim_settings().dt_s,
+    };
+    let e = run_study(&study, &options, &mut stopping, &mut |_, _| {}).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            gearsim::ensemble::StudyError::Interrupted {
+                done: 24,
+                total: 24
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(!dir.join("members.csv").exists() && !dir.join(CHECK_CSV).exists());
+    let options = StudyOptions {
+        existing: gearsim::ensemble::Existing::Resume,
+        ..StudyOptions::new(&dir)
+    };
+    let mut cpu = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    let r = run_study(&study, &options, &mut cpu, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.computed_members, 0, "the chunks were kept");
+    for f in ["members.csv", CHECK_CSV, "summary.csv", "summary.json"] {
+        assert_eq!(read(&dir.join(f)), read(&whole.join(f)), "{f}");
+    }
+}

@@ -25,7 +25,7 @@
 
 use super::members::{self, MemberRow, MembersReader};
 use super::plan::Study;
-use super::runner::MemberRunner;
+use super::runner::{ChunkContext, MemberRunner, StopFlag};
 use super::summary::Summary;
 use super::StudyError;
 use crate::integrate::SimSettings;
@@ -67,11 +67,14 @@ pub fn half_step(sim: &SimSettings) -> SimSettings {
 }
 
 /// check.csv of the sampled members in `range` (a shard's members), run on
-/// `runner` at dt/2; `None` when the study checks none of them.
+/// `runner` at dt/2; `None` when the study checks none of them. A set
+/// `stop` abandons it ([`StudyError::Interrupted`], all `range` done: only
+/// the check is left, and a resume runs it).
 pub fn run_check(
     study: &Study,
     range: &Range<u64>,
     runner: &mut dyn MemberRunner,
+    stop: &StopFlag,
 ) -> Result<Option<String>, StudyError> {
     let picked: Vec<u64> = sample(study.members(), study.check_members())
         .into_iter()
@@ -89,9 +92,22 @@ pub fn run_check(
     let results = if to_run.is_empty() {
         Vec::new()
     } else {
-        runner
-            .run(&to_run, &sim)
-            .map_err(|e| StudyError::Run(format!("the check at dt/2 failed: {e}")))?
+        // the check's "chunk": past every chunk number of the study (so no
+        // injected fault of a chunk strikes it), with the study's stop flag
+        let ctx = ChunkContext {
+            index: u64::MAX,
+            members: range.clone(),
+            stop: stop.clone(),
+            progress: None,
+        };
+        let done = range.end - range.start;
+        runner.run_chunk(&ctx, &to_run, &sim).map_err(|e| {
+            if stop.is_set() {
+                StudyError::Interrupted { done, total: done }
+            } else {
+                StudyError::Run(format!("the check at dt/2 failed: {e}"))
+            }
+        })?
     };
     if results.len() != to_run.len() {
         return Err(StudyError::Run(format!(
@@ -374,9 +390,10 @@ pub(crate) fn write_check(
     range: &Range<u64>,
     runner: &mut dyn MemberRunner,
     dir: &Path,
+    stop: &StopFlag,
 ) -> Result<(), StudyError> {
     let path = dir.join(CHECK_CSV);
-    match run_check(study, range, runner)? {
+    match run_check(study, range, runner, stop)? {
         Some(text) => super::durable::write_durable(&path, text.as_bytes()),
         None => remove_stale(&path),
     }

@@ -353,7 +353,7 @@ pub fn run_study_with_hooks(
 
     // 5. The study's files.
     let computed_members = done - found_done;
-    super::check::write_check(study, &range, runner, &dir)?;
+    super::check::write_check(study, &range, runner, &dir, &options.stop)?;
     let summary = session.finish(study, &info, &study_hash)?;
     Ok(StudyReport {
         out_dir: dir,
@@ -510,7 +510,7 @@ fn resume(
             ));
         }
     }
-    if let Some(done) = finished(study, dir, &mut manifest, runner, note)? {
+    if let Some(done) = finished(study, dir, &mut manifest, runner, note, &options.stop)? {
         return Ok(Err(Box::new(done)));
     }
     let mut session = Session::new(dir, manifest, started);
@@ -826,6 +826,7 @@ fn finished(
     manifest: &mut Manifest,
     runner: &mut dyn MemberRunner,
     note: &mut dyn FnMut(&str),
+    stop: &StopFlag,
 ) -> Result<Option<StudyReport>, StudyError> {
     let info = &runner.describe();
     let Some(rec) = manifest.complete.clone() else {
@@ -858,7 +859,7 @@ fn finished(
             CHECK_CSV,
             dir.display()
         ));
-        super::check::write_check(study, &(a..b), runner, dir)?;
+        super::check::write_check(study, &(a..b), runner, dir, stop)?;
         write_summaries(dir, study)?;
     }
     restore_outputs(study, dir, manifest, info, note)?;
