@@ -187,7 +187,9 @@ pub(crate) fn write_summaries(dir: &Path, study: &Study) -> Result<Summary, Stud
 /// Runs the members of `options.shard` of `study` on `runner` into
 /// `options.out_dir` (see the module docs), notes on stderr-worthy events
 /// (damaged chunks, a chunk size ignored) dropped. `progress(done, total)` is
-/// called after each chunk (members of this shard, those found done included).
+/// called after each chunk (members of this shard, those found done included)
+/// and, with a runner that reports it (the GPU), as a chunk advances (see
+/// [`StudyHooks::progress`]).
 ///
 /// Every member of the shard is sampled and checked before any is
 /// simulated: an invalid member is an [`StudyError::Input`] and nothing is
