@@ -291,7 +291,18 @@ pub fn run_study_with_hooks(
 
     // 2. Every member, before anything is written: a bad distribution tail
     // fails now, not hours in.
-    check_members(study, &range, &options.stop, checking)?;
+    // a stop now reports the members its manifest lists as done
+    let listed: u64 = match &prior {
+        Prior::Resume(m) => m.chunks.iter().map(|c| c.end - c.first).sum(),
+        Prior::Fresh { .. } => 0,
+    };
+    check_members(study, &range, &options.stop, checking).map_err(|e| match e {
+        StudyError::Interrupted { total, .. } => StudyError::Interrupted {
+            done: listed.min(total),
+            total,
+        },
+        e => e,
+    })?;
 
     // 3. Set up or verify.
     let mut session = match prior {
@@ -372,7 +383,8 @@ pub fn run_study_with_hooks(
 
 /// Samples and checks every member of `range` before the first chunk, in
 /// blocks of [`CHECK_BLOCK_MEMBERS`]: `checking(checked, total)` after each,
-/// and a stop between two ([`StudyError::Interrupted`], nothing done).
+/// and a stop between two ([`StudyError::Interrupted`], nothing computed
+/// by this run).
 fn check_members(
     study: &Study,
     range: &Range<u64>,
