@@ -169,10 +169,50 @@ fn check_study_dir(dir: &std::path::Path) -> Result<(), CliError> {
 
 fn plot_error(e: crate::plot::PlotError) -> CliError {
     match e {
-        crate::plot::PlotError::Io { .. } | crate::plot::PlotError::Draw(_) => {
-            CliError::Run(e.to_string())
+        crate::plot::PlotError::Draw(m) => {
+            CliError::Run(format!("drawing failed: {}", readable(&m)))
         }
+        crate::plot::PlotError::Io { .. } => CliError::Run(e.to_string()),
         _ => CliError::Input(e.to_string()),
+    }
+}
+
+/// plotters' image backend reports an I/O error by its Debug text
+/// (`ImageError(IoError(Os { code: 2, kind: NotFound, message: "No such file
+/// or directory" }))`): its `message` and `kind`, else the text as it is.
+fn readable(message: &str) -> String {
+    let field = |name: &str, ends: &[char]| {
+        let start = message.find(name)? + name.len();
+        let rest = &message[start..];
+        let end = rest.find(ends).unwrap_or(rest.len());
+        Some(rest[..end].to_owned())
+    };
+    match (
+        field("message: \"", &['"']),
+        field("kind: ", &[',', ' ', '}']),
+    ) {
+        (Some(m), Some(k)) => format!("{m} ({k}) while writing the figure"),
+        _ => message.to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_plotters_io_error_reads_as_a_sentence() {
+        let e = crate::plot::PlotError::Draw(
+            "Drawing backend error: ImageError(IoError(Os { code: 28, kind: StorageFull, message: \"No space left on device\" }))"
+                .into(),
+        );
+        let m = super::plot_error(e).to_string();
+        assert_eq!(
+            m,
+            "drawing failed: No space left on device (StorageFull) while writing the figure"
+        );
+        assert_eq!(
+            super::readable("the axis range is empty"),
+            "the axis range is empty"
+        );
     }
 }
 
