@@ -37,6 +37,7 @@
 
 pub mod auto;
 pub mod check;
+pub mod design;
 pub mod command;
 pub mod durable;
 pub mod gpu_runner;
@@ -61,7 +62,7 @@ pub use runner::{
     RunnerInfo, StopFlag,
 };
 pub use shard::Shard;
-pub use study::{DeviceShare, Provenance, StudyConfig, Tolerances};
+pub use study::{DesignKind, DeviceShare, GridAxis, GridConfig, Provenance, StudyConfig, Tolerances};
 pub use summary::{summarize, Summary};
 
 /// Why a study could not run: bad input (a config, a key, a distribution, an

@@ -3,7 +3,8 @@
 
 use super::keys::{self, Param, TOLERANCE_INDEX_BASE, TOLERANCE_KEYS, VARY_KEYS};
 use super::sampling::Distribution;
-use super::study::StudyConfig;
+use super::design::{Axis, Design, GridDesign};
+use super::study::{DesignKind, StudyConfig};
 use super::StudyError;
 use crate::config::Config;
 use crate::integrate::SimSettings;
@@ -19,6 +20,8 @@ struct Varied {
     param: Param,
     param_index: u32,
     dist: Distribution,
+    /// The position of its `[ensemble.grid]` axis (then `dist` is unused).
+    axis: Option<usize>,
 }
 
 /// One member, sampled.
@@ -45,6 +48,8 @@ pub struct Study {
     columns: Vec<String>,
     sim: SimSettings,
     sin_cos_a0: (f64, f64),
+    design: Design,
+    sobol_input: Vec<Option<usize>>,
 }
 
 fn input(msg: impl Into<String>) -> StudyError {
@@ -59,33 +64,21 @@ impl Study {
     /// are), `gears.inertia_kg_m2.N` when the config gives no inertias,
     /// distributions that cannot be sampled, `members = 0` and an invalid
     /// base config.
-    pub fn new(config: Config, ensemble: StudyConfig) -> Result<Study, StudyError> {
-        if ensemble.members == 0 {
-            return Err(input(
-                "[ensemble] members = 0: a study needs at least one member",
-            ));
-        }
+    pub fn new(config: Config, mut ensemble: StudyConfig) -> Result<Study, StudyError> {
         config.validate().map_err(|e| input(e.to_string()))?;
         let mut vary = Vec::new();
         for (key, dist) in &ensemble.vary {
             let pos = keys::lookup(key).map_err(input)?;
-            let param = Param::from_index(pos);
-            if matches!(param, Param::Inertia(_)) && !keys::has_inertia(&config) {
-                return Err(input(format!(
-                    "[ensemble.vary] \"{key}\": the config gives no gears.inertia_kg_m2 (the inertias come from \
-                     gears.density_kg_m3 and the gear discs); give gears.inertia_kg_m2 = [J1, J2] in the config \
-                     to vary them, or vary gears.density_kg_m3 or gears.face_width_mm instead"
-                )));
-            }
+            let param = checked_param(&config, pos, "[ensemble.vary]", key)?;
             dist.validate(key).map_err(|e| input(e.to_string()))?;
             vary.push(Varied {
                 key: VARY_KEYS[pos],
                 param,
                 param_index: pos as u32,
                 dist: dist.clone(),
+                axis: None,
             });
         }
-        vary.sort_by_key(|v| v.param_index);
         let tolerances = match &ensemble.tolerances {
             None => None,
             Some(t) => {
@@ -98,6 +91,8 @@ impl Study {
                 Some(d)
             }
         };
+        let design = resolve_design(&config, &mut ensemble, &mut vary, tolerances.as_ref())?;
+        vary.sort_by_key(|v| v.param_index);
         let mut columns: Vec<String> = vary.iter().map(|v| v.key.to_owned()).collect();
         if tolerances.is_some() {
             columns.extend(TOLERANCE_KEYS.iter().map(|k| k.to_string()));
@@ -106,7 +101,7 @@ impl Study {
         // Studies record no trajectories: one sample at the end at most.
         sim.output_every_steps = sim.steps.max(1);
         let a0 = keys::pressure_angle_deg(&config).to_radians();
-        let study = Study {
+        let mut study = Study {
             config,
             ensemble,
             vary,
@@ -114,8 +109,56 @@ impl Study {
             columns,
             sim,
             sin_cos_a0: a0.sin_cos(),
+            design,
+            sobol_input: Vec::new(),
         };
+        study.sobol_input = study.input_slots();
         Ok(study)
+    }
+
+    /// For each varied column, its position among [`Study::random_inputs`]
+    /// in a Sobol design (`None` elsewhere and for non-random columns).
+    fn input_slots(&self) -> Vec<Option<usize>> {
+        let random = self.random_columns();
+        let mut k = 0;
+        random
+            .iter()
+            .map(|&r| {
+                let slot = (r && matches!(self.design, Design::Sobol { .. })).then_some(k);
+                k += usize::from(r);
+                slot
+            })
+            .collect()
+    }
+
+    /// Whether each varied column is drawn at random (not fixed, not a grid
+    /// axis or `grid` distribution).
+    fn random_columns(&self) -> Vec<bool> {
+        let mut out: Vec<bool> = self
+            .vary
+            .iter()
+            .map(|v| v.axis.is_none() && v.dist.is_random())
+            .collect();
+        if let Some(t) = &self.tolerances {
+            out.extend(t.iter().map(Distribution::is_random));
+        }
+        out
+    }
+
+    /// The members.csv columns of the study's random inputs: the inputs of
+    /// its sensitivity analysis (Sobol indices, regression coefficients).
+    pub fn random_inputs(&self) -> Vec<String> {
+        self.columns
+            .iter()
+            .zip(self.random_columns())
+            .filter(|(_, r)| *r)
+            .map(|(c, _)| c.clone())
+            .collect()
+    }
+
+    /// The study's design.
+    pub fn design(&self) -> &Design {
+        &self.design
     }
 
     /// Reads a study config file: the config and its `[ensemble]` table, with
@@ -200,11 +243,14 @@ impl Study {
         let total = self.ensemble.members;
         let mut cfg = self.config.clone();
         let mut values = Vec::with_capacity(self.columns.len());
-        for v in &self.vary {
-            let x = v
-                .dist
-                .sample(seed, i, total, v.param_index)
-                .map_err(|e| input(format!("member {i}: {}", e.with_key(v.key))))?;
+        for (c, v) in self.vary.iter().enumerate() {
+            let x = match (v.axis, &self.design) {
+                (Some(q), Design::Grid(g)) => g.axes[q].values[g.axis_indices(g.cell_of(i))[q]],
+                _ => v
+                    .dist
+                    .sample(seed, self.stream_member(i, c), total, v.param_index)
+                    .map_err(|e| input(format!("member {i}: {}", e.with_key(v.key))))?,
+            };
             keys::apply(&mut cfg, v.param, x);
             values.push(x);
         }
@@ -212,8 +258,9 @@ impl Study {
         if let Some(t) = &self.tolerances {
             let mut d = [0.0; 3];
             for (j, (dist, slot)) in t.iter().zip(d.iter_mut()).enumerate() {
+                let stream = self.stream_member(i, self.vary.len() + j);
                 *slot = dist
-                    .sample(seed, i, total, TOLERANCE_INDEX_BASE + j as u32)
+                    .sample(seed, stream, total, TOLERANCE_INDEX_BASE + j as u32)
                     .map_err(|e| {
                         input(format!(
                             "member {i}: {}",
@@ -244,6 +291,16 @@ impl Study {
             backlash_m: b_mm * 1e-3,
             params,
         })
+    }
+
+    /// The member whose streams column `column` of member `i` is drawn
+    /// from: `i` itself but for the random inputs of a Sobol design
+    /// ([`super::design::sobol_stream_member`]).
+    fn stream_member(&self, i: u64, column: usize) -> u64 {
+        match (self.sobol_input.get(column).copied().flatten(), &self.design) {
+            (Some(k), Design::Sobol { inputs, .. }) => super::design::sobol_stream_member(i, *inputs, k),
+            _ => i,
+        }
     }
 
     /// Checks that `rows` (members.csv rows, each ending in a newline) are
@@ -339,6 +396,7 @@ impl Study {
             c.validate().is_err()
         });
         let what = match culprit {
+            Some((v, x)) if v.axis.is_some() => format!("{} = {x} (an [ensemble.grid] axis value)", v.key),
             Some((v, x)) => format!("{} = {x} (drawn from {})", v.key, v.dist),
             None => self
                 .columns
@@ -353,6 +411,204 @@ impl Study {
              (truncation, e.g. {{ normal = {{ mean = .., sd = .. }}, min = .., max = .. }}) so that every member is valid"
         ))
     }
+}
+
+/// The parameter at `pos` of [`VARY_KEYS`], refused when it is an inertia
+/// and the config gives none (`table` and `key` name the entry).
+fn checked_param(config: &Config, pos: usize, table: &str, key: &str) -> Result<Param, StudyError> {
+    let param = Param::from_index(pos);
+    if matches!(param, Param::Inertia(_)) && !keys::has_inertia(config) {
+        return Err(input(format!(
+            "{table} \"{key}\": the config gives no gears.inertia_kg_m2 (the inertias come from \
+             gears.density_kg_m3 and the gear discs); give gears.inertia_kg_m2 = [J1, J2] in the config \
+             to vary them, or vary gears.density_kg_m3 or gears.face_width_mm instead"
+        )));
+    }
+    Ok(param)
+}
+
+/// The design of `ensemble` (its `design`, or `grid` when it has an
+/// `[ensemble.grid]` table), checked against its keys, with
+/// `ensemble.members` set to the design's count; grid axes are added to
+/// `vary`.
+fn resolve_design(
+    config: &Config,
+    ensemble: &mut StudyConfig,
+    vary: &mut Vec<Varied>,
+    tolerances: Option<&[Distribution; 3]>,
+) -> Result<Design, StudyError> {
+    let kind = ensemble.design.unwrap_or(if ensemble.grid.is_some() {
+        DesignKind::Grid
+    } else {
+        DesignKind::MonteCarlo
+    });
+    if kind != DesignKind::Sobol && ensemble.base_samples.is_some() {
+        return Err(input(format!(
+            "[ensemble] base_samples is a key of the Sobol design, and this study's design is {}; \
+             add design = \"sobol\" or remove base_samples",
+            kind.name()
+        )));
+    }
+    if kind != DesignKind::Grid && ensemble.grid.is_some() {
+        return Err(input(format!(
+            "[ensemble.grid] belongs to design = \"grid\", and this study has design = \"{}\"; \
+             remove the design line (a grid table makes the design grid) or the [ensemble.grid] table",
+            kind.name()
+        )));
+    }
+    if kind != DesignKind::MonteCarlo {
+        refuse_grid_distributions(kind, vary, tolerances)?;
+    }
+    let random = vary.iter().filter(|v| v.dist.is_random()).count()
+        + tolerances.map_or(0, |t| t.iter().filter(|d| d.is_random()).count());
+    let (design, implied) = match kind {
+        DesignKind::MonteCarlo => (Design::MonteCarlo, None),
+        DesignKind::Sobol => sobol_design(ensemble.base_samples, random)?,
+        DesignKind::Grid => grid_design(config, ensemble, vary, random)?,
+    };
+    match implied {
+        None if ensemble.members == 0 => Err(input(
+            "[ensemble] members = 0 (or missing): a study needs at least one member; give members = N",
+        )),
+        None => Ok(design),
+        Some(n) if ensemble.members == 0 || ensemble.members == n => {
+            ensemble.members = n;
+            Ok(design)
+        }
+        Some(n) => Err(input(format!(
+            "[ensemble] members = {} conflicts with design = \"{}\", which has {n} members; \
+             leave members out (or --members off) for this design: its size follows from {}",
+            ensemble.members,
+            kind.name(),
+            if kind == DesignKind::Sobol {
+                "base_samples N, N (d + 2) for d random inputs"
+            } else {
+                "the grid axes and members_per_cell"
+            }
+        ))),
+    }
+}
+
+/// Sobol and grid designs refuse `grid` distributions: their values follow
+/// the member count, not the design.
+fn refuse_grid_distributions(
+    kind: DesignKind,
+    vary: &[Varied],
+    tolerances: Option<&[Distribution; 3]>,
+) -> Result<(), StudyError> {
+    let tol = tolerances.into_iter().flatten().zip(TOLERANCE_FIELDS);
+    let named = vary.iter().map(|v| (&v.dist, v.key)).chain(tol);
+    for (dist, key) in named {
+        if matches!(dist, Distribution::Grid { .. }) {
+            return Err(input(format!(
+                "\"{key}\" = {dist}: a grid distribution spreads values over the member count, which design = \"{}\" \
+                 lays out itself; make it an [ensemble.grid] axis (design grid) or give it a random distribution",
+                kind.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The Sobol design of `base_samples` rows over `inputs` random inputs, and
+/// its member count N (d + 2).
+fn sobol_design(base_samples: Option<u64>, inputs: usize) -> Result<(Design, Option<u64>), StudyError> {
+    let Some(n) = base_samples else {
+        return Err(input(
+            "[ensemble] design = \"sobol\" needs base_samples = N (the study runs N (d + 2) members for d random \
+             inputs); e.g. base_samples = 512",
+        ));
+    };
+    if n < 2 {
+        return Err(input(format!(
+            "[ensemble] base_samples = {n}: the Sobol estimators need at least 2 base rows; give base_samples >= 2 \
+             (a few hundred for useful intervals)"
+        )));
+    }
+    if inputs == 0 {
+        return Err(input(
+            "[ensemble] design = \"sobol\" has no random inputs: give [ensemble.vary] keys or \
+             [ensemble.tolerances] entries a distribution (uniform, normal, lognormal)",
+        ));
+    }
+    let members = n.checked_mul(inputs as u64 + 2).ok_or_else(|| {
+        input(format!("[ensemble] base_samples = {n}: N (d + 2) members overflow; give a smaller base_samples"))
+    })?;
+    Ok((
+        Design::Sobol {
+            base_samples: n,
+            inputs,
+        },
+        Some(members),
+    ))
+}
+
+/// The grid design of `ensemble.grid` (its axes added to `vary`), and its
+/// member count, cells times members_per_cell.
+fn grid_design(
+    config: &Config,
+    ensemble: &StudyConfig,
+    vary: &mut Vec<Varied>,
+    random: usize,
+) -> Result<(Design, Option<u64>), StudyError> {
+    let Some(grid) = &ensemble.grid else {
+        return Err(input(
+            "[ensemble] design = \"grid\" needs an [ensemble.grid] table, e.g.\n[ensemble.grid]\n\
+             axes = [{ key = \"load.torque1_nm.mean\", linspace = [0.0, 1.0, 11] }]",
+        ));
+    };
+    if grid.axes.is_empty() {
+        return Err(input("[ensemble.grid] axes = []: a grid needs at least one axis"));
+    }
+    let per_cell = grid.members_per_cell.unwrap_or(1);
+    if per_cell == 0 {
+        return Err(input("[ensemble.grid] members_per_cell = 0: give members_per_cell >= 1"));
+    }
+    if per_cell > 1 && random == 0 {
+        return Err(input(format!(
+            "[ensemble.grid] members_per_cell = {per_cell}, but the study has no random inputs, so every member of a \
+             cell would be the same; leave members_per_cell out (one member per cell) or give [ensemble.vary] / \
+             [ensemble.tolerances] distributions"
+        )));
+    }
+    let mut axes = Vec::new();
+    for (q, a) in grid.axes.iter().enumerate() {
+        let key = a.key.as_str();
+        let pos = keys::lookup(key)
+            .map_err(|e| input(e.replacen("[ensemble.vary]", "[ensemble.grid] axis", 1)))?;
+        let param = checked_param(config, pos, "[ensemble.grid] axis", key)?;
+        if vary.iter().any(|v| v.param_index == pos as u32) {
+            let other = if vary.iter().any(|v| v.param_index == pos as u32 && v.axis.is_some()) {
+                "another axis"
+            } else {
+                "[ensemble.vary]"
+            };
+            return Err(input(format!(
+                "[ensemble.grid] axis \"{key}\" is also in {other}; a key is either an axis or varied, once"
+            )));
+        }
+        let values = a.points().map_err(input)?;
+        vary.push(Varied {
+            key: VARY_KEYS[pos],
+            param,
+            param_index: pos as u32,
+            dist: Distribution::fixed(values[0]),
+            axis: Some(q),
+        });
+        axes.push(Axis {
+            key: VARY_KEYS[pos],
+            param,
+            values,
+        });
+    }
+    let design = GridDesign {
+        axes,
+        members_per_cell: per_cell,
+    };
+    let members = design.cells().checked_mul(per_cell).ok_or_else(|| {
+        input("[ensemble.grid]: cells times members_per_cell overflow; give fewer points")
+    })?;
+    Ok((Design::Grid(design), Some(members)))
 }
 
 /// Members [`Study::warnings`] looks at, spread over the study.

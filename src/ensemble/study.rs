@@ -28,7 +28,10 @@ use std::fmt::Write as _;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyConfig {
-    /// Members of the whole study (all shards), numbered from 0.
+    /// Members of the whole study (all shards), numbered from 0. Optional
+    /// (0) for the `sobol` and `grid` designs, whose member count follows
+    /// from the design; given, it must equal that count.
+    #[serde(default)]
     pub members: u64,
     /// Seed of the per-member random streams (default 0).
     #[serde(default)]
@@ -43,9 +46,119 @@ pub struct StudyConfig {
     /// (absent: [`super::check::DEFAULT_CHECK_MEMBERS`]; 0: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub check_members: Option<u64>,
+    /// How members are laid out (absent: plain Monte-Carlo).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<DesignKind>,
+    /// N of the `sobol` design: N (d + 2) members for d random inputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_samples: Option<u64>,
+    /// `[ensemble.grid]`: the axes of an operating map (the `grid` design).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<GridConfig>,
     /// Written by a study into its study.toml; ignored when running one.
     #[serde(default, skip_serializing)]
     pub provenance: Option<Provenance>,
+}
+
+/// `[ensemble] design`: how the members of a study are laid out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DesignKind {
+    /// Member i drawn from its own streams (the default).
+    #[default]
+    MonteCarlo,
+    /// Saltelli's A, AB_1 .. AB_d, B per base row: Sobol indices.
+    Sobol,
+    /// The cartesian product of `[ensemble.grid]` axes: an operating map.
+    Grid,
+}
+
+impl DesignKind {
+    /// The name in the config: `monte_carlo`, `sobol`, `grid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DesignKind::MonteCarlo => "monte_carlo",
+            DesignKind::Sobol => "sobol",
+            DesignKind::Grid => "grid",
+        }
+    }
+}
+
+/// `[ensemble.grid]`: axes over per-member keys; the study is their
+/// cartesian product (the last axis varies fastest), `members_per_cell`
+/// members per cell.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridConfig {
+    /// Members per cell, drawn from `[ensemble.vary]` and
+    /// `[ensemble.tolerances]` (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub members_per_cell: Option<u64>,
+    /// The axes, in order (the first is a map's x axis).
+    pub axes: Vec<GridAxis>,
+}
+
+/// One axis of `[ensemble.grid]`: a per-member key and its values, given
+/// explicitly or as an inclusive linspace `[first, last, count]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridAxis {
+    /// The per-member key (as in `[ensemble.vary]`).
+    pub key: String,
+    /// Explicit values, in order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<f64>>,
+    /// `[first, last, count]`: value k at first + k (last - first) / (count - 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linspace: Option<Vec<f64>>,
+}
+
+impl GridAxis {
+    /// The axis values, or why the entry is not a valid axis.
+    pub fn points(&self) -> Result<Vec<f64>, String> {
+        let key = &self.key;
+        let values = match (&self.values, &self.linspace) {
+            (Some(v), None) => v.clone(),
+            (None, Some(l)) => linspace_points(key, l)?,
+            _ => {
+                return Err(format!(
+                    "[ensemble.grid] axis \"{key}\": give exactly one of values = [..] and linspace = [first, last, count]"
+                ))
+            }
+        };
+        if values.is_empty() {
+            return Err(format!(
+                "[ensemble.grid] axis \"{key}\": values = []: an axis needs at least one value"
+            ));
+        }
+        if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+            return Err(format!(
+                "[ensemble.grid] axis \"{key}\": the value {x} is not finite; give finite values"
+            ));
+        }
+        Ok(values)
+    }
+}
+
+/// The points of `linspace = [first, last, count]` (CONVENTIONS.md: first
+/// and last included, like numpy's linspace).
+fn linspace_points(key: &str, l: &[f64]) -> Result<Vec<f64>, String> {
+    let &[first, last, count] = l else {
+        return Err(format!(
+            "[ensemble.grid] axis \"{key}\": linspace has {} entries; give linspace = [first, last, count]",
+            l.len()
+        ));
+    };
+    if !(count >= 1.0 && count.fract() == 0.0 && count <= 1e6) {
+        return Err(format!(
+            "[ensemble.grid] axis \"{key}\": linspace count = {count} is not a whole number from 1 to 1000000; \
+             give linspace = [first, last, count] with count the number of points (first and last included)"
+        ));
+    }
+    let n = count as u64;
+    Ok((0..n)
+        .map(|k| super::sampling::grid_point(first, last, k, n))
+        .collect())
 }
 
 /// `[ensemble.tolerances]`: B = B0 + 2 da sin a0 + (s1 + s2) cos a0, with B0
@@ -218,6 +331,12 @@ impl StudyConfig {
         if let Some(n) = self.check_members {
             let _ = writeln!(out, "check_members = {n}");
         }
+        if let Some(d) = self.design {
+            let _ = writeln!(out, "design = \"{}\"", d.name());
+        }
+        if let Some(n) = self.base_samples {
+            let _ = writeln!(out, "base_samples = {n}");
+        }
         out.push_str("\n[ensemble.vary]\n");
         for (k, d) in &self.vary {
             let _ = writeln!(out, "{} = {d}", toml_key(k));
@@ -230,8 +349,43 @@ impl StudyConfig {
                 t.centre_distance_deviation_mm
             );
         }
+        if let Some(g) = &self.grid {
+            out.push_str("\n[ensemble.grid]\n");
+            if let Some(n) = g.members_per_cell {
+                let _ = writeln!(out, "members_per_cell = {n}");
+            }
+            out.push_str("axes = [\n");
+            for a in &g.axes {
+                let _ = writeln!(out, "    {},", axis_toml(a));
+            }
+            out.push_str("]\n");
+        }
         out
     }
+}
+
+/// One axis as an inline TOML table (numbers in the shortest round-trip form).
+fn axis_toml(a: &GridAxis) -> String {
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|&x| toml_float(x))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut s = format!("{{ key = {}", toml::Value::String(a.key.clone()));
+    if let Some(v) = &a.values {
+        let _ = write!(s, ", values = [{}]", list(v));
+    }
+    if let Some(l) = &a.linspace {
+        let _ = write!(s, ", linspace = [{}]", list(l));
+    }
+    s.push_str(" }");
+    s
+}
+
+/// `x` as a TOML float that reads back to the same double.
+fn toml_float(x: f64) -> String {
+    toml::Value::Float(x).to_string()
 }
 
 impl Provenance {
