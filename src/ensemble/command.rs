@@ -476,6 +476,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         Err(e) => return Err(e.into()),
     };
     print!("{}", report.summary.table());
+    print!("{}", analysis_tables(&report.out_dir)?);
     if !args.quiet {
         let n = report.members.end - report.members.start;
         let info = &report.runner;
@@ -490,8 +491,13 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         } else {
             ""
         };
+        let analysis: String = super::analysis::ANALYSIS_FILES
+            .iter()
+            .filter(|n| report.out_dir.join(n).is_file())
+            .map(|n| format!("{n},"))
+            .collect();
         eprintln!(
-            "wrote {}/{{members.csv,{check}summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
+            "wrote {}/{{members.csv,{check}summary.csv,summary.json,{analysis}study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
              in {:.1} s, {:.0} members/s on {} ({}), {}",
             report.out_dir.display(),
             report.members.start,
@@ -534,6 +540,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
 pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let report = merge_studies_with(&args.dirs, &args.out, args.force)?;
     print!("{}", report.summary.table());
+    print!("{}", analysis_tables(&report.out_dir)?);
     if !args.quiet {
         eprintln!(
             "merged {} shard(s), {} members, into {}",
@@ -543,4 +550,9 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The tables of the study's sensitivity, regression or cells files.
+fn analysis_tables(dir: &Path) -> Result<String, CliError> {
+    super::analysis::tables(dir).map_err(CliError::Run)
 }

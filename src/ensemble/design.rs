@@ -107,7 +107,11 @@ mod tests {
             let base = r * (d as u64 + 2);
             for k in 0..d {
                 assert_eq!(sobol_stream_member(base, d, k), 2 * r, "A");
-                assert_eq!(sobol_stream_member(base + d as u64 + 1, d, k), 2 * r + 1, "B");
+                assert_eq!(
+                    sobol_stream_member(base + d as u64 + 1, d, k),
+                    2 * r + 1,
+                    "B"
+                );
                 for j in 1..=d {
                     let want = if j == k + 1 { 2 * r + 1 } else { 2 * r };
                     assert_eq!(sobol_stream_member(base + j as u64, d, k), want);

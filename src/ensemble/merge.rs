@@ -6,6 +6,7 @@
 //! edited, or replaced by another seed's run, is refused, naming the shard
 //! and the member.
 
+use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON};
 use super::lock::{DirLock, LOCK_FILE};
@@ -278,7 +279,10 @@ pub fn merge_studies_with(
             SUMMARY_CSV,
             SUMMARY_JSON,
             STUDY_TOML,
-        ] {
+        ]
+        .into_iter()
+        .chain(ANALYSIS_FILES)
+        {
             let _ = fs::remove_file(out_dir.join(name));
         }
     }
@@ -315,7 +319,10 @@ fn remove_old_study(out_dir: &Path) -> Result<(), StudyError> {
         SUMMARY_CSV,
         SUMMARY_JSON,
         STUDY_TOML,
-    ] {
+    ]
+    .into_iter()
+    .chain(ANALYSIS_FILES)
+    {
         let path = out_dir.join(name);
         match fs::remove_file(&path) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {

@@ -35,10 +35,11 @@
 //! * [`merge`]: [`merge_studies`], shards back into one study;
 //! * [`command`]: `gearsim ensemble` and `gearsim merge`.
 
+pub mod analysis;
 pub mod auto;
 pub mod check;
-pub mod design;
 pub mod command;
+pub mod design;
 pub mod durable;
 pub mod gpu_runner;
 pub mod keys;
@@ -50,6 +51,7 @@ pub mod plan;
 pub mod run;
 pub mod runner;
 pub mod sampling;
+pub mod sensitivity;
 pub mod shard;
 pub mod study;
 pub mod summary;
@@ -62,7 +64,9 @@ pub use runner::{
     RunnerInfo, StopFlag,
 };
 pub use shard::Shard;
-pub use study::{DesignKind, DeviceShare, GridAxis, GridConfig, Provenance, StudyConfig, Tolerances};
+pub use study::{
+    DesignKind, DeviceShare, GridAxis, GridConfig, Provenance, StudyConfig, Tolerances,
+};
 pub use summary::{summarize, Summary};
 
 /// Why a study could not run: bad input (a config, a key, a distribution, an

@@ -1,9 +1,9 @@
 //! A checked study: the base config, the resolved `[ensemble]` table, and
 //! each member's parameters as a function of (seed, member) alone.
 
+use super::design::{Axis, Design, GridDesign};
 use super::keys::{self, Param, TOLERANCE_INDEX_BASE, TOLERANCE_KEYS, VARY_KEYS};
 use super::sampling::Distribution;
-use super::design::{Axis, Design, GridDesign};
 use super::study::{DesignKind, StudyConfig};
 use super::StudyError;
 use crate::config::Config;
@@ -297,8 +297,13 @@ impl Study {
     /// from: `i` itself but for the random inputs of a Sobol design
     /// ([`super::design::sobol_stream_member`]).
     fn stream_member(&self, i: u64, column: usize) -> u64 {
-        match (self.sobol_input.get(column).copied().flatten(), &self.design) {
-            (Some(k), Design::Sobol { inputs, .. }) => super::design::sobol_stream_member(i, *inputs, k),
+        match (
+            self.sobol_input.get(column).copied().flatten(),
+            &self.design,
+        ) {
+            (Some(k), Design::Sobol { inputs, .. }) => {
+                super::design::sobol_stream_member(i, *inputs, k)
+            }
             _ => i,
         }
     }
@@ -396,7 +401,9 @@ impl Study {
             c.validate().is_err()
         });
         let what = match culprit {
-            Some((v, x)) if v.axis.is_some() => format!("{} = {x} (an [ensemble.grid] axis value)", v.key),
+            Some((v, x)) if v.axis.is_some() => {
+                format!("{} = {x} (an [ensemble.grid] axis value)", v.key)
+            }
             Some((v, x)) => format!("{} = {x} (drawn from {})", v.key, v.dist),
             None => self
                 .columns
@@ -512,7 +519,10 @@ fn refuse_grid_distributions(
 
 /// The Sobol design of `base_samples` rows over `inputs` random inputs, and
 /// its member count N (d + 2).
-fn sobol_design(base_samples: Option<u64>, inputs: usize) -> Result<(Design, Option<u64>), StudyError> {
+fn sobol_design(
+    base_samples: Option<u64>,
+    inputs: usize,
+) -> Result<(Design, Option<u64>), StudyError> {
     let Some(n) = base_samples else {
         return Err(input(
             "[ensemble] design = \"sobol\" needs base_samples = N (the study runs N (d + 2) members for d random \
@@ -558,11 +568,15 @@ fn grid_design(
         ));
     };
     if grid.axes.is_empty() {
-        return Err(input("[ensemble.grid] axes = []: a grid needs at least one axis"));
+        return Err(input(
+            "[ensemble.grid] axes = []: a grid needs at least one axis",
+        ));
     }
     let per_cell = grid.members_per_cell.unwrap_or(1);
     if per_cell == 0 {
-        return Err(input("[ensemble.grid] members_per_cell = 0: give members_per_cell >= 1"));
+        return Err(input(
+            "[ensemble.grid] members_per_cell = 0: give members_per_cell >= 1",
+        ));
     }
     if per_cell > 1 && random == 0 {
         return Err(input(format!(
@@ -578,7 +592,10 @@ fn grid_design(
             .map_err(|e| input(e.replacen("[ensemble.vary]", "[ensemble.grid] axis", 1)))?;
         let param = checked_param(config, pos, "[ensemble.grid] axis", key)?;
         if vary.iter().any(|v| v.param_index == pos as u32) {
-            let other = if vary.iter().any(|v| v.param_index == pos as u32 && v.axis.is_some()) {
+            let other = if vary
+                .iter()
+                .any(|v| v.param_index == pos as u32 && v.axis.is_some())
+            {
                 "another axis"
             } else {
                 "[ensemble.vary]"

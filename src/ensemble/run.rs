@@ -43,6 +43,7 @@
 //! `device`, and `[[ensemble.provenance.devices]]`: the chunks and members of
 //! each device, adapter and precision, from the chunks' records).
 
+use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
@@ -175,6 +176,7 @@ pub(crate) fn write_summaries(dir: &Path, study: &Study) -> Result<Summary, Stud
         .collect();
     write_file(&dir.join(SUMMARY_CSV), &summary.to_csv())?;
     write_file(&dir.join(SUMMARY_JSON), &summary.to_json())?;
+    super::analysis::write_analysis(dir, study)?;
     Ok(summary)
 }
 
@@ -625,7 +627,10 @@ fn remove_if_exists(path: &Path) -> Result<(), StudyError> {
 /// `*.partial` files and chunks/ (study.toml is replaced at the end: it may
 /// be the config being run).
 fn remove_study_files(dir: &Path) -> Result<(), StudyError> {
-    for name in [MANIFEST_JSON, MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON] {
+    for name in [MANIFEST_JSON, MEMBERS_CSV, SUMMARY_CSV, SUMMARY_JSON]
+        .into_iter()
+        .chain(ANALYSIS_FILES)
+    {
         remove_if_exists(&dir.join(name))?;
     }
     for name in listing(dir)? {
@@ -669,10 +674,12 @@ fn record_outputs(dir: &Path) -> Result<BTreeMap<String, FileRecord>, StudyError
         let rec = durable::hash_file(&path).map_err(|e| io_error("read", &path, e))?;
         out.insert(name.to_owned(), rec);
     }
-    let check = dir.join(CHECK_CSV);
-    if check.exists() {
-        let rec = durable::hash_file(&check).map_err(|e| io_error("read", &check, e))?;
-        out.insert(CHECK_CSV.to_owned(), rec);
+    for name in std::iter::once(CHECK_CSV).chain(ANALYSIS_FILES) {
+        let path = dir.join(name);
+        if path.exists() {
+            let rec = durable::hash_file(&path).map_err(|e| io_error("read", &path, e))?;
+            out.insert(name.to_owned(), rec);
+        }
     }
     Ok(out)
 }
@@ -704,7 +711,16 @@ fn restore_outputs(
             None => now.is_none(),
         }
     };
-    let bad: Vec<&str> = OUTPUTS.into_iter().filter(|n| differs(n)).collect();
+    // The analysis files the manifest recorded (a study finished before
+    // they existed has none, and none are asked for).
+    let recorded = ANALYSIS_FILES
+        .into_iter()
+        .filter(|n| manifest.outputs.contains_key(*n));
+    let bad: Vec<&str> = OUTPUTS
+        .into_iter()
+        .chain(recorded)
+        .filter(|n| differs(n))
+        .collect();
     if bad.is_empty() {
         return Ok(());
     }
@@ -714,7 +730,7 @@ fn restore_outputs(
         bad.join(", "),
         dir.display()
     ));
-    if bad.contains(&SUMMARY_CSV) || bad.contains(&SUMMARY_JSON) {
+    if bad.iter().any(|n| *n != STUDY_TOML) {
         write_summaries(dir, study)?;
     }
     if bad.contains(&STUDY_TOML) {

@@ -261,7 +261,7 @@ fn pass(path: &Path, mut f: impl FnMut(&MemberRow) -> Result<(), String>) -> Res
 }
 
 /// numpy's `_lerp(a, b, t)`.
-fn lerp(a: f64, b: f64, t: f64) -> f64 {
+pub(crate) fn lerp(a: f64, b: f64, t: f64) -> f64 {
     let d = b - a;
     if t >= 0.5 {
         b - d * (1.0 - t)

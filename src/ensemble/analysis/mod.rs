@@ -1,0 +1,276 @@
+//! The answers a study's design asks for, computed from its members.csv in
+//! the summary stage (so a merge of shards writes them byte for byte as an
+//! unsharded run does; docs/SENSITIVITY.md):
+//!
+//! * a `sobol` design: Sobol indices of every metric and of the rattle
+//!   indicator, `sensitivity.csv` / `sensitivity.json` ([`sobol_report`]);
+//! * a plain Monte-Carlo study with random inputs: standardised (rank)
+//!   regression coefficients, `regression.csv` / `regression.json`
+//!   ([`regression_report`]);
+//! * a `grid` design: per-cell statistics, `cells.csv` / `cells.json`
+//!   ([`cells`]).
+//!
+//! Rows whose `status` is not `ok` are never parsed past their parameter
+//! columns (their metric fields may be empty).
+
+pub mod cells;
+pub mod regression_report;
+pub mod sobol_report;
+
+use super::design::Design;
+use super::plan::Study;
+use super::StudyError;
+use crate::metrics::Metrics;
+use std::path::Path;
+
+/// sensitivity.csv: Sobol indices of a `sobol` design.
+pub const SENSITIVITY_CSV: &str = "sensitivity.csv";
+/// sensitivity.json: the same with the notes and the sums of S1.
+pub const SENSITIVITY_JSON: &str = "sensitivity.json";
+/// regression.csv: SRC and SRRC of a Monte-Carlo study.
+pub const REGRESSION_CSV: &str = "regression.csv";
+/// regression.json: the same with R² and notes.
+pub const REGRESSION_JSON: &str = "regression.json";
+/// cells.csv: per-cell statistics of a `grid` design.
+pub const CELLS_CSV: &str = "cells.csv";
+/// cells.json: the same with the axes.
+pub const CELLS_JSON: &str = "cells.json";
+
+/// Every file this module may write.
+pub const ANALYSIS_FILES: [&str; 6] = [
+    SENSITIVITY_CSV,
+    SENSITIVITY_JSON,
+    REGRESSION_CSV,
+    REGRESSION_JSON,
+    CELLS_CSV,
+    CELLS_JSON,
+];
+
+/// The name of the rattle indicator output: 1 when impacts_back > 0, else 0.
+pub const RATTLE_OUTPUT: &str = "rattle";
+
+/// The outputs analysed: the metrics of MODEL.md §10, then [`RATTLE_OUTPUT`].
+pub fn output_names() -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = Metrics::NAMES.to_vec();
+    v.push(RATTLE_OUTPUT);
+    v
+}
+
+/// Index of impacts_back in [`Metrics::NAMES`].
+const IMPACTS_BACK: usize = 1;
+
+/// Writes the files of `study`'s design for the members.csv in `dir` and
+/// removes those of other designs (stale from an earlier study there).
+pub(crate) fn write_analysis(dir: &Path, study: &Study) -> Result<(), StudyError> {
+    let members = dir.join(super::run::MEMBERS_CSV);
+    let inputs = study.random_inputs();
+    let mut written: Vec<(&str, String)> = Vec::new();
+    match study.design() {
+        Design::Sobol { base_samples, .. } => {
+            let r =
+                sobol_report::analyze(&members, &inputs, *base_samples).map_err(StudyError::Run)?;
+            written.push((SENSITIVITY_CSV, r.to_csv()));
+            written.push((SENSITIVITY_JSON, to_json(&r)));
+        }
+        Design::Grid(g) => {
+            let r = cells::analyze(&members, g).map_err(StudyError::Run)?;
+            written.push((CELLS_CSV, r.to_csv()));
+            written.push((CELLS_JSON, to_json(&r)));
+        }
+        Design::MonteCarlo if !inputs.is_empty() => {
+            let r = regression_report::analyze(&members, &inputs, study.members())
+                .map_err(StudyError::Run)?;
+            written.push((REGRESSION_CSV, r.to_csv()));
+            written.push((REGRESSION_JSON, to_json(&r)));
+        }
+        Design::MonteCarlo => {}
+    }
+    for name in ANALYSIS_FILES {
+        match written.iter().find(|(n, _)| *n == name) {
+            Some((_, text)) => super::run::write_file(&dir.join(name), text)?,
+            None => remove_stale(&dir.join(name))?,
+        }
+    }
+    Ok(())
+}
+
+fn remove_stale(path: &Path) -> Result<(), StudyError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(StudyError::Run(format!(
+            "cannot remove {}: {e}",
+            path.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> String {
+    let mut s = serde_json::to_string_pretty(v).expect("an analysis serialises");
+    s.push('\n');
+    s
+}
+
+/// The tables of the analysis files in `dir` (empty when it has none), for
+/// the terminal.
+pub fn tables(dir: &Path) -> Result<String, String> {
+    let read = |name: &str| -> Result<Option<String>, String> {
+        match std::fs::read_to_string(dir.join(name)) {
+            Ok(t) => Ok(Some(t)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(format!("cannot read {}: {e}", dir.join(name).display())),
+        }
+    };
+    let parse = |name: &str, text: &str| format!("{}: {text}", dir.join(name).display());
+    let mut out = String::new();
+    if let Some(t) = read(SENSITIVITY_JSON)? {
+        let r: sobol_report::SobolReport =
+            serde_json::from_str(&t).map_err(|e| parse(SENSITIVITY_JSON, &e.to_string()))?;
+        out.push_str(&r.table());
+    }
+    if let Some(t) = read(REGRESSION_JSON)? {
+        let r: regression_report::RegressionReport =
+            serde_json::from_str(&t).map_err(|e| parse(REGRESSION_JSON, &e.to_string()))?;
+        out.push_str(&r.table());
+    }
+    if let Some(t) = read(CELLS_JSON)? {
+        let r: cells::CellsReport =
+            serde_json::from_str(&t).map_err(|e| parse(CELLS_JSON, &e.to_string()))?;
+        out.push_str(&r.table());
+    }
+    Ok(out)
+}
+
+/// One row of members.csv as the analyses see it.
+pub(crate) struct Row<'a> {
+    /// Member number.
+    pub member: u64,
+    /// Status `ok`.
+    pub ok: bool,
+    /// The requested input columns.
+    pub inputs: &'a [f64],
+    /// The outputs of [`output_names`] (NaN unless ok).
+    pub outputs: &'a [f64],
+}
+
+/// Calls `f` on every row of the members.csv at `path`, with the columns
+/// `inputs` (by header name) and, for ok rows, the outputs.
+pub(crate) fn for_each_row(
+    path: &Path,
+    inputs: &[String],
+    mut f: impl FnMut(&Row) -> Result<(), String>,
+) -> Result<(), String> {
+    let name = path.display().to_string();
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_path(path)
+        .map_err(|e| format!("cannot open {name}: {e}"))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| format!("{name}: cannot read the header: {e}"))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let col = |c: &str| {
+        header
+            .iter()
+            .position(|h| h == c)
+            .ok_or_else(|| format!("{name}: no column {c} (the header is {})", header.join(",")))
+    };
+    let member_col = col("member")?;
+    let status_col = col("status")?;
+    let input_cols = inputs
+        .iter()
+        .map(|c| col(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let metric_cols = Metrics::NAMES
+        .iter()
+        .map(|c| col(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut rec = csv::StringRecord::new();
+    let (mut xs, mut ys) = (
+        vec![0.0; inputs.len()],
+        vec![f64::NAN; metric_cols.len() + 1],
+    );
+    let mut line = 1u64;
+    while reader
+        .read_record(&mut rec)
+        .map_err(|e| format!("{name}: {e}"))?
+    {
+        line += 1;
+        let num = |c: usize| {
+            let field = rec.get(c).unwrap_or("");
+            field.parse::<f64>().map_err(|_| {
+                format!(
+                    "{name}: line {line}, column {} ({}): not a number: {field:?}",
+                    c + 1,
+                    header[c]
+                )
+            })
+        };
+        let member = rec
+            .get(member_col)
+            .unwrap_or("")
+            .parse::<u64>()
+            .map_err(|_| format!("{name}: line {line}: not a member number"))?;
+        let ok = rec.get(status_col) == Some("ok");
+        for (x, &c) in xs.iter_mut().zip(&input_cols) {
+            *x = num(c)?;
+        }
+        ys.fill(f64::NAN);
+        if ok {
+            for (y, &c) in ys.iter_mut().zip(&metric_cols) {
+                *y = num(c)?;
+            }
+            ys[metric_cols.len()] = f64::from(u8::from(ys[IMPACTS_BACK] > 0.0));
+        }
+        f(&Row {
+            member,
+            ok,
+            inputs: &xs,
+            outputs: &ys,
+        })?;
+    }
+    Ok(())
+}
+
+/// Fixed-width text table of `rows` (the first row the header; the first
+/// column left-aligned, the others right-aligned).
+pub(crate) fn text_table(rows: &[Vec<String>]) -> String {
+    let cols = rows.first().map_or(0, Vec::len);
+    let widths: Vec<usize> = (0..cols)
+        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+        .collect();
+    let mut out = String::new();
+    for r in rows {
+        let mut line = String::new();
+        for (c, cell) in r.iter().enumerate() {
+            let pad = widths[c] - cell.chars().count();
+            if c < 2 {
+                line.push_str(cell);
+                line.push_str(&" ".repeat(pad + 2));
+            } else {
+                line.push_str(&" ".repeat(pad));
+                line.push_str(cell);
+                line.push_str("  ");
+            }
+        }
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// `x` with 3 significant decimals for a table, `-` when absent.
+pub(crate) fn short(x: Option<f64>) -> String {
+    match x {
+        Some(v) if v.is_finite() => format!("{v:.3}"),
+        _ => "-".to_owned(),
+    }
+}
+
+/// `x` for a CSV field: the shortest round-trip text, empty when absent.
+pub(crate) fn field(x: Option<f64>) -> String {
+    x.filter(|v| v.is_finite())
+        .map(super::members::format_number)
+        .unwrap_or_default()
+}
