@@ -263,7 +263,8 @@ pub(crate) fn text_table(rows: &[Vec<String>]) -> String {
 /// `x` with 3 significant decimals for a table, `-` when absent.
 pub(crate) fn short(x: Option<f64>) -> String {
     match x {
-        Some(v) if v.is_finite() => format!("{v:.3}"),
+        Some(v) if v.is_finite() && v.abs() < 1e3 => format!("{v:.3}"),
+        Some(v) if v.is_finite() => format!("{v:.2e}"),
         _ => "-".to_owned(),
     }
 }
