@@ -12,6 +12,9 @@
 //! needed. The format follows the file extension: `.png` or `.svg`.
 
 mod figure;
+mod grid;
+mod names;
+mod sensitivity;
 pub mod stats;
 mod study;
 mod trajectory;

@@ -70,7 +70,7 @@ pub(crate) fn sanitize(name: &str) -> String {
 
 /// How a column is shown on an axis: its label and the factor from the file's
 /// unit to the displayed one (metres are shown in µm).
-fn axis_label(column: &str) -> (String, f64) {
+pub(crate) fn axis_label(column: &str) -> (String, f64) {
     if column == BACKLASH {
         return ("backlash B [µm]".into(), 1e6);
     }
@@ -496,6 +496,8 @@ enum Group {
     Hist,
     /// Against the variable with this index in the list of x variables.
     Against(usize),
+    /// Sobol indices and operating maps (plot/sensitivity.rs, plot/grid.rs).
+    Design,
 }
 
 enum Job {
@@ -680,6 +682,11 @@ pub fn study(dir: &Path, out_dir: &Path) -> Result<StudyPlots, PlotError> {
         })
         .collect::<Result<_, PlotError>>()?;
 
+    let mut figures = figures;
+    let design = super::sensitivity::figures(dir, out_dir, &mut notes)?
+        .into_iter()
+        .chain(super::grid::figures(dir, out_dir, &mut notes)?);
+    figures.extend(design.map(|f| (f, Group::Design)));
     let summary = summary_table(&dir.join("summary.csv"));
     let html = index_html(dir, &members, &figures, &xvars, summary, &notes);
     let index_html = out_dir.join("index.html");
@@ -836,6 +843,7 @@ fn index_html(
             }
         }
     };
+    section("Sensitivity and operating maps".into(), Group::Design);
     section("Rattle probability".into(), Group::Rattle);
     section("Distributions of the metrics".into(), Group::Hist);
     for (i, (xname, _)) in xvars.iter().enumerate() {

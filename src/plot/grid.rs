@@ -1,0 +1,495 @@
+//! Operating maps of a grid study (cells.json): for two axes, heat maps of
+//! the rattle probability and of chosen metrics with the 50 % rattle
+//! contour; for one axis, curves with bands (the rattle probability with
+//! its 95 % Wilson interval, metrics' median with their 5-95 % band).
+
+use super::figure::{padded, rgb, save, tick_formatter, Figure, FONT};
+use super::names::human_label;
+use super::study::{StudyFigure, STUDY_SIZE};
+use super::PlotError;
+use crate::ensemble::analysis::cells::{Cell, CellsReport};
+use crate::ensemble::analysis::CELLS_JSON;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// The metrics mapped besides the rattle probability (their per-cell mean).
+const MAPPED: [&str; 3] = ["max_force_n", "impacts_back", "dte_rms_m"];
+
+/// What a map or curve shows.
+#[derive(Clone, Copy, PartialEq)]
+enum Quantity {
+    /// Rattle probability.
+    Rattle,
+    /// A metric, by its position in the report's metrics.
+    Metric(usize),
+}
+
+/// A heat map over two axes, or a curve over one.
+struct Map<'a> {
+    report: &'a CellsReport,
+    quantity: Quantity,
+    title: String,
+}
+
+/// The figures of `dir`'s cells.json into `out_dir` (none when the study
+/// has none); grids of more than two axes are noted, not drawn.
+pub(crate) fn figures(
+    dir: &Path,
+    out_dir: &Path,
+    notes: &mut Vec<String>,
+) -> Result<Vec<StudyFigure>, PlotError> {
+    let path = dir.join(CELLS_JSON);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(source) => return Err(PlotError::Io { path, source }),
+    };
+    let report: CellsReport = serde_json::from_str(&text)
+        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))?;
+    if report.axes.len() > 2 {
+        notes.push(format!(
+            "operating map: {} axes; maps are drawn for one or two axes (cells.csv has every cell)",
+            report.axes.len()
+        ));
+        return Ok(Vec::new());
+    }
+    let kind = if report.axes.len() == 2 {
+        "map"
+    } else {
+        "curve"
+    };
+    let mut quantities = vec![(Quantity::Rattle, "rattle_probability".to_owned())];
+    for m in MAPPED {
+        if let Some(k) = report.metrics.iter().position(|x| x == m) {
+            quantities.push((Quantity::Metric(k), m.to_owned()));
+        }
+    }
+    let mut out = Vec::new();
+    for (quantity, name) in quantities {
+        let title = match quantity {
+            Quantity::Rattle => "Rattle probability".to_owned(),
+            Quantity::Metric(_) => format!("{name}, mean over each cell's ok members"),
+        };
+        let map = Map {
+            report: &report,
+            quantity,
+            title,
+        };
+        let stem = format!("{kind}_{name}");
+        let png = out_dir.join(format!("{stem}.png"));
+        let svg = out_dir.join(format!("{stem}.svg"));
+        save(&map, &png, STUDY_SIZE)?;
+        save(&map, &svg, STUDY_SIZE)?;
+        out.push(StudyFigure {
+            name: stem,
+            title: map.title.clone(),
+            png,
+            svg,
+        });
+    }
+    Ok(out)
+}
+
+impl Map<'_> {
+    /// The quantity of `cell` (display units): the rattle probability, or
+    /// the metric's mean.
+    fn value(&self, cell: &Cell) -> Option<f64> {
+        match self.quantity {
+            Quantity::Rattle => cell.rattle_probability,
+            Quantity::Metric(k) => cell.metrics[k][0].map(|v| v * self.scale()),
+        }
+    }
+
+    /// The colour-bar / y label and the display factor of the quantity.
+    fn label(&self) -> (String, f64) {
+        match self.quantity {
+            Quantity::Rattle => ("rattle probability [-]".into(), 1.0),
+            Quantity::Metric(k) => human_label(&self.report.metrics[k]),
+        }
+    }
+
+    fn scale(&self) -> f64 {
+        self.label().1
+    }
+}
+
+impl Figure for Map<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        raster: bool,
+    ) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let members = format!(
+            "{} cells, {} member{} each",
+            self.report.cells.len(),
+            self.report.members_per_cell,
+            if self.report.members_per_cell == 1 {
+                ""
+            } else {
+                "s"
+            }
+        );
+        let root = root.titled(&format!("{} ({members})", self.title), (FONT, 21))?;
+        if self.report.axes.len() == 2 {
+            heat_map(self, &root, raster)
+        } else {
+            curve(self, &root)
+        }
+    }
+}
+
+/// Cell edges around the centres `v`: midpoints, the ends half a spacing out.
+fn edges(v: &[f64]) -> Vec<f64> {
+    if v.len() == 1 {
+        let half = (v[0].abs() * 0.1).max(0.5);
+        return vec![v[0] - half, v[0] + half];
+    }
+    let mut e = vec![v[0] - (v[1] - v[0]) / 2.0];
+    e.extend(v.windows(2).map(|w| (w[0] + w[1]) / 2.0));
+    e.push(v[v.len() - 1] + (v[v.len() - 1] - v[v.len() - 2]) / 2.0);
+    e
+}
+
+/// Viridis, by linear interpolation between five of its colours; t in [0, 1].
+fn viridis(t: f64) -> RGBColor {
+    const STOPS: [[f64; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let x = t.clamp(0.0, 1.0) * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let c = |k: usize| (STOPS[i][k] + (STOPS[i + 1][k] - STOPS[i][k]) * f).round() as u8;
+    RGBColor(c(0), c(1), c(2))
+}
+
+/// The two-axis heat map with its colour bar and the 50 % rattle contour.
+fn heat_map<DB: DrawingBackend>(
+    m: &Map,
+    root: &DrawingArea<DB, Shift>,
+    raster: bool,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let r = m.report;
+    let (xl, xs) = human_label(&r.axes[0].key);
+    let (yl, ys) = human_label(&r.axes[1].key);
+    let xv: Vec<f64> = r.axes[0].values.iter().map(|v| v * xs).collect();
+    let yv: Vec<f64> = r.axes[1].values.iter().map(|v| v * ys).collect();
+    let (xe, ye) = (edges(&xv), edges(&yv));
+    let grid = value_grid(m, xv.len(), yv.len());
+    let range = super::figure::finite_range(grid.iter().flatten().flatten().copied());
+    let (lo, hi) = match (m.quantity, range) {
+        (Quantity::Rattle, _) => (0.0, 1.0),
+        (_, r) => padded(r, 0.0),
+    };
+    let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 - 130);
+    let mut chart = ChartBuilder::on(&main)
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])?;
+    let (fx, fy) = (
+        tick_formatter(xe[0], xe[xe.len() - 1]),
+        tick_formatter(ye[0], ye[ye.len() - 1]),
+    );
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(xl.as_str())
+        .y_desc(yl.as_str())
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()?;
+    for (i, col) in grid.iter().enumerate() {
+        for (j, v) in col.iter().enumerate() {
+            let colour = match v {
+                Some(v) => viridis((v - lo) / (hi - lo)),
+                None => RGBColor(200, 200, 200),
+            };
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(xe[i], ye[j]), (xe[i + 1], ye[j + 1])],
+                colour.filled(),
+            )))?;
+        }
+    }
+    let rattle_map = Map {
+        report: m.report,
+        quantity: Quantity::Rattle,
+        title: String::new(),
+    };
+    let rattle = value_grid(&rattle_map, xv.len(), yv.len());
+    let segments = contour(&rattle, &xv, &yv, 0.5);
+    let style = WHITE.stroke_width(if raster { 3 } else { 2 });
+    chart
+        .draw_series(
+            segments
+                .iter()
+                .map(|s| PathElement::new(vec![s.0, s.1], style)),
+        )?
+        .label("50 % rattle probability")
+        .legend(move |(x, y)| {
+            PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                RGBColor(40, 40, 40).stroke_width(3),
+            )
+        });
+    if !segments.is_empty() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font((FONT, 14))
+            .draw()?;
+    }
+    colour_bar(&bar, lo, hi, &m.label().0)
+}
+
+/// The quantity per (x index, y index); `None` where a cell is missing or
+/// has no ok member.
+fn value_grid(m: &Map, nx: usize, ny: usize) -> Vec<Vec<Option<f64>>> {
+    let mut g = vec![vec![None; ny]; nx];
+    for c in &m.report.cells {
+        let (i, j) = ((c.cell as usize) / ny, (c.cell as usize) % ny);
+        if i < nx {
+            g[i][j] = m.value(c);
+        }
+    }
+    g
+}
+
+/// The segments of the `level` contour of `g` (values at the centres
+/// `xv` x `yv`) by marching squares; saddles are split by the mean of the
+/// four corners.
+fn contour(
+    g: &[Vec<Option<f64>>],
+    xv: &[f64],
+    yv: &[f64],
+    level: f64,
+) -> Vec<((f64, f64), (f64, f64))> {
+    let mut out = Vec::new();
+    for i in 0..xv.len().saturating_sub(1) {
+        for j in 0..yv.len().saturating_sub(1) {
+            let (Some(a), Some(b), Some(c), Some(d)) =
+                (g[i][j], g[i + 1][j], g[i + 1][j + 1], g[i][j + 1])
+            else {
+                continue;
+            };
+            // Corners counter-clockwise: a (i, j), b (i+1, j), c (i+1, j+1), d (i, j+1).
+            let p = [
+                (xv[i], yv[j]),
+                (xv[i + 1], yv[j]),
+                (xv[i + 1], yv[j + 1]),
+                (xv[i], yv[j + 1]),
+            ];
+            let v = [a, b, c, d];
+            let cross = |k: usize| {
+                let (u, w) = (k, (k + 1) % 4);
+                let t = (level - v[u]) / (v[w] - v[u]);
+                (
+                    p[u].0 + t * (p[w].0 - p[u].0),
+                    p[u].1 + t * (p[w].1 - p[u].1),
+                )
+            };
+            let above: Vec<bool> = v.iter().map(|&x| x >= level).collect();
+            let cut: Vec<usize> = (0..4).filter(|&k| above[k] != above[(k + 1) % 4]).collect();
+            match cut.len() {
+                2 => out.push((cross(cut[0]), cross(cut[1]))),
+                4 => {
+                    // A saddle: the two corners on the centre's side are
+                    // joined through it, the other two cut off (edge k
+                    // joins corner k to corner k + 1).
+                    let centre_above = (a + b + c + d) / 4.0 >= level;
+                    let pairs = if centre_above == above[0] {
+                        [(0, 1), (2, 3)]
+                    } else {
+                        [(3, 0), (1, 2)]
+                    };
+                    for (e1, e2) in pairs {
+                        out.push((cross(e1), cross(e2)));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// A vertical colour bar from `lo` to `hi` with `label`.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(14)
+        .margin_bottom(64)
+        .margin_right(8)
+        .y_label_area_size(0)
+        .right_y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, lo..hi)?;
+    let f = tick_formatter(lo, hi);
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(label)
+        .y_label_formatter(&f)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .draw()?;
+    let steps = 100;
+    chart.draw_series((0..steps).map(|k| {
+        let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+        let colour = viridis((a + b) / 2.0);
+        Rectangle::new(
+            [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+            colour.filled(),
+        )
+    }))?;
+    Ok(())
+}
+
+/// The one-axis curve: the rattle probability with its Wilson band, or a
+/// metric's median with its 5-95 % band and its mean.
+fn curve<DB: DrawingBackend>(m: &Map, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let r = m.report;
+    let (xl, xs) = human_label(&r.axes[0].key);
+    let (yl, ys) = m.label();
+    // (x, centre, band low, band high, mean) per cell with ok members.
+    let pts: Vec<(f64, f64, f64, f64, f64)> = r
+        .cells
+        .iter()
+        .filter_map(|c| {
+            let x = c.axis_values[0] * xs;
+            match m.quantity {
+                Quantity::Rattle => {
+                    let (lo, hi) = c.rattle_ci95?;
+                    let p = c.rattle_probability?;
+                    Some((x, p, lo, hi, p))
+                }
+                Quantity::Metric(k) => {
+                    let [mean, p5, p50, p95] = c.metrics[k];
+                    Some((x, p50? * ys, p5? * ys, p95? * ys, mean? * ys))
+                }
+            }
+        })
+        .collect();
+    if pts.is_empty() {
+        return Err(PlotError::NoData(format!(
+            "no cell of the grid has an ok member for {}",
+            m.title
+        )));
+    }
+    let (x0, x1) = padded(super::figure::finite_range(pts.iter().map(|p| p.0)), 0.03);
+    let yr = super::figure::finite_range(pts.iter().flat_map(|p| [p.2, p.3]));
+    let (y0, y1) = if m.quantity == Quantity::Rattle {
+        (0.0, 1.0)
+    } else {
+        padded(yr, 0.05)
+    };
+    let mut chart = ChartBuilder::on(root)
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
+    chart
+        .configure_mesh()
+        .x_desc(xl.as_str())
+        .y_desc(yl.as_str())
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let colour = rgb(super::palette::S);
+    let band: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|p| (p.0, p.3))
+        .chain(pts.iter().rev().map(|p| (p.0, p.2)))
+        .collect();
+    let (centre, band_name) = match m.quantity {
+        Quantity::Rattle => ("rattle probability", "95 % Wilson interval"),
+        Quantity::Metric(_) => ("median (p50)", "p5 - p95 of the cell's members"),
+    };
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            band,
+            colour.mix(0.25).filled(),
+        )))?
+        .label(band_name)
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 6), (x + 18, y + 6)], colour.mix(0.25).filled())
+        });
+    chart
+        .draw_series(LineSeries::new(
+            pts.iter().map(|p| (p.0, p.1)),
+            colour.stroke_width(2),
+        ))?
+        .label(centre)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    if m.quantity != Quantity::Rattle {
+        let mean = rgb(super::palette::FORCE);
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.4)),
+                mean.stroke_width(1),
+            ))?
+            .label("mean")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], mean.stroke_width(1))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, 14))
+        .draw()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_contour_of_a_ramp_is_where_it_crosses_the_level() {
+        // v = x on a 3 x 2 grid at x = 0, 1, 2: the 0.5 contour is x = 0.5.
+        let g = vec![vec![Some(0.0); 2], vec![Some(1.0); 2], vec![Some(2.0); 2]];
+        let s = contour(&g, &[0.0, 1.0, 2.0], &[0.0, 1.0], 0.5);
+        assert_eq!(s.len(), 1);
+        let ((x1, _), (x2, _)) = s[0];
+        assert!(
+            (x1 - 0.5).abs() < 1e-12 && (x2 - 0.5).abs() < 1e-12,
+            "{s:?}"
+        );
+    }
+
+    #[test]
+    fn edges_are_midpoints_with_half_spacings_outside() {
+        assert_eq!(edges(&[0.0, 1.0, 3.0]), vec![-0.5, 0.5, 2.0, 4.0]);
+    }
+}

@@ -1,0 +1,242 @@
+//! Bar charts of a Sobol study's indices (sensitivity.json): per input the
+//! first-order index S1 and the total index ST with their 95 % bootstrap
+//! intervals, one figure per output and an overview of the rattle indicator
+//! and the peak tooth force side by side.
+
+use super::figure::{rgb, save, Figure, FONT};
+use super::names::human_name;
+use super::study::{sanitize, StudyFigure, STUDY_SIZE};
+use super::PlotError;
+use crate::ensemble::analysis::sobol_report::{SobolOutput, SobolReport};
+use crate::ensemble::analysis::SENSITIVITY_JSON;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
+/// Colour of the S1 bars.
+const S1_COLOUR: [u8; 3] = [31, 119, 180];
+/// Colour of the ST bars.
+const ST_COLOUR: [u8; 3] = [255, 127, 14];
+
+/// The outputs of the overview figure, in panel order.
+const OVERVIEW: [&str; 2] = ["rattle", "max_force_n"];
+
+/// One or more panels of bars.
+struct Bars<'a> {
+    title: String,
+    panels: Vec<&'a SobolOutput>,
+    base_rows: u64,
+}
+
+/// The figures of `dir`'s sensitivity.json into `out_dir` (none when the
+/// study has none); outputs without indices go to `notes`.
+pub(crate) fn figures(
+    dir: &Path,
+    out_dir: &Path,
+    notes: &mut Vec<String>,
+) -> Result<Vec<StudyFigure>, PlotError> {
+    let path = dir.join(SENSITIVITY_JSON);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(source) => return Err(PlotError::Io { path, source }),
+    };
+    let report: SobolReport = serde_json::from_str(&text)
+        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))?;
+    let with: Vec<&SobolOutput> = report
+        .outputs
+        .iter()
+        .filter(|o| !o.indices.is_empty())
+        .collect();
+    for o in report.outputs.iter().filter(|o| o.indices.is_empty()) {
+        notes.push(format!(
+            "Sobol indices of {}: {}",
+            o.metric,
+            o.note.as_deref().unwrap_or("none")
+        ));
+    }
+    let mut jobs: Vec<(String, Bars)> = Vec::new();
+    let overview: Vec<&SobolOutput> = OVERVIEW
+        .iter()
+        .filter_map(|m| with.iter().copied().find(|o| o.metric == *m))
+        .collect();
+    if !overview.is_empty() {
+        jobs.push((
+            "sobol_overview".into(),
+            Bars {
+                title: "Which input drives rattle and peak tooth force? Sobol indices".into(),
+                panels: overview,
+                base_rows: report.base_rows_used,
+            },
+        ));
+    }
+    for o in &with {
+        jobs.push((
+            format!("sobol_{}", sanitize(&o.metric)),
+            Bars {
+                title: format!("Sobol indices of {}", o.metric),
+                panels: vec![o],
+                base_rows: report.base_rows_used,
+            },
+        ));
+    }
+    let mut out = Vec::new();
+    for (stem, bars) in jobs {
+        let png = out_dir.join(format!("{stem}.png"));
+        let svg = out_dir.join(format!("{stem}.svg"));
+        let size = (
+            STUDY_SIZE.0 * bars.panels.len() as u32 * 3 / 4 + STUDY_SIZE.0 / 4,
+            STUDY_SIZE.1,
+        );
+        save(&bars, &png, size)?;
+        save(&bars, &svg, size)?;
+        out.push(StudyFigure {
+            name: stem,
+            title: bars.title.clone(),
+            png,
+            svg,
+        });
+    }
+    Ok(out)
+}
+
+impl Figure for Bars<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        _raster: bool,
+    ) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let caption = format!(
+            "{} ({} base rows; bars: 95 % bootstrap intervals)",
+            self.title, self.base_rows
+        );
+        let root = root.titled(&caption, (FONT, 21))?;
+        let areas = root.split_evenly((1, self.panels.len()));
+        for (area, output) in areas.iter().zip(&self.panels) {
+            draw_panel(area, output)?;
+        }
+        Ok(())
+    }
+}
+
+/// One output's bars: S1 and ST side by side for each input.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    o: &SobolOutput,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let n = o.indices.len() as f64;
+    let values = o.indices.iter().flat_map(|r| {
+        [
+            Some(r.S1),
+            r.S1_low,
+            r.S1_high,
+            Some(r.ST),
+            r.ST_low,
+            r.ST_high,
+        ]
+        .into_iter()
+        .flatten()
+    });
+    let (lo, hi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let top = hi.min(2.0) + 0.05;
+    let bottom = lo.max(-1.0) - 0.05;
+    let sum = o
+        .s1_sum
+        .map_or(String::new(), |s| format!(", sum of S1 {s:.2}"));
+    let mut chart = ChartBuilder::on(area)
+        .caption(format!("{}{sum}", o.metric), (FONT, 18))
+        .margin(14)
+        .x_label_area_size(90)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..n, bottom..top)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(0)
+        .y_desc("index")
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![(0.0, 0.0), (n, 0.0)],
+        BLACK.stroke_width(1),
+    )))?;
+    for (kind, colour, offset) in [
+        ("S1 (first order)", S1_COLOUR, 0.12),
+        ("ST (total)", ST_COLOUR, 0.52),
+    ] {
+        let fill = rgb(colour).mix(0.8).filled();
+        let rows = o.indices.iter().enumerate();
+        let bar = |(i, r): (usize, &crate::ensemble::analysis::sobol_report::SobolRow)| {
+            let v = if offset < 0.5 { r.S1 } else { r.ST };
+            let x = i as f64 + offset;
+            Rectangle::new([(x, 0.0), (x + 0.36, v.clamp(bottom, top))], fill)
+        };
+        chart
+            .draw_series(rows.map(bar))?
+            .label(kind)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], fill));
+        for (i, r) in o.indices.iter().enumerate() {
+            let (l, h) = if offset < 0.5 {
+                (r.S1_low, r.S1_high)
+            } else {
+                (r.ST_low, r.ST_high)
+            };
+            if let (Some(l), Some(h)) = (l, h) {
+                let x = i as f64 + offset + 0.18;
+                let (l, h) = (l.clamp(bottom, top), h.clamp(bottom, top));
+                let s = BLACK.stroke_width(2);
+                chart.draw_series([
+                    PathElement::new(vec![(x, l), (x, h)], s),
+                    PathElement::new(vec![(x - 0.06, l), (x + 0.06, l)], s),
+                    PathElement::new(vec![(x - 0.06, h), (x + 0.06, h)], s),
+                ])?;
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, 14))
+        .draw()?;
+    for (i, r) in o.indices.iter().enumerate() {
+        let (px, py) = chart.backend_coord(&(i as f64 + 0.5, bottom));
+        let style = TextStyle::from((FONT, 13).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+        for (k, line) in wrap(&human_name(&r.input), 22).iter().enumerate() {
+            area.draw_text(
+                line,
+                &style,
+                (
+                    px - area.get_base_pixel().0,
+                    py - area.get_base_pixel().1 + 8 + 16 * k as i32,
+                ),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// `s` broken at spaces into lines of at most about `width` characters.
+fn wrap(s: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in s.split(' ') {
+        match lines.last_mut() {
+            Some(l) if l.len() + 1 + word.len() <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_owned()),
+        }
+    }
+    lines
+}
