@@ -67,9 +67,10 @@ pub(crate) fn figures(
     }
     let mut out = Vec::new();
     for (quantity, name) in quantities {
-        let title = match quantity {
-            Quantity::Rattle => "Rattle probability".to_owned(),
-            Quantity::Metric(_) => format!("{name}, mean over each cell's ok members"),
+        let title = match (quantity, kind) {
+            (Quantity::Rattle, _) => "Rattle probability".to_owned(),
+            (Quantity::Metric(_), "map") => format!("{name}, mean over each cell's ok members"),
+            (Quantity::Metric(_), _) => format!("{name} per cell: median, mean, 5-95 % band"),
         };
         let map = Map {
             report: &report,

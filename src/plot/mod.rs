@@ -24,6 +24,20 @@ use std::path::PathBuf;
 pub use study::{study, StudyFigure, StudyPlots, STUDY_SIZE};
 pub use trajectory::{trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE};
 
+/// The figures of a study's design files alone (sensitivity.json: Sobol
+/// bar charts; cells.json: operating maps or curves) from `dir` into
+/// `out_dir`, which must exist; [`study`] draws them too, with the rest.
+/// Also returns the notes on what was not drawn.
+pub fn design_figures(
+    dir: &std::path::Path,
+    out_dir: &std::path::Path,
+) -> Result<(Vec<StudyFigure>, Vec<String>), PlotError> {
+    let mut notes = Vec::new();
+    let mut figures = sensitivity::figures(dir, out_dir, &mut notes)?;
+    figures.extend(grid::figures(dir, out_dir, &mut notes)?);
+    Ok((figures, notes))
+}
+
 /// Checks that `path` names a format the plots can be written in (.png, .svg),
 /// so that a long run can refuse a bad `--plot` before it starts.
 pub fn check_extension(path: &std::path::Path) -> Result<(), PlotError> {

@@ -139,6 +139,17 @@ fn statistics(v: &mut [f64]) -> [Option<f64>; 4] {
     [Some(mean), at(5.0), at(50.0), at(95.0)]
 }
 
+/// `x` with at most 6 decimals for the table (0.30000000000000004 as 0.3);
+/// very small or large values in the shortest round-trip form.
+fn compact(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        let s = format!("{x:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        crate::ensemble::members::format_number(x)
+    }
+}
+
 impl CellsReport {
     /// cells.csv's header: `cell`, the axis keys, `members,ok,
     /// rattle_probability,rattle_ci95_low,rattle_ci95_high`, then
@@ -199,7 +210,7 @@ impl CellsReport {
             r.extend(
                 c.axis_values
                     .iter()
-                    .map(|&v| crate::ensemble::members::format_number(v)),
+                    .map(|&v| compact(v)),
             );
             r.push(format!("{}/{}", c.ok, c.members));
             r.push(short(c.rattle_probability));

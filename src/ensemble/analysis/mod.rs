@@ -75,7 +75,10 @@ pub(crate) fn write_analysis(dir: &Path, study: &Study) -> Result<(), StudyError
         Design::Grid(g) => {
             let r = cells::analyze(&members, g).map_err(StudyError::Run)?;
             written.push((CELLS_CSV, r.to_csv()));
-            written.push((CELLS_JSON, to_json(&r)));
+            // Compact: a map has many cells (one line per cell would not help a reader more).
+            let mut json = serde_json::to_string(&r).expect("the cells serialise");
+            json.push('\n');
+            written.push((CELLS_JSON, json));
         }
         Design::MonteCarlo if !inputs.is_empty() => {
             let r = regression_report::analyze(&members, &inputs, study.members())
