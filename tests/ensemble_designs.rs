@@ -466,3 +466,25 @@ fn bad_design_keys_are_refused_with_clear_messages() {
     assert!(input_error(t, "[ensemble]\ndesign = \"grid\"\n").contains("[ensemble.grid] table"));
     assert!(input_error(t, "[ensemble]\nseed = 1\n").contains("members = 0 (or missing)"));
 }
+
+#[test]
+fn a_resumed_finished_study_rewrites_a_missing_or_changed_analysis_file() {
+    use gearsim::ensemble::Existing;
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = load(&write_config(t, "grid.toml", GRID));
+    let dir = t.join("g");
+    run(&study, &dir, Shard::WHOLE);
+    let (csv, json) = (read(&dir.join("cells.csv")), read(&dir.join("cells.json")));
+    std::fs::remove_file(dir.join("cells.csv")).unwrap();
+    std::fs::write(dir.join("cells.json"), "{}").unwrap();
+    let options = StudyOptions {
+        existing: Existing::Resume,
+        ..StudyOptions::new(&dir)
+    };
+    let mut runner = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    let report =
+        run_study(&study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.computed_members, 0);
+    assert!(read(&dir.join("cells.csv")) == csv && read(&dir.join("cells.json")) == json);
+}

@@ -207,11 +207,7 @@ impl CellsReport {
         let mut rows = vec![head];
         for c in &self.cells {
             let mut r = vec![c.cell.to_string()];
-            r.extend(
-                c.axis_values
-                    .iter()
-                    .map(|&v| compact(v)),
-            );
+            r.extend(c.axis_values.iter().map(|&v| compact(v)));
             r.push(format!("{}/{}", c.ok, c.members));
             r.push(short(c.rattle_probability));
             r.push(match c.rattle_ci95 {
