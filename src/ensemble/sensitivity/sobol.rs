@@ -57,7 +57,7 @@ pub fn sobol_indices(y: &[f64], d: usize, resamples: usize) -> SobolResult {
     );
     let (mean, var) = mean_var(y.iter().copied());
     let sd = var.sqrt();
-    if !(sd > 0.0) {
+    if sd.is_nan() || sd <= 0.0 {
         return SobolResult::Constant;
     }
     let z: Vec<f64> = y.iter().map(|v| (v - mean) / sd).collect();
@@ -94,7 +94,7 @@ pub fn sobol_indices(y: &[f64], d: usize, resamples: usize) -> SobolResult {
 fn estimate(rows: &[&[f64]], pick: &[usize], d: usize) -> Option<Vec<(f64, f64)>> {
     let ab = pick.iter().flat_map(|&r| [rows[r][0], rows[r][d + 1]]);
     let (_, var) = mean_var(ab);
-    if !(var > 0.0) {
+    if var.is_nan() || var <= 0.0 {
         return None;
     }
     let n = pick.len() as f64;
