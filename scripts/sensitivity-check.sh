@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Cross-checks gearsim's Sobol indices against SALib (CI: about 15 s on 2 cores
-# after the release build).
+# Cross-checks gearsim's Sobol indices against SALib (about 8 s on 2 shared
+# cores with the binary that `cargo test` built).
 #
-#   bash scripts/sensitivity-check.sh [PYTHON]
+#   bash scripts/sensitivity-check.sh [PYTHON] [GEARSIM]
 #
-# Builds the release binary, runs two small Sobol studies derived from
+# With GEARSIM (e.g. target/debug/gearsim, which `cargo test` builds
+# optimised) it uses that binary, else it builds the release binary; runs two
+# small Sobol studies derived from
 # configs/tolerance_sobol.toml (64 base rows, 384 members of 5 ms): the
 # config's own tolerance stack, and a wide centre-distance tolerance on a
 # small design backlash that jams some members (so that dropped base rows
@@ -14,11 +16,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python=${1:-python3}
+gearsim=${2:-}
 "$python" -c "import SALib, numpy, pandas" || {
     echo "error: $python lacks SALib/numpy/pandas: pip install SALib numpy pandas" >&2
     exit 2
 }
-cargo build --release --quiet
+if [ -z "$gearsim" ]; then
+    cargo build --release --quiet
+    gearsim=target/release/gearsim
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 small() {
@@ -29,7 +35,7 @@ small > "$work/plain.toml"
 small | sed -e 's/^backlash_mm = .*/backlash_mm = 0.01/' \
     -e 's/sd = 0.01 }, min = -0.027, max = 0.027/sd = 0.03 }, min = -0.08, max = 0.08/' > "$work/jams.toml"
 for name in plain jams; do
-    ./target/release/gearsim ensemble "$work/$name.toml" --out "$work/$name" --quiet > "$work/$name.txt"
+    "$gearsim" ensemble "$work/$name.toml" --out "$work/$name" --quiet > "$work/$name.txt"
     "$python" scripts/salib-crosscheck.py "$work/$name"
 done
 grep -q "base rows dropped whole" "$work/jams/sensitivity.json" || {

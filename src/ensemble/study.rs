@@ -435,6 +435,33 @@ thickness_reduction_mm = [{ normal = { mean = 0.01, sd = 0.002 } }, 0.01]
     }
 
     #[test]
+    fn designs_round_trip_through_their_toml() {
+        let text = r#"
+[ensemble]
+design = "sobol"
+base_samples = 64
+[ensemble.vary]
+"load.torque1_nm.amplitude" = { uniform = [0.4, 0.8] }
+[ensemble.grid]
+members_per_cell = 3
+axes = [
+    { key = "load.torque1_nm.mean", linspace = [0.1, 1, 10] },
+    { key = "contact.backlash_mm", values = [0.02, 0.030000000000000002] },
+]
+"#;
+        let s = StudyConfig::from_toml_str(text).unwrap().unwrap();
+        assert_eq!(s.members, 0, "members is optional");
+        assert_eq!(s.design, Some(DesignKind::Sobol));
+        let g = s.grid.as_ref().unwrap();
+        assert_eq!(g.axes[0].points().unwrap().len(), 10);
+        assert_eq!(g.axes[0].points().unwrap()[9], 1.0);
+        let again = StudyConfig::from_toml_str(&s.to_toml_string())
+            .unwrap()
+            .unwrap();
+        assert_eq!(again, s);
+    }
+
+    #[test]
     fn refuses_unknown_fields() {
         let e = StudyConfig::from_toml_str("[ensemble]\nmembers = 3\nsed = 1\n").unwrap_err();
         assert!(e.contains("sed"), "{e}");
