@@ -186,10 +186,15 @@ impl RegressionReport {
         let mut rows = vec![["output", "input", "SRC", "SRRC", "R2", "R2 rank"]
             .map(String::from)
             .to_vec()];
+        let mut low = Vec::new();
         let mut notes = Vec::new();
         for o in &self.outputs {
-            if let Some(n) = &o.note {
-                notes.push(format!("{}: {n}", o.metric));
+            match (&o.note, o.r2, o.r2_rank) {
+                (Some(_), Some(a), Some(b)) if a < R2_THRESHOLD && b < R2_THRESHOLD => {
+                    low.push(format!("{} ({a:.2}/{b:.2})", o.metric))
+                }
+                (Some(n), _, _) => notes.push(format!("{}: {n}", o.metric)),
+                _ => {}
             }
             for c in &o.coefficients {
                 rows.push(vec![
@@ -203,6 +208,14 @@ impl RegressionReport {
             }
         }
         out.push_str(&text_table(&rows));
+        if !low.is_empty() {
+            let _ = writeln!(
+                out,
+                "note: R2 and rank R2 below {R2_THRESHOLD} for {}: for these outputs the coefficients do not rank the \
+                 inputs reliably (interactions or non-monotonic effects: use design = \"sobol\")",
+                low.join(", ")
+            );
+        }
         for n in notes {
             let _ = writeln!(out, "note: {n}");
         }
