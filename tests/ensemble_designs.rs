@@ -488,3 +488,26 @@ fn a_resumed_finished_study_rewrites_a_missing_or_changed_analysis_file() {
     assert_eq!(report.computed_members, 0);
     assert!(read(&dir.join("cells.csv")) == csv && read(&dir.join("cells.json")) == json);
 }
+
+#[test]
+fn sobol_rows_draw_a_from_stream_member_2r_and_b_from_2r_plus_1() {
+    // docs/SENSITIVITY.md: A_r and B_r take the values that members 2r and
+    // 2r + 1 of the same Monte-Carlo study draw.
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let sobol = load(&write_config(t, "sobol.toml", SOBOL));
+    let plain = SOBOL.replace("design = \"sobol\"\nbase_samples = 24", "members = 48");
+    let mc = load(&write_config(t, "mc.toml", &plain));
+    assert_eq!(sobol.columns(), mc.columns());
+    for r in 0..24u64 {
+        let a = sobol.member(6 * r).unwrap();
+        let b = sobol.member(6 * r + 5).unwrap();
+        assert_eq!(a.values, mc.member(2 * r).unwrap().values, "A of row {r}");
+        assert_eq!(
+            b.values,
+            mc.member(2 * r + 1).unwrap().values,
+            "B of row {r}"
+        );
+        assert_eq!(b.backlash_m, mc.member(2 * r + 1).unwrap().backlash_m);
+    }
+}
