@@ -45,7 +45,8 @@ pub struct EnsembleArgs {
     /// the study: shards of different precisions do not merge.
     #[arg(long, value_enum)]
     pub precision: Option<Precision>,
-    /// Members of the whole study (overrides ensemble.members).
+    /// Members of the whole study (overrides ensemble.members; a sobol or grid
+    /// design has its own count, which N must equal).
     #[arg(long, value_name = "N")]
     pub members: Option<u64>,
     /// Seed of the random streams (overrides ensemble.seed).
