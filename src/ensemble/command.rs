@@ -46,7 +46,8 @@ pub struct EnsembleArgs {
     /// the study: shards of different precisions do not merge.
     #[arg(long, value_enum)]
     pub precision: Option<Precision>,
-    /// Members of the whole study (overrides ensemble.members).
+    /// Members of the whole study (overrides ensemble.members; a sobol or grid
+    /// design has its own count, which N must equal).
     #[arg(long, value_name = "N")]
     pub members: Option<u64>,
     /// Seed of the random streams (overrides ensemble.seed).
@@ -541,6 +542,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         Err(e) => return Err(e.into()),
     };
     print!("{}", report.summary.table());
+    print!("{}", analysis_tables(&report.out_dir)?);
     if !args.quiet {
         let n = report.members.end - report.members.start;
         let info = &report.runner;
@@ -555,8 +557,13 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         } else {
             ""
         };
+        let analysis: String = super::analysis::ANALYSIS_FILES
+            .iter()
+            .filter(|n| report.out_dir.join(n).is_file())
+            .map(|n| format!("{n},"))
+            .collect();
         eprintln!(
-            "wrote {}/{{members.csv,{check}summary.csv,summary.json,study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
+            "wrote {}/{{members.csv,{check}summary.csv,summary.json,{analysis}study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
              in {:.1} s, {:.0} members/s on {} ({}), {}",
             report.out_dir.display(),
             report.members.start,
@@ -646,6 +653,7 @@ fn check_size(
 pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let report = merge_studies_with(&args.dirs, &args.out, args.force)?;
     print!("{}", report.summary.table());
+    print!("{}", analysis_tables(&report.out_dir)?);
     if !args.quiet {
         eprintln!(
             "merged {} shard(s), {} members, into {}",
@@ -659,6 +667,11 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
         eprintln!("note: {}", jammed_note(c.jammed, c.total));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The tables of the study's sensitivity, regression or cells files.
+fn analysis_tables(dir: &Path) -> Result<String, CliError> {
+    super::analysis::tables(dir).map_err(CliError::Run)
 }
 
 #[cfg(test)]

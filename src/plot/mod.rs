@@ -15,6 +15,8 @@
 //! the figures as meant (the study plots are PNG unless SVG is asked for).
 
 mod figure;
+mod grid;
+mod sensitivity;
 pub mod stats;
 mod study;
 mod trajectory;
@@ -27,6 +29,21 @@ pub use study::{
 pub use trajectory::{
     check_matches, trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE,
 };
+
+/// The figures of a study's design files alone (sensitivity.json: Sobol
+/// bar charts; cells.json: operating maps or curves) from `dir` into
+/// `out_dir`, which must exist; [`study`] draws them too, with the rest.
+/// Also returns the notes on what was not drawn.
+pub fn design_figures(
+    dir: &std::path::Path,
+    out_dir: &std::path::Path,
+    options: &StudyPlotOptions,
+) -> Result<(Vec<StudyFigure>, Vec<String>), PlotError> {
+    let mut notes = Vec::new();
+    let mut figures = sensitivity::figures(dir, out_dir, &mut notes, options)?;
+    figures.extend(grid::figures(dir, out_dir, &mut notes, options)?);
+    Ok((figures, notes))
+}
 
 /// Checks that `path` names a format the plots can be written in (.png, .svg),
 /// so that a long run can refuse a bad `--plot` before it starts.

@@ -219,7 +219,7 @@ pub(crate) fn human_name(column: &str) -> String {
 }
 
 /// `s` with its first letter in upper case (a title).
-fn capitalized(s: &str) -> String {
+pub(crate) fn capitalized(s: &str) -> String {
     let mut c = s.chars();
     match c.next() {
         Some(f) => f.to_uppercase().chain(c).collect(),
@@ -639,6 +639,8 @@ enum Group {
     Hist,
     /// Against the variable with this index in the list of x variables.
     Against(usize),
+    /// Sobol indices and operating maps (plot/sensitivity.rs, plot/grid.rs).
+    Design,
 }
 
 enum Job {
@@ -671,6 +673,34 @@ pub struct StudyPlotOptions {
     /// Each figure as SVG too (its text names the font, DejaVu Sans, rather
     /// than embedding it: a viewer without it substitutes another).
     pub svg: bool,
+}
+
+/// `fig` written as `out_dir/stem.png` of `size` pixels and, with
+/// `options.svg`, as `out_dir/stem.svg` too.
+pub(crate) fn save_study_figure<F: Figure>(
+    fig: &F,
+    out_dir: &Path,
+    stem: String,
+    title: String,
+    size: (u32, u32),
+    options: &StudyPlotOptions,
+) -> Result<StudyFigure, PlotError> {
+    let png = out_dir.join(format!("{stem}.png"));
+    save(fig, &png, size)?;
+    let svg = match options.svg {
+        true => {
+            let svg = out_dir.join(format!("{stem}.svg"));
+            save(fig, &svg, size)?;
+            Some(svg)
+        }
+        false => None,
+    };
+    Ok(StudyFigure {
+        name: stem,
+        title,
+        png,
+        svg,
+    })
 }
 
 /// [`study_with`] with the default options: PNG figures and the index.
@@ -763,6 +793,10 @@ pub fn study_with(
         })
         .collect::<Result<_, PlotError>>()?;
 
+    let mut figures = figures;
+    let (design, design_notes) = super::design_figures(dir, out_dir, options)?;
+    notes.extend(design_notes);
+    figures.extend(design.into_iter().map(|f| (f, Group::Design)));
     let summary = summary_tables(&dir.join("summary.csv"));
     let html = index_html(dir, &members, &figures, &xvars, summary, &notes);
     let index_html = out_dir.join("index.html");
@@ -1122,6 +1156,7 @@ fn index_html(
             }
         }
     };
+    section("Sensitivity and operating maps".into(), Group::Design);
     section("Rattle probability".into(), Group::Rattle);
     section("Distributions of the metrics".into(), Group::Hist);
     for (i, (xname, _)) in xvars.iter().enumerate() {
