@@ -6,7 +6,7 @@
 #   1. builds gearsim and the GPU test binaries in release;
 #   2. runs the GPU tests against the CPU path with CI=true (a missing
 #      adapter fails; bit identity on Mesa's software adapters, the stated
-#      bands elsewhere: tests/gpu_support);
+#      bands elsewhere: tests/it/gpu_support);
 #   3. gearsim bench --device gpu --json in f32 and in f64 at MEMBERS x STEPS
 #      (with the CPU reference row), and the CPU rows (1 and all threads,
 #      f64 and f32) at CPU_MEMBERS x STEPS;
@@ -83,10 +83,8 @@ if command -v vulkaninfo >/dev/null; then
     vulkaninfo --summary >"$OUT_DIR/vulkaninfo.txt" 2>&1
 fi
 
-test_args=()
-for t in $TESTS; do test_args+=(--test "$t"); done
 step "build (release)" "$OUT_DIR/build.log" \
-    bash -c "cargo build --release --bin gearsim && cargo test --release --no-run ${test_args[*]}"
+    bash -c "cargo build --release --bin gearsim && cargo test --release --no-run --test it"
 BIN=target/release/gearsim
 if [ ! -x "$BIN" ]; then
     log "no $BIN: stopping"
@@ -99,7 +97,7 @@ step "gearsim info --json" "$OUT_DIR/info.json.log" \
 
 for t in $TESTS; do
     step "test $t" "$OUT_DIR/tests/$t.log" \
-        env CI=true cargo test --release --test "$t" -- --nocapture --test-threads 1
+        env CI=true cargo test --release --test it "$t::" -- --nocapture --test-threads 1
 done
 
 # The adapter auto takes, if a hardware GPU: its name from info.json.

@@ -9,7 +9,7 @@
 // pow are written out below from +, -, *, /, sqrt, floor, trunc.
 //
 // Keep in step with src/gpu/layout.rs: every struct shared with the host is
-// checked against its #[repr(C)] twin by tests/gpu_layout.rs, and so is every
+// checked against its #[repr(C)] twin by tests/it/gpu_layout.rs, and so is every
 // constant below that has a Rust twin (status codes, loop limits, the
 // elementary functions' coefficients).
 //
@@ -33,11 +33,11 @@
 // - a*b + a*c becomes a*(b + c) (e.g. summing RK4 stages of Rb1 omega1);
 //   adding a uniform 0 to one product (`keep`) hides the common factor.
 // With these, the kernel rounds exactly as src/integrate/rk4.rs on those
-// adapters (tests/gpu_paper_cases.rs shows it bit for bit).
+// adapters (tests/it/gpu_paper_cases.rs shows it bit for bit).
 
 alias real = f32;
 
-// src/integrate/rk4.rs; checked by tests/gpu_layout.rs.
+// src/integrate/rk4.rs; checked by tests/it/gpu_layout.rs.
 const MAX_EVENTS_PER_STEP: u32 = 4u;
 const MAX_LOCATE_ITERATIONS: u32 = 8u;
 
@@ -235,7 +235,7 @@ const PHASE_TABLE_VEC4S: u32 = 2048u;
 // function variables of `advance`, handed down by value or pointer. On
 // llvmpipe/lavapipe a `var<private>` struct is kept in memory and every
 // access is a masked load or store per SIMD group: the same kernel with
-// private variables ran 5x slower on lavapipe (measured with tests/gpu_bench.rs).
+// private variables ran 5x slower on lavapipe (measured with tests/it/gpu_bench.rs).
 
 // ---------------------------------------------------------------------------
 // Elementary functions from basic operations (the same in f32 and f64).

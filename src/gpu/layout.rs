@@ -6,7 +6,7 @@
 //! Every struct lists only 4- and 8-byte scalars, arrays of them and the
 //! structs defined here, in an order that needs no padding in either
 //! precision (checked at compile time below), so WGSL's storage layout and
-//! `repr(C)` agree. tests/gpu_layout.rs parses the shader with naga and
+//! `repr(C)` agree. tests/it/gpu_layout.rs parses the shader with naga and
 //! compares each struct's size and field offsets with [`shared_layouts`].
 
 use super::GpuReal;
@@ -269,7 +269,7 @@ shared_struct! {
     }
 }
 
-/// Layouts of every shared struct in precision `R`, for tests/gpu_layout.rs.
+/// Layouts of every shared struct in precision `R`, for tests/it/gpu_layout.rs.
 pub fn shared_layouts<R: GpuReal>() -> Vec<StructLayout> {
     vec![
         Forcing::<R>::layout(),

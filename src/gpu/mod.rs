@@ -101,23 +101,9 @@ mod sealed {
     impl Sealed for f64 {}
 }
 
-/// Members per workgroup: 64. On the software adapters the size does not
-/// matter (tests/gpu_bench.rs `workgroup_sizes`: the bench study of
-/// [`crate::bench`], 32768 members x 1000 steps, f32, best of 2 runs, on
-/// the 2-core development machine, with the kernel of the three loops):
-///
-/// | workgroup size | llvmpipe GL: wall / per CPU s | lavapipe Vulkan: wall / per CPU s |
-/// | --- | --- | --- |
-/// | 8   | 5.82e7 / 3.03e7 | 5.49e7 / 2.90e7 |
-/// | 16  | 5.95e7 / 3.09e7 | 5.57e7 / 3.01e7 |
-/// | 32  | 5.94e7 / 3.18e7 | 5.70e7 / 3.09e7 |
-/// | 64  | 5.76e7 / 3.01e7 | 5.56e7 / 3.09e7 |
-/// | 128 | 5.69e7 / 3.01e7 | 6.13e7 / 3.45e7 |
-/// | 256 | 5.63e7 / 2.95e7 | 5.61e7 / 3.12e7 |
-///
-/// (member-steps per second; all within the run-to-run noise of about 10 %).
-/// 64 is a whole number of warps (32) and wavefronts (64) on hardware GPUs,
-/// where a hardware measurement should set it; none was available.
+/// Members per workgroup: 64, a whole number of warps (32) and wavefronts
+/// (64) on hardware GPUs. On the software adapters the size does not matter
+/// (measured: docs/PERFORMANCE.md, "Workgroup size").
 pub const DEFAULT_WORKGROUP_SIZE: u32 = 64;
 
 /// How the engine picks its adapter and slices its work.
@@ -150,7 +136,7 @@ pub struct GpuOptions {
     /// plain steps (see shaders/gearsim.wgsl, "Three loops") then hold no
     /// sin/cos code at all; a member whose torque is at another frequency
     /// than the table's takes every step through the general path. The
-    /// numbers are the same either way (tests/gpu_paper_cases.rs,
+    /// numbers are the same either way (tests/it/gpu_paper_cases.rs,
     /// `phase_table_gives_the_same_bits`).
     pub phase_table: Option<bool>,
 }
@@ -181,14 +167,10 @@ pub const MAX_STEPS_PER_DISPATCH: u32 = 1 << 16;
 pub const LOOP_ITERATIONS_PER_STEP: u32 = 2 * PLAIN_STEPS_PER_ROUND + PASSES_PER_STEP + 4;
 
 /// Most plain steps (steps without events, taken whole) in one round of the
-/// kernel (`PLAIN_STEPS_PER_ROUND` in the shader; tests/gpu_layout.rs
-/// checks the two). With the gap's and the contact's plain steps in two
-/// loops, 32 ran the bench study on lavapipe clearly faster than 16 and
-/// about as fast as 64 (65536 members x 1000 steps, f32, three alternating
-/// rounds: 5.8, 6.6, 6.0e7 against 5.5, 5.5, 4.8e7 and 5.8, 6.1, 5.6e7
-/// member-steps/s; the noise is about 10 %): more plain steps per round
-/// spread the general path's masked code thinner, but a lane that leaves
-/// the plain steps early waits longer.
+/// kernel (`PLAIN_STEPS_PER_ROUND` in the shader; tests/it/gpu_layout.rs
+/// checks the two). More plain steps per round spread the general path's
+/// masked code thinner, but a lane that leaves them early waits longer; 32
+/// was the fastest measured (docs/PERFORMANCE.md, "Plain steps per round").
 pub const PLAIN_STEPS_PER_ROUND: u32 = 32;
 
 /// Most passes (RK4 evaluations) of one step in the kernel's general path
@@ -494,7 +476,7 @@ pub struct GpuEngine {
 }
 
 /// Length of the kernel's phase table in vec4 of the working precision
-/// (`PHASE_TABLE_VEC4S` in the shader; tests/gpu_layout.rs checks the two):
+/// (`PHASE_TABLE_VEC4S` in the shader; tests/it/gpu_layout.rs checks the two):
 /// 32 KiB in f32 and 64 KiB in f64, within the 64 KiB of a uniform binding
 /// that WebGPU guarantees. An adapter with less gets a shorter table
 /// ([`phase_table_vec4s`]) and shorter dispatches. It is a uniform buffer

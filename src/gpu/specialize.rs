@@ -12,7 +12,7 @@
 //! and the sin of a torque whose amplitude is 0 in every member. Dropping
 //! pow and T2's sin made the kernel 1.4x faster on lavapipe on the bench
 //! study. The numbers do not change: each switch removes only code the run
-//! would have skipped (tests/gpu_paper_cases.rs, bit for bit).
+//! would have skipped (tests/it/gpu_paper_cases.rs, bit for bit).
 //!
 //! `PHASE_TABLE` lets the kernel's plain steps read the torques of a step's
 //! first trial from the host's phase table, with no sin/cos code left

@@ -7,10 +7,10 @@
 //! these same functions (`Forcing::at`, `Restitution::coefficient_of_restitution`)
 //! instead of libm, whose results differ in the last bit now and then, so
 //! that the two paths compute the same numbers on adapters that round like
-//! the CPU (llvmpipe, lavapipe); tests/gpu_elementary.rs checks that the
+//! the CPU (llvmpipe, lavapipe); tests/it/gpu_elementary.rs checks that the
 //! kernel and these agree to the bit, and that they are accurate.
 
-// The constants are fdlibm's. tests/gpu_layout.rs checks that each one
+// The constants are fdlibm's. tests/it/gpu_layout.rs checks that each one
 // ([`SHADER_CONSTANTS`]) rounds to the same binary value as the shader's
 // constant of that name, in f32 and in f64.
 #![allow(clippy::excessive_precision, clippy::approx_constant)]

@@ -9,7 +9,7 @@
 //!   flight exits 130 soon, keeps the finished chunk, prints a resume
 //!   command, and that command completes the study to the bytes of an
 //!   uninterrupted run.
-mod gpu_support;
+use crate::gpu_support;
 
 use gearsim::gpu::{GpuError, GpuOptions, Precision, Watch};
 use gearsim::model::PairParams;

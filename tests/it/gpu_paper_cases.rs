@@ -1,10 +1,10 @@
 //! The paper's three cases (MODEL.md §8) on the GPU against the CPU path.
-mod gpu_support;
+use crate::common::paper_case;
+use crate::gpu_support;
 
 use gearsim::gpu::{AdapterReport, Precision};
 use gpu_support::{
-    adapters, compare, compare_members, cpu_run, engine, engine_with, max_ds_over_b, paper_case,
-    Run,
+    adapters, compare, compare_members, cpu_run, engine, engine_with, max_ds_over_b, Run,
 };
 use std::time::Instant;
 

@@ -11,7 +11,7 @@ use gearsim::integrate::rk4::run_rk4;
 use gearsim::simulate::Precision;
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::PAPER_PAIR;
 
 /// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a

@@ -7,7 +7,7 @@
 //! members and traced rows lie within gpu_support's band of the CPU path in
 //! f64. Also the errors for members that do not share the geometry and for
 //! f64 without SHADER_F64.
-mod gpu_support;
+use crate::gpu_support;
 
 use gearsim::gpu::{AdapterReport, GpuEngine, GpuError, GpuOptions, Precision};
 use gearsim::integrate::group::run_rk4_group;

@@ -11,7 +11,7 @@ use gearsim::simulate::Precision;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 
 use common::STUDY_BASE as BASE;
 

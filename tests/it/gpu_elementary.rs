@@ -4,7 +4,7 @@
 //! differs from libm, which is why GPU and CPU differ in the last bit in
 //! the paper's case 3 (sin) and at some impacts (pow). Same bits on Mesa's
 //! software adapters; on other adapters within 4 eps of the twin.
-mod gpu_support;
+use crate::gpu_support;
 
 use gearsim::gpu::{elementary, shader, AdapterReport, GpuReal, Precision};
 use gearsim::model::Real;

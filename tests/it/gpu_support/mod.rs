@@ -1,10 +1,9 @@
-//! Shared by the tests/gpu_*.rs: the adapters to test on, and small helpers.
+//! Shared by the tests/it/gpu_*.rs: the adapters to test on, and small helpers.
 //!
 //! Each test runs on every adapter of Backends::GL and of Backends::VULKAN
 //! (those of them that WGPU_BACKEND allows, when it is set). With CI=true a
 //! backend without an adapter fails the test; otherwise the test prints a
 //! loud SKIPPED line for it and goes on.
-#![allow(dead_code)]
 
 use gearsim::gpu::{enumerate_adapters, AdapterReport, GpuEngine, GpuOptions, Precision};
 use gearsim::integrate::SimSettings;
@@ -113,12 +112,7 @@ pub fn paper_case_built(n: u32) -> (PairParams, SimSettings) {
     (p, sim)
 }
 
-#[path = "../common/mod.rs"]
-mod common;
-
-/// The paper's case `n` from configs/paper_case{n}_*.toml.
-#[allow(unused_imports)] // used by some of the tests that include this module
-pub use common::paper_case;
+use crate::common;
 
 /// A uniform number in [0, 1) from (member, key): splitmix64.
 pub fn uniform(member: usize, key: u64) -> f64 {

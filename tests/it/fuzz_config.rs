@@ -24,7 +24,7 @@ use proptest::test_runner::{Config as ProptestConfig, FileFailurePersistence};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use toml::Value;
 
-mod common;
+use crate::common;
 
 /// A realistic config: the paper's pair, driven.
 use common::STUDY_BASE as GOOD;

@@ -10,7 +10,7 @@ use gearsim::metrics::Metrics;
 use gearsim::simulate::Precision;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 
 use common::STUDY_BASE as BASE;
 

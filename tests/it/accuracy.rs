@@ -7,10 +7,8 @@
 //!   sensitive, and one member over 5e6 steps.
 //! - max_force_n: within 2e-5 of the adaptive reference in the paper cases,
 //!   and at least third order in dt.
-// gpu_support includes common for its own paper cases; this test needs more of it
-#[allow(clippy::duplicate_mod)]
-mod common;
-mod gpu_support;
+use crate::common;
+use crate::gpu_support;
 
 use common::*;
 use gearsim::ensemble::Study;
@@ -148,7 +146,7 @@ fn loaded_study_f32_within_1e4_of_f64() {
     assert_f32_close("loaded study", &f32_runs(&members, &sim), &f64, &all);
 }
 
-/// The rattle ensemble of tests/gpu_support over 5 ms: the members whose
+/// The rattle ensemble of tests/it/gpu_support over 5 ms: the members whose
 /// CPU f64 metrics at dt and dt/2 agree to 1e-6 (not sensitive to a
 /// perturbation of the trajectory) agree with f32 to 1e-4, and they are most
 /// of the ensemble.

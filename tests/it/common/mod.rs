@@ -1,5 +1,4 @@
 //! Shared test fixtures: the paper's cases and single impacts.
-#![allow(dead_code)]
 
 use gearsim::integrate::{SimSettings, TrajectoryPoint};
 use gearsim::model::{DampingMode, MeshStiffnessMode, PairParams};

@@ -1,7 +1,7 @@
 //! The fixed-step RK4 path against the adaptive f64 reference:
 //! the paper's three cases over 0-20 ms, and single impacts.
 
-mod common;
+use crate::common;
 use common::*;
 use gearsim::integrate::adaptive::{run_adaptive, AdaptiveOptions};
 use gearsim::integrate::rk4::run_rk4;

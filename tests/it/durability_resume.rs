@@ -10,7 +10,7 @@ use gearsim::ensemble::{
 use gearsim::simulate::Precision;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 
 use common::{cpu, options, read, study_toml_without_run_lines, CHUNK, STUDY_BASE as BASE};
 
@@ -240,7 +240,7 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     assert_eq!(read(&other.join("notes.txt")), b"mine");
     assert_same_study(&other, &whole);
     // --resume of an empty directory just runs (a missing one is refused:
-    // tests/ensemble_study.rs).
+    // tests/it/ensemble_study.rs).
     let fresh = t.join("fresh");
     std::fs::create_dir(&fresh).unwrap();
     let r = run_study(

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-mod common;
+use crate::common;
 
 /// Some members jam: B0 = 0.01 mm and a wide centre-distance spread (B <= 0
 /// for about a third of them); a varied phase and face width.

@@ -1,4 +1,4 @@
-//! A 4096-member rattle ensemble over 5 ms (tests/gpu_support: paper pair,
+//! A 4096-member rattle ensemble over 5 ms (tests/it/gpu_support: paper pair,
 //! T1 = 0.02 + (0.1..1) sin((1000..3000) t) N m, B = 0.02..0.08 mm,
 //! omega1(0) = 0..100 rad/s): every member's metrics from the GPU (f32)
 //! against the CPU path in f64 (`run_rk4::<f64>`; f32 is tested against
@@ -7,7 +7,7 @@
 //! test shows to be sensitive: those whose CPU f64 runs at dt and dt/2
 //! already differ by more than that (counts or those three metrics); fewer
 //! than 2 % may be. Statuses identical for all.
-mod gpu_support;
+use crate::gpu_support;
 
 use gearsim::gpu::AdapterReport;
 use gearsim::integrate::rk4::run_rk4;

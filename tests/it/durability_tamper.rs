@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-mod common;
+use crate::common;
 
 use common::{cpu, options, read, study_toml_without_run_lines, CHUNK, STUDY_BASE, STUDY_VARY};
 

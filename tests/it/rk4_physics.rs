@@ -1,7 +1,7 @@
 //! The fixed-step RK4 path against closed forms and invariants
 //! (docs/MODEL.md §5, §6, §8), each within a stated tolerance.
 
-mod common;
+use crate::common;
 use common::*;
 use gearsim::integrate::rk4::run_rk4;
 use gearsim::model::damping::exact_restitution;
