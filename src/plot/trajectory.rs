@@ -7,6 +7,7 @@ use super::figure::{
 use super::{palette, PlotError};
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Torque};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -185,142 +186,142 @@ impl Figure for TrajectorySheet {
     {
         let root = root.titled(&self.title, (FONT, 24))?;
         let panels = root.split_evenly((3, 1));
+        self.draw_displacement(&panels[0], raster)?;
+        self.draw_force(&panels[1], raster)?;
+        self.draw_speeds(&panels[2], raster)
+    }
+}
+
+/// A panel's chart against t: the axes, the mesh and the labels.
+type TimeChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+impl TrajectorySheet {
+    /// The chart of one panel on `area`, from the sheet's times and `y0..y1`,
+    /// with `y_desc` on its vertical axis.
+    fn time_chart<'a, DB: DrawingBackend>(
+        &self,
+        area: &'a DrawingArea<DB, Shift>,
+        (y0, y1): (f64, f64),
+        y_desc: &str,
+    ) -> Result<TimeChart<'a, DB>, PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
         let (t0, t1) = self.t_range;
-        let fx = tick_formatter(t0, t1);
-        let label_font = (FONT, 15);
-        let desc_font = (FONT, 17);
+        let (fx, fy) = (tick_formatter(t0, t1), tick_formatter(y0, y1));
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(85)
+            .build_cartesian_2d(t0..t1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [ms]")
+            .y_desc(y_desc)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 17))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        Ok(chart)
+    }
 
-        // Panel 1: S(t) with the backlash band and contact shading.
-        {
-            let mut values: Vec<f64> = self.s_um.iter().map(|p| p.1).collect();
-            if let Some(b) = self.backlash_um {
-                values.extend([b, -b]);
-            }
-            let (y0, y1) = padded(finite_range(values), 0.08);
-            let fy = tick_formatter(y0, y1);
-            let s_style = rgb(palette::S).stroke_width(2);
-            let band_style = BLACK.stroke_width(1);
-            let mut legend = Vec::new();
-            for (side, colour, name) in [
-                (1, palette::DRIVE, "drive-flank contact"),
-                (-1, palette::BACK, "back-flank contact"),
-            ] {
-                let none = !self.contacts.iter().any(|c| c.2 == side);
-                let label = if none {
-                    format!("{name} (none)")
-                } else {
-                    name.into()
-                };
-                legend.push((Swatch::Fill(rgb(colour).mix(0.3)), label));
-            }
-            if let Some(b) = self.backlash_um {
-                legend.push((
-                    Swatch::Line(band_style),
-                    format!("±B = ±{} µm", short_number(b, 4)),
-                ));
-            }
-            legend.push((Swatch::Line(s_style), "S = Rb1 θ1 - Rb2 θ2".to_owned()));
-            let area = with_legend_strip(&panels[0], 97, &legend)?;
-            let mut chart = ChartBuilder::on(&area)
-                .margin(12)
-                .x_label_area_size(45)
-                .y_label_area_size(85)
-                .build_cartesian_2d(t0..t1, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("t [ms]")
-                .y_desc("relative displacement S [µm]")
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .label_style(label_font)
-                .axis_desc_style(desc_font)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
-            for (side, colour) in [(1, palette::DRIVE), (-1, palette::BACK)] {
-                let fill = rgb(colour).mix(0.3);
-                let spans = self.contacts.iter().filter(|c| c.2 == side);
-                chart.draw_series(
-                    spans.map(|c| Rectangle::new([(c.0, y1), (c.1, y0)], fill.filled())),
-                )?;
-            }
-            if let Some(b) = self.backlash_um {
-                for level in [b, -b] {
-                    chart.draw_series(DashedLineSeries::new(
-                        vec![(t0, level), (t1, level)],
-                        8,
-                        5,
-                        band_style,
-                    ))?;
-                }
-            }
-            draw_line(&mut chart, &self.s_um, s_style, raster)?;
+    /// Panel 1: S(t) with the backlash band and the contacts shaded by flank.
+    fn draw_displacement<DB: DrawingBackend>(
+        &self,
+        panel: &DrawingArea<DB, Shift>,
+        raster: bool,
+    ) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let mut values: Vec<f64> = self.s_um.iter().map(|p| p.1).collect();
+        if let Some(b) = self.backlash_um {
+            values.extend([b, -b]);
         }
-
-        // Panel 2: contact force.
-        {
-            let (y0, y1) = padded(
-                finite_range(self.force_n.iter().map(|p| p.1).chain([0.0])),
-                0.08,
-            );
-            let fy = tick_formatter(y0, y1);
-            let mut chart = ChartBuilder::on(&panels[1])
-                .margin(12)
-                .x_label_area_size(45)
-                .y_label_area_size(85)
-                .build_cartesian_2d(t0..t1, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("t [ms]")
-                .y_desc("contact force P [N]")
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .label_style(label_font)
-                .axis_desc_style(desc_font)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
-            draw_line(
-                &mut chart,
-                &self.force_n,
-                rgb(palette::FORCE).stroke_width(2),
-                raster,
+        let (y0, y1) = padded(finite_range(values), 0.08);
+        let s_style = rgb(palette::S).stroke_width(2);
+        let band_style = BLACK.stroke_width(1);
+        let mut legend = Vec::new();
+        for (side, colour, name) in [
+            (1, palette::DRIVE, "drive-flank contact"),
+            (-1, palette::BACK, "back-flank contact"),
+        ] {
+            let none = !self.contacts.iter().any(|c| c.2 == side);
+            let label = if none {
+                format!("{name} (none)")
+            } else {
+                name.into()
+            };
+            legend.push((Swatch::Fill(rgb(colour).mix(0.3)), label));
+        }
+        if let Some(b) = self.backlash_um {
+            legend.push((
+                Swatch::Line(band_style),
+                format!("±B = ±{} µm", short_number(b, 4)),
+            ));
+        }
+        legend.push((Swatch::Line(s_style), "S = Rb1 θ1 - Rb2 θ2".to_owned()));
+        let area = with_legend_strip(panel, 97, &legend)?;
+        let mut chart = self.time_chart(&area, (y0, y1), "relative displacement S [µm]")?;
+        for (side, colour) in [(1, palette::DRIVE), (-1, palette::BACK)] {
+            let fill = rgb(colour).mix(0.3);
+            let spans = self.contacts.iter().filter(|c| c.2 == side);
+            chart.draw_series(
+                spans.map(|c| Rectangle::new([(c.0, y1), (c.1, y0)], fill.filled())),
             )?;
         }
-
-        // Panel 3: both angular velocities.
-        {
-            let (y0, y1) = padded(
-                finite_range(self.omega.iter().flat_map(|s| s.iter().map(|p| p.1))),
-                0.08,
-            );
-            let fy = tick_formatter(y0, y1);
-            let styles = [palette::OMEGA1, palette::OMEGA2].map(|c| rgb(c).stroke_width(2));
-            let legend: Vec<(Swatch, String)> = (0..2)
-                .map(|i| {
-                    (
-                        Swatch::Line(styles[i]),
-                        format!("ω{} (gear {})", i + 1, i + 1),
-                    )
-                })
-                .collect();
-            let area = with_legend_strip(&panels[2], 97, &legend)?;
-            let mut chart = ChartBuilder::on(&area)
-                .margin(12)
-                .x_label_area_size(45)
-                .y_label_area_size(85)
-                .build_cartesian_2d(t0..t1, y0..y1)?;
-            chart
-                .configure_mesh()
-                .x_desc("t [ms]")
-                .y_desc("angular velocity ω [rad/s]")
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .label_style(label_font)
-                .axis_desc_style(desc_font)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
-            for (series, style) in self.omega.iter().zip(styles) {
-                draw_line(&mut chart, series, style, raster)?;
+        if let Some(b) = self.backlash_um {
+            let (t0, t1) = self.t_range;
+            for level in [b, -b] {
+                let ends = vec![(t0, level), (t1, level)];
+                chart.draw_series(DashedLineSeries::new(ends, 8, 5, band_style))?;
             }
+        }
+        draw_line(&mut chart, &self.s_um, s_style, raster)?;
+        Ok(())
+    }
+
+    /// Panel 2: the contact force.
+    fn draw_force<DB: DrawingBackend>(
+        &self,
+        panel: &DrawingArea<DB, Shift>,
+        raster: bool,
+    ) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let forces = self.force_n.iter().map(|p| p.1).chain([0.0]);
+        let range = padded(finite_range(forces), 0.08);
+        let mut chart = self.time_chart(panel, range, "contact force P [N]")?;
+        let style = rgb(palette::FORCE).stroke_width(2);
+        draw_line(&mut chart, &self.force_n, style, raster)?;
+        Ok(())
+    }
+
+    /// Panel 3: both angular velocities.
+    fn draw_speeds<DB: DrawingBackend>(
+        &self,
+        panel: &DrawingArea<DB, Shift>,
+        raster: bool,
+    ) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let speeds = self.omega.iter().flat_map(|s| s.iter().map(|p| p.1));
+        let range = padded(finite_range(speeds), 0.08);
+        let styles = [palette::OMEGA1, palette::OMEGA2].map(|c| rgb(c).stroke_width(2));
+        let legend: Vec<(Swatch, String)> = (0..2)
+            .map(|i| {
+                let name = format!("ω{} (gear {})", i + 1, i + 1);
+                (Swatch::Line(styles[i]), name)
+            })
+            .collect();
+        let area = with_legend_strip(panel, 97, &legend)?;
+        let mut chart = self.time_chart(&area, range, "angular velocity ω [rad/s]")?;
+        for (series, style) in self.omega.iter().zip(styles) {
+            draw_line(&mut chart, series, style, raster)?;
         }
         Ok(())
     }
