@@ -55,3 +55,4 @@ pub mod output;
 pub mod plot;
 pub mod rng;
 pub mod simulate;
+pub mod stats;

@@ -40,8 +40,6 @@ use std::path::Path;
 pub const CHECK_CSV: &str = "check.csv";
 /// Members checked at dt/2 unless `[ensemble] check_members` says otherwise.
 pub const DEFAULT_CHECK_MEMBERS: u64 = 64;
-/// z of a two-sided 95 % interval.
-const Z95: f64 = 1.959_963_984_540_054;
 /// z of a two-sided 5 % test of each of the 12 checked outputs (11 metrics
 /// and the rattle probability) such that the chance of any false warning
 /// is at most 5 % (Bonferroni: 0.05 / 12 per output).
@@ -284,7 +282,7 @@ pub fn check_summary(
         let stats = &summary.metrics[k];
         let study_ci95 = match (stats.mean, stats.sd) {
             (Some(m), Some(sd)) if stats.count > 0 => {
-                let half = Z95 * sd / (stats.count as f64).sqrt();
+                let half = crate::stats::WILSON_Z95 * sd / (stats.count as f64).sqrt();
                 Some([m - half, m + half])
             }
             _ => None,

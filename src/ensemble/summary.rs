@@ -29,6 +29,7 @@
 use super::members::{self, MemberRow, MembersReader};
 use super::order_stats::{key_value, ordered_key, Answer, Query, Selector};
 use crate::metrics::{Metrics, Status};
+pub use crate::stats::{lerp, percentile_ranks, wilson_interval, WILSON_Z95};
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 use std::fmt::Write as _;
@@ -39,9 +40,6 @@ pub const PERCENTILES: [f64; 5] = [1.0, 5.0, 50.0, 95.0, 99.0];
 
 /// Equal-count bins of each sensitivity curve.
 pub const SENSITIVITY_BINS: u64 = 20;
-
-/// The normal quantile of the 95 % two-sided Wilson interval.
-pub const WILSON_Z95: f64 = 1.959963984540054;
 
 /// The percentile rule, as recorded in summary.json.
 pub const PERCENTILE_RULE: &str =
@@ -140,20 +138,6 @@ pub struct Rattle {
     pub ci95_low: Option<f64>,
     /// 95 % Wilson score interval, upper end.
     pub ci95_high: Option<f64>,
-}
-
-/// The 95 % Wilson score interval of `k` successes in `n` trials.
-pub fn wilson_interval(k: u64, n: u64) -> Option<(f64, f64)> {
-    if n == 0 {
-        return None;
-    }
-    let n = n as f64;
-    let p = k as f64 / n;
-    let z2 = WILSON_Z95 * WILSON_Z95;
-    let denom = 1.0 + z2 / n;
-    let centre = (p + z2 / (2.0 * n)) / denom;
-    let half = WILSON_Z95 / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
 }
 
 /// Metric means in [`Metrics::NAMES`] order; serialises as a map by name.
@@ -285,24 +269,6 @@ fn pass(path: &Path, mut f: impl FnMut(&MemberRow) -> Result<(), String>) -> Res
         f(&row)?;
     }
     Ok(())
-}
-
-/// numpy's `_lerp(a, b, t)`.
-pub(crate) fn lerp(a: f64, b: f64, t: f64) -> f64 {
-    let d = b - a;
-    if t >= 0.5 {
-        b - d * (1.0 - t)
-    } else {
-        a + d * t
-    }
-}
-
-/// The ranks (0-based) and weight of percentile `p` of `n` values.
-pub fn percentile_ranks(n: u64, p: f64) -> (u64, u64, f64) {
-    let h = (n - 1) as f64 * (p / 100.0);
-    let i = h.floor();
-    let lo = (i as u64).min(n - 1);
-    (lo, (lo + 1).min(n - 1), h - i)
 }
 
 /// Summarises a members.csv (see the module docs for the definitions).

@@ -1,21 +1,8 @@
 //! The statistics the study plots draw: equal-count bins with their mean and
-//! 5-95 % quantiles, and Wilson confidence intervals for a proportion.
+//! 5-95 % quantiles, and the proportion in each with its Wilson interval
+//! (both rules from [`crate::stats`]).
 
-/// Two-sided 95 % normal quantile.
-pub const Z95: f64 = 1.959_963_984_540_054;
-
-/// The `q`-quantile (0..=1) of `sorted` (ascending, finite), linearly
-/// interpolated between order statistics (type 7, as numpy's default).
-/// `None` for an empty slice.
-pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let h = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(sorted.len() - 1);
-    Some(sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo]))
-}
+use crate::stats::{quantile, wilson_interval};
 
 /// One equal-count bin of (x, y) pairs.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,21 +51,6 @@ pub fn equal_count_bins(xy: &[(f64, f64)], bins: usize) -> Vec<Bin> {
         .collect()
 }
 
-/// Wilson score interval for `successes` out of `n` trials at normal quantile
-/// `z` (use [`Z95`] for 95 %): (low, high), within [0, 1]. `None` for n = 0.
-pub fn wilson_interval(successes: usize, n: usize, z: f64) -> Option<(f64, f64)> {
-    if n == 0 {
-        return None;
-    }
-    let n = n as f64;
-    let p = successes as f64 / n;
-    let z2 = z * z;
-    let denom = 1.0 + z2 / n;
-    let centre = (p + z2 / (2.0 * n)) / denom;
-    let half = z / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
-}
-
 /// One equal-count bin of a proportion against x.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProportionBin {
@@ -110,7 +82,7 @@ pub fn proportion_bins(x_flag: &[(f64, bool)], bins: usize) -> Vec<ProportionBin
                 count: b.count,
                 successes,
                 share: successes as f64 / b.count as f64,
-                wilson95: wilson_interval(successes, b.count, Z95).unwrap_or((0.0, 1.0)),
+                wilson95: wilson_interval(successes as u64, b.count as u64).unwrap_or((0.0, 1.0)),
             }
         })
         .collect()
@@ -119,17 +91,6 @@ pub fn proportion_bins(x_flag: &[(f64, bool)], bins: usize) -> Vec<ProportionBin
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn quantiles_interpolate() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
-        assert_eq!(quantile(&v, 0.0), Some(1.0));
-        assert_eq!(quantile(&v, 0.5), Some(3.0));
-        assert_eq!(quantile(&v, 1.0), Some(5.0));
-        assert!((quantile(&v, 0.05).unwrap() - 1.2).abs() < 1e-12);
-        assert_eq!(quantile(&[7.0], 0.95), Some(7.0));
-        assert_eq!(quantile(&[], 0.5), None);
-    }
 
     #[test]
     fn bins_have_equal_counts() {
@@ -149,25 +110,6 @@ mod tests {
             equal_count_bins(&[(f64::NAN, 1.0), (1.0, 1.0)], 20).len(),
             1
         );
-    }
-
-    /// Reference values from the closed form (e.g. Newcombe 1998, table I: 81/263).
-    #[test]
-    fn wilson_reference() {
-        let (lo, hi) = wilson_interval(81, 263, Z95).unwrap();
-        assert!(
-            (lo - 0.2553).abs() < 1e-4 && (hi - 0.3662).abs() < 1e-4,
-            "{lo} {hi}"
-        );
-        let (lo, hi) = wilson_interval(0, 10, Z95).unwrap();
-        assert_eq!(lo, 0.0);
-        assert!((hi - 0.2775).abs() < 1e-4, "{hi}");
-        let (lo, hi) = wilson_interval(10, 10, Z95).unwrap();
-        assert!(
-            (lo - 0.7225).abs() < 1e-4 && (hi - 1.0).abs() < 1e-12,
-            "{lo} {hi}"
-        );
-        assert_eq!(wilson_interval(0, 0, Z95), None);
     }
 
     #[test]

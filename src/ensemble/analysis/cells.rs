@@ -10,8 +10,8 @@
 
 use super::{field, for_each_row, short, text_table};
 use crate::ensemble::design::GridDesign;
-use crate::ensemble::summary::{lerp, percentile_ranks, wilson_interval};
 use crate::metrics::Metrics;
+use crate::stats::{lerp, percentile_ranks, wilson_interval};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;

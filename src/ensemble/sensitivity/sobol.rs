@@ -17,7 +17,7 @@
 
 use super::mean_var;
 use crate::ensemble::sampling::stream_block;
-use crate::ensemble::summary::{lerp, percentile_ranks};
+use crate::stats::{lerp, percentile_ranks};
 
 /// Bootstrap resamples of the intervals.
 pub const BOOTSTRAP_RESAMPLES: usize = 1000;
