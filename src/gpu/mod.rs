@@ -435,6 +435,72 @@ struct PendingChunk {
     submission: wgpu::SubmissionIndex,
 }
 
+/// One chunk of a run: members `part` of `members` (the `traced` ones with
+/// their trajectories) in buffer set `set`.
+struct ChunkJob<'a, R: GpuReal> {
+    set: usize,
+    members: &'a [PairParams],
+    part: &'a [usize],
+    traced: &'a [usize],
+    uniforms: Uniforms<R>,
+    sim: &'a SimSettings,
+}
+
+/// The traced members of a chunk and their sample rows: `capacity` rows
+/// each per dispatch, one every `every` steps.
+struct Trace<'a, R: GpuReal> {
+    members: &'a [usize],
+    consts: Vec<crate::model::MemberConsts<R>>,
+    capacity: u32,
+    every: u32,
+}
+
+impl<R: GpuReal> Trace<'_, R> {
+    /// Sample rows of one dispatch.
+    fn rows(&self) -> u64 {
+        self.members.len() as u64 * self.capacity as u64
+    }
+
+    /// Hands the rows of the dispatch over steps `begin..end` (of `dt_s`
+    /// each) that the kernel wrote to `sink`, member by member.
+    fn emit(
+        &self,
+        rows: &[Sample<R>],
+        begin: u32,
+        end: u32,
+        dt_s: f64,
+        sink: &mut dyn FnMut(usize, &TrajectoryPoint),
+    ) {
+        let first = begin / self.every + 1;
+        for (slot, &i) in self.members.iter().enumerate() {
+            let c = &self.consts[slot];
+            let mut k = first;
+            while (k as u64) * (self.every as u64) <= end as u64 {
+                let step = k * self.every;
+                let row = &rows[slot * self.capacity as usize + (k - first) as usize];
+                if row.step != step {
+                    break;
+                }
+                let mode = Mode {
+                    side: side_of(row.side),
+                    pairs: row.pairs,
+                    lambda: row.lambda,
+                };
+                let state = State {
+                    s: row.y.s,
+                    v: row.y.v,
+                    q: row.y.q,
+                    omega1: row.y.omega1,
+                };
+                let t_s = step as f64 * dt_s;
+                let cycles = row.mesh_cycles as i64;
+                sink(i, &TrajectoryPoint::observe(c, &mode, &state, cycles, t_s));
+                k += 1;
+            }
+        }
+    }
+}
+
 /// Buffers of one capacity, reused across chunks and runs.
 struct Buffers {
     members: u32,
@@ -831,18 +897,15 @@ impl GpuEngine {
         let mut pending = None;
         for (k, part) in active.chunks(chunk).enumerate() {
             let traced_here: Vec<usize> = part.iter().copied().filter(|&i| is_traced(i)).collect();
-            pending = Some(self.run_chunk::<R>(
-                k % 2,
+            let job = ChunkJob {
+                set: k % 2,
                 members,
                 part,
-                &traced_here,
+                traced: &traced_here,
                 uniforms,
                 sim,
-                &mut out,
-                sink,
-                pending.take(),
-                watch,
-            )?);
+            };
+            pending = Some(self.run_chunk::<R>(job, &mut out, sink, pending.take(), watch)?);
         }
         if let Some(last) = pending {
             self.collect::<R>(last, sim, &mut out)?;
@@ -1043,95 +1106,47 @@ impl GpuEngine {
         (x, groups.div_ceil(x))
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Runs the chunk `job` to its last step, dispatch by dispatch (the
+    /// `previous` chunk's results read back while its first dispatch runs),
+    /// and submits the copies of its results.
     fn run_chunk<R: GpuReal>(
         &mut self,
-        set: usize,
-        members: &[PairParams],
-        part: &[usize],
-        traced: &[usize],
-        mut uniforms: Uniforms<R>,
-        sim: &SimSettings,
+        job: ChunkJob<'_, R>,
         out: &mut [Metrics],
         sink: &mut dyn FnMut(usize, &TrajectoryPoint),
         mut previous: Option<PendingChunk>,
         watch: &mut Watch,
     ) -> Result<PendingChunk, GpuError> {
+        let ChunkJob {
+            set,
+            members,
+            part,
+            mut uniforms,
+            sim,
+            ..
+        } = job;
         let n = part.len() as u32;
         let steps = sim.steps as u32;
         let every = uniforms.output_every_steps;
         // no rows after t = 0 without an interval
-        let traced = if every == 0 { &[][..] } else { traced };
+        let traced = if every == 0 { &[][..] } else { job.traced };
         let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
-        // Steps per dispatch: fixed, or adapted; bounded by the loop budget of
-        // software adapters, the phase table and, with traced members, by
-        // what one trajectory binding holds.
-        let mut max_steps = match self.options.steps_per_dispatch {
-            0 => MAX_STEPS_PER_DISPATCH,
-            s => s,
-        };
-        if self.is_software() {
-            max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
-        }
-        if spec.phase_table {
-            max_steps = max_steps.min(self.phase_table_vec4s / PHASE_VEC4S_PER_STEP);
-        }
-        let row_bytes = size_of::<Sample<R>>() as u64;
-        if !traced.is_empty() {
-            let binding = self
-                .limits
-                .max_storage_buffer_binding_size
-                .min(self.limits.max_buffer_size);
-            let rows_per_member = binding / row_bytes / traced.len() as u64;
-            if rows_per_member < 2 {
-                return Err(self.settings_error(format!(
-                    "{} traced members do not fit one trajectory buffer; trace fewer",
-                    traced.len()
-                )));
-            }
-            let cap = (rows_per_member - 1)
-                .saturating_mul(every as u64)
-                .min(u32::MAX as u64) as u32;
-            max_steps = max_steps.min(cap.max(1));
-        }
+        let max_steps = self.max_steps_per_dispatch::<R>(spec.phase_table, traced.len(), every)?;
         let capacity = if traced.is_empty() {
             0
         } else {
             max_steps / every.max(1) + 1
         };
-        let sample_rows = traced.len() as u64 * capacity as u64;
-        self.ensure_buffers::<R>(set, n, sample_rows)?;
-        let mut slots = vec![-1i32; part.len()];
-        for (slot, &i) in traced.iter().enumerate() {
-            let at = part
-                .iter()
-                .position(|&m| m == i)
-                .expect("traced member in its chunk");
-            slots[at] = slot as i32;
-        }
-        let params: Vec<MemberParams<R>> = part
-            .iter()
-            .zip(&slots)
-            .map(|(&i, &slot)| MemberParams::<R>::from_pair(&members[i], slot))
-            .collect();
-        let consts: Vec<_> = traced.iter().map(|&i| members[i].consts::<R>()).collect();
+        let trace = Trace {
+            members: traced,
+            consts: traced.iter().map(|&i| members[i].consts::<R>()).collect(),
+            capacity,
+            every,
+        };
+        self.ensure_buffers::<R>(set, n, trace.rows())?;
         uniforms.member_count = n;
         uniforms.sample_capacity = capacity;
-        let (gx, gy) = self.dispatch_size(n);
-        let buffers = buffers_of(&self.buffers[set]);
-        self.queue
-            .write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
-        self.queue
-            .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
-        let mut encoder = self.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.init_pipeline);
-            pass.set_bind_group(0, &buffers.bind_group, &[]);
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
-        // no wait: the queue runs it before the first dispatch of steps
-        self.queue.submit([encoder.finish()]);
+        self.start_chunk(set, members, part, traced, &uniforms);
 
         // T1's and T2's forcing for the phase table
         let table_forcings = [0, 1].map(|i| {
@@ -1162,36 +1177,14 @@ impl GpuEngine {
             uniforms.step_begin = begin;
             uniforms.step_end = end;
             uniforms.phase_rows = end - begin;
-            let buffers = buffers_of(&self.buffers[set]);
             if spec.phase_table {
                 let rows = phase_table_rows(&table_forcings, R::c(sim.dt_s), begin, end);
+                let buffers = buffers_of(&self.buffers[set]);
                 self.queue
                     .write_buffer(&buffers.phases, 0, bytemuck::cast_slice(&rows));
             }
-            self.queue
-                .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(&uniforms));
-            let mut encoder = self.device.create_command_encoder(&Default::default());
-            let sample_bytes = sample_rows * row_bytes;
-            if sample_rows > 0 {
-                encoder.clear_buffer(&buffers.samples, 0, Some(sample_bytes.next_multiple_of(4)));
-            }
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&advance);
-                pass.set_bind_group(0, &buffers.bind_group, &[]);
-                pass.dispatch_workgroups(gx, gy, 1);
-            }
-            if sample_rows > 0 {
-                encoder.copy_buffer_to_buffer(
-                    &buffers.samples,
-                    0,
-                    &buffers.read_samples,
-                    0,
-                    sample_bytes,
-                );
-            }
             let started = Instant::now();
-            self.queue.submit([encoder.finish()]);
+            self.submit_steps::<R>(set, &advance, &uniforms, trace.rows());
             // The previous chunk's results are read while this dispatch runs.
             // So the chunk's first dispatch (which also runs its
             // initialisation) is not a measure for the adaptation.
@@ -1201,48 +1194,14 @@ impl GpuEngine {
             }
             self.wait("a dispatch of steps")?;
             let elapsed = started.elapsed();
-            if sample_rows > 0 {
+            if trace.rows() > 0 {
                 let rows: Vec<Sample<R>> = self.read_back(
                     &buffers_of(&self.buffers[set]).read_samples,
-                    sample_rows,
+                    trace.rows(),
                     "trajectory rows",
                     None,
                 )?;
-                let first = begin / every + 1;
-                for (slot, &i) in traced.iter().enumerate() {
-                    let c = &consts[slot];
-                    let mut k = first;
-                    while (k as u64) * (every as u64) <= end as u64 {
-                        let step = k * every;
-                        let row = &rows[slot * capacity as usize + (k - first) as usize];
-                        if row.step != step {
-                            break;
-                        }
-                        let mode = Mode {
-                            side: side_of(row.side),
-                            pairs: row.pairs,
-                            lambda: row.lambda,
-                        };
-                        let state = State {
-                            s: row.y.s,
-                            v: row.y.v,
-                            q: row.y.q,
-                            omega1: row.y.omega1,
-                        };
-                        let t_s = step as f64 * sim.dt_s;
-                        sink(
-                            i,
-                            &TrajectoryPoint::observe(
-                                c,
-                                &mode,
-                                &state,
-                                row.mesh_cycles as i64,
-                                t_s,
-                            ),
-                        );
-                        k += 1;
-                    }
-                }
+                trace.emit(&rows, begin, end, sim.dt_s, sink);
             }
             watch.advance(n as u64 * (end - begin) as u64);
             if self.options.steps_per_dispatch == 0 && !first_of_chunk {
@@ -1251,14 +1210,7 @@ impl GpuEngine {
             begin = end;
         }
         self.adaptive_steps = adaptive;
-
-        let buffers = buffers_of(&self.buffers[set]);
-        let state_bytes = n as u64 * size_of::<MemberState<R>>() as u64;
-        let metric_bytes = n as u64 * size_of::<MemberMetrics<R>>() as u64;
-        let mut encoder = self.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(&buffers.states, 0, &buffers.read_states, 0, state_bytes);
-        encoder.copy_buffer_to_buffer(&buffers.metrics, 0, &buffers.read_metrics, 0, metric_bytes);
-        let submission = self.queue.submit([encoder.finish()]);
+        let submission = self.copy_results::<R>(set, n);
         if let Some(previous) = previous {
             // one dispatch: nothing to overlap with
             self.collect::<R>(previous, sim, out)?;
@@ -1268,6 +1220,148 @@ impl GpuEngine {
             part: part.to_vec(),
             submission,
         })
+    }
+
+    /// Steps one dispatch may take: fixed, or adapted; bounded by the loop
+    /// budget of software adapters, the phase table and, with `traced`
+    /// members sampled every `every` steps, by what one trajectory binding
+    /// holds.
+    fn max_steps_per_dispatch<R: GpuReal>(
+        &self,
+        phase_table: bool,
+        traced: usize,
+        every: u32,
+    ) -> Result<u32, GpuError> {
+        let mut max_steps = match self.options.steps_per_dispatch {
+            0 => MAX_STEPS_PER_DISPATCH,
+            s => s,
+        };
+        if self.is_software() {
+            max_steps = max_steps.min(SOFTWARE_MAX_STEPS_PER_DISPATCH);
+        }
+        if phase_table {
+            max_steps = max_steps.min(self.phase_table_vec4s / PHASE_VEC4S_PER_STEP);
+        }
+        if traced > 0 {
+            let binding = self
+                .limits
+                .max_storage_buffer_binding_size
+                .min(self.limits.max_buffer_size);
+            let rows_per_member = binding / size_of::<Sample<R>>() as u64 / traced as u64;
+            if rows_per_member < 2 {
+                return Err(self.settings_error(format!(
+                    "{traced} traced members do not fit one trajectory buffer; trace fewer"
+                )));
+            }
+            let cap = (rows_per_member - 1)
+                .saturating_mul(every as u64)
+                .min(u32::MAX as u64) as u32;
+            max_steps = max_steps.min(cap.max(1));
+        }
+        Ok(max_steps)
+    }
+
+    /// Uploads the chunk `part`'s parameters (the `traced` ones with their
+    /// trajectory slots) and `uniforms` into buffer set `set`, and submits
+    /// the initialisation of its states and metrics (no wait: the queue runs
+    /// it before the first dispatch of steps).
+    fn start_chunk<R: GpuReal>(
+        &self,
+        set: usize,
+        members: &[PairParams],
+        part: &[usize],
+        traced: &[usize],
+        uniforms: &Uniforms<R>,
+    ) {
+        let mut slots = vec![-1i32; part.len()];
+        for (slot, &i) in traced.iter().enumerate() {
+            let at = part
+                .iter()
+                .position(|&m| m == i)
+                .expect("traced member in its chunk");
+            slots[at] = slot as i32;
+        }
+        let params: Vec<MemberParams<R>> = part
+            .iter()
+            .zip(&slots)
+            .map(|(&i, &slot)| MemberParams::<R>::from_pair(&members[i], slot))
+            .collect();
+        let buffers = buffers_of(&self.buffers[set]);
+        self.queue
+            .write_buffer(&buffers.params, 0, bytemuck::cast_slice(&params));
+        self.queue
+            .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(uniforms));
+        self.submit_pass(set, &self.init_pipeline, part.len() as u32, |_| {}, |_| {});
+    }
+
+    /// Submits one dispatch of steps with `uniforms` on buffer set `set`,
+    /// clearing the `sample_rows` trajectory rows before it and copying them
+    /// out after.
+    fn submit_steps<R: GpuReal>(
+        &self,
+        set: usize,
+        advance: &wgpu::ComputePipeline,
+        uniforms: &Uniforms<R>,
+        sample_rows: u64,
+    ) {
+        let buffers = buffers_of(&self.buffers[set]);
+        self.queue
+            .write_buffer(&buffers.uniforms, 0, bytemuck::bytes_of(uniforms));
+        let sample_bytes = sample_rows * size_of::<Sample<R>>() as u64;
+        let members = uniforms.member_count;
+        self.submit_pass(
+            set,
+            advance,
+            members,
+            |encoder| {
+                if sample_rows > 0 {
+                    let bytes = sample_bytes.next_multiple_of(4);
+                    encoder.clear_buffer(&buffers.samples, 0, Some(bytes));
+                }
+            },
+            |encoder| {
+                if sample_rows > 0 {
+                    let (from, to) = (&buffers.samples, &buffers.read_samples);
+                    encoder.copy_buffer_to_buffer(from, 0, to, 0, sample_bytes);
+                }
+            },
+        );
+    }
+
+    /// Submits one compute pass of `pipeline` over `members` members on
+    /// buffer set `set`, with `before` and `after` recorded around it.
+    fn submit_pass(
+        &self,
+        set: usize,
+        pipeline: &wgpu::ComputePipeline,
+        members: u32,
+        before: impl FnOnce(&mut wgpu::CommandEncoder),
+        after: impl FnOnce(&mut wgpu::CommandEncoder),
+    ) {
+        let buffers = buffers_of(&self.buffers[set]);
+        let (gx, gy) = self.dispatch_size(members);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        before(&mut encoder);
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &buffers.bind_group, &[]);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        after(&mut encoder);
+        self.queue.submit([encoder.finish()]);
+    }
+
+    /// Submits the copies of the `n` states and metrics of buffer set `set`
+    /// into their read-back buffers.
+    fn copy_results<R: GpuReal>(&self, set: usize, n: u32) -> wgpu::SubmissionIndex {
+        let buffers = buffers_of(&self.buffers[set]);
+        let state_bytes = n as u64 * size_of::<MemberState<R>>() as u64;
+        let metric_bytes = n as u64 * size_of::<MemberMetrics<R>>() as u64;
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(&buffers.states, 0, &buffers.read_states, 0, state_bytes);
+        encoder.copy_buffer_to_buffer(&buffers.metrics, 0, &buffers.read_metrics, 0, metric_bytes);
+        self.queue.submit([encoder.finish()])
     }
 
     /// Reads back the results of a chunk (waiting for its copies only) and
