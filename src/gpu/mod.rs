@@ -590,29 +590,9 @@ impl GpuEngine {
     ) -> Result<GpuEngine, GpuError> {
         let info = adapter.get_info();
         let label = AdapterReport::of(&adapter).label();
-        let mut features = wgpu::Features::empty();
-        if options.precision == Precision::F64 {
-            if !adapter.features().contains(wgpu::Features::SHADER_F64) {
-                return Err(GpuError::NoF64 { adapter: label });
-            }
-            features |= wgpu::Features::SHADER_F64;
-        }
+        let features = required_features(&adapter, options, &label)?;
         let limits = adapter.limits();
         let wg = options.workgroup_size;
-        if wg == 0
-            || wg > limits.max_compute_workgroup_size_x
-            || wg > limits.max_compute_invocations_per_workgroup
-        {
-            return Err(GpuError::Settings {
-                adapter: label,
-                message: format!(
-                    "workgroup size {wg} is outside 1..={}; choose a smaller one",
-                    limits
-                        .max_compute_workgroup_size_x
-                        .min(limits.max_compute_invocations_per_workgroup)
-                ),
-            });
-        }
         let descriptor = wgpu::DeviceDescriptor {
             label: Some("gearsim"),
             required_features: features,
@@ -626,20 +606,7 @@ impl GpuEngine {
                     message: e.to_string(),
                 }
             })?;
-        let lost = Arc::new(Mutex::new(None));
-        let lost_slot = lost.clone();
-        device.set_device_lost_callback(move |reason, message| {
-            *lost_slot.lock().unwrap_or_else(|e| e.into_inner()) =
-                Some(format!("{reason:?}: {message}"));
-        });
-        let uncaptured = Arc::new(Mutex::new(None));
-        let uncaptured_slot = uncaptured.clone();
-        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
-            let mut slot = uncaptured_slot.lock().unwrap_or_else(|e| e.into_inner());
-            if slot.is_none() {
-                *slot = Some(error.to_string());
-            }
-        }));
+        let (lost, uncaptured) = watch_device(&device);
 
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let real_bytes = match options.precision {
@@ -653,34 +620,7 @@ impl GpuEngine {
             label: Some("gearsim.wgsl"),
             source: wgpu::ShaderSource::Wgsl(source.into()),
         });
-        let mut entries: Vec<wgpu::BindGroupLayoutEntry> = [0, 5]
-            .map(|binding| wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            })
-            .into();
-        for (binding, read_only) in STORAGE_BINDINGS {
-            entries.push(wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Storage { read_only },
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            });
-        }
-        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("gearsim"),
-            entries: &entries,
-        });
+        let bind_group_layout = bind_group_layout(&device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("gearsim"),
             bind_group_layouts: &[Some(&bind_group_layout)],
@@ -1512,6 +1452,88 @@ fn phase_table_rows<R: GpuReal>(
         }
     }
     rows
+}
+
+/// The features the engine needs of `adapter` for `options` (SHADER_F64 for
+/// f64), with `options`' workgroup size checked against its limits.
+fn required_features(
+    adapter: &wgpu::Adapter,
+    options: &GpuOptions,
+    label: &str,
+) -> Result<wgpu::Features, GpuError> {
+    let mut features = wgpu::Features::empty();
+    if options.precision == Precision::F64 {
+        if !adapter.features().contains(wgpu::Features::SHADER_F64) {
+            return Err(GpuError::NoF64 {
+                adapter: label.to_owned(),
+            });
+        }
+        features |= wgpu::Features::SHADER_F64;
+    }
+    let limits = adapter.limits();
+    let wg = options.workgroup_size;
+    let most = limits
+        .max_compute_workgroup_size_x
+        .min(limits.max_compute_invocations_per_workgroup);
+    if wg == 0 || wg > most {
+        return Err(GpuError::Settings {
+            adapter: label.to_owned(),
+            message: format!("workgroup size {wg} is outside 1..={most}; choose a smaller one"),
+        });
+    }
+    Ok(features)
+}
+
+/// Slots that the device's lost callback and its uncaptured-error handler
+/// fill with their first message.
+type MessageSlot = Arc<Mutex<Option<String>>>;
+
+/// Installs the device's lost callback and uncaptured-error handler; the
+/// engine reads their slots after each wait.
+fn watch_device(device: &wgpu::Device) -> (MessageSlot, MessageSlot) {
+    let lost: MessageSlot = Arc::new(Mutex::new(None));
+    let lost_slot = lost.clone();
+    device.set_device_lost_callback(move |reason, message| {
+        *lost_slot.lock().unwrap_or_else(|e| e.into_inner()) =
+            Some(format!("{reason:?}: {message}"));
+    });
+    let uncaptured: MessageSlot = Arc::new(Mutex::new(None));
+    let uncaptured_slot = uncaptured.clone();
+    device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+        let mut slot = uncaptured_slot.lock().unwrap_or_else(|e| e.into_inner());
+        if slot.is_none() {
+            *slot = Some(error.to_string());
+        }
+    }));
+    (lost, uncaptured)
+}
+
+/// The kernel's bind group layout: uniforms at 0 and 5 (the phase table),
+/// [`STORAGE_BINDINGS`] as storage.
+fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let mut entries: Vec<wgpu::BindGroupLayoutEntry> = [0, 5]
+        .map(|binding| entry(binding, wgpu::BufferBindingType::Uniform))
+        .into();
+    for (binding, read_only) in STORAGE_BINDINGS {
+        entries.push(entry(
+            binding,
+            wgpu::BufferBindingType::Storage { read_only },
+        ));
+    }
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("gearsim"),
+        entries: &entries,
+    })
 }
 
 fn buffers_of(b: &Option<Buffers>) -> &Buffers {
