@@ -292,11 +292,20 @@ pub(crate) fn load_study_text(
     let name = path.display();
     let text = std::fs::read_to_string(path)
         .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
-    let located = |e: crate::config::ConfigError| StudyError::Input(e.in_file(path).to_string());
-    Config::check_syntax(&text).map_err(located)?;
-    let ensemble = parse_ensemble(&text).map_err(located)?;
-    let config = Config::from_toml_str(&blank_ensemble_tables(&text)).map_err(located)?;
+    let (config, ensemble) = parse_study_text(&text)
+        .map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
     Ok((text, config, ensemble))
+}
+
+/// A study config's text: the config (validated, without `[ensemble]`) and
+/// its `[ensemble]` table if it has one, refusals located in `text`.
+pub(crate) fn parse_study_text(
+    text: &str,
+) -> Result<(Config, Option<StudyConfig>), crate::config::ConfigError> {
+    Config::check_syntax(text)?;
+    let ensemble = parse_ensemble(text)?;
+    let config = Config::from_toml_str(&blank_ensemble_tables(text))?;
+    Ok((config, ensemble))
 }
 
 /// `text` with the lines of `[ensemble]` and `[ensemble.*]` tables made

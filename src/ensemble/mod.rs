@@ -62,7 +62,7 @@ pub mod study;
 pub mod summary;
 
 pub use merge::{merge_studies, MergeReport};
-pub use plan::{Member, Study};
+pub use plan::{Member, Study, StudyTextError};
 pub use run::{
     run_study, run_study_with_hooks, run_study_with_notes, Existing, StudyHooks, StudyOptions,
     StudyReport,

@@ -164,12 +164,34 @@ impl Study {
     /// Reads a study config file: the config and its `[ensemble]` table, with
     /// `members` and `seed` overridden where given.
     pub fn load(path: &Path, members: Option<u64>, seed: Option<u64>) -> Result<Study, StudyError> {
-        let (text, config, ensemble) = keys::load_study_text(path)?;
-        let mut ensemble = ensemble.ok_or_else(|| {
+        let text = std::fs::read_to_string(path).map_err(|e| {
             input(format!(
-                "{}: no [ensemble] table; a study config needs one, e.g.\n[ensemble]\nmembers = 1000\nseed = 1\n\
-                 [ensemble.vary]\n\"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}",
+                "{}: cannot read the study config: {e}",
                 path.display()
+            ))
+        })?;
+        Study::from_toml_str(&text, members, seed).map_err(|e| match e {
+            StudyTextError::Config(e) => StudyError::Input(e.in_file(path).to_string()),
+            StudyTextError::Study(e) => e,
+        })
+    }
+
+    /// [`Study::load`] of a study config's text (a config with an
+    /// `[ensemble]` table): the same checks and messages, without a file
+    /// name. A refusal located at a key of the text is a
+    /// [`StudyTextError::Config`] (key, line and column).
+    pub fn from_toml_str(
+        text: &str,
+        members: Option<u64>,
+        seed: Option<u64>,
+    ) -> Result<Study, StudyTextError> {
+        let (config, ensemble) = keys::parse_study_text(text).map_err(StudyTextError::Config)?;
+        let mut ensemble = ensemble.ok_or_else(|| {
+            StudyTextError::Config(Config::located_error(
+                text,
+                &["ensemble"],
+                "no [ensemble] table; a study config needs one, e.g.\n[ensemble]\nmembers = 1000\nseed = 1\n\
+                 [ensemble.vary]\n\"contact.backlash_mm\" = { normal = { mean = 0.05, sd = 0.008 }, min = 0.02, max = 0.08 }",
             ))
         })?;
         if let Some(m) = members {
@@ -181,11 +203,11 @@ impl Study {
         ensemble.provenance = None;
         let located = ensemble.clone();
         Study::new(config, ensemble).map_err(|e| match e {
-            StudyError::Input(m) => match keys::locate_study_refusal(&text, &located, &m) {
-                Some(at) => StudyError::Input(at.in_file(path).to_string()),
-                None => StudyError::Input(m),
+            StudyError::Input(m) => match keys::locate_study_refusal(text, &located, &m) {
+                Some(at) => StudyTextError::Config(at),
+                None => StudyTextError::Study(StudyError::Input(m)),
             },
-            e => e,
+            e => StudyTextError::Study(e),
         })
     }
 
@@ -658,6 +680,29 @@ fn tolerance_message(e: super::sampling::SamplingError) -> String {
     e.to_string()
         .replacen("[ensemble.vary] ", "[ensemble.tolerances] ", 1)
 }
+
+
+/// Why the text of a study config was refused ([`Study::from_toml_str`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum StudyTextError {
+    /// The config or its `[ensemble]` table, refused at a key or a position
+    /// of the text.
+    Config(crate::config::ConfigError),
+    /// The study, refused as a whole (e.g. a `members` that a design's count
+    /// does not equal).
+    Study(StudyError),
+}
+
+impl std::fmt::Display for StudyTextError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StudyTextError::Config(e) => e.fmt(f),
+            StudyTextError::Study(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for StudyTextError {}
 
 /// SHA-256 (hex) of a resolved study text and a precision.
 pub fn study_hash(resolved_toml: &str, precision: &str) -> String {

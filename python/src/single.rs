@@ -1,0 +1,243 @@
+//! One run (`gearsim.run`), configs (`gearsim.load_config`) and the
+//! adapters (`gearsim.info`).
+
+use crate::convert::{source_of, to_python, Source};
+use crate::errors::{config_error, device_error, input_error, study_text_error, Origin};
+use gearsim::config::Config;
+use gearsim::ensemble::Study;
+use gearsim::integrate::TrajectoryPoint;
+use gearsim::simulate::{run_cpu, Integrator, Precision};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// What the CLI adds when a study config is given to `gearsim run`.
+const STUDY_HINT: &str = "\nhint: this is a study config; run it with gearsim.ensemble(), or drop its [ensemble] tables for a single run";
+
+/// The config of one run, checked as `gearsim run` checks it.
+pub fn single_config(py: Python<'_>, source: &Source) -> PyResult<Config> {
+    Config::from_toml_str(&source.text).map_err(|e| {
+        let hint = if e.key() == Some("ensemble") { STUDY_HINT } else { "" };
+        config_error(py, e, &source.origin, hint)
+    })
+}
+
+/// Whether the text has an `[ensemble]` table (a study config).
+fn is_study(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text).is_ok_and(|t| t.contains_key("ensemble"))
+}
+
+/// Reads and checks a config file (one run, or a study with `[ensemble]`),
+/// returns it as a dict with the TOML's keys.
+#[pyfunction]
+pub fn load_config(py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    let source = source_of(py, path)?;
+    if is_study(&source.text) {
+        Study::from_toml_str(&source.text, None, None)
+            .map_err(|e| study_text_error(py, e, &source.origin))?;
+    } else {
+        single_config(py, &source)?;
+    }
+    let value: toml::Value = toml::from_str(&source.text)
+        .map_err(|e| input_error(py, &format!("cannot read the config as TOML: {e}")))?;
+    to_python(py, &value)
+}
+
+/// Checks a config (path or dict) without running it; raises ConfigError.
+#[pyfunction]
+pub fn check_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let source = source_of(py, config)?;
+    if is_study(&source.text) {
+        Study::from_toml_str(&source.text, None, None)
+            .map_err(|e| study_text_error(py, e, &source.origin))?;
+        return Ok(true);
+    }
+    single_config(py, &source)?;
+    Ok(false)
+}
+
+pub fn parse_precision(py: Python<'_>, p: Option<&str>) -> PyResult<Option<Precision>> {
+    match p {
+        None => Ok(None),
+        Some("f64") => Ok(Some(Precision::F64)),
+        Some("f32") => Ok(Some(Precision::F32)),
+        Some(other) => Err(input_error(
+            py,
+            &format!("precision {other:?} is not known; use \"f32\" or \"f64\""),
+        )),
+    }
+}
+
+fn parse_integrator(py: Python<'_>, name: &str) -> PyResult<Integrator> {
+    match name {
+        "rk4" => Ok(Integrator::Rk4),
+        "adaptive" => Ok(Integrator::Adaptive),
+        other => Err(input_error(
+            py,
+            &format!("integrator {other:?} is not known; use \"rk4\" or \"adaptive\""),
+        )),
+    }
+}
+
+/// The trajectory's columns as they accumulate (the CSV's, in its order).
+#[derive(Default)]
+pub struct Columns {
+    floats: [Vec<f64>; 8],
+    side: Vec<i32>,
+    pairs: Vec<u32>,
+}
+
+impl Columns {
+    pub fn push(&mut self, p: &TrajectoryPoint) {
+        let values = [
+            p.t_s,
+            p.s_m,
+            p.ds_m_s,
+            p.theta1_rad,
+            p.omega1_rad_s,
+            p.theta2_rad,
+            p.omega2_rad_s,
+            p.force_n,
+        ];
+        for (column, v) in self.floats.iter_mut().zip(values) {
+            column.push(v);
+        }
+        self.side.push(p.side);
+        self.pairs.push(p.pairs);
+    }
+
+    /// A dict of numpy arrays named by the trajectory CSV's header (the
+    /// vectors handed over, not copied).
+    pub fn into_dict(self, py: Python<'_>) -> PyResult<Py<PyDict>> {
+        let names = gearsim::output::TRAJECTORY_HEADER;
+        let dict = PyDict::new(py);
+        for (name, column) in names.iter().zip(self.floats) {
+            dict.set_item(name, PyArray1::from_vec(py, column))?;
+        }
+        dict.set_item(names[8], PyArray1::from_vec(py, self.side))?;
+        dict.set_item(names[9], PyArray1::from_vec(py, self.pairs))?;
+        Ok(dict.unbind())
+    }
+}
+
+/// The metrics as JSON text (`gearsim run --metrics`'s, without its newline).
+pub fn metrics_json(m: &gearsim::metrics::Metrics) -> String {
+    gearsim::output::metrics_json(m)
+}
+
+/// Runs one config: returns (metrics JSON, trajectory dict, device line).
+#[pyfunction]
+#[pyo3(signature = (config, integrator="rk4", precision=None, device="cpu", adapter=None, allow_large=false))]
+pub fn run(
+    py: Python<'_>,
+    config: &Bound<'_, PyAny>,
+    integrator: &str,
+    precision: Option<&str>,
+    device: &str,
+    adapter: Option<String>,
+    allow_large: bool,
+) -> PyResult<(String, Py<PyDict>, String)> {
+    let source = source_of(py, config)?;
+    let config = single_config(py, &source)?;
+    let integrator = parse_integrator(py, integrator)?;
+    let precision = parse_precision(py, precision)?;
+    let params = config.pair_params();
+    let sim = config.sim_settings();
+    let size = gearsim::output::TrajectorySize::of(&sim);
+    if let (Some(why), false) = (size.refusal(true, false, &sim), allow_large) {
+        let name = match &source.origin {
+            Origin::File(p) => p.display().to_string(),
+            Origin::Dict => "the config".into(),
+        };
+        return Err(input_error(
+            py,
+            &format!("{name}: the run is too large: {why} (pass allow_large=True to run it anyway)"),
+        ));
+    }
+    let gpu = gpu_filter(py, device, adapter, integrator, precision)?;
+    let mut columns = Columns::default();
+    let outcome = py.detach(|| -> Result<_, RunFailure> {
+        let mut sink = |p: &TrajectoryPoint| columns.push(p);
+        match gpu {
+            None => {
+                let precision = precision.unwrap_or(Precision::F64);
+                let m = run_cpu(&params, &sim, integrator, precision, &mut sink)
+                    .map_err(RunFailure::Input)?;
+                Ok((m, format!("cpu in {}", precision.name())))
+            }
+            Some(filter) => {
+                let precision = precision.unwrap_or(Precision::F32);
+                let options = gearsim::gpu::GpuOptions {
+                    adapter: filter,
+                    precision,
+                    ..Default::default()
+                };
+                let mut engine = gearsim::gpu::GpuEngine::new(&options)
+                    .map_err(|e| RunFailure::Device(e.to_string()))?;
+                let line = format!("{} in {}", engine.adapter_label(), precision.name());
+                let m = engine
+                    .run_single(&params, &sim, &mut sink)
+                    .map_err(|e| RunFailure::Device(e.to_string()))?;
+                Ok((m, line))
+            }
+        }
+    });
+    let (metrics, line) = outcome.map_err(|e| match e {
+        RunFailure::Input(m) => input_error(py, &m),
+        RunFailure::Device(m) => device_error(py, &m),
+    })?;
+    Ok((metrics_json(&metrics), columns.into_dict(py)?, line))
+}
+
+/// Why a run failed, carried out of the GIL-free section.
+enum RunFailure {
+    Input(String),
+    Device(String),
+}
+
+/// The GPU adapter filter for `device` (`None`: the CPU), as `gearsim run
+/// --device` chooses: auto takes a hardware GPU if there is one.
+fn gpu_filter(
+    py: Python<'_>,
+    device: &str,
+    adapter: Option<String>,
+    integrator: Integrator,
+    precision: Option<Precision>,
+) -> PyResult<Option<Option<String>>> {
+    let gpu = match device {
+        "cpu" => None,
+        "gpu" => Some(adapter),
+        "auto" if integrator == Integrator::Adaptive => None,
+        "auto" => match py.detach(|| gearsim::ensemble::auto::detect(adapter.as_deref(), precision)) {
+            gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
+            gearsim::ensemble::auto::Choice::Cpu { .. } => None,
+        },
+        other => {
+            return Err(input_error(
+                py,
+                &format!("device {other:?} is not known; use \"cpu\", \"gpu\" or \"auto\""),
+            ))
+        }
+    };
+    if gpu.is_some() && integrator == Integrator::Adaptive {
+        return Err(input_error(
+            py,
+            "integrator \"adaptive\" runs on the CPU only; use device=\"cpu\", or integrator=\"rk4\" on the GPU",
+        ));
+    }
+    Ok(gpu)
+}
+
+/// The adapters wgpu finds (JSON list of gearsim's adapter reports) and the
+/// line saying where `device="auto"` runs and why.
+#[pyfunction]
+pub fn info(py: Python<'_>) -> PyResult<(String, String, String)> {
+    let (adapters, auto) = py.detach(|| {
+        let adapters = gearsim::gpu::list_adapters();
+        let auto = gearsim::ensemble::auto::detect(None, None);
+        (adapters, auto)
+    });
+    let json = serde_json::to_string(&adapters)
+        .map_err(|e| input_error(py, &format!("the adapter list: {e}")))?;
+    Ok((json, auto.device().to_owned(), auto.describe(None)))
+}

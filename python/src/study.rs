@@ -1,0 +1,302 @@
+//! Studies (`gearsim.ensemble`): the library's `run_study` on a worker
+//! thread, the GIL released, the calling thread watching for Ctrl-C and
+//! reporting progress.
+
+use crate::convert::source_of;
+use crate::errors::{device_error, input_error, study_error, study_text_error, Origin};
+use crate::single::parse_precision;
+use gearsim::ensemble::gpu_runner::GpuChoice;
+use gearsim::ensemble::size::StudySize;
+use gearsim::ensemble::{
+    run_study_with_hooks, CpuRunner, Existing, MemberRunner, Shard, StopFlag, Study, StudyError,
+    StudyHooks, StudyOptions, StudyReport,
+};
+use gearsim::simulate::Precision;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// How often the calling thread looks for Ctrl-C and draws progress.
+const POLL: Duration = Duration::from_millis(50);
+
+/// The worker's progress, read by the calling thread.
+#[derive(Default)]
+struct Progress {
+    done: AtomicU64,
+    total: AtomicU64,
+    /// false while the members are checked, true once they are computed.
+    computing: AtomicBool,
+    /// Notes of the run (damaged chunks, the device auto took, retries).
+    notes: Mutex<Vec<String>>,
+}
+
+impl Progress {
+    fn note(&self, m: String) {
+        if let Ok(mut notes) = self.notes.lock() {
+            notes.push(m);
+        }
+    }
+
+    fn take_notes(&self) -> Vec<String> {
+        self.notes.lock().map(|mut n| std::mem::take(&mut *n)).unwrap_or_default()
+    }
+}
+
+/// Why the worker failed.
+enum Failure {
+    Study(StudyError),
+    Device(String),
+    Input(String),
+}
+
+/// Where a study runs: `device` (cpu, gpu, auto) and its settings.
+#[derive(Clone)]
+struct DeviceArgs {
+    device: String,
+    precision: Option<Precision>,
+    adapter: Option<String>,
+}
+
+/// The runner for `args`, as `gearsim ensemble --device` builds it (a GPU
+/// runner retries a failed chunk once on a fresh device), and for auto the
+/// line saying what it took and why.
+fn make_runner(args: &DeviceArgs) -> Result<(Box<dyn MemberRunner>, Option<String>), Failure> {
+    let cpu = |p: Option<Precision>| Box::new(CpuRunner::new(p.unwrap_or(Precision::F64)));
+    let gpu = |adapter: Option<String>| -> Result<Box<dyn MemberRunner>, Failure> {
+        let options = gearsim::gpu::GpuOptions {
+            adapter: adapter.clone(),
+            precision: args.precision.unwrap_or(Precision::F32),
+            ..Default::default()
+        };
+        gearsim::gpu::find_adapter(&options).map_err(|e| Failure::Device(e.to_string()))?;
+        let choice = GpuChoice {
+            precision: args.precision,
+            adapter,
+            fallback_cpu: None,
+            faults: None,
+        };
+        let runner = choice.retrying().map_err(Failure::Device)?;
+        Ok(Box::new(runner))
+    };
+    match args.device.as_str() {
+        "cpu" if args.adapter.is_some() => Err(Failure::Input(
+            "adapter selects a GPU adapter; it needs device=\"gpu\" or \"auto\"".into(),
+        )),
+        "cpu" => Ok((cpu(args.precision), None)),
+        "gpu" => Ok((gpu(args.adapter.clone())?, None)),
+        "auto" => {
+            let choice = gearsim::ensemble::auto::detect(args.adapter.as_deref(), args.precision);
+            let note = choice.describe(args.precision);
+            match choice {
+                gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => {
+                    Ok((gpu(Some(adapter.name))?, Some(note)))
+                }
+                gearsim::ensemble::auto::Choice::Cpu { .. } => Ok((cpu(args.precision), Some(note))),
+            }
+        }
+        other => Err(Failure::Input(format!(
+            "device {other:?} is not known; use \"cpu\", \"gpu\" or \"auto\""
+        ))),
+    }
+}
+
+/// Refuses a study past the limits of `gearsim::ensemble::size` unless
+/// `allow_large`, as `gearsim ensemble` does.
+fn check_size(
+    study: &Study,
+    shard: Shard,
+    runner: &dyn MemberRunner,
+    allow_large: bool,
+) -> Result<(), Failure> {
+    let size = StudySize::estimate(study, &shard.range(study.members()), runner.estimated_rate())
+        .map_err(Failure::Study)?;
+    let info = runner.describe();
+    let device = format!("{} ({}, {})", info.device, info.adapter, info.precision.name());
+    match (size.refusal(), allow_large) {
+        (Some(why), false) => Err(Failure::Input(format!(
+            "the study is too large to start: {why}.\n{}\nRun fewer members (members=N), a larger \
+             simulation.dt_s or a shorter simulation.duration_s; or pass allow_large=True to start it anyway",
+            size.describe(&device)
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The worker: builds the runner and runs the study.
+fn work(
+    study: &Study,
+    options: &StudyOptions,
+    device: &DeviceArgs,
+    allow_large: bool,
+    progress: &Progress,
+) -> Result<StudyReport, Failure> {
+    let (mut runner, note) = make_runner(device)?;
+    if let Some(note) = note {
+        progress.note(note);
+    }
+    check_size(study, options.shard, runner.as_ref(), allow_large)?;
+    let set = |d: u64, t: u64| {
+        progress.done.store(d, Ordering::Relaxed);
+        progress.total.store(t, Ordering::Relaxed);
+    };
+    run_study_with_hooks(
+        study,
+        options,
+        runner.as_mut(),
+        StudyHooks {
+            progress: &mut |d, t| {
+                progress.computing.store(true, Ordering::Relaxed);
+                set(d, t)
+            },
+            note: &mut |m| progress.note(m.to_string()),
+            checking: &mut |d, t| set(d, t),
+        },
+    )
+    .map_err(Failure::Study)
+}
+
+/// Hands progress and notes to the Python callback `(done, total, phase,
+/// notes)`; phase is "checked" or "members".
+fn report(py: Python<'_>, callback: Option<&Bound<'_, PyAny>>, p: &Progress) -> PyResult<()> {
+    let notes = p.take_notes();
+    let Some(callback) = callback else {
+        return Ok(());
+    };
+    let phase = if p.computing.load(Ordering::Relaxed) { "members" } else { "checked" };
+    let (done, total) = (p.done.load(Ordering::Relaxed), p.total.load(Ordering::Relaxed));
+    callback.call1((done, total, phase, notes))?;
+    let _ = py;
+    Ok(())
+}
+
+/// Runs `work` on a worker thread; the calling thread waits in slices of
+/// [`POLL`] with the GIL released, draws progress and checks for signals.
+/// On KeyboardInterrupt it sets the stop flag, waits for the worker (the
+/// finished chunks are durable) and re-raises.
+fn run_watched(
+    py: Python<'_>,
+    study: &Study,
+    options: &StudyOptions,
+    device: &DeviceArgs,
+    allow_large: bool,
+    callback: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Result<StudyReport, Failure>> {
+    let progress = Arc::new(Progress::default());
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(|| work(study, options, device, allow_large, &progress));
+        let mut interrupt: Option<PyErr> = None;
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(POLL));
+            if interrupt.is_some() {
+                continue;
+            }
+            let seen = py.check_signals().and_then(|()| report(py, callback, &progress));
+            if let Err(e) = seen {
+                // KeyboardInterrupt (or a failing callback): stop between chunks
+                options.stop.stop();
+                interrupt = Some(e);
+            }
+        }
+        let outcome = py
+            .detach(|| worker.join())
+            .map_err(|_| device_error(py, "the study's worker thread panicked"))?;
+        if let Some(e) = interrupt {
+            return Err(e);
+        }
+        report(py, callback, &progress)?;
+        Ok(outcome)
+    })
+}
+
+/// The study of `config` (path or dict) with `members` and `seed` overriding.
+fn load_study(
+    py: Python<'_>,
+    config: &Bound<'_, PyAny>,
+    members: Option<u64>,
+    seed: Option<u64>,
+) -> PyResult<(Study, Origin)> {
+    let source = source_of(py, config)?;
+    let study = Study::from_toml_str(&source.text, members, seed)
+        .map_err(|e| study_text_error(py, e, &source.origin))?;
+    Ok((study, source.origin))
+}
+
+/// Runs a study into `out_dir`; returns a dict of what was done.
+#[pyfunction]
+#[pyo3(signature = (config, out_dir, members=None, seed=None, device="auto", precision=None, adapter=None, existing="refuse", chunk=None, allow_large=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn run_study(
+    py: Python<'_>,
+    config: &Bound<'_, PyAny>,
+    out_dir: PathBuf,
+    members: Option<u64>,
+    seed: Option<u64>,
+    device: &str,
+    precision: Option<&str>,
+    adapter: Option<String>,
+    existing: &str,
+    chunk: Option<usize>,
+    allow_large: bool,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<Py<PyDict>> {
+    let (study, _) = load_study(py, config, members, seed)?;
+    let existing = match existing {
+        "refuse" => Existing::Refuse,
+        "resume" => Existing::Resume,
+        "overwrite" => Existing::Overwrite,
+        other => {
+            return Err(input_error(
+                py,
+                &format!("existing {other:?} is not known; use \"refuse\", \"resume\" or \"overwrite\""),
+            ))
+        }
+    };
+    if chunk == Some(0) {
+        return Err(input_error(py, "chunk must be at least 1"));
+    }
+    let options = StudyOptions {
+        out_dir,
+        shard: Shard::WHOLE,
+        chunk_size: chunk,
+        existing,
+        stop: StopFlag::new(),
+    };
+    let device = DeviceArgs {
+        device: device.to_owned(),
+        precision: parse_precision(py, precision)?,
+        adapter,
+    };
+    let outcome = run_watched(py, &study, &options, &device, allow_large, progress.as_ref())?;
+    let report = outcome.map_err(|e| match e {
+        Failure::Study(e) => study_error(py, e),
+        Failure::Device(m) => device_error(py, &m),
+        Failure::Input(m) => input_error(py, &m),
+    })?;
+    report_dict(py, &study, &report)
+}
+
+/// The report of a finished study as a dict.
+fn report_dict(py: Python<'_>, study: &Study, r: &StudyReport) -> PyResult<Py<PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("out", r.out_dir.to_string_lossy().into_owned())?;
+    d.set_item("members", study.members())?;
+    d.set_item("computed_members", r.computed_members)?;
+    d.set_item("recomputed_chunks", r.recomputed_chunks)?;
+    d.set_item("wall_time_s", r.wall_time_s)?;
+    d.set_item("device", &r.runner.device)?;
+    d.set_item("adapter", &r.runner.adapter)?;
+    d.set_item("precision", r.runner.precision.name())?;
+    d.set_item("study_hash", &r.study_hash)?;
+    d.set_item("columns", study.columns().to_vec())?;
+    Ok(d.unbind())
+}
+
+/// The analysis files a study directory may hold (sensitivity, regression,
+/// cells), by name.
+#[pyfunction]
+pub fn analysis_files() -> Vec<&'static str> {
+    gearsim::ensemble::analysis::ANALYSIS_FILES.to_vec()
+}

@@ -1,0 +1,59 @@
+//! A study's CSV files (members.csv, sensitivity.csv, cells.csv, ...) as
+//! columns: numbers as float64 arrays (an empty cell is NaN), whole-number
+//! columns without empty cells as int64, the rest as lists of str.
+
+use crate::errors::run_error;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+
+/// One column's cells, typed.
+enum Column {
+    Ints(Vec<i64>),
+    Floats(Vec<f64>),
+    Texts(Vec<String>),
+}
+
+/// The narrowest type that holds every cell of a column.
+fn typed(cells: Vec<String>) -> Column {
+    if let Ok(ints) = cells.iter().map(|c| c.parse::<i64>()).collect::<Result<Vec<_>, _>>() {
+        if !cells.is_empty() {
+            return Column::Ints(ints);
+        }
+    }
+    let float = |c: &String| if c.is_empty() { Ok(f64::NAN) } else { c.parse::<f64>() };
+    match cells.iter().map(float).collect::<Result<Vec<_>, _>>() {
+        // a column of empty cells only is text (e.g. an unused error column)
+        Ok(floats) if cells.iter().any(|c| !c.is_empty()) => Column::Floats(floats),
+        _ => Column::Texts(cells),
+    }
+}
+
+/// Reads the CSV `path`: returns its header and a dict of its columns.
+#[pyfunction]
+pub fn read_columns(py: Python<'_>, path: PathBuf) -> PyResult<(Vec<String>, Py<PyDict>)> {
+    let read = || -> Result<(Vec<String>, Vec<Vec<String>>), csv::Error> {
+        let mut reader = csv::Reader::from_path(&path)?;
+        let header: Vec<String> = reader.headers()?.iter().map(str::to_owned).collect();
+        let mut columns = vec![Vec::new(); header.len()];
+        for record in reader.records() {
+            for (column, cell) in columns.iter_mut().zip(record?.iter()) {
+                column.push(cell.to_owned());
+            }
+        }
+        Ok((header, columns))
+    };
+    let (header, columns) = py
+        .detach(read)
+        .map_err(|e| run_error(py, &format!("cannot read {}: {e}", path.display())))?;
+    let dict = PyDict::new(py);
+    for (name, cells) in header.iter().zip(columns) {
+        match typed(cells) {
+            Column::Ints(v) => dict.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Floats(v) => dict.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Texts(v) => dict.set_item(name, v)?,
+        }
+    }
+    Ok((header, dict.unbind()))
+}
