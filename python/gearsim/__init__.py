@@ -61,10 +61,11 @@ TRAJECTORY_COLUMNS = (
 
 
 def _config_arg(config: ConfigLike) -> Any:
-    """A path as str (os.PathLike accepted), a dict as it is."""
-    if isinstance(config, dict):
-        return config
-    return os.fspath(config)
+    """A path as str (os.PathLike accepted); anything else as it is (the
+    extension takes a dict and refuses the rest with a ConfigError)."""
+    if isinstance(config, (str, os.PathLike)):
+        return os.fspath(config)
+    return config
 
 
 def _pandas():

@@ -20,7 +20,10 @@ pub fn source_of(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Source> 
     if let Ok(dict) = config.cast::<PyDict>() {
         let value = to_toml(py, dict.as_any(), "")?;
         let text = toml::to_string(&value).map_err(|e| {
-            input_error(py, &format!("the config dict cannot be written as TOML: {e}"))
+            input_error(
+                py,
+                &format!("the config dict cannot be written as TOML: {e}"),
+            )
         })?;
         return Ok(Source {
             text,
@@ -32,7 +35,10 @@ pub fn source_of(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Source> 
             py,
             &format!(
                 "config must be a path of a TOML file or a dict, not {}",
-                config.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+                config
+                    .get_type()
+                    .name()
+                    .map_or_else(|_| "?".into(), |n| n.to_string())
             ),
         )
     })?;
@@ -58,7 +64,11 @@ fn to_toml(py: Python<'_>, value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml
             let name: String = k
                 .extract()
                 .map_err(|_| refuse(format!("the key {k} is not a str")))?;
-            let path = if key.is_empty() { name.clone() } else { format!("{key}.{name}") };
+            let path = if key.is_empty() {
+                name.clone()
+            } else {
+                format!("{key}.{name}")
+            };
             table.insert(name, to_toml(py, &v, &path)?);
         }
         return Ok(toml::Value::Table(table));
@@ -88,15 +98,24 @@ fn to_toml(py: Python<'_>, value: &Bound<'_, PyAny>, key: &str) -> PyResult<toml
         return Ok(toml::Value::String(value.extract()?));
     }
     // numpy scalars and the like: by their float or int value
-    if let Ok(i) = value.call_method0("__index__").and_then(|i| i.extract::<i64>()) {
+    if let Ok(i) = value
+        .call_method0("__index__")
+        .and_then(|i| i.extract::<i64>())
+    {
         return Ok(toml::Value::Integer(i));
     }
-    if let Ok(x) = value.call_method0("__float__").and_then(|x| x.extract::<f64>()) {
+    if let Ok(x) = value
+        .call_method0("__float__")
+        .and_then(|x| x.extract::<f64>())
+    {
         return Ok(toml::Value::Float(x));
     }
     Err(refuse(format!(
         "a {} is not a TOML value (use dict, list, str, bool, int or float)",
-        value.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+        value
+            .get_type()
+            .name()
+            .map_or_else(|_| "?".into(), |n| n.to_string())
     )))
 }
 

@@ -15,11 +15,21 @@ use std::path::PathBuf;
 /// its trajectory columns.
 #[pyfunction]
 #[pyo3(signature = (study_dir, i, trajectory=true))]
-pub fn member(py: Python<'_>, study_dir: PathBuf, i: u64, trajectory: bool) -> PyResult<Py<PyDict>> {
-    let study = py.detach(|| StudyDir::open(&study_dir)).map_err(|e| study_error(py, e))?;
+pub fn member(
+    py: Python<'_>,
+    study_dir: PathBuf,
+    i: u64,
+    trajectory: bool,
+) -> PyResult<Py<PyDict>> {
+    let study = py
+        .detach(|| StudyDir::open(&study_dir))
+        .map_err(|e| study_error(py, e))?;
     study.check_member(i).map_err(|e| study_error(py, e))?;
     let device = study.member_device(i).map_err(|e| study_error(py, e))?;
-    let (member, _) = study.study.member_with_config(i).map_err(|e| study_error(py, e))?;
+    let (member, _) = study
+        .study
+        .member_with_config(i)
+        .map_err(|e| study_error(py, e))?;
     let jammed = member.params.is_none();
     if jammed && trajectory {
         return Err(input_error(
@@ -39,9 +49,15 @@ pub fn member(py: Python<'_>, study_dir: PathBuf, i: u64, trajectory: bool) -> P
     let run = run.map_err(|e| study_error(py, e))?;
     let recorded = study.recorded_row(i).map_err(|e| study_error(py, e))?;
     let d = PyDict::new(py);
-    d.set_item("metrics_json", (!jammed).then(|| metrics_json(&run.metrics)))?;
+    d.set_item(
+        "metrics_json",
+        (!jammed).then(|| metrics_json(&run.metrics)),
+    )?;
     d.set_item("status", run.metrics.status.name())?;
-    d.set_item("header", gearsim::ensemble::members::header_line(study.study.columns()))?;
+    d.set_item(
+        "header",
+        gearsim::ensemble::members::header_line(study.study.columns()),
+    )?;
     d.set_item("row", &run.row)?;
     d.set_item("recorded_row", recorded.map(|(_, row)| row))?;
     d.set_item("traced_differs", run.traced_differs)?;
@@ -53,6 +69,13 @@ pub fn member(py: Python<'_>, study_dir: PathBuf, i: u64, trajectory: bool) -> P
     d.set_item("backlash_m", run.member.backlash_m)?;
     let config = (!jammed).then(|| gearsim::ensemble::member::member_config_toml(&study.dir, &run));
     d.set_item("config_toml", config)?;
-    d.set_item("trajectory", if trajectory { Some(columns.into_dict(py)?) } else { None })?;
+    d.set_item(
+        "trajectory",
+        if trajectory {
+            Some(columns.into_dict(py)?)
+        } else {
+            None
+        },
+    )?;
     Ok(d.unbind())
 }

@@ -17,7 +17,11 @@ const STUDY_HINT: &str = "\nhint: this is a study config; run it with gearsim.en
 /// The config of one run, checked as `gearsim run` checks it.
 pub fn single_config(py: Python<'_>, source: &Source) -> PyResult<Config> {
     Config::from_toml_str(&source.text).map_err(|e| {
-        let hint = if e.key() == Some("ensemble") { STUDY_HINT } else { "" };
+        let hint = if e.key() == Some("ensemble") {
+            STUDY_HINT
+        } else {
+            ""
+        };
         config_error(py, e, &source.origin, hint)
     })
 }
@@ -151,7 +155,9 @@ pub fn run(
         };
         return Err(input_error(
             py,
-            &format!("{name}: the run is too large: {why} (pass allow_large=True to run it anyway)"),
+            &format!(
+                "{name}: the run is too large: {why} (pass allow_large=True to run it anyway)"
+            ),
         ));
     }
     let gpu = gpu_filter(py, device, adapter, integrator, precision)?;
@@ -208,10 +214,12 @@ fn gpu_filter(
         "cpu" => None,
         "gpu" => Some(adapter),
         "auto" if integrator == Integrator::Adaptive => None,
-        "auto" => match py.detach(|| gearsim::ensemble::auto::detect(adapter.as_deref(), precision)) {
-            gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
-            gearsim::ensemble::auto::Choice::Cpu { .. } => None,
-        },
+        "auto" => {
+            match py.detach(|| gearsim::ensemble::auto::detect(adapter.as_deref(), precision)) {
+                gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
+                gearsim::ensemble::auto::Choice::Cpu { .. } => None,
+            }
+        }
         other => {
             return Err(input_error(
                 py,

@@ -41,7 +41,10 @@ impl Progress {
     }
 
     fn take_notes(&self) -> Vec<String> {
-        self.notes.lock().map(|mut n| std::mem::take(&mut *n)).unwrap_or_default()
+        self.notes
+            .lock()
+            .map(|mut n| std::mem::take(&mut *n))
+            .unwrap_or_default()
     }
 }
 
@@ -94,7 +97,9 @@ fn make_runner(args: &DeviceArgs) -> Result<(Box<dyn MemberRunner>, Option<Strin
                 gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => {
                     Ok((gpu(Some(adapter.name))?, Some(note)))
                 }
-                gearsim::ensemble::auto::Choice::Cpu { .. } => Ok((cpu(args.precision), Some(note))),
+                gearsim::ensemble::auto::Choice::Cpu { .. } => {
+                    Ok((cpu(args.precision), Some(note)))
+                }
             }
         }
         other => Err(Failure::Input(format!(
@@ -111,10 +116,19 @@ fn check_size(
     runner: &dyn MemberRunner,
     allow_large: bool,
 ) -> Result<(), Failure> {
-    let size = StudySize::estimate(study, &shard.range(study.members()), runner.estimated_rate())
-        .map_err(Failure::Study)?;
+    let size = StudySize::estimate(
+        study,
+        &shard.range(study.members()),
+        runner.estimated_rate(),
+    )
+    .map_err(Failure::Study)?;
     let info = runner.describe();
-    let device = format!("{} ({}, {})", info.device, info.adapter, info.precision.name());
+    let device = format!(
+        "{} ({}, {})",
+        info.device,
+        info.adapter,
+        info.precision.name()
+    );
     match (size.refusal(), allow_large) {
         (Some(why), false) => Err(Failure::Input(format!(
             "the study is too large to start: {why}.\n{}\nRun fewer members (members=N), a larger \
@@ -165,8 +179,15 @@ fn report(py: Python<'_>, callback: Option<&Bound<'_, PyAny>>, p: &Progress) -> 
     let Some(callback) = callback else {
         return Ok(());
     };
-    let phase = if p.computing.load(Ordering::Relaxed) { "members" } else { "checked" };
-    let (done, total) = (p.done.load(Ordering::Relaxed), p.total.load(Ordering::Relaxed));
+    let phase = if p.computing.load(Ordering::Relaxed) {
+        "members"
+    } else {
+        "checked"
+    };
+    let (done, total) = (
+        p.done.load(Ordering::Relaxed),
+        p.total.load(Ordering::Relaxed),
+    );
     callback.call1((done, total, phase, notes))?;
     let _ = py;
     Ok(())
@@ -193,7 +214,9 @@ fn run_watched(
             if interrupt.is_some() {
                 continue;
             }
-            let seen = py.check_signals().and_then(|()| report(py, callback, &progress));
+            let seen = py
+                .check_signals()
+                .and_then(|()| report(py, callback, &progress));
             if let Err(e) = seen {
                 // KeyboardInterrupt (or a failing callback): stop between chunks
                 options.stop.stop();
@@ -243,17 +266,18 @@ pub fn run_study(
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Py<PyDict>> {
     let (study, _) = load_study(py, config, members, seed)?;
-    let existing = match existing {
-        "refuse" => Existing::Refuse,
-        "resume" => Existing::Resume,
-        "overwrite" => Existing::Overwrite,
-        other => {
-            return Err(input_error(
+    let existing =
+        match existing {
+            "refuse" => Existing::Refuse,
+            "resume" => Existing::Resume,
+            "overwrite" => Existing::Overwrite,
+            other => return Err(input_error(
                 py,
-                &format!("existing {other:?} is not known; use \"refuse\", \"resume\" or \"overwrite\""),
-            ))
-        }
-    };
+                &format!(
+                    "existing {other:?} is not known; use \"refuse\", \"resume\" or \"overwrite\""
+                ),
+            )),
+        };
     if chunk == Some(0) {
         return Err(input_error(py, "chunk must be at least 1"));
     }
@@ -269,7 +293,14 @@ pub fn run_study(
         precision: parse_precision(py, precision)?,
         adapter,
     };
-    let outcome = run_watched(py, &study, &options, &device, allow_large, progress.as_ref())?;
+    let outcome = run_watched(
+        py,
+        &study,
+        &options,
+        &device,
+        allow_large,
+        progress.as_ref(),
+    )?;
     let report = outcome.map_err(|e| match e {
         Failure::Study(e) => study_error(py, e),
         Failure::Device(m) => device_error(py, &m),

@@ -17,12 +17,22 @@ enum Column {
 
 /// The narrowest type that holds every cell of a column.
 fn typed(cells: Vec<String>) -> Column {
-    if let Ok(ints) = cells.iter().map(|c| c.parse::<i64>()).collect::<Result<Vec<_>, _>>() {
+    if let Ok(ints) = cells
+        .iter()
+        .map(|c| c.parse::<i64>())
+        .collect::<Result<Vec<_>, _>>()
+    {
         if !cells.is_empty() {
             return Column::Ints(ints);
         }
     }
-    let float = |c: &String| if c.is_empty() { Ok(f64::NAN) } else { c.parse::<f64>() };
+    let float = |c: &String| {
+        if c.is_empty() {
+            Ok(f64::NAN)
+        } else {
+            c.parse::<f64>()
+        }
+    };
     match cells.iter().map(float).collect::<Result<Vec<_>, _>>() {
         // a column of empty cells only is text (e.g. an unused error column)
         Ok(floats) if cells.iter().any(|c| !c.is_empty()) => Column::Floats(floats),

@@ -2,6 +2,7 @@
 are compared with (GEARSIM_BIN, else target/release or target/debug), and a
 small study config."""
 
+import json
 import os
 import subprocess
 from pathlib import Path
@@ -17,10 +18,10 @@ def gearsim_bin() -> Path:
     env = os.environ.get("GEARSIM_BIN")
     if env:
         return Path(env).resolve()
-    for profile in ("release", "debug"):
-        path = REPO / "target" / profile / "gearsim"
-        if path.is_file():
-            return path
+    # the newer of the two builds (a stale one may lack newer flags)
+    built = [p for p in (REPO / "target" / d / "gearsim" for d in ("release", "debug")) if p.is_file()]
+    if built:
+        return max(built, key=lambda p: p.stat().st_mtime)
     pytest.skip("no gearsim binary: build it (cargo build) or set GEARSIM_BIN")
 
 
@@ -47,10 +48,21 @@ def small_study(tmp_path: Path, duration_s: float = 0.004) -> Path:
     return path
 
 
+def without_run_provenance(manifest: bytes) -> dict:
+    """manifest.json without what the CLI varies from run to run itself: the
+    wall time, the session (resume) count and the hash of study.toml (whose
+    wall-time line it covers)."""
+    m = json.loads(manifest)
+    del m["wall_time_s"], m["sessions"]
+    m.get("outputs", {}).pop("study.toml", None)
+    return m
+
+
 def study_files(directory: Path) -> dict:
     """The files of a study directory by relative path, study.toml without
-    its run provenance lines (wall time, resume count), as tests/common
-    compares them; the lock file left out."""
+    its run provenance lines (wall time, resume count) as tests/common
+    compares them, manifest.json by [`without_run_provenance`]; the lock
+    file left out."""
     files = {}
     for path in sorted(directory.rglob("*")):
         if not path.is_file() or path.name == ".gearsim.lock":
@@ -62,5 +74,7 @@ def study_files(directory: Path) -> dict:
             data = "".join(
                 l for l in lines if not l.startswith("wall_time_s = ") and not l.startswith("resumed = ")
             ).encode()
+        if rel == "manifest.json":
+            data = without_run_provenance(data)
         files[rel] = data
     return files

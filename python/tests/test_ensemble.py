@@ -138,3 +138,40 @@ def test_ctrl_c_stops_the_study_and_resume_completes_it_byte_for_byte(tmp_path):
     assert study.report["computed_members"] < members
     assert study_files(out) == study_files(reference)
     assert time.monotonic() - started < 300
+
+
+def test_progress_is_silent_when_off_and_drawn_when_on(cli_study, capfd):
+    config, _ = cli_study
+    gearsim.ensemble(config, members=MEMBERS, seed=SEED, device="cpu", progress=False)
+    captured = capfd.readouterr()
+    assert captured.err == "" and captured.out == ""
+    gearsim.ensemble(config, members=MEMBERS, seed=SEED, device="cpu", progress=True)
+    # tqdm's bar or the plain line both end at done/total
+    assert f"{MEMBERS}/{MEMBERS}" in capfd.readouterr().err
+
+
+def test_the_gil_is_released_while_simulating():
+    ticks = []
+    running = threading.Event()
+    done = threading.Event()
+
+    def count():
+        running.set()
+        while not done.is_set():
+            ticks.append(1)
+            time.sleep(0.001)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    running.wait()
+    before = len(ticks)
+    started = time.monotonic()
+    gearsim.run(CONFIGS / "paper_case3_sine.toml")
+    seconds = time.monotonic() - started
+    during = len(ticks) - before
+    done.set()
+    counter.join()
+    # a Python thread ran while the run was in Rust: with the GIL held it
+    # could not tick at all until the call returned (a tick is 1 ms or more)
+    assert seconds > 0.02, "the run is too short to tell"
+    assert during >= 5, (during, seconds)

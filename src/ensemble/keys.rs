@@ -292,8 +292,8 @@ pub(crate) fn load_study_text(
     let name = path.display();
     let text = std::fs::read_to_string(path)
         .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
-    let (config, ensemble) = parse_study_text(&text)
-        .map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
+    let (config, ensemble) =
+        parse_study_text(&text).map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
     Ok((text, config, ensemble))
 }
 

@@ -681,7 +681,6 @@ fn tolerance_message(e: super::sampling::SamplingError) -> String {
         .replacen("[ensemble.vary] ", "[ensemble.tolerances] ", 1)
 }
 
-
 /// Why the text of a study config was refused ([`Study::from_toml_str`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum StudyTextError {
