@@ -60,6 +60,7 @@ pub fn check_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<bool>
     Ok(false)
 }
 
+/// `"f32"` / `"f64"` as a [`Precision`] (`None`: the device's default).
 pub fn parse_precision(py: Python<'_>, p: Option<&str>) -> PyResult<Option<Precision>> {
     match p {
         None => Ok(None),
@@ -72,6 +73,7 @@ pub fn parse_precision(py: Python<'_>, p: Option<&str>) -> PyResult<Option<Preci
     }
 }
 
+/// `"rk4"` / `"adaptive"` as an [`Integrator`].
 fn parse_integrator(py: Python<'_>, name: &str) -> PyResult<Integrator> {
     match name {
         "rk4" => Ok(Integrator::Rk4),
@@ -92,6 +94,7 @@ pub struct Columns {
 }
 
 impl Columns {
+    /// Appends one row.
     pub fn push(&mut self, p: &TrajectoryPoint) {
         let values = [
             p.t_s,

@@ -3,7 +3,7 @@
 //! reporting progress.
 
 use crate::convert::source_of;
-use crate::errors::{device_error, input_error, study_error, study_text_error, Origin};
+use crate::errors::{device_error, input_error, run_error, study_error, study_text_error, Origin};
 use crate::single::parse_precision;
 use gearsim::ensemble::gpu_runner::GpuChoice;
 use gearsim::ensemble::size::StudySize;
@@ -223,9 +223,12 @@ fn run_watched(
                 interrupt = Some(e);
             }
         }
-        let outcome = py
-            .detach(|| worker.join())
-            .map_err(|_| device_error(py, "the study's worker thread panicked"))?;
+        let outcome = py.detach(|| worker.join()).map_err(|_| {
+            run_error(
+                py,
+                "the study's worker thread panicked (a gearsim bug: please report it)",
+            )
+        })?;
         if let Some(e) = interrupt {
             return Err(e);
         }
@@ -266,18 +269,19 @@ pub fn run_study(
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Py<PyDict>> {
     let (study, _) = load_study(py, config, members, seed)?;
-    let existing =
-        match existing {
-            "refuse" => Existing::Refuse,
-            "resume" => Existing::Resume,
-            "overwrite" => Existing::Overwrite,
-            other => return Err(input_error(
+    let existing = match existing {
+        "refuse" => Existing::Refuse,
+        "resume" => Existing::Resume,
+        "overwrite" => Existing::Overwrite,
+        other => {
+            return Err(input_error(
                 py,
                 &format!(
                     "existing {other:?} is not known; use \"refuse\", \"resume\" or \"overwrite\""
                 ),
-            )),
-        };
+            ))
+        }
+    };
     if chunk == Some(0) {
         return Err(input_error(py, "chunk must be at least 1"));
     }

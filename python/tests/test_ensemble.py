@@ -151,6 +151,9 @@ def test_progress_is_silent_when_off_and_drawn_when_on(cli_study, capfd):
 
 
 def test_the_gil_is_released_while_simulating():
+    # paper case 3 over ten times its duration: a run of a few tenths of a second
+    config = gearsim.load_config(CONFIGS / "paper_case3_sine.toml")
+    config["simulation"]["duration_s"] *= 10
     ticks = []
     running = threading.Event()
     done = threading.Event()
@@ -166,7 +169,7 @@ def test_the_gil_is_released_while_simulating():
     running.wait()
     before = len(ticks)
     started = time.monotonic()
-    gearsim.run(CONFIGS / "paper_case3_sine.toml")
+    gearsim.run(config)
     seconds = time.monotonic() - started
     during = len(ticks) - before
     done.set()

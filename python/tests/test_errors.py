@@ -110,3 +110,22 @@ def test_a_missing_adapter_raises_device_error(tmp_path):
     )
     assert done.returncode == 0, done.stderr + done.stdout
     assert done.stdout.count("DeviceError:") == 2
+
+
+def test_a_config_without_ensemble_is_refused_as_the_cli_refuses_it(tmp_path):
+    config = CONFIGS / "paper_case1_free.toml"
+    with pytest.raises(gearsim.ConfigError) as caught:
+        gearsim.ensemble(config, device="cpu", progress=False)
+    assert caught.value.key == "ensemble" and caught.value.file == str(config)
+    cli = run_cli("ensemble", config, "--device", "cpu", "--out", tmp_path / "o", "-q", check=False)
+    assert cli.returncode == 2
+    assert str(caught.value) in cli.stderr
+
+
+def test_fix_is_the_clause_that_says_what_to_change(tmp_path):
+    path, _ = bad_config(tmp_path, "teeth = [20, 80]", "teeth = [3, 80]")
+    with pytest.raises(gearsim.ConfigError) as caught:
+        gearsim.run(path)
+    e = caught.value
+    assert e.key == "gears.teeth"
+    assert e.fix is not None and e.fix.startswith("use at least") and e.fix in str(e)
