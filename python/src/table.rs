@@ -33,10 +33,11 @@ fn typed(cells: Vec<String>) -> Column {
             c.parse::<f64>()
         }
     };
+    // a column of empty cells only (diverged_at_s when nothing diverged) is
+    // a float column of NaN, as pandas reads it
     match cells.iter().map(float).collect::<Result<Vec<_>, _>>() {
-        // a column of empty cells only is text (e.g. an unused error column)
-        Ok(floats) if cells.iter().any(|c| !c.is_empty()) => Column::Floats(floats),
-        _ => Column::Texts(cells),
+        Ok(floats) => Column::Floats(floats),
+        Err(_) => Column::Texts(cells),
     }
 }
 

@@ -37,6 +37,9 @@ def test_members_and_summary_equal_the_cli(cli_study):
     assert len(study) == len(rows) == MEMBERS
     assert list(study.members) == list(rows[0])
     assert study.members["member"].dtype == np.int64
+    # numbers are float64 (an empty cell NaN), also a column of empty cells only
+    assert study.members["diverged_at_s"].dtype == np.float64
+    assert study.members["max_force_n"].dtype == np.float64
     for name, column in study.members.items():
         cells = [r[name] for r in rows]
         if column.dtype.kind in "iu":
