@@ -4,7 +4,7 @@
 //! its 95 % Wilson interval, metrics' median with their 5-95 % band).
 
 use super::figure::{padded, rgb, tick_formatter, Figure, FONT};
-use super::study::{axis_label as human_label, capitalized, human_name};
+use super::study::{axis_label as human_label, capitalized, human_name, read_design_file};
 use super::study::{save_study_figure, StudyFigure, StudyPlotOptions, STUDY_SIZE};
 use super::PlotError;
 use crate::ensemble::analysis::cells::{Cell, CellsReport};
@@ -40,14 +40,9 @@ pub(crate) fn figures(
     notes: &mut Vec<String>,
     options: &StudyPlotOptions,
 ) -> Result<Vec<StudyFigure>, PlotError> {
-    let path = dir.join(CELLS_JSON);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(source) => return Err(PlotError::Io { path, source }),
+    let Some(report) = read_design_file::<CellsReport>(dir, CELLS_JSON)? else {
+        return Ok(Vec::new());
     };
-    let report: CellsReport = serde_json::from_str(&text)
-        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))?;
     if report.axes.len() > 2 {
         notes.push(format!(
             "operating map: {} axes; maps are drawn for one or two axes (cells.csv has every cell)",

@@ -4,7 +4,7 @@
 //! and the peak tooth force side by side.
 
 use super::figure::{rgb, Figure, FONT};
-use super::study::human_name;
+use super::study::{human_name, read_design_file};
 use super::study::{sanitize, save_study_figure, StudyFigure, StudyPlotOptions, STUDY_SIZE};
 use super::PlotError;
 use crate::ensemble::analysis::sobol_report::{SobolOutput, SobolReport};
@@ -37,14 +37,9 @@ pub(crate) fn figures(
     notes: &mut Vec<String>,
     options: &StudyPlotOptions,
 ) -> Result<Vec<StudyFigure>, PlotError> {
-    let path = dir.join(SENSITIVITY_JSON);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(source) => return Err(PlotError::Io { path, source }),
+    let Some(report) = read_design_file::<SobolReport>(dir, SENSITIVITY_JSON)? else {
+        return Ok(Vec::new());
     };
-    let report: SobolReport = serde_json::from_str(&text)
-        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))?;
     let with: Vec<&SobolOutput> = report
         .outputs
         .iter()

@@ -675,6 +675,23 @@ pub struct StudyPlotOptions {
     pub svg: bool,
 }
 
+/// The design file `name` (sensitivity.json, cells.json) of the study
+/// directory `dir`; `None` when the study has none.
+pub(crate) fn read_design_file<T: serde::de::DeserializeOwned>(
+    dir: &Path,
+    name: &str,
+) -> Result<Option<T>, PlotError> {
+    let path = dir.join(name);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(PlotError::Io { path, source }),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))
+}
+
 /// `fig` written as `out_dir/stem.png` of `size` pixels and, with
 /// `options.svg`, as `out_dir/stem.svg` too.
 pub(crate) fn save_study_figure<F: Figure>(
