@@ -34,11 +34,11 @@
 //! let devices = bench_devices(DeviceChoice::All, None, &[Precision::F32, Precision::F64]);
 //! let rows = run_bench(&devices, 16384, 1000, 1, &mut |line| eprintln!("{line}"))?;
 //! print!("{}", format_table(&rows));
-//! # Ok::<(), String>(())
+//! # Ok::<(), gearsim::bench::BenchError>(())
 //! ```
 
-use crate::ensemble::{CpuRunner, MemberRunner};
-use crate::gpu::{self, AdapterReport, GpuEngine, GpuOptions};
+use crate::ensemble::{CpuRunner, MemberRunner, RunnerError};
+use crate::gpu::{self, AdapterReport, GpuEngine, GpuError, GpuOptions};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
 use crate::model::PairParams;
@@ -115,8 +115,39 @@ pub fn study_shares(metrics: &[Metrics]) -> (f64, f64) {
     (rattling / n, contact / n)
 }
 
+/// Why a benchmark could not measure a device.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The CPU runner failed or could not start its threads.
+    #[error(transparent)]
+    Runner(#[from] RunnerError),
+    /// The GPU failed or could not be started.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A device returned the wrong number of results.
+    #[error("the device returned {got} results for {members} members")]
+    ResultCount {
+        /// Results returned.
+        got: usize,
+        /// Members run.
+        members: usize,
+    },
+    /// [`measure`] was given no members.
+    #[error("no members to measure")]
+    NoMembers,
+    /// A device of [`run_bench`] failed (its label, then why).
+    #[error("{label}: {source}")]
+    Device {
+        /// The device's label ([`BenchDevice::label`]).
+        label: String,
+        /// Why it failed.
+        #[source]
+        source: Box<BenchError>,
+    },
+}
+
 /// The precisions `gearsim bench --precision` asks for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PrecisionChoice {
     /// f32 only.
     F32,
@@ -147,7 +178,7 @@ impl PrecisionChoice {
 }
 
 /// Which devices `gearsim bench` measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DeviceChoice {
     /// The CPU (1 thread and all threads) and every GPU adapter.
     All,
@@ -298,7 +329,7 @@ enum Target {
 /// Makes `device` ready: [`prepare_for`] with a start-up run of the first
 /// [`STARTUP_MEMBERS`] members of the bench study over [`STARTUP_STEPS`]
 /// steps.
-pub fn prepare(device: &BenchDevice) -> Result<PreparedDevice, String> {
+pub fn prepare(device: &BenchDevice) -> Result<PreparedDevice, BenchError> {
     prepare_for(
         device,
         &bench_members(STARTUP_MEMBERS),
@@ -315,7 +346,7 @@ pub fn prepare_for(
     device: &BenchDevice,
     members: &[PairParams],
     sim: &SimSettings,
-) -> Result<PreparedDevice, String> {
+) -> Result<PreparedDevice, BenchError> {
     match device {
         BenchDevice::Cpu { precision, threads } => Ok(PreparedDevice {
             target: Target::Cpu(CpuRunner::with_threads(*precision, (*threads).max(1))?),
@@ -327,8 +358,7 @@ pub fn prepare_for(
                 precision: *precision,
                 ..GpuOptions::default()
             };
-            let mut engine =
-                GpuEngine::from_adapter(adapter.clone(), &options).map_err(|e| e.to_string())?;
+            let mut engine = GpuEngine::from_adapter(adapter.clone(), &options)?;
             let first = &members[..members.len().min(STARTUP_MEMBERS)];
             let short = SimSettings {
                 steps: STARTUP_STEPS,
@@ -337,9 +367,7 @@ pub fn prepare_for(
                 ..*sim
             };
             if !first.is_empty() {
-                engine
-                    .run_members(first, &short)
-                    .map_err(|e| e.to_string())?;
+                engine.run_members(first, &short)?;
             }
             Ok(PreparedDevice {
                 target: Target::Gpu(Box::new(engine)),
@@ -355,21 +383,18 @@ impl PreparedDevice {
         &mut self,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<(Vec<Metrics>, f64), String> {
+    ) -> Result<(Vec<Metrics>, f64), BenchError> {
         let started = Instant::now();
         let metrics = match &mut self.target {
             Target::Cpu(runner) => runner.run(members, sim)?,
-            Target::Gpu(engine) => engine
-                .run_members(members, sim)
-                .map_err(|e| e.to_string())?,
+            Target::Gpu(engine) => engine.run_members(members, sim)?,
         };
         let wall_s = started.elapsed().as_secs_f64();
         if metrics.len() != members.len() {
-            return Err(format!(
-                "the device returned {} results for {} members",
-                metrics.len(),
-                members.len()
-            ));
+            return Err(BenchError::ResultCount {
+                got: metrics.len(),
+                members: members.len(),
+            });
         }
         Ok((metrics, wall_s))
     }
@@ -388,9 +413,9 @@ pub fn measure(
     device: &BenchDevice,
     members: &[PairParams],
     sim: &SimSettings,
-) -> Result<BenchRow, String> {
+) -> Result<BenchRow, BenchError> {
     if members.is_empty() {
-        return Err("no members to measure".to_owned());
+        return Err(BenchError::NoMembers);
     }
     let mut prepared = prepare_for(device, members, sim)?;
     let (_, wall_s) = prepared.run_timed(members, sim)?;
@@ -511,7 +536,7 @@ pub fn run_bench(
     steps: u64,
     repeats: usize,
     progress: &mut dyn FnMut(&str),
-) -> Result<Vec<BenchRow>, String> {
+) -> Result<Vec<BenchRow>, BenchError> {
     let list = bench_members(members);
     let sim = bench_sim(steps);
     let repeats = repeats.max(1);
@@ -522,7 +547,10 @@ pub fn run_bench(
             progress(&format!(
                 "bench: {label}: {members} members x {steps} steps, round {round}/{repeats} ..."
             ));
-            let row = measure(device, &list, &sim).map_err(|e| format!("{label}: {e}"))?;
+            let row = measure(device, &list, &sim).map_err(|e| BenchError::Device {
+                label: label.clone(),
+                source: Box::new(e),
+            })?;
             progress(&format!(
                 "bench: {label}: {:.3} s, {:.3e} member-steps/s{}",
                 row.wall_s,

@@ -8,9 +8,7 @@ use crate::metrics::Metrics;
 use crate::model::PairParams;
 
 /// Which integrator runs on the CPU.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
     /// Event-aware fixed-step RK4, the algorithm of the GPU kernel.
@@ -20,9 +18,7 @@ pub enum Integrator {
 }
 
 /// Working precision.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// 32-bit floats (the GPU default).

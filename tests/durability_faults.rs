@@ -7,7 +7,7 @@
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
     run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
-    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
+    RunnerError, RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
 };
 use gearsim::integrate::SimSettings;
 use gearsim::metrics::Metrics;
@@ -79,7 +79,11 @@ struct Faulty {
 }
 
 impl MemberRunner for Faulty {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.cpu.run(members, sim)
     }
     fn run_chunk(
@@ -87,9 +91,9 @@ impl MemberRunner for Faulty {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         if self.plan.strikes(chunk.index) {
-            return Err(format!("boom on fake-{}", self.serial));
+            return Err(RunnerError::Other(format!("boom on fake-{}", self.serial)));
         }
         self.cpu.run_chunk(chunk, members, sim)
     }

@@ -8,7 +8,7 @@
 use gearsim::ensemble::durable::{chunk_file_name, Manifest, CHUNKS_DIR, MANIFEST_JSON};
 use gearsim::ensemble::{
     merge_studies, run_study, run_study_with_notes, ChunkContext, CpuRunner, Existing,
-    MemberRunner, RunnerInfo, Shard, Study, StudyError, StudyOptions, StudyReport,
+    MemberRunner, RunnerError, RunnerInfo, Shard, Study, StudyError, StudyOptions, StudyReport,
 };
 use gearsim::integrate::SimSettings;
 use gearsim::metrics::Metrics;
@@ -246,7 +246,11 @@ fn a_manifest_with_an_edited_member_range_is_refused_saying_what_differs() {
 struct FakeGpu(CpuRunner);
 
 impl MemberRunner for FakeGpu {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.0.run(members, sim)
     }
 
@@ -255,7 +259,7 @@ impl MemberRunner for FakeGpu {
         ctx: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.0.run_chunk(ctx, members, sim)
     }
 
@@ -372,7 +376,7 @@ fn merge_refuses_an_out_dir_holding_files_and_leaves_no_debris_when_it_fails() {
 
 #[test]
 fn the_merge_command_overwrites_an_occupied_out_dir_only_with_force() {
-    use gearsim::ensemble::command::{merge, MergeArgs};
+    use gearsim::cli::ensemble::{merge, MergeArgs};
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     let s1 = study(t, 1);
@@ -464,7 +468,7 @@ fn a_second_process_on_the_same_directory_is_refused_at_once_naming_the_holder()
 
 #[test]
 fn a_slurm_array_task_names_its_shard_and_a_gappy_array_is_refused() {
-    use gearsim::ensemble::command::slurm_shard;
+    use gearsim::ensemble::shard::slurm_shard;
     let env = |pairs: &'static [(&'static str, &'static str)]| {
         move |k: &str| {
             pairs

@@ -226,7 +226,7 @@ impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
         &mut self,
         members: &[gearsim::model::PairParams],
         sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, String> {
+    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
         self.cpu.run(members, sim)
     }
 
@@ -235,7 +235,7 @@ impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
         chunk: &gearsim::ensemble::ChunkContext,
         members: &[gearsim::model::PairParams],
         sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, String> {
+    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
         if sim.dt_s < self.study_dt_s {
             chunk.stop.stop();
         }

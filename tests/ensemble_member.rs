@@ -380,7 +380,7 @@ fn a_shard_reproduces_its_rows_and_names_the_others() {
 /// and refuses an ok member without a metric and a jammed one with one.
 #[test]
 fn the_reader_takes_empty_metrics_of_members_that_are_not_ok_only() {
-    use gearsim::ensemble::members::{parse_record, push_row, MemberRow};
+    use gearsim::ensemble::members::{parse_record, push_row, MemberRow, MembersCsvError};
     use gearsim::metrics::{Metrics, Status};
     let parse = |line: &str| {
         let rec = csv::ByteRecord::from(line.trim_end().split(',').collect::<Vec<_>>());
@@ -409,7 +409,13 @@ fn the_reader_takes_empty_metrics_of_members_that_are_not_ok_only() {
         Status::Diverged { time_s: 0.0125 }
     );
     let e = parse(&format!("9,0.5,-1e-6,3{},jammed,", ",".repeat(10))).unwrap_err();
-    assert!(e.contains("a metric of a member that is not ok"), "{e}");
+    assert!(
+        matches!(&e, MembersCsvError::Field { what, .. } if what.contains("a metric of a member that is not ok")),
+        "{e}"
+    );
     let e = parse(&format!("9,0.5,5e-5{},ok,", ",".repeat(11))).unwrap_err();
-    assert!(e.contains("not a number"), "{e}");
+    assert!(
+        matches!(&e, MembersCsvError::Field { what, .. } if what.contains("not a number")),
+        "{e}"
+    );
 }

@@ -601,8 +601,8 @@ fn a_study_on_a_gpu_adapter_samples_the_same_members_and_agrees_with_the_cpu() {
 
 #[test]
 fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
+    use gearsim::cli::ensemble::{ensemble, merge, EnsembleArgs, MergeArgs};
     use gearsim::cli::{CliError, DeviceChoice};
-    use gearsim::ensemble::command::{ensemble, merge, EnsembleArgs, MergeArgs};
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     let config = write_config(t, "cli.toml", STUDY);
@@ -664,7 +664,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
     );
     let e = ensemble(&bad).unwrap_err();
     assert!(
-        matches!(&e, CliError::Input(m) if m.contains("not a per-member parameter")),
+        matches!(&e, CliError::Study(StudyError::Input(m)) if m.contains("not a per-member parameter")),
         "{e}"
     );
     assert_eq!(e.exit_code(), std::process::ExitCode::from(2));
@@ -676,7 +676,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
     })
     .unwrap_err();
     assert!(
-        matches!(&e, CliError::Input(m) if m.contains("members 15..30 of the 30 are missing")),
+        matches!(&e, CliError::Study(StudyError::Input(m)) if m.contains("members 15..30 of the 30 are missing")),
         "{e}"
     );
 }
@@ -684,7 +684,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
 #[test]
 fn the_command_lines_parse() {
     use clap::{Args, FromArgMatches};
-    use gearsim::ensemble::command::{EnsembleArgs, MergeArgs};
+    use gearsim::cli::ensemble::{EnsembleArgs, MergeArgs};
     let cmd = EnsembleArgs::augment_args(clap::Command::new("ensemble"));
     cmd.clone().debug_assert();
     let m = cmd

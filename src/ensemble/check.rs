@@ -23,7 +23,7 @@
 //!   in a sensitive (chaotic) regime change a lot one by one at dt/2 while the
 //!   statistics do not; the paired standard error tells the two apart.
 
-use super::members::{self, MemberRow, MembersReader};
+use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::plan::Study;
 use super::runner::{ChunkContext, MemberRunner, StopFlag};
 use super::summary::Summary;
@@ -240,7 +240,7 @@ fn exceeds(
 type MetricPair = ([f64; 11], [f64; 11]);
 
 /// The pairs (dt, dt/2) of the sampled members ok at both steps.
-fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Vec<MetricPair>, String> {
+fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Vec<MetricPair>, MembersCsvError> {
     let mut half: BTreeMap<u64, [f64; 11]> = BTreeMap::new();
     let mut reader = MembersReader::open(check_csv)?;
     let mut row = MemberRow::default();
@@ -265,7 +265,7 @@ pub fn check_summary(
     members_csv: &Path,
     check_csv: &Path,
     summary: &Summary,
-) -> Result<CheckSummary, String> {
+) -> Result<CheckSummary, MembersCsvError> {
     let pairs = pairs(members_csv, check_csv)?;
     let n = pairs.len();
     let changed = pairs
@@ -413,11 +413,11 @@ fn remove_stale(path: &Path) -> Result<(), StudyError> {
 /// section where `dir/check.csv` exists.
 pub(crate) fn summarize_dir(dir: &Path) -> Result<Summary, StudyError> {
     let members_csv = dir.join(super::run::MEMBERS_CSV);
-    let mut summary = super::summary::summarize(&members_csv).map_err(StudyError::Run)?;
+    let failed = |e: MembersCsvError| StudyError::Run(e.to_string());
+    let mut summary = super::summary::summarize(&members_csv).map_err(failed)?;
     let check_csv = dir.join(CHECK_CSV);
     if check_csv.exists() {
-        summary.check =
-            Some(check_summary(&members_csv, &check_csv, &summary).map_err(StudyError::Run)?);
+        summary.check = Some(check_summary(&members_csv, &check_csv, &summary).map_err(failed)?);
     }
     Ok(summary)
 }

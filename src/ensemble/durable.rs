@@ -53,15 +53,14 @@ pub const PARTIAL_SUFFIX: &str = ".partial";
 /// Longest time between manifest updates while chunks complete.
 pub const MANIFEST_INTERVAL: Duration = Duration::from_secs(1);
 
-/// Testing hook: `GEARSIM_TEST_PAUSE_MID_WRITE=K` makes the run write half of
-/// chunk K's temporary file, fsync it, print a line on stderr and sleep (for
-/// up to 10 minutes) before finishing it, so that a test can kill it
-/// mid-write deterministically.
+/// Testing hook: `GEARSIM_TEST_PAUSE_MID_WRITE=K` makes `gearsim ensemble`
+/// pause mid-write of chunk K ([`super::run::TestHooks::pause_mid_write`]);
+/// only the command line reads it.
 pub const PAUSE_MID_WRITE_ENV: &str = "GEARSIM_TEST_PAUSE_MID_WRITE";
 
-/// Testing hook: `GEARSIM_TEST_CHUNK_DELAY_MS=N` makes the run sleep N ms
-/// after each chunk it finishes, so that a test (scripts/slurm-e2e.sh) can
-/// stop a short study part way.
+/// Testing hook: `GEARSIM_TEST_CHUNK_DELAY_MS=N` makes `gearsim ensemble`
+/// sleep N ms after each chunk ([`super::run::TestHooks::chunk_delay`], for
+/// scripts/slurm-e2e.sh); only the command line reads it.
 pub const CHUNK_DELAY_ENV: &str = "GEARSIM_TEST_CHUNK_DELAY_MS";
 
 /// A finished chunk, as the manifest lists it.

@@ -6,16 +6,19 @@
 //!
 //! # Testing hook: injected device faults
 //!
-//! `GEARSIM_INJECT_GPU_FAULT=K` (or `K:COUNT`) makes the GPU runners of this
-//! process fail chunk number `K` (0 = the first chunk of the shard) `COUNT`
-//! times (default 1) with an injected "device lost" error, before touching
-//! the device. `K:1` shows the retry succeeding, `K:2` the chunk failing on
-//! the fresh device too. [`FaultPlan`] is the same from Rust. It exists for
-//! tests only; it is read by [`FaultPlan::from_env`] in the `ensemble` command.
+//! A [`FaultPlan`] makes the GPU runners that share it fail chunk number `K`
+//! (0 = the first chunk of the shard) `COUNT` times with an injected
+//! "device lost" error, before touching the device: `K:1` shows the retry
+//! succeeding, `K:2` the chunk failing on the fresh device too. It exists
+//! for tests only and is injected, never read from the environment here:
+//! the command line reads `GEARSIM_INJECT_GPU_FAULT=K` (or `K:COUNT`,
+//! [`INJECT_FAULT_ENV`]) and hands [`FaultPlan::parse`]'s plan in.
 
-use super::runner::{ChunkContext, MemberRunner, RetryingRunner, RunnerFactory, RunnerInfo};
+use super::runner::{
+    ChunkContext, MemberRunner, RetryingRunner, RunnerError, RunnerFactory, RunnerInfo,
+};
 use super::size;
-use crate::cli::CliError;
+use super::StudyError;
 use crate::gpu::{GpuEngine, GpuError, GpuOptions, Watch};
 use crate::integrate::SimSettings;
 use crate::metrics::Metrics;
@@ -53,17 +56,17 @@ impl FaultPlan {
         }
     }
 
-    /// The plan of [`INJECT_FAULT_ENV`] (`K` or `K:COUNT`), if set.
-    pub fn from_env() -> Result<Option<FaultPlan>, String> {
-        let v = match std::env::var(INJECT_FAULT_ENV) {
-            Ok(v) if !v.trim().is_empty() => v,
-            _ => return Ok(None),
-        };
+    /// The plan of the value `v` of [`INJECT_FAULT_ENV`] (`K` or `K:COUNT`);
+    /// `None` for an empty value.
+    pub fn parse(v: &str) -> Result<Option<FaultPlan>, String> {
+        if v.trim().is_empty() {
+            return Ok(None);
+        }
         let bad =
             || format!("{INJECT_FAULT_ENV}={v:?}: expected CHUNK or CHUNK:COUNT (a testing hook)");
         let (k, n) = match v.split_once(':') {
             Some((k, n)) => (k, n.trim().parse::<u32>().map_err(|_| bad())?),
-            None => (v.as_str(), 1),
+            None => (v, 1),
         };
         let k = k.trim().parse::<u64>().map_err(|_| bad())?;
         Ok(Some(FaultPlan::new(k, n)))
@@ -89,13 +92,13 @@ pub struct GpuRunner {
 impl GpuRunner {
     /// The engine on the adapter `adapter` names (a part of its name or a
     /// backend), or the best one (hardware first).
-    pub fn new(precision: Precision, adapter: Option<&str>) -> Result<Self, String> {
+    pub fn new(precision: Precision, adapter: Option<&str>) -> Result<Self, RunnerError> {
         let options = GpuOptions {
             adapter: adapter.map(str::to_owned),
             precision,
             ..GpuOptions::default()
         };
-        let engine = GpuEngine::new(&options).map_err(|e| e.to_string())?;
+        let engine = GpuEngine::new(&options)?;
         Ok(GpuRunner {
             engine,
             precision,
@@ -116,10 +119,12 @@ impl GpuRunner {
 }
 
 impl MemberRunner for GpuRunner {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
-        self.engine
-            .run_members(members, sim)
-            .map_err(|e| e.to_string())
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
+        Ok(self.engine.run_members(members, sim)?)
     }
 
     fn run_chunk(
@@ -127,13 +132,13 @@ impl MemberRunner for GpuRunner {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         if self.faults.as_ref().is_some_and(|f| f.strikes(chunk.index)) {
             return Err(GpuError::DeviceLost {
                 adapter: self.engine.adapter_label().to_owned(),
                 reason: format!("injected by {INJECT_FAULT_ENV}, a testing hook"),
             }
-            .to_string());
+            .into());
         }
         // progress after each dispatch, a stop between dispatches: the
         // chunk is then discarded (an error while the flag is set)
@@ -143,9 +148,7 @@ impl MemberRunner for GpuRunner {
             }
         };
         let mut watch = Watch::new(Some(chunk.stop.as_arc().as_ref()), Some(&mut report));
-        self.engine
-            .run_watched(members, sim, &mut watch)
-            .map_err(|e| e.to_string())
+        Ok(self.engine.run_watched(members, sim, &mut watch)?)
     }
 
     fn describe(&self) -> RunnerInfo {
@@ -203,8 +206,9 @@ pub struct GpuChoice {
 }
 
 impl GpuChoice {
-    /// A [`RetryingRunner`] over fresh [`GpuRunner`]s, notices to stderr.
-    pub fn retrying(&self) -> Result<RetryingRunner, String> {
+    /// A [`RetryingRunner`] over fresh [`GpuRunner`]s, its notices (a retry,
+    /// a move to the CPU) to `notify`.
+    pub fn retrying(&self, notify: super::runner::Notifier) -> Result<RetryingRunner, RunnerError> {
         let precision = self.precision.unwrap_or(Precision::F32);
         let adapter = self.adapter.clone();
         let faults = self.faults.clone();
@@ -212,7 +216,6 @@ impl GpuChoice {
             let r = GpuRunner::new(precision, adapter.as_deref())?.with_faults(faults.clone());
             Ok(Box::new(r) as Box<dyn MemberRunner>)
         });
-        let notify: super::runner::Notifier = Box::new(|m| eprintln!("warning: {m}"));
         match self.fallback_cpu {
             None => Ok(RetryingRunner::new(make)?.on_notice(notify)),
             Some(threads) => {
@@ -230,8 +233,11 @@ impl GpuChoice {
 }
 
 /// For `--device gpu`, and `--device auto` on the adapter it chose: a
-/// runner on any adapter, software ones included.
-pub fn any_runner(choice: &GpuChoice) -> Result<Box<dyn MemberRunner>, CliError> {
+/// runner on any adapter, software ones included, its notices to `notify`.
+pub fn any_runner(
+    choice: &GpuChoice,
+    notify: super::runner::Notifier,
+) -> Result<Box<dyn MemberRunner>, StudyError> {
     // an --adapter that matches none, or f64 where it is not offered, is a
     // bad flag (exit 2); no adapter at all is a device failure (exit 1),
     // unless --fallback-cpu takes the CPU instead
@@ -242,9 +248,11 @@ pub fn any_runner(choice: &GpuChoice) -> Result<Box<dyn MemberRunner>, CliError>
     };
     if let Err(e) = crate::gpu::find_adapter(&options) {
         if e.is_bad_input() {
-            return Err(CliError::Input(e.to_string()));
+            return Err(StudyError::Input(e.to_string()));
         }
     }
-    let r = choice.retrying().map_err(CliError::Run)?;
+    let r = choice
+        .retrying(notify)
+        .map_err(|e| StudyError::Run(e.to_string()))?;
     Ok(Box::new(r))
 }

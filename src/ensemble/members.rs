@@ -119,6 +119,129 @@ pub struct MemberRow {
     pub status: Status,
 }
 
+/// Why a members.csv (or a chunk of its rows) could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum MembersCsvError {
+    /// The file could not be opened.
+    #[error("cannot open {path}: {source}")]
+    Open {
+        /// The file.
+        path: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The header could not be read.
+    #[error("{path}: cannot read the header: {source}")]
+    Header {
+        /// The file.
+        path: String,
+        /// Why.
+        #[source]
+        source: csv::Error,
+    },
+    /// A header that is not a members.csv's.
+    #[error("not a gearsim members.csv: its header is {header}")]
+    NotOurs {
+        /// The header, comma-separated.
+        header: String,
+    },
+    /// An error of `source` in the file `path`.
+    #[error("{path}: {source}")]
+    InFile {
+        /// The file.
+        path: String,
+        /// The error.
+        #[source]
+        source: Box<MembersCsvError>,
+    },
+    /// A row could not be read as CSV.
+    #[error("{path}: {source}")]
+    Csv {
+        /// The file.
+        path: String,
+        /// Why.
+        #[source]
+        source: csv::Error,
+    },
+    /// A row with another number of fields than the header.
+    #[error("{path}: line {line} has {got} fields, the header {want}")]
+    FieldCount {
+        /// The file.
+        path: String,
+        /// The 1-based line.
+        line: u64,
+        /// Fields of the row.
+        got: usize,
+        /// Fields of the header.
+        want: usize,
+    },
+    /// A field that is not what its column holds.
+    #[error("{path}: line {line}, column {column}: {what}: {value:?}")]
+    Field {
+        /// The file.
+        path: String,
+        /// The 1-based line.
+        line: u64,
+        /// The 1-based column.
+        column: usize,
+        /// What is wrong with it.
+        what: &'static str,
+        /// The field as written.
+        value: String,
+    },
+    /// Rows where none are expected.
+    #[error("{path}: holds rows, none expected")]
+    UnexpectedRows {
+        /// The file.
+        path: String,
+    },
+    /// Rows that do not end in a newline.
+    #[error("{path}: does not end in a newline (cut short)")]
+    CutShort {
+        /// The file.
+        path: String,
+    },
+    /// A row of another member than the next expected one.
+    #[error("{path}: line {line} is member {found}, expected member {expected} of {start}..{end}")]
+    WrongMember {
+        /// The file.
+        path: String,
+        /// The 1-based line.
+        line: u64,
+        /// The member found.
+        found: u64,
+        /// The member expected.
+        expected: u64,
+        /// The first member of the rows.
+        start: u64,
+        /// One past the last member of the rows.
+        end: u64,
+    },
+    /// Rows of fewer members than expected.
+    #[error("{path}: holds members {start}..{got_end}, expected {start}..{end}")]
+    MissingMembers {
+        /// The file.
+        path: String,
+        /// The first member of the rows.
+        start: u64,
+        /// One past the last member found.
+        got_end: u64,
+        /// One past the last member expected.
+        end: u64,
+    },
+    /// Members listed out of order.
+    #[error("{path}: expected member {expected}, found {found} (members must be listed in order)")]
+    OutOfOrder {
+        /// The file.
+        path: String,
+        /// The member expected.
+        expected: u64,
+        /// The member found.
+        found: u64,
+    },
+}
+
 /// Streams the rows of a members.csv.
 pub struct MembersReader {
     path: String,
@@ -133,19 +256,28 @@ pub struct MembersReader {
 
 impl MembersReader {
     /// Opens `path` and checks its header.
-    pub fn open(path: &Path) -> Result<Self, String> {
+    pub fn open(path: &Path) -> Result<Self, MembersCsvError> {
         let name = path.display().to_string();
-        let file = File::open(path).map_err(|e| format!("cannot open {name}: {e}"))?;
+        let file = File::open(path).map_err(|source| MembersCsvError::Open {
+            path: name.clone(),
+            source,
+        })?;
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .from_reader(BufReader::with_capacity(1 << 20, file));
         let header: Vec<String> = reader
             .headers()
-            .map_err(|e| format!("{name}: cannot read the header: {e}"))?
+            .map_err(|source| MembersCsvError::Header {
+                path: name.clone(),
+                source,
+            })?
             .iter()
             .map(str::to_owned)
             .collect();
-        let params = parse_header(&header).map_err(|e| format!("{name}: {e}"))?;
+        let params = parse_header(&header).map_err(|e| MembersCsvError::InFile {
+            path: name.clone(),
+            source: Box::new(e),
+        })?;
         Ok(MembersReader {
             path: name,
             reader,
@@ -157,11 +289,14 @@ impl MembersReader {
     }
 
     /// Reads the next row into `row`; false at the end of the file.
-    pub fn next_row(&mut self, row: &mut MemberRow) -> Result<bool, String> {
+    pub fn next_row(&mut self, row: &mut MemberRow) -> Result<bool, MembersCsvError> {
         let more = self
             .reader
             .read_byte_record(&mut self.record)
-            .map_err(|e| format!("{}: {e}", self.path))?;
+            .map_err(|source| MembersCsvError::Csv {
+                path: self.path.clone(),
+                source,
+            })?;
         if !more {
             return Ok(false);
         }
@@ -179,13 +314,13 @@ pub fn parse_record(
     path: &str,
     line: u64,
     row: &mut MemberRow,
-) -> Result<(), String> {
-    let bad = |col: usize, what: &str| {
-        format!(
-            "{path}: line {line}, column {}: {what}: {:?}",
-            col + 1,
-            String::from_utf8_lossy(rec.get(col).unwrap_or_default())
-        )
+) -> Result<(), MembersCsvError> {
+    let bad = |col: usize, what: &'static str| MembersCsvError::Field {
+        path: path.to_owned(),
+        line,
+        column: col + 1,
+        what,
+        value: String::from_utf8_lossy(rec.get(col).unwrap_or_default()).into_owned(),
     };
     let field = |col: usize| std::str::from_utf8(rec.get(col).unwrap_or_default()).unwrap_or("");
     let num = |col: usize| {
@@ -194,11 +329,12 @@ pub fn parse_record(
             .map_err(|_| bad(col, "not a number"))
     };
     if rec.len() != p + 15 {
-        return Err(format!(
-            "{path}: line {line} has {} fields, the header {}",
-            rec.len(),
-            p + 15
-        ));
+        return Err(MembersCsvError::FieldCount {
+            path: path.to_owned(),
+            line,
+            got: rec.len(),
+            want: p + 15,
+        });
     }
     row.member = field(0)
         .parse::<u64>()
@@ -242,16 +378,20 @@ pub fn check_rows(
     p: usize,
     members: std::ops::Range<u64>,
     name: &str,
-) -> Result<(), String> {
+) -> Result<(), MembersCsvError> {
     if members.is_empty() {
         return if bytes.is_empty() {
             Ok(())
         } else {
-            Err(format!("{name}: holds rows, none expected"))
+            Err(MembersCsvError::UnexpectedRows {
+                path: name.to_owned(),
+            })
         };
     }
     if bytes.last() != Some(&b'\n') {
-        return Err(format!("{name}: does not end in a newline (cut short)"));
+        return Err(MembersCsvError::CutShort {
+            path: name.to_owned(),
+        });
     }
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -263,36 +403,42 @@ pub fn check_rows(
     let mut line = 0;
     while reader
         .read_byte_record(&mut rec)
-        .map_err(|e| format!("{name}: {e}"))?
+        .map_err(|source| MembersCsvError::Csv {
+            path: name.to_owned(),
+            source,
+        })?
     {
         line += 1;
         parse_record(&rec, p, name, line, &mut row)?;
         if row.member != expected || expected >= members.end {
-            return Err(format!(
-                "{name}: line {line} is member {}, expected member {expected} of {}..{}",
-                row.member, members.start, members.end
-            ));
+            return Err(MembersCsvError::WrongMember {
+                path: name.to_owned(),
+                line,
+                found: row.member,
+                expected,
+                start: members.start,
+                end: members.end,
+            });
         }
         expected += 1;
     }
     if expected != members.end {
-        return Err(format!(
-            "{name}: holds members {}..{expected}, expected {}..{}",
-            members.start, members.start, members.end
-        ));
+        return Err(MembersCsvError::MissingMembers {
+            path: name.to_owned(),
+            start: members.start,
+            got_end: expected,
+            end: members.end,
+        });
     }
     Ok(())
 }
 
 /// The varied parameter columns of a members.csv header, or why it is not one.
-pub fn parse_header(header: &[String]) -> Result<Vec<String>, String> {
+pub fn parse_header(header: &[String]) -> Result<Vec<String>, MembersCsvError> {
     let n = header.len();
     let tail = Metrics::NAMES.len() + STATUS_COLUMNS.len() + 1;
-    let not_ours = || {
-        format!(
-            "not a gearsim members.csv: its header is {}",
-            header.join(",")
-        )
+    let not_ours = || MembersCsvError::NotOurs {
+        header: header.join(","),
     };
     if n < tail + 1 || header[0] != "member" {
         return Err(not_ours());

@@ -36,13 +36,14 @@
 //! * [`check`]: the study's own error bar, a sample of members at dt/2;
 //! * [`member`]: one member of a study directory run again (`gearsim member`);
 //! * [`merge`]: [`merge_studies`], shards back into one study;
-//! * [`command`]: `gearsim ensemble` and `gearsim merge`.
+//! * [`device`]: [`make_runner`], the runner for a [`DeviceRequest`] (the
+//!   CPU, any GPU, or by rule).
 
 pub mod analysis;
 pub mod auto;
 pub mod check;
-pub mod command;
 pub mod design;
+pub mod device;
 pub mod durable;
 pub mod gpu_runner;
 pub mod keys;
@@ -61,15 +62,16 @@ pub mod size;
 pub mod study;
 pub mod summary;
 
+pub use device::{make_runner, ChosenRunner, DeviceRequest, RunnerRequest};
 pub use merge::{merge_studies, MergeReport};
 pub use plan::{Member, Study};
 pub use run::{
-    run_study, run_study_with_hooks, run_study_with_notes, Existing, StudyHooks, StudyOptions,
-    StudyReport,
+    run_study, run_study_with_hooks, run_study_with_notes, run_study_with_test_hooks, Existing,
+    StudyHooks, StudyOptions, StudyReport, TestHooks,
 };
 pub use runner::{
-    ChunkContext, CpuRunner, Fallback, MemberRunner, Notifier, RetryingRunner, RunnerFactory,
-    RunnerInfo, StopFlag,
+    ChunkContext, CpuRunner, Fallback, MemberRunner, Notifier, RetryingRunner, RunnerError,
+    RunnerFactory, RunnerInfo, StopFlag,
 };
 pub use shard::Shard;
 pub use study::{

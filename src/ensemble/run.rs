@@ -51,8 +51,8 @@ use super::check::CHECK_CSV;
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
     write_chunk_record, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord, FileRecord, Hasher,
-    Manifest, CHUNKS_DIR, CHUNK_DELAY_ENV, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
-    PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV, RECORD_SUFFIX,
+    Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON, PARTIAL_SUFFIX,
+    RECORD_SUFFIX,
 };
 use super::lock::{DirLock, LOCK_FILE};
 use super::members;
@@ -247,12 +247,40 @@ pub struct StudyHooks<'a> {
 /// on 2 cores for the default study.
 pub const CHECK_BLOCK_MEMBERS: u64 = 1 << 16;
 
+/// Testing hooks of a study run, injected by the caller (the command line
+/// reads them from [`super::durable::PAUSE_MID_WRITE_ENV`] and
+/// [`super::durable::CHUNK_DELAY_ENV`]); the
+/// default has none.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TestHooks {
+    /// Write half of this chunk's temporary file, fsync it, call `paused`
+    /// and sleep (up to 10 minutes) before finishing it, so that a test can
+    /// kill the run mid-write deterministically.
+    pub pause_mid_write: Option<u64>,
+    /// Told the chunk number when the run pauses mid-write.
+    pub paused: Option<fn(u64)>,
+    /// Sleep this long after each chunk, so that a test can stop a short
+    /// study part way.
+    pub chunk_delay: Option<Duration>,
+}
+
 /// [`run_study`] with all of [`StudyHooks`].
 pub fn run_study_with_hooks(
     study: &Study,
     options: &StudyOptions,
     runner: &mut dyn MemberRunner,
     hooks: StudyHooks,
+) -> Result<StudyReport, StudyError> {
+    run_study_with_test_hooks(study, options, runner, hooks, TestHooks::default())
+}
+
+/// [`run_study_with_hooks`] with [`TestHooks`].
+pub fn run_study_with_test_hooks(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    hooks: StudyHooks,
+    test_hooks: TestHooks,
 ) -> Result<StudyReport, StudyError> {
     let StudyHooks {
         progress,
@@ -327,8 +355,7 @@ pub fn run_study_with_hooks(
     let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
 
     // 4. The missing chunks.
-    let pause_at: Option<u64> = env_number(PAUSE_MID_WRITE_ENV);
-    let delay = env_number(CHUNK_DELAY_ENV).map(Duration::from_millis);
+    let delay = test_hooks.chunk_delay;
     let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
     let found_done = done;
     progress(done, total);
@@ -354,13 +381,13 @@ pub fn run_study_with_hooks(
         )?;
         chunk_rows(&mut text, &sampled, results);
         let now = runner.describe();
-        let record = session.write_chunk(k, &members, text.as_bytes(), pause_at, &now)?;
+        let record = session.write_chunk(k, &members, text.as_bytes(), &test_hooks, &now)?;
         session.done.insert(members.start, record);
         done += members.end - members.start;
         session.save_if_due()?;
         progress(done, total);
         if let Some(d) = delay {
-            // Testing hook (see CHUNK_DELAY_ENV).
+            // Testing hook (see TestHooks::chunk_delay).
             std::thread::sleep(d);
         }
     }
@@ -479,11 +506,6 @@ fn compute_chunk(
         )));
     }
     Ok((sampled, results))
-}
-
-/// A testing hook's number from the environment.
-fn env_number(name: &str) -> Option<u64> {
-    std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
 }
 
 /// The members.csv rows of a chunk into `text`: the results in order for
@@ -1156,7 +1178,8 @@ impl Session {
         let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
         let data = check_file(&path, rec.bytes, &rec.sha256)?;
         let name = path.display().to_string();
-        members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
+        members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)
+            .map_err(|e| e.to_string())?;
         study.check_param_columns(&data, rec.first..rec.end)
     }
 
@@ -1174,7 +1197,7 @@ impl Session {
         k: u64,
         members: &Range<u64>,
         bytes: &[u8],
-        pause_at: Option<u64>,
+        test_hooks: &TestHooks,
         info: &RunnerInfo,
     ) -> Result<ChunkRecord, StudyError> {
         let path = self
@@ -1194,12 +1217,13 @@ impl Session {
         };
         write_chunk_record(&self.chunks_dir, &record)?;
         let mut f = DurableFile::create(&path)?;
-        if pause_at == Some(k) {
-            // Testing hook (see PAUSE_MID_WRITE_ENV).
+        if test_hooks.pause_mid_write == Some(k) {
             let half = bytes.len() / 2;
             f.write(&bytes[..half])?;
             f.sync()?;
-            eprintln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}");
+            if let Some(paused) = test_hooks.paused {
+                paused(k);
+            }
             std::thread::sleep(Duration::from_secs(600));
             f.write(&bytes[half..])?;
         } else {

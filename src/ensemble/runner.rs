@@ -124,6 +124,61 @@ impl ChunkContext<'static> {
 /// The message of a chunk abandoned because the stop flag was set.
 pub const INTERRUPTED: &str = "interrupted";
 
+/// Why a runner could not simulate a chunk, or could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    /// The GPU failed (a lost device, a failed map, a poll that timed out)
+    /// or could not be started.
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
+    /// The CPU runner's thread pool could not be started.
+    #[error("cannot start {threads} threads: {source}")]
+    Threads {
+        /// The threads asked for.
+        threads: usize,
+        /// rayon's error.
+        #[source]
+        source: rayon::ThreadPoolBuildError,
+    },
+    /// The chunk was abandoned because the stop flag was set.
+    #[error("{INTERRUPTED}")]
+    Interrupted,
+    /// A [`RetryingRunner`] without a device: the last fresh one could not
+    /// be started.
+    #[error("no device (the last fresh one could not be started)")]
+    NoDevice,
+    /// A fresh device for the retry could not be started.
+    #[error("a fresh device could not be started: {0}")]
+    FreshDevice(#[source] Box<RunnerError>),
+    /// The chunk failed on a fresh device too (and there is no fallback).
+    #[error("{device} error on adapter {adapter} in chunk {range}, again on a fresh device: {second} (first: {first})")]
+    FailedTwice {
+        /// The device kind in capitals (`GPU`).
+        device: String,
+        /// The fresh device's adapter.
+        adapter: String,
+        /// The chunk's members, `[start, end)`.
+        range: String,
+        /// The failure on the fresh device.
+        #[source]
+        second: Box<RunnerError>,
+        /// The first failure.
+        first: Box<RunnerError>,
+    },
+    /// The chunk failed twice and the fallback could not be started.
+    #[error("{second}; and the fallback could not be started: {fallback}")]
+    NoFallback {
+        /// The failure on the fresh device.
+        second: Box<RunnerError>,
+        /// Why the fallback could not be started.
+        #[source]
+        fallback: Box<RunnerError>,
+    },
+    /// A runner's own failure, in its words (for runners outside gearsim).
+    #[error("{0}")]
+    Other(String),
+}
+
 /// A move to the fallback runner after a device failed twice.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Fallback {
@@ -141,7 +196,11 @@ pub struct Fallback {
 /// Simulates chunks of members.
 pub trait MemberRunner {
     /// Simulates `members` over `sim`; one result per member, in order.
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String>;
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError>;
 
     /// [`MemberRunner::run`] for one chunk of a study (which calls this one).
     /// A runner may return early with an error when `chunk.stop` is set.
@@ -150,7 +209,7 @@ pub trait MemberRunner {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         let _ = chunk;
         self.run(members, sim)
     }
@@ -206,11 +265,11 @@ impl CpuRunner {
     }
 
     /// On a pool of its own with `threads` threads.
-    pub fn with_threads(precision: Precision, threads: usize) -> Result<Self, String> {
+    pub fn with_threads(precision: Precision, threads: usize) -> Result<Self, RunnerError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+            .map_err(|source| RunnerError::Threads { threads, source })?;
         Ok(CpuRunner {
             precision,
             pool: Some(pool),
@@ -228,7 +287,7 @@ impl CpuRunner {
         members: &[PairParams],
         sim: &SimSettings,
         stop: Option<&StopFlag>,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         let precision = self.precision;
         // groups of members that share their phase tables (run_rk4_group),
         // small enough that every thread gets several
@@ -251,12 +310,16 @@ impl CpuRunner {
             Some(pool) => pool.install(work),
             None => work(),
         };
-        out.ok_or_else(|| INTERRUPTED.to_owned())
+        out.ok_or(RunnerError::Interrupted)
     }
 }
 
 impl MemberRunner for CpuRunner {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.simulate(members, sim, None)
     }
 
@@ -267,7 +330,7 @@ impl MemberRunner for CpuRunner {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.simulate(members, sim, Some(&chunk.stop))
     }
 
@@ -289,7 +352,7 @@ impl MemberRunner for CpuRunner {
 }
 
 /// Builds a runner: for [`RetryingRunner`], each call a fresh device.
-pub type RunnerFactory = Box<dyn FnMut() -> Result<Box<dyn MemberRunner>, String>>;
+pub type RunnerFactory = Box<dyn FnMut() -> Result<Box<dyn MemberRunner>, RunnerError>>;
 
 /// Where [`RetryingRunner`]'s notices go (one line each).
 pub type Notifier = Box<dyn FnMut(&str)>;
@@ -308,8 +371,9 @@ pub struct RetryingRunner {
 
 impl RetryingRunner {
     /// Builds the first runner from `make`; its error is returned as it is.
-    /// Notices go to stderr (see [`RetryingRunner::on_notice`]).
-    pub fn new(mut make: RunnerFactory) -> Result<Self, String> {
+    /// Its notices (a retry, a move to the fallback) are dropped unless
+    /// [`RetryingRunner::on_notice`] gives them a place.
+    pub fn new(mut make: RunnerFactory) -> Result<Self, RunnerError> {
         let first = make()?;
         Ok(RetryingRunner {
             info: first.describe(),
@@ -318,7 +382,7 @@ impl RetryingRunner {
             make,
             fallback_make: None,
             fallen_back: None,
-            notify: Box::new(|m| eprintln!("{m}")),
+            notify: Box::new(|_| {}),
         })
     }
 
@@ -328,7 +392,7 @@ impl RetryingRunner {
         make: RunnerFactory,
         mut fallback: RunnerFactory,
         notify: Notifier,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RunnerError> {
         match RetryingRunner::new(make) {
             Ok(r) => Ok(r.with_fallback(fallback).on_notice(notify)),
             Err(e) => {
@@ -343,13 +407,13 @@ impl RetryingRunner {
                     chunk: None,
                     failed_device: "gpu".to_owned(),
                     failed_adapter: String::new(),
-                    error: e,
+                    error: e.to_string(),
                 };
                 Ok(RetryingRunner {
                     preferred: cpu.preferred_chunk(),
                     info,
                     current: None,
-                    make: Box::new(|| Err("not used".to_owned())),
+                    make: Box::new(|| Err(RunnerError::NoDevice)),
                     fallback_make: None,
                     fallen_back: Some((cpu, record)),
                     notify,
@@ -385,7 +449,11 @@ impl RetryingRunner {
 }
 
 impl MemberRunner for RetryingRunner {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.run_chunk(&ChunkContext::standalone(members.len()), members, sim)
     }
 
@@ -394,13 +462,13 @@ impl MemberRunner for RetryingRunner {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         if let Some((fb, _)) = &mut self.fallen_back {
             return fb.run_chunk(chunk, members, sim);
         }
         let first = match self.current.as_mut() {
             Some(r) => r.run_chunk(chunk, members, sim),
-            None => Err("no device (the last fresh one could not be started)".to_owned()),
+            None => Err(RunnerError::NoDevice),
         };
         let e1 = match first {
             Ok(m) => return Ok(m),
@@ -425,7 +493,7 @@ impl MemberRunner for RetryingRunner {
                 self.current = Some(fresh);
                 r
             }
-            Err(e) => Err(format!("a fresh device could not be started: {e}")),
+            Err(e) => Err(RunnerError::FreshDevice(Box::new(e))),
         };
         let e2 = match second {
             Ok(m) => {
@@ -441,14 +509,23 @@ impl MemberRunner for RetryingRunner {
             return Err(e2);
         }
         let Some(make_fallback) = self.fallback_make.as_mut() else {
-            return Err(format!(
-                "{} error on adapter {} in chunk {range}, again on a fresh device: {e2} (first: {e1})",
-                Self::device_name(&self.info),
-                self.info.adapter
-            ));
+            return Err(RunnerError::FailedTwice {
+                device: Self::device_name(&self.info),
+                adapter: self.info.adapter.clone(),
+                range,
+                second: Box::new(e2),
+                first: Box::new(e1),
+            });
         };
-        let mut fb = make_fallback()
-            .map_err(|e| format!("{e2}; and the fallback could not be started: {e}"))?;
+        let mut fb = match make_fallback() {
+            Ok(fb) => fb,
+            Err(e) => {
+                return Err(RunnerError::NoFallback {
+                    second: Box::new(e2),
+                    fallback: Box::new(e),
+                })
+            }
+        };
         let fb_info = fb.describe();
         (self.notify)(&format!(
             "{} error on adapter {} in chunk {range}, again on a fresh device: {e2}; finishing the study on the {} \
@@ -463,7 +540,7 @@ impl MemberRunner for RetryingRunner {
             chunk: Some([chunk.members.start, chunk.members.end]),
             failed_device: self.info.device.clone(),
             failed_adapter: self.info.adapter.clone(),
-            error: e2,
+            error: e2.to_string(),
         };
         let result = fb.run_chunk(chunk, members, sim);
         self.fallen_back = Some((fb, record));

@@ -61,6 +61,42 @@ impl FromStr for Shard {
     }
 }
 
+/// The shard of a Slurm array task (`var` looks a variable up; the command
+/// line passes the environment): `None`
+/// outside a job array; an error for an array that is not contiguous.
+pub fn slurm_shard(
+    var: &dyn Fn(&str) -> Option<String>,
+) -> Result<Option<(Shard, String)>, String> {
+    if var("SLURM_ARRAY_TASK_ID").is_none() {
+        return Ok(None);
+    }
+    let num = |k: &str| -> Result<u64, String> {
+        let v = var(k).ok_or_else(|| {
+            format!("SLURM_ARRAY_TASK_ID is set but {k} is not; give --shard I/N")
+        })?;
+        v.trim()
+            .parse()
+            .map_err(|_| format!("{k}={v:?} is not a whole number; give --shard I/N"))
+    };
+    let (id, min, max, count) = (
+        num("SLURM_ARRAY_TASK_ID")?,
+        num("SLURM_ARRAY_TASK_MIN")?,
+        num("SLURM_ARRAY_TASK_MAX")?,
+        num("SLURM_ARRAY_TASK_COUNT")?,
+    );
+    if max < min || max - min + 1 != count || id < min || id > max {
+        return Err(format!(
+            "the Slurm job array (SLURM_ARRAY_TASK_ID={id}, MIN={min}, MAX={max}, COUNT={count}) is not contiguous, \
+             so its task cannot name a shard; give --shard I/N (e.g. --shard $SLURM_ARRAY_TASK_ID/N)"
+        ));
+    }
+    let shard = Shard::new(id - min, count)?;
+    let why = format!(
+        "SLURM_ARRAY_TASK_ID={id}, SLURM_ARRAY_TASK_MIN={min}, SLURM_ARRAY_TASK_COUNT={count}"
+    );
+    Ok(Some((shard, why)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,7 +26,7 @@
 //!   parameter's min, max and mean, and every metric's mean (the sensitivity
 //!   curve), min and max.
 
-use super::members::{self, MemberRow, MembersReader};
+use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::order_stats::{key_value, ordered_key, Answer, Query, Selector};
 use crate::metrics::{Metrics, Status};
 use serde::ser::SerializeMap;
@@ -278,7 +278,10 @@ fn ok_values(row: &MemberRow, out: &mut Vec<f64>) {
     out.push(row.backlash_m);
 }
 
-fn pass(path: &Path, mut f: impl FnMut(&MemberRow) -> Result<(), String>) -> Result<(), String> {
+fn pass(
+    path: &Path,
+    mut f: impl FnMut(&MemberRow) -> Result<(), MembersCsvError>,
+) -> Result<(), MembersCsvError> {
     let mut reader = MembersReader::open(path)?;
     let mut row = MemberRow::default();
     while reader.next_row(&mut row)? {
@@ -306,7 +309,7 @@ pub fn percentile_ranks(n: u64, p: f64) -> (u64, u64, f64) {
 }
 
 /// Summarises a members.csv (see the module docs for the definitions).
-pub fn summarize(members_csv: &Path) -> Result<Summary, String> {
+pub fn summarize(members_csv: &Path) -> Result<Summary, MembersCsvError> {
     let reader = MembersReader::open(members_csv)?;
     let mut columns = Columns {
         metrics: Metrics::NAMES.len(),
@@ -366,7 +369,7 @@ struct Totals {
 
 /// Pass 1: counts, min, max, sums; members must be consecutive (a shard
 /// starts where its range does).
-fn totals_pass(members_csv: &Path, ncol: usize) -> Result<Totals, String> {
+fn totals_pass(members_csv: &Path, ncol: usize) -> Result<Totals, MembersCsvError> {
     let mut counts = MemberCounts::default();
     let mut rattle = 0u64;
     let mut columns = vec![Column::default(); ncol];
@@ -375,11 +378,11 @@ fn totals_pass(members_csv: &Path, ncol: usize) -> Result<Totals, String> {
     pass(members_csv, |row| {
         if expected.is_some_and(|e| row.member != e) {
             let expected = expected.unwrap_or_default();
-            return Err(format!(
-                "{}: expected member {expected}, found {} (members must be listed in order)",
-                members_csv.display(),
-                row.member
-            ));
+            return Err(MembersCsvError::OutOfOrder {
+                path: members_csv.display().to_string(),
+                expected,
+                found: row.member,
+            });
         }
         expected = Some(row.member + 1);
         counts.total += 1;
@@ -448,7 +451,7 @@ fn order_passes(
     members_csv: &Path,
     totals: &Totals,
     queries: &[Query],
-) -> Result<(Vec<Answer>, Vec<Sum>), String> {
+) -> Result<(Vec<Answer>, Vec<Sum>), MembersCsvError> {
     let n = totals.counts.ok;
     let ncol = totals.columns.len();
     let ranges: Vec<(u64, u64, u64)> = totals.columns.iter().map(|c| (c.min, c.max, n)).collect();
@@ -631,7 +634,7 @@ fn bins_pass(
     members_csv: &Path,
     columns: &Columns,
     edges: &[Vec<(u64, u64)>],
-) -> Result<Bins, String> {
+) -> Result<Bins, MembersCsvError> {
     let nb = SENSITIVITY_BINS as usize;
     let nm = columns.metrics;
     let mut bins = Bins::new(columns);

@@ -1,5 +1,5 @@
-//! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`](super::run_study) and
-//! [`merge_studies`](super::merge_studies).
+//! `gearsim ensemble` and `gearsim merge`: thin layers over [`run_study`](crate::ensemble::run_study) and
+//! [`merge_studies`](crate::ensemble::merge_studies).
 //!
 //! `gearsim ensemble` installs SIGINT/SIGTERM handlers that set the study's
 //! [`StopFlag`]: the study stops after (CPU: abandons) the chunk in flight,
@@ -9,23 +9,24 @@
 //! chunks are durable either way). A failed run (a device that failed twice,
 //! I/O) exits 1 with the same resume hint.
 
-use super::durable::MANIFEST_JSON;
-use super::gpu_runner::{FaultPlan, GpuChoice};
-use super::merge::merge_studies_with;
-use super::plan::Study;
-use super::run::{run_study_with_hooks, Existing, StudyHooks, StudyOptions};
-use super::runner::{CpuRunner, MemberRunner, StopFlag};
-use super::shard::Shard;
-use super::size::{format_duration, format_rate, StudySize};
-use super::StudyError;
-use crate::cli::{CliError, DeviceChoice};
+use super::progress::Progress;
+use super::signals::signal_stop_flag;
+use super::{CliError, DeviceChoice};
+use crate::ensemble::durable::MANIFEST_JSON;
+use crate::ensemble::gpu_runner::FaultPlan;
+use crate::ensemble::merge::merge_studies_with;
+use crate::ensemble::plan::Study;
+use crate::ensemble::run::{
+    run_study_with_test_hooks, Existing, StudyHooks, StudyOptions, TestHooks,
+};
+use crate::ensemble::runner::MemberRunner;
+use crate::ensemble::shard::{slurm_shard, Shard};
+use crate::ensemble::size::StudySize;
+use crate::ensemble::{RunnerRequest, StudyError};
 use crate::simulate::Precision;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// `gearsim ensemble`.
 #[derive(clap::Args, Clone, Debug)]
@@ -44,7 +45,7 @@ pub struct EnsembleArgs {
     pub adapter: Option<String>,
     /// Working precision [default: f64 on the CPU, f32 on the GPU]. Part of
     /// the study: shards of different precisions do not merge.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::precision_parser())]
     pub precision: Option<Precision>,
     /// Members of the whole study (overrides ensemble.members; a sobol or grid
     /// design has its own count, which N must equal).
@@ -118,20 +119,11 @@ pub struct MergeArgs {
     pub force: bool,
 }
 
-impl From<StudyError> for CliError {
-    fn from(e: StudyError) -> Self {
-        match e {
-            StudyError::Input(m) => CliError::Input(m),
-            StudyError::Run(m) => CliError::Run(m),
-            e @ StudyError::Interrupted { .. } => CliError::Run(e.to_string()),
-        }
-    }
-}
-
 /// The runner for `--device`, `--precision`, `--threads`, `--adapter`,
-/// `--fallback-cpu`, and for `auto` the line saying what it took and why
-/// (for stderr; [`super::auto`] states the rule). A GPU runner retries a failed chunk once on a fresh device (see
-/// [`super::runner::RetryingRunner`]); [`FaultPlan::from_env`] is its testing hook.
+/// `--fallback-cpu` ([`crate::ensemble::make_runner`]), and for `auto` the
+/// line saying what it took and why (for stderr). The GPU runner's notices
+/// go to stderr as warnings; `GEARSIM_INJECT_GPU_FAULT` is its testing hook
+/// ([`FaultPlan::parse`]).
 pub fn make_runner(
     device: DeviceChoice,
     precision: Option<Precision>,
@@ -142,90 +134,45 @@ pub fn make_runner(
     if threads == Some(0) {
         return Err(CliError::Input("--threads must be at least 1".into()));
     }
-    // The global pool, when this process has not started it yet, so that
-    // sampling keeps to the same threads as the simulation.
-    let own_pool = match threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .is_err(),
-        None => false,
-    };
-    let cpu = |precision: Option<Precision>| -> Result<Box<dyn MemberRunner>, CliError> {
-        let precision = precision.unwrap_or(Precision::F64);
-        Ok(match threads {
-            Some(n) if own_pool => {
-                Box::new(CpuRunner::with_threads(precision, n).map_err(CliError::Run)?)
-            }
-            _ => Box::new(CpuRunner::new(precision)),
-        })
-    };
-    let gpu = || -> Result<GpuChoice, CliError> {
-        Ok(GpuChoice {
-            precision,
-            adapter: adapter.map(str::to_owned),
-            fallback_cpu: fallback_cpu.then_some(threads.filter(|_| own_pool)),
-            faults: FaultPlan::from_env().map_err(CliError::Input)?,
-        })
-    };
-    match device {
-        DeviceChoice::Cpu => {
-            if adapter.is_some() {
-                return Err(CliError::Input(
-                    "--adapter selects a GPU adapter; it needs --device gpu or auto".into(),
-                ));
-            }
-            if fallback_cpu {
-                return Err(CliError::Input(
-                    "--fallback-cpu is for a GPU run (--device gpu or auto)".into(),
-                ));
-            }
-            Ok((cpu(precision)?, None))
+    if device == DeviceChoice::Cpu {
+        if adapter.is_some() {
+            return Err(CliError::Input(
+                "--adapter selects a GPU adapter; it needs --device gpu or auto".into(),
+            ));
         }
-        DeviceChoice::Auto => {
-            let choice = super::auto::detect(adapter, precision);
-            let note = choice.describe(precision);
-            match choice {
-                super::auto::Choice::Gpu { adapter, .. } => {
-                    // pinned by name, so that a software adapter that ranks
-                    // higher for f64 cannot be taken instead
-                    let pinned = GpuChoice {
-                        adapter: Some(adapter.name),
-                        ..gpu()?
-                    };
-                    Ok((super::gpu_runner::any_runner(&pinned)?, Some(note)))
-                }
-                super::auto::Choice::Cpu { .. } => Ok((cpu(precision)?, Some(note))),
-            }
+        if fallback_cpu {
+            return Err(CliError::Input(
+                "--fallback-cpu is for a GPU run (--device gpu or auto)".into(),
+            ));
         }
-        DeviceChoice::Gpu => Ok((super::gpu_runner::any_runner(&gpu()?)?, None)),
     }
+    let faults = match std::env::var(crate::ensemble::gpu_runner::INJECT_FAULT_ENV) {
+        Ok(v) => FaultPlan::parse(&v).map_err(CliError::Input)?,
+        Err(_) => None,
+    };
+    let request = RunnerRequest {
+        device: device.into(),
+        precision,
+        threads,
+        adapter,
+        fallback_cpu,
+        faults,
+    };
+    let chosen = crate::ensemble::make_runner(&request, Box::new(|m| eprintln!("warning: {m}")))?;
+    Ok((chosen.runner, chosen.note))
 }
 
-/// The process's stop flag, set by SIGINT and SIGTERM (installed once; a
-/// second signal exits at once with 130).
-pub fn signal_stop_flag() -> Result<StopFlag, CliError> {
-    static FLAG: OnceLock<Result<StopFlag, String>> = OnceLock::new();
-    let r = FLAG.get_or_init(|| {
-        let flag = StopFlag::new();
-        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            let install = || -> std::io::Result<()> {
-                // Order matters: the first handler exits if the flag is
-                // already set (a second signal), the second sets it.
-                signal_hook::flag::register_conditional_shutdown(sig, 130, flag.as_arc().clone())?;
-                signal_hook::flag::register(sig, flag.as_arc().clone())?;
-                Ok(())
-            };
-            install().map_err(|e| format!("cannot install the signal handlers: {e}"))?;
-        }
-        Ok(flag)
-    });
-    match r {
-        Ok(f) => {
-            f.clear();
-            Ok(f.clone())
-        }
-        Err(e) => Err(CliError::Run(e.clone())),
+/// The testing hooks of `gearsim ensemble` from the environment
+/// (`GEARSIM_TEST_PAUSE_MID_WRITE=K`, `GEARSIM_TEST_CHUNK_DELAY_MS=N`).
+fn test_hooks() -> TestHooks {
+    use crate::ensemble::durable::{CHUNK_DELAY_ENV, PAUSE_MID_WRITE_ENV};
+    let number = |name: &str| -> Option<u64> {
+        std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
+    };
+    TestHooks {
+        pause_mid_write: number(PAUSE_MID_WRITE_ENV),
+        paused: Some(|k| eprintln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}")),
+        chunk_delay: number(CHUNK_DELAY_ENV).map(Duration::from_millis),
     }
 }
 
@@ -290,105 +237,6 @@ fn study_command(args: &EnsembleArgs, out_dir: &Path, resume: bool) -> String {
     w.join(" ")
 }
 
-/// Columns of the progress bar itself; the text after it is at most
-/// [`PROGRESS_TEXT_COLUMNS`], so that the line fits 80 columns.
-pub const PROGRESS_BAR_COLUMNS: usize = 16;
-/// See [`PROGRESS_BAR_COLUMNS`].
-pub const PROGRESS_TEXT_COLUMNS: usize = 80 - PROGRESS_BAR_COLUMNS - 1;
-
-/// The progress text: `done/total what, rate, elapsed, ETA`, e.g.
-/// `2500/10000 members 694/s 3.6 s ETA 11 s`, cut to
-/// [`PROGRESS_TEXT_COLUMNS`] (the rate formatted by [`format_rate`]).
-pub fn progress_text(done: u64, total: u64, what: &str, rate: f64, elapsed_s: f64) -> String {
-    let eta = if rate > 0.0 && done < total {
-        format!(" ETA {}", format_duration((total - done) as f64 / rate))
-    } else {
-        String::new()
-    };
-    let text = format!(
-        "{done}/{total} {what} {} {}{eta}",
-        format_rate(rate),
-        format_duration(elapsed_s)
-    );
-    text.chars().take(PROGRESS_TEXT_COLUMNS).collect()
-}
-
-/// Progress on stderr: a bar on a terminal, a line every few seconds
-/// otherwise, nothing when quiet. Two phases: checking the members before
-/// the first chunk, then computing them.
-struct Progress {
-    bar: Option<ProgressBar>,
-    plain: bool,
-    phase: &'static str,
-    started: Instant,
-    first_done: Option<u64>,
-    last: Option<Instant>,
-}
-
-impl Progress {
-    fn new(quiet: bool) -> Self {
-        let terminal = std::io::stderr().is_terminal();
-        let bar = (!quiet && terminal).then(|| {
-            let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
-            let template = format!("{{bar:{PROGRESS_BAR_COLUMNS}}} {{msg}}");
-            bar.set_style(ProgressStyle::with_template(&template).expect("valid template"));
-            bar
-        });
-        Progress {
-            bar,
-            plain: !quiet && !terminal,
-            phase: "checked",
-            started: Instant::now(),
-            first_done: Some(0),
-            last: None,
-        }
-    }
-
-    /// From here on the members are computed (the rate starts anew; before,
-    /// they are checked).
-    fn computing(&mut self) {
-        if self.phase != "members" {
-            self.phase = "members";
-            self.started = Instant::now();
-            self.first_done = None;
-            self.last = None;
-        }
-    }
-
-    fn update(&mut self, done: u64, total: u64) {
-        // the rate counts the members of this run, not those found done
-        let first = *self.first_done.get_or_insert(done);
-        let secs = self.started.elapsed().as_secs_f64();
-        let rate = if secs > 0.0 {
-            (done - first.min(done)) as f64 / secs
-        } else {
-            0.0
-        };
-        let text = progress_text(done, total, self.phase, rate, secs);
-        if let Some(bar) = &self.bar {
-            bar.set_length(total);
-            bar.set_position(done);
-            bar.set_message(text);
-            return;
-        }
-        if !self.plain {
-            return;
-        }
-        let now = Instant::now();
-        let due = self.last.is_none_or(|t| now - t >= Duration::from_secs(5)) || done == total;
-        if due {
-            self.last = Some(now);
-            eprintln!("ensemble: {text}");
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
-        }
-    }
-}
-
 fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
     let stem = config
         .file_stem()
@@ -423,41 +271,6 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         return ensemble_with_shard(&args);
     }
     ensemble_with_shard(args)
-}
-
-/// The shard of a Slurm array task (`var` reads the environment): `None`
-/// outside a job array; an error for an array that is not contiguous.
-pub fn slurm_shard(
-    var: &dyn Fn(&str) -> Option<String>,
-) -> Result<Option<(Shard, String)>, String> {
-    if var("SLURM_ARRAY_TASK_ID").is_none() {
-        return Ok(None);
-    }
-    let num = |k: &str| -> Result<u64, String> {
-        let v = var(k).ok_or_else(|| {
-            format!("SLURM_ARRAY_TASK_ID is set but {k} is not; give --shard I/N")
-        })?;
-        v.trim()
-            .parse()
-            .map_err(|_| format!("{k}={v:?} is not a whole number; give --shard I/N"))
-    };
-    let (id, min, max, count) = (
-        num("SLURM_ARRAY_TASK_ID")?,
-        num("SLURM_ARRAY_TASK_MIN")?,
-        num("SLURM_ARRAY_TASK_MAX")?,
-        num("SLURM_ARRAY_TASK_COUNT")?,
-    );
-    if max < min || max - min + 1 != count || id < min || id > max {
-        return Err(format!(
-            "the Slurm job array (SLURM_ARRAY_TASK_ID={id}, MIN={min}, MAX={max}, COUNT={count}) is not contiguous, \
-             so its task cannot name a shard; give --shard I/N (e.g. --shard $SLURM_ARRAY_TASK_ID/N)"
-        ));
-    }
-    let shard = Shard::new(id - min, count)?;
-    let why = format!(
-        "SLURM_ARRAY_TASK_ID={id}, SLURM_ARRAY_TASK_MIN={min}, SLURM_ARRAY_TASK_COUNT={count}"
-    );
-    Ok(Some((shard, why)))
 }
 
 /// [`ensemble`] once the shard is known.
@@ -500,7 +313,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     };
     check_size(&study, args, shard, runner.as_ref())?;
     let progress = std::cell::RefCell::new(Progress::new(args.quiet));
-    let result = run_study_with_hooks(
+    let result = run_study_with_test_hooks(
         &study,
         &options,
         runner.as_mut(),
@@ -513,6 +326,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
             note: &mut |m| eprintln!("note: {m}"),
             checking: &mut |d, t| progress.borrow_mut().update(d, t),
         },
+        test_hooks(),
     );
     progress.borrow().finish();
     let report = match result {
@@ -557,7 +371,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         } else {
             ""
         };
-        let analysis: String = super::analysis::ANALYSIS_FILES
+        let analysis: String = crate::ensemble::analysis::ANALYSIS_FILES
             .iter()
             .filter(|n| report.out_dir.join(n).is_file())
             .map(|n| format!("{n},"))
@@ -615,7 +429,7 @@ pub fn jammed_note(jammed: u64, total: u64) -> String {
 }
 
 /// Prints the study's size and estimate (unless quiet) and refuses one past
-/// the limits of [`super::size`] without `--allow-large` (exit 2).
+/// the limits of [`crate::ensemble::size`] without `--allow-large` (exit 2).
 fn check_size(
     study: &Study,
     args: &EnsembleArgs,
@@ -671,28 +485,5 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
 
 /// The tables of the study's sensitivity, regression or cells files.
 fn analysis_tables(dir: &Path) -> Result<String, CliError> {
-    super::analysis::tables(dir).map_err(CliError::Run)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_progress_line_fits_80_columns_and_its_rate_is_short() {
-        let text = progress_text(2500, 10_000, "members", 694.094285727484, 3.6);
-        assert_eq!(text, "2500/10000 members 694/s 3.6 s ETA 11 s");
-        // the widest: a billion members, checked, at a huge rate, for days
-        let widest = progress_text(999_999_999, 1_000_000_000, "checked", 1.234_567e12, 9.9e6);
-        assert!(
-            widest.contains(" 1.23T/s ") && widest.contains(" ETA "),
-            "{widest}"
-        );
-        assert!(
-            PROGRESS_BAR_COLUMNS + 1 + widest.chars().count() <= 80,
-            "{widest}"
-        );
-        let done = progress_text(10, 10, "members", 0.0, 0.0);
-        assert_eq!(done, "10/10 members 0/s 0.0 s");
-    }
+    crate::ensemble::analysis::tables(dir).map_err(CliError::Run)
 }

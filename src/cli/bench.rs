@@ -1,0 +1,205 @@
+//! `gearsim bench`: member-steps per second on the CPU and the GPU adapters.
+
+use super::CliError;
+use crate::bench::{DeviceChoice, PrecisionChoice};
+use clap::builder::TypedValueParser;
+use std::process::ExitCode;
+
+/// `--device` of `gearsim bench`: the library's [`DeviceChoice`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchDeviceArg {
+    /// The CPU (1 thread and all threads) and every GPU adapter.
+    All,
+    /// The CPU only.
+    Cpu,
+    /// Every GPU adapter (and the CPU reference row).
+    Gpu,
+}
+
+impl From<BenchDeviceArg> for DeviceChoice {
+    fn from(d: BenchDeviceArg) -> Self {
+        match d {
+            BenchDeviceArg::All => DeviceChoice::All,
+            BenchDeviceArg::Cpu => DeviceChoice::Cpu,
+            BenchDeviceArg::Gpu => DeviceChoice::Gpu,
+        }
+    }
+}
+
+/// `--precision` of `gearsim bench`: the library's [`PrecisionChoice`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchPrecisionArg {
+    /// f32 only.
+    F32,
+    /// f64 only.
+    F64,
+    /// f64 and f32.
+    All,
+}
+
+impl From<BenchPrecisionArg> for PrecisionChoice {
+    fn from(p: BenchPrecisionArg) -> Self {
+        match p {
+            BenchPrecisionArg::F32 => PrecisionChoice::F32,
+            BenchPrecisionArg::F64 => PrecisionChoice::F64,
+            BenchPrecisionArg::All => PrecisionChoice::All,
+        }
+    }
+}
+
+/// Most members `gearsim bench --members` takes (their parameters alone
+/// take about 300 bytes each).
+pub const BENCH_MAX_MEMBERS: u64 = 1 << 24;
+/// Most steps `gearsim bench --steps` takes (as `simulation.duration_s`).
+pub const BENCH_MAX_STEPS: u64 = 1_000_000_000_000;
+/// Most rounds `gearsim bench --repeat` takes.
+pub const BENCH_MAX_REPEAT: u64 = 1000;
+
+/// `gearsim bench`.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// all: the CPU (1 thread and all threads) and every GPU adapter; cpu;
+    /// gpu: every GPU adapter (and the CPU reference row, all threads f64).
+    #[arg(long, default_value = "all", value_parser = clap::builder::EnumValueParser::<BenchDeviceArg>::new().map(crate::bench::DeviceChoice::from))]
+    pub device: DeviceChoice,
+    /// Only the GPU adapters whose name contains this text (case-insensitive)
+    /// or whose backend it names (vulkan, gl, metal, dx12).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Working precisions; f64 on a GPU only where the adapter offers SHADER_F64.
+    #[arg(long, default_value = "all", value_parser = clap::builder::EnumValueParser::<BenchPrecisionArg>::new().map(crate::bench::PrecisionChoice::from))]
+    pub precision: PrecisionChoice,
+    /// Members of the bench study (see `gearsim::bench`).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 65536,
+        allow_negative_numbers = true
+    )]
+    pub members: u64,
+    /// Steps of 4e-7 s per member.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 1000,
+        allow_negative_numbers = true
+    )]
+    pub steps: u64,
+    /// Rounds: each measures every device once, in turn; the best round of
+    /// each device is reported.
+    #[arg(
+        long = "repeat",
+        value_name = "R",
+        default_value_t = 1,
+        allow_negative_numbers = true
+    )]
+    pub repeat: u64,
+    /// Print the rows as a JSON array of objects (device, adapter, precision,
+    /// threads, members, steps, wall_s, member_steps_per_s, ratio_to_cpu,
+    /// startup_s) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn check_bench_count(flag: &str, value: u64, max: u64, example: &str) -> Result<(), CliError> {
+    if value == 0 {
+        return Err(CliError::Input(format!(
+            "--{flag} 0: a benchmark needs at least 1; use e.g. --{flag} {example}"
+        )));
+    }
+    if value > max {
+        return Err(CliError::Input(format!(
+            "--{flag} {value}: at most {max}; use a smaller value, e.g. --{flag} {example}"
+        )));
+    }
+    Ok(())
+}
+
+/// `gearsim bench`: measures member-steps per second of the bench study on
+/// the CPU and the GPU adapters (`gearsim::bench`). Progress and the machine
+/// on stderr; the table (or `--json`, the rows) on stdout.
+pub fn bench(args: &BenchArgs) -> Result<ExitCode, CliError> {
+    use crate::bench;
+    check_bench_count("members", args.members, BENCH_MAX_MEMBERS, "65536")?;
+    check_bench_count("steps", args.steps, BENCH_MAX_STEPS, "1000")?;
+    check_bench_count("repeat", args.repeat, BENCH_MAX_REPEAT, "3")?;
+    if args.device == DeviceChoice::Cpu && args.adapter.is_some() {
+        return Err(CliError::Input(
+            "--adapter picks GPU adapters, and --device cpu measures none; drop --adapter, or use --device all or gpu".into(),
+        ));
+    }
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+        .map(|l| format!(", load average {l}"))
+        .unwrap_or_default();
+    eprintln!(
+        "bench: gearsim {} on {}, {} logical CPUs (CPU rows: 1 and {} threads){load}",
+        env!("CARGO_PKG_VERSION"),
+        bench::cpu_model(),
+        bench::logical_cpus(),
+        bench::all_threads(),
+    );
+    let precisions = args.precision.precisions();
+    let filter = args.adapter.as_deref();
+    let (devices, notes) = bench::bench_devices_with_notes(args.device, filter, &precisions);
+    for note in &notes {
+        eprintln!("bench: {note}");
+    }
+    if args.device != DeviceChoice::Cpu && !devices.iter().any(|d| d.kind() == "gpu") {
+        let adapters = crate::gpu::list_adapters();
+        let available: Vec<String> = adapters.iter().map(|a| a.label()).collect();
+        let why = if adapters.is_empty() {
+            "no GPU adapter found (install one, e.g. `apt-get install -y mesa-vulkan-drivers` for lavapipe)".to_owned()
+        } else if !adapters
+            .iter()
+            .any(|a| crate::gpu::matches_filter(a, filter))
+        {
+            format!(
+                "--adapter {:?} matches no GPU adapter; available: {}; use part of one of these names or a backend (vulkan, gl)",
+                filter.unwrap_or(""),
+                available.join("; ")
+            )
+        } else {
+            format!(
+                "--precision {}: no matching GPU adapter offers it (available: {}); use --precision f32 or all",
+                args.precision.name(),
+                available.join("; ")
+            )
+        };
+        match args.device {
+            DeviceChoice::Gpu if adapters.is_empty() => {
+                return Err(CliError::Run(format!(
+                    "--device gpu: {why}, or use --device cpu"
+                )))
+            }
+            DeviceChoice::Gpu => return Err(CliError::Input(why)),
+            _ if filter.is_some() => return Err(CliError::Input(why)),
+            _ => eprintln!("bench: {why}; measuring the CPU only"),
+        }
+    }
+    eprintln!(
+        "bench: the bench study, {} members x {} steps of {:e} s, {} device(s), {} round(s)",
+        args.members,
+        args.steps,
+        bench::BENCH_DT_S,
+        devices.len(),
+        args.repeat
+    );
+    let rows = bench::run_bench(
+        &devices,
+        args.members as usize,
+        args.steps,
+        args.repeat as usize,
+        &mut |line| eprintln!("{line}"),
+    )
+    .map_err(|e| CliError::Run(e.to_string()))?;
+    if args.json {
+        let text = serde_json::to_string_pretty(&rows)
+            .map_err(|e| CliError::Run(format!("cannot write the rows as JSON: {e}")))?;
+        println!("{text}");
+    } else {
+        print!("{}", bench::format_table(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,153 @@
+//! `gearsim member DIR N`: one member of a study run again.
+
+use super::{plot_error, trajectory_writer, CliError};
+use crate::output::{metrics_json, metrics_table};
+use std::fmt;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `gearsim member`.
+#[derive(clap::Args, Debug)]
+pub struct MemberArgs {
+    /// A study directory (the --out of `gearsim ensemble` or `gearsim merge`).
+    pub dir: PathBuf,
+    /// The member's number (members.csv's `member` column, 0-based).
+    pub member: u64,
+    /// Write its trajectory, sampled every simulation.output_interval_s of
+    /// the study's config, to this CSV (the columns of `gearsim run --trajectory`).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Write its metrics as one JSON object to this file instead of printing a table.
+    #[arg(long, value_name = "FILE.json")]
+    pub metrics: Option<PathBuf>,
+    /// Draw its trajectory to this PNG or SVG, as `gearsim run --plot` does.
+    #[arg(long, value_name = "FIG.png|FIG.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write its resolved single-run config (varied values and effective
+    /// backlash applied) to this TOML file, for `gearsim run`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+}
+
+/// `gearsim member DIR N`: member N of a study run again on the device and
+/// precision that computed it; prints members.csv's header and its row,
+/// which must equal the file's (exit 1 if not), then its metrics.
+pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
+    use crate::ensemble::member::StudyDir;
+    if let Some(fig) = &args.plot {
+        crate::plot::check_extension(fig).map_err(plot_error)?;
+    }
+    let study = StudyDir::open(&args.dir)?;
+    let n = args.member;
+    study.check_member(n)?;
+    let device = study.member_device(n)?;
+    eprintln!(
+        "member {n} of {}: on {} ({}) in {}, as the study computed it",
+        args.dir.display(),
+        device.device,
+        device.adapter,
+        device.precision.name()
+    );
+    let traced = args.trajectory.is_some() || args.plot.is_some();
+    let (member, _) = study.study.member_with_config(n)?;
+    if member.params.is_none() && (traced || args.config.is_some()) {
+        return Err(CliError::Input(format!(
+            "member {n} jammed (effective backlash B = {} m <= 0): it is not simulated, so it has no trajectory \
+             and no valid single-run config; drop --trajectory, --plot and --config",
+            crate::ensemble::members::format_number(member.backlash_m)
+        )));
+    }
+    // the trajectory streams to its file (created before the run); the
+    // points are kept only for a plot
+    let mut writer = args
+        .trajectory
+        .as_deref()
+        .map(trajectory_writer)
+        .transpose()?;
+    let (mut points, mut write_error) = (Vec::new(), None);
+    let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        if args.plot.is_some() {
+            points.push(*p);
+        }
+        if let (Some(w), None) = (writer.as_mut(), &write_error) {
+            write_error = w.write(p).err().map(|e| e.to_string());
+        }
+    };
+    let run = study.run_member(n, &device, traced.then_some(&mut sink as _))?;
+    if let (Some(path), Some(w)) = (&args.trajectory, writer) {
+        let failed = |e: &dyn fmt::Display| {
+            CliError::Run(format!(
+                "writing the trajectory {} failed: {e}",
+                path.display()
+            ))
+        };
+        if let Some(e) = write_error {
+            return Err(failed(&e));
+        }
+        w.finish().map_err(|e| failed(&e))?;
+        eprintln!("wrote {}", path.display());
+    }
+    write_member_outputs(args, &study, &run, &points)?;
+    let header = crate::ensemble::members::header_line(study.study.columns());
+    print!("{header}{}", run.row);
+    if args.metrics.is_none() && run.member.params.is_some() {
+        print!("\n{}", metrics_table(&run.metrics));
+    }
+    if run.traced_differs {
+        eprintln!("warning: the traced run's metrics differ in the last bits from the study's kernel (a hardware GPU compiles the traced kernel separately); the row above is the study's");
+    }
+    if let Some(t) = run.metrics.status.diverged_at_s() {
+        eprintln!("note: member {n} diverged at t = {t:.6e} s, as in the study");
+    }
+    match study.recorded_row(n)? {
+        Some((file, row)) if row == run.row => {
+            eprintln!("the row equals row {n} of {} byte for byte", file.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Some((file, row)) => Err(CliError::Run(format!(
+            "member {n} does not reproduce its row of {}:\n  recorded: {}\n  now:      {}",
+            file.display(),
+            row.trim_end(),
+            run.row.trim_end()
+        ))),
+        None => {
+            eprintln!(
+                "note: {} holds no row of member {n} (another shard's member): nothing to compare with",
+                args.dir.join("members.csv").display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// The files of `gearsim member` besides the trajectory: plot, config, metrics.
+fn write_member_outputs(
+    args: &MemberArgs,
+    study: &crate::ensemble::member::StudyDir,
+    run: &crate::ensemble::member::MemberRun,
+    points: &[crate::integrate::TrajectoryPoint],
+) -> Result<(), CliError> {
+    let write = |path: &std::path::Path, what: &str, text: &str| {
+        std::fs::write(path, text).map_err(|e| {
+            CliError::Run(format!("cannot write the {what} {}: {e}", path.display()))
+        })?;
+        eprintln!("wrote {}", path.display());
+        Ok::<(), CliError>(())
+    };
+    let params = run.member.params.as_ref();
+    if let Some(fig) = &args.plot {
+        crate::plot::trajectory(points, params, fig).map_err(plot_error)?;
+        eprintln!("wrote {}", fig.display());
+    }
+    if let Some(path) = &args.config {
+        write(
+            path,
+            "config",
+            &crate::ensemble::member::member_config_toml(&study.dir, run),
+        )?;
+    }
+    if let Some(path) = &args.metrics {
+        write(path, "metrics file", &(metrics_json(&run.metrics) + "\n"))?;
+    }
+    Ok(())
+}

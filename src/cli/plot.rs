@@ -1,0 +1,96 @@
+//! `gearsim plot trajectory` and `gearsim plot study`.
+
+use super::{load_config, plot_error, CliError};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `gearsim plot`.
+#[derive(clap::Subcommand, Debug)]
+pub enum PlotCommand {
+    /// The analogue of the paper's figures 8-10 from a trajectory CSV: S(t) with the
+    /// +-B band and contact intervals shaded by flank, the contact force, both speeds.
+    Trajectory {
+        /// A trajectory CSV written by `gearsim run --trajectory`.
+        csv: PathBuf,
+        /// The config of the run: draws the +-B band and titles the sheet.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The figure to write: .png or .svg.
+        #[arg(long, value_name = "FIG.png|FIG.svg")]
+        out: PathBuf,
+    },
+    /// Histograms, metric-against-parameter scatters with binned means and 5-95 %
+    /// bands, and the rattle probability against backlash and every varied
+    /// parameter, for a study directory; PNG (SVG too with --svg), with an index.html.
+    Study {
+        /// A directory written by `gearsim ensemble` or `gearsim merge`.
+        dir: PathBuf,
+        /// Where to write the plots (created if absent).
+        #[arg(long)]
+        out: PathBuf,
+        /// Each figure as SVG too (its text in the viewer's sans-serif font:
+        /// the font is not embedded).
+        #[arg(long)]
+        svg: bool,
+    },
+}
+
+/// `gearsim plot ...`.
+pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
+    match command {
+        PlotCommand::Trajectory { csv, config, out } => {
+            crate::plot::check_extension(out).map_err(plot_error)?;
+            crate::output::check_output_file("--out", out, &["png", "svg"])
+                .map_err(CliError::Input)?;
+            let params = config
+                .as_deref()
+                .map(load_config)
+                .transpose()?
+                .map(|c| c.pair_params());
+            let points = crate::output::read_trajectory(csv).map_err(CliError::Input)?;
+            if let (Some(p), Some(path)) = (&params, config) {
+                let sim = load_config(path)?.sim_settings();
+                crate::plot::check_matches(&points, p, &sim).map_err(|why| {
+                    CliError::Input(format!(
+                        "{} does not match the trajectory {}: {why}; give the config of the run that wrote it, or no --config",
+                        path.display(),
+                        csv.display()
+                    ))
+                })?;
+            }
+            crate::plot::trajectory(&points, params.as_ref(), out).map_err(plot_error)?;
+            eprintln!("wrote {}", out.display());
+        }
+        PlotCommand::Study { dir, out, svg } => {
+            check_study_dir(dir)?;
+            let options = crate::plot::StudyPlotOptions { svg: *svg };
+            let plots = crate::plot::study_with(dir, out, &options).map_err(plot_error)?;
+            for note in &plots.notes {
+                eprintln!("note: {note}");
+            }
+            eprintln!(
+                "wrote {} figures; open {}",
+                plots.figures.len(),
+                plots.index_html.display()
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `plot study DIR`: DIR must be a study directory (exit 2 otherwise).
+fn check_study_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    let members = dir.join(crate::ensemble::run::MEMBERS_CSV);
+    if members.is_file() {
+        return Ok(());
+    }
+    let why = if !dir.is_dir() {
+        "no such directory"
+    } else {
+        "no members.csv"
+    };
+    Err(CliError::Input(format!(
+        "not a study directory: {} ({why}); give a directory written by `gearsim ensemble` or `gearsim merge`",
+        dir.display()
+    )))
+}

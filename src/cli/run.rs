@@ -1,0 +1,199 @@
+//! `gearsim run`: one member from a config, on the CPU or a GPU.
+
+use super::progress::RunProgress;
+use super::{gpu_error, load_config, plot_error, CliError, DeviceChoice};
+use crate::output::{metrics_json, metrics_table, TrajectoryWriter};
+use crate::simulate::{run_cpu, Integrator, Precision};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `gearsim run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The config file (TOML; see the README's config reference).
+    pub config: PathBuf,
+    /// rk4: event-aware fixed-step RK4 (the GPU's algorithm); adaptive: the
+    /// Dormand-Prince 5(4) f64 reference with events located to round-off.
+    #[arg(long, default_value = "rk4", value_parser = super::integrator_parser())]
+    pub integrator: Integrator,
+    /// Working precision [default: f64 on the CPU, f32 on the GPU].
+    #[arg(long, value_parser = super::precision_parser())]
+    pub precision: Option<Precision>,
+    /// Write the trajectory, sampled every simulation.output_interval_s, to this CSV
+    /// (columns t_s,s_m,ds_m_s,theta1_rad,omega1_rad_s,theta2_rad,omega2_rad_s,force_n,side,pairs).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Write the metrics as one JSON object to this file instead of printing a table.
+    #[arg(long, value_name = "FILE.json")]
+    pub metrics: Option<PathBuf>,
+    /// Where to compute: cpu (default for one member), gpu (any adapter,
+    /// software ones included), or auto (by rule: a hardware GPU if there is
+    /// one, else the CPU in f64; a software adapter only with gpu).
+    #[arg(long, value_enum, default_value_t = DeviceChoice::Cpu)]
+    pub device: DeviceChoice,
+    /// With --device gpu/auto: take the adapter whose name contains this text.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Also draw the trajectory (S with the backlash band and contact shading,
+    /// force, both speeds) to this PNG or SVG, as `gearsim plot trajectory` does.
+    #[arg(long, value_name = "FIG.png|FIG.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write a trajectory of more than 10 GB, or plot more than 10 million
+    /// rows (the estimate is checked before the run; without this flag such
+    /// a run is refused with the estimate and the output interval that fits).
+    #[arg(long)]
+    pub allow_large: bool,
+    /// No progress bar (it is shown only on a terminal, for runs of more
+    /// than a second or so).
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `gearsim run`: simulates one member; exit 1 if it diverged.
+pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
+    let config = load_config(&args.config)?;
+    for warning in crate::config::warnings(&config) {
+        eprintln!("warning: {}", warning.in_file(&args.config));
+    }
+    let params = config.pair_params();
+    let sim = config.sim_settings();
+    check_run_outputs(args, &sim)?;
+    let mut progress = RunProgress::new(args.quiet, &sim);
+    let mut points = Vec::new();
+    let keep_points = args.plot.is_some();
+    let mut writer = match &args.trajectory {
+        Some(path) => {
+            let file = std::fs::File::create(path).map_err(|e| {
+                CliError::Run(format!(
+                    "cannot create the trajectory file {}: {e}",
+                    path.display()
+                ))
+            })?;
+            Some(
+                TrajectoryWriter::new(std::io::BufWriter::new(file))
+                    .map_err(|e| CliError::Run(e.to_string()))?,
+            )
+        }
+        None => None,
+    };
+    let mut write_error = None;
+    let mut sink = |p: &crate::integrate::TrajectoryPoint| {
+        progress.row(p.t_s);
+        if keep_points {
+            points.push(*p);
+        }
+        if let (Some(w), None) = (writer.as_mut(), &write_error) {
+            if let Err(e) = w.write(p) {
+                write_error = Some(e.to_string());
+            }
+        }
+    };
+    let metrics = match args.device {
+        DeviceChoice::Cpu => {
+            let precision = args.precision.unwrap_or(Precision::F64);
+            run_cpu(&params, &sim, args.integrator, precision, &mut sink)
+                .map_err(CliError::Input)?
+        }
+        DeviceChoice::Gpu | DeviceChoice::Auto => {
+            // the adapter --device gpu filters by, or the one auto chose (None: the CPU)
+            let gpu_filter = match args.device {
+                DeviceChoice::Auto => auto_gpu(args),
+                _ => Some(args.adapter.clone()),
+            };
+            if let Some(gpu_filter) = gpu_filter {
+                if args.integrator == Integrator::Adaptive {
+                    return Err(CliError::Input(
+                        "--integrator adaptive runs on the CPU only; use --device cpu, or --integrator rk4 on the GPU".into(),
+                    ));
+                }
+                let precision = args.precision.unwrap_or(Precision::F32);
+                let options = crate::gpu::GpuOptions {
+                    adapter: gpu_filter,
+                    precision,
+                    ..Default::default()
+                };
+                let mut engine = crate::gpu::GpuEngine::new(&options).map_err(gpu_error)?;
+                eprintln!(
+                    "running on {} in {}",
+                    engine.adapter_label(),
+                    precision.name()
+                );
+                engine
+                    .run_single(&params, &sim, &mut sink)
+                    .map_err(|e| CliError::Run(e.to_string()))?
+            } else {
+                let precision = args.precision.unwrap_or(Precision::F64);
+                run_cpu(&params, &sim, args.integrator, precision, &mut sink)
+                    .map_err(CliError::Input)?
+            }
+        }
+    };
+    progress.finish();
+    if let Some(e) = write_error {
+        return Err(CliError::Run(format!("writing the trajectory failed: {e}")));
+    }
+    if let Some(w) = writer {
+        w.finish()
+            .map_err(|e| CliError::Run(format!("writing the trajectory failed: {e}")))?;
+    }
+    if let Some(fig) = &args.plot {
+        crate::plot::trajectory(&points, Some(&params), fig).map_err(plot_error)?;
+        eprintln!("wrote {}", fig.display());
+    }
+    match &args.metrics {
+        Some(path) => std::fs::write(path, metrics_json(&metrics) + "\n").map_err(|e| {
+            CliError::Run(format!(
+                "cannot write the metrics file {}: {e}",
+                path.display()
+            ))
+        })?,
+        None => print!("{}", metrics_table(&metrics)),
+    }
+    if let Some(t) = metrics.diverged_at_s {
+        eprintln!("error: the member diverged at t = {t:.6e} s (a non-finite value or a penetration beyond the addendum); reduce simulation.dt_s");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Before the run: `--metrics` and `--plot` (and `--trajectory`) can be
+/// written where they point, with the right extension, and the trajectory
+/// is not too large without `--allow-large` (all exit 2).
+fn check_run_outputs(args: &RunArgs, sim: &crate::integrate::SimSettings) -> Result<(), CliError> {
+    use crate::output::check_output_file;
+    if let Some(path) = &args.metrics {
+        check_output_file("--metrics", path, &["json"]).map_err(CliError::Input)?;
+    }
+    if let Some(path) = &args.plot {
+        crate::plot::check_extension(path).map_err(plot_error)?;
+        check_output_file("--plot", path, &["png", "svg"]).map_err(CliError::Input)?;
+    }
+    if let Some(path) = &args.trajectory {
+        check_output_file("--trajectory", path, &["csv"]).map_err(CliError::Input)?;
+    }
+    let size = crate::output::TrajectorySize::of(sim);
+    let refusal = size.refusal(args.trajectory.is_some(), args.plot.is_some(), sim);
+    match refusal {
+        Some(why) if !args.allow_large => Err(CliError::Input(format!(
+            "{}: the run is too large: {why}",
+            args.config.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// `run --device auto`: the adapter to pin (`Some(Some(name))`) when the
+/// rule takes a hardware GPU, `None` for the CPU; says which on stderr.
+/// The adaptive integrator runs on the CPU only, so auto takes the CPU for it.
+fn auto_gpu(args: &RunArgs) -> Option<Option<String>> {
+    if args.integrator == Integrator::Adaptive {
+        eprintln!("device auto: CPU: --integrator adaptive runs on the CPU only");
+        return None;
+    }
+    let choice = crate::ensemble::auto::detect(args.adapter.as_deref(), args.precision);
+    eprintln!("{}", choice.describe(args.precision));
+    match choice {
+        crate::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
+        crate::ensemble::auto::Choice::Cpu { .. } => None,
+    }
+}

@@ -1,0 +1,117 @@
+//! Where a study runs: the runner for a device request ([`DeviceRequest`]:
+//! the CPU, any GPU, or by rule, [`super::auto`]), its precision, threads,
+//! adapter and CPU fallback.
+
+use super::gpu_runner::{FaultPlan, GpuChoice};
+use super::runner::{CpuRunner, MemberRunner, Notifier};
+use super::StudyError;
+use crate::simulate::Precision;
+
+/// Where a study's members are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeviceRequest {
+    /// By rule, not by timing ([`super::auto::RULE`]): a hardware GPU if
+    /// there is one, else the CPU in f64.
+    Auto,
+    /// The CPU reference, multi-threaded.
+    Cpu,
+    /// Any GPU adapter, software ones included.
+    Gpu,
+}
+
+/// What a study's runner is built from.
+pub struct RunnerRequest<'a> {
+    /// The device.
+    pub device: DeviceRequest,
+    /// The precision [default: f64 on the CPU, f32 on the GPU].
+    pub precision: Option<Precision>,
+    /// CPU threads (at least 1) [default: the global pool's].
+    pub threads: Option<usize>,
+    /// On a GPU: the adapter whose name contains this text (or that this
+    /// backend names).
+    pub adapter: Option<&'a str>,
+    /// On a GPU: when a chunk fails on a fresh device too, finish on the CPU
+    /// at the same precision instead of stopping.
+    pub fallback_cpu: bool,
+    /// Injected device faults (a testing hook, see [`super::gpu_runner`]).
+    pub faults: Option<FaultPlan>,
+}
+
+/// A study's runner and, for [`DeviceRequest::Auto`], the line that says
+/// what the rule took and why.
+pub struct ChosenRunner {
+    /// The runner.
+    pub runner: Box<dyn MemberRunner>,
+    /// What [`DeviceRequest::Auto`] took and why (`None` otherwise).
+    pub note: Option<String>,
+}
+
+/// The runner of `request`. A GPU runner retries a failed chunk once on a
+/// fresh device (see [`super::runner::RetryingRunner`]), its notices (the
+/// retry, the move to the CPU) to `notify`. An adapter filter that matches
+/// none, or f64 where no adapter offers it, is [`StudyError::Input`]; no
+/// device at all is [`StudyError::Run`].
+pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRunner, StudyError> {
+    let RunnerRequest {
+        device,
+        precision,
+        threads,
+        adapter,
+        fallback_cpu,
+        ref faults,
+    } = *request;
+    if threads == Some(0) {
+        return Err(StudyError::Input("--threads must be at least 1".into()));
+    }
+    if device == DeviceRequest::Cpu && (adapter.is_some() || fallback_cpu) {
+        return Err(StudyError::Input(
+            "an adapter and a CPU fallback are for a GPU run (device gpu or auto)".into(),
+        ));
+    }
+    // The global pool, when this process has not started it yet, so that
+    // sampling keeps to the same threads as the simulation.
+    let own_pool = match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .is_err(),
+        None => false,
+    };
+    let cpu = |precision: Option<Precision>| -> Result<Box<dyn MemberRunner>, StudyError> {
+        let precision = precision.unwrap_or(Precision::F64);
+        Ok(match threads {
+            Some(n) if own_pool => Box::new(
+                CpuRunner::with_threads(precision, n)
+                    .map_err(|e| StudyError::Run(e.to_string()))?,
+            ),
+            _ => Box::new(CpuRunner::new(precision)),
+        })
+    };
+    let gpu = GpuChoice {
+        precision,
+        adapter: adapter.map(str::to_owned),
+        fallback_cpu: fallback_cpu.then_some(threads.filter(|_| own_pool)),
+        faults: faults.clone(),
+    };
+    let (runner, note) = match device {
+        DeviceRequest::Cpu => (cpu(precision)?, None),
+        DeviceRequest::Auto => {
+            let choice = super::auto::detect(adapter, precision);
+            let note = choice.describe(precision);
+            match choice {
+                super::auto::Choice::Gpu { adapter, .. } => {
+                    // pinned by name, so that a software adapter that ranks
+                    // higher for f64 cannot be taken instead
+                    let pinned = GpuChoice {
+                        adapter: Some(adapter.name),
+                        ..gpu
+                    };
+                    (super::gpu_runner::any_runner(&pinned, notify)?, Some(note))
+                }
+                super::auto::Choice::Cpu { .. } => (cpu(precision)?, Some(note)),
+            }
+        }
+        DeviceRequest::Gpu => (super::gpu_runner::any_runner(&gpu, notify)?, None),
+    };
+    Ok(ChosenRunner { runner, note })
+}
