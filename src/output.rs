@@ -45,28 +45,70 @@ impl<W: Write> TrajectoryWriter<W> {
     }
 }
 
+/// Why a trajectory CSV could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum TrajectoryReadError {
+    /// The file could not be opened, or its header read.
+    #[error("{path}: {source}", path = path.display())]
+    Csv {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: csv::Error,
+    },
+    /// Another header than a trajectory's.
+    #[error("{path}: not a gearsim trajectory: columns are {header:?}, expected {TRAJECTORY_HEADER:?}", path = path.display())]
+    NotATrajectory {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Its header.
+        header: Vec<String>,
+    },
+    /// A row that is not a trajectory point.
+    #[error("{path}: row {row}: {source}", path = path.display())]
+    Row {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The 1-based row (the header is row 1).
+        row: usize,
+        /// Why.
+        #[source]
+        source: csv::Error,
+    },
+}
+
 /// Reads a trajectory CSV written by [`TrajectoryWriter`].
-pub fn read_trajectory(path: &std::path::Path) -> Result<Vec<TrajectoryPoint>, String> {
-    let mut reader =
-        csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_trajectory(
+    path: &std::path::Path,
+) -> Result<Vec<TrajectoryPoint>, TrajectoryReadError> {
+    let csv_error = |source| TrajectoryReadError::Csv {
+        path: path.to_owned(),
+        source,
+    };
+    let mut reader = csv::Reader::from_path(path).map_err(csv_error)?;
     let header: Vec<String> = reader
         .headers()
-        .map_err(|e| format!("{}: {e}", path.display()))?
+        .map_err(csv_error)?
         .iter()
         .map(str::to_owned)
         .collect();
     if header != TRAJECTORY_HEADER {
-        return Err(format!(
-            "{}: not a gearsim trajectory: columns are {:?}, expected {:?}",
-            path.display(),
+        return Err(TrajectoryReadError::NotATrajectory {
+            path: path.to_owned(),
             header,
-            TRAJECTORY_HEADER
-        ));
+        });
     }
     reader
         .deserialize()
         .enumerate()
-        .map(|(i, row)| row.map_err(|e| format!("{}: row {}: {e}", path.display(), i + 2)))
+        .map(|(i, row)| {
+            row.map_err(|source| TrajectoryReadError::Row {
+                path: path.to_owned(),
+                row: i + 2,
+                source,
+            })
+        })
         .collect()
 }
 

@@ -37,6 +37,14 @@ impl Precision {
     }
 }
 
+/// Why [`run_cpu`] cannot run a member.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SimulateError {
+    /// The adaptive integrator is the f64 reference; it has no f32 path.
+    #[error("--integrator adaptive runs in f64 only (it is the reference); use --precision f64 or --integrator rk4")]
+    AdaptiveNeedsF64,
+}
+
 /// Simulates one member on the CPU, handing trajectory rows to `sink`.
 pub fn run_cpu(
     params: &PairParams,
@@ -44,13 +52,13 @@ pub fn run_cpu(
     integrator: Integrator,
     precision: Precision,
     sink: &mut dyn FnMut(&TrajectoryPoint),
-) -> Result<Metrics, String> {
+) -> Result<Metrics, SimulateError> {
     match (integrator, precision) {
         (Integrator::Rk4, Precision::F64) => Ok(run_rk4::<f64>(params, sim, sink)),
         (Integrator::Rk4, Precision::F32) => Ok(run_rk4::<f32>(params, sim, sink)),
-        (Integrator::Adaptive, Precision::F64) => Ok(run_adaptive(params, sim, &AdaptiveOptions::default(), sink)),
-        (Integrator::Adaptive, Precision::F32) => Err(
-            "--integrator adaptive runs in f64 only (it is the reference); use --precision f64 or --integrator rk4".into(),
-        ),
+        (Integrator::Adaptive, Precision::F64) => {
+            Ok(run_adaptive(params, sim, &AdaptiveOptions::default(), sink))
+        }
+        (Integrator::Adaptive, Precision::F32) => Err(SimulateError::AdaptiveNeedsF64),
     }
 }

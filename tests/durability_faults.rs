@@ -184,9 +184,23 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .on_notice(notify);
     let dir = t.join("stopped");
     let e = run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_err();
-    let StudyError::Run(m) = &e else {
+    let StudyError::Chunk {
+        chunk: 2,
+        start: 20,
+        end: 30,
+        done: 20,
+        total: 50,
+        source,
+        ..
+    } = &e
+    else {
         panic!("{e:?}")
     };
+    assert!(
+        matches!(**source, RunnerError::FailedTwice { .. }),
+        "{source:?}"
+    );
+    let m = e.to_string();
     assert!(m.contains("chunk 2 (members [20, 30)) failed"), "{m}");
     assert!(m.contains("FAKE error on adapter fake-2 in chunk [20, 30), again on a fresh device: boom on fake-2"), "{m}");
     assert!(m.contains("20 of 50 members are done and kept in"), "{m}");

@@ -101,12 +101,15 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
 
     let dir = t.join("stopped");
     let e = run_until(&study, &dir, Existing::Refuse, 30);
-    assert_eq!(
-        e,
-        StudyError::Interrupted {
-            done: 30,
-            total: 90
-        }
+    assert!(
+        matches!(
+            e,
+            StudyError::Interrupted {
+                done: 30,
+                total: 90
+            }
+        ),
+        "{e:?}"
     );
     assert_eq!(e.to_string(), "interrupted: 30 of 90 members done");
     let m = manifest(&dir);
@@ -128,12 +131,15 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
     // Stopped again during the resume, then resumed with another --chunk
     // (ignored, with a note: the chunking is the study directory's).
     let e = run_until(&study, &dir, Existing::Resume, 60);
-    assert_eq!(
-        e,
-        StudyError::Interrupted {
-            done: 60,
-            total: 90
-        }
+    assert!(
+        matches!(
+            e,
+            StudyError::Interrupted {
+                done: 60,
+                total: 90
+            }
+        ),
+        "{e:?}"
     );
     let mut opts = options(&dir, Existing::Resume);
     opts.chunk_size = Some(7);

@@ -468,7 +468,7 @@ fn a_second_process_on_the_same_directory_is_refused_at_once_naming_the_holder()
 
 #[test]
 fn a_slurm_array_task_names_its_shard_and_a_gappy_array_is_refused() {
-    use gearsim::ensemble::shard::slurm_shard;
+    use gearsim::ensemble::shard::{slurm_shard, ShardError};
     let env = |pairs: &'static [(&'static str, &'static str)]| {
         move |k: &str| {
             pairs
@@ -495,8 +495,24 @@ fn a_slurm_array_task_names_its_shard_and_a_gappy_array_is_refused() {
         ("SLURM_ARRAY_TASK_COUNT", "4"),
     ]);
     let e = slurm_shard(&gappy).unwrap_err();
-    assert!(e.contains("not contiguous") && e.contains("--shard"), "{e}");
+    assert!(
+        matches!(
+            e,
+            ShardError::SlurmNotContiguous {
+                id: 2,
+                min: 0,
+                max: 6,
+                count: 4
+            }
+        ),
+        "{e}"
+    );
+    let m = e.to_string();
+    assert!(m.contains("not contiguous") && m.contains("--shard"), "{m}");
     let partial = env(&[("SLURM_ARRAY_TASK_ID", "2")]);
     let e = slurm_shard(&partial).unwrap_err();
-    assert!(e.contains("SLURM_ARRAY_TASK_MIN"), "{e}");
+    assert!(
+        matches!(&e, ShardError::SlurmUnset { name } if name == "SLURM_ARRAY_TASK_MIN"),
+        "{e}"
+    );
 }

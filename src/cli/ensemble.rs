@@ -256,7 +256,7 @@ fn default_out(config: &Path, shard: Option<Shard>) -> PathBuf {
 pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let slurm = match args.shard {
         Some(_) => None,
-        None => slurm_shard(&|k| std::env::var(k).ok()).map_err(CliError::Input)?,
+        None => slurm_shard(&|k| std::env::var(k).ok())?,
     };
     if let Some((shard, why)) = slurm {
         if !args.quiet {
@@ -347,9 +347,9 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
             }
             return Ok(ExitCode::from(130));
         }
-        Err(StudyError::Run(m)) if out_dir.join(MANIFEST_JSON).is_file() => {
+        Err(e) if !e.is_bad_input() && out_dir.join(MANIFEST_JSON).is_file() => {
             return Err(CliError::Run(format!(
-                "{m}\nresume with: {}",
+                "{e}\nresume with: {}",
                 resume_command(args, &out_dir)
             )));
         }
@@ -485,5 +485,5 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
 
 /// The tables of the study's sensitivity, regression or cells files.
 fn analysis_tables(dir: &Path) -> Result<String, CliError> {
-    crate::ensemble::analysis::tables(dir).map_err(CliError::Run)
+    Ok(crate::ensemble::analysis::tables(dir)?)
 }

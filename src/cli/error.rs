@@ -1,7 +1,11 @@
 //! [`CliError`]: a command's failure, and the one place where a failure
 //! becomes an exit code (README, "The command line").
 
+use crate::ensemble::analysis::AnalysisFileError;
+use crate::ensemble::shard::ShardError;
 use crate::ensemble::StudyError;
+use crate::gpu::GpuError;
+use crate::simulate::SimulateError;
 use std::process::ExitCode;
 
 /// A command's failure: the command line's own (a flag, a file it writes)
@@ -18,6 +22,19 @@ pub enum CliError {
     /// A study's failure: bad input exits 2, the rest 1.
     #[error(transparent)]
     Study(#[from] StudyError),
+    /// A GPU's failure: a bad adapter filter or f64 where it is not offered
+    /// exits 2, a device failure 1.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A bad `--shard`, or a Slurm array that names none (exit 2).
+    #[error(transparent)]
+    Shard(#[from] ShardError),
+    /// A study's analysis files could not be shown (exit 1).
+    #[error(transparent)]
+    Analysis(#[from] AnalysisFileError),
+    /// A run the CPU cannot do (exit 2).
+    #[error(transparent)]
+    Simulate(#[from] SimulateError),
 }
 
 impl CliError {
@@ -25,8 +42,13 @@ impl CliError {
     /// the command reports a stop itself, with 130).
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            CliError::Input(_) | CliError::Study(StudyError::Input(_)) => ExitCode::from(2),
-            CliError::Run(_) | CliError::Study(_) => ExitCode::from(1),
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Study(e) if e.is_bad_input() => ExitCode::from(2),
+            CliError::Gpu(e) if e.is_bad_input() => ExitCode::from(2),
+            CliError::Simulate(_) | CliError::Shard(_) => ExitCode::from(2),
+            CliError::Run(_) | CliError::Study(_) | CliError::Gpu(_) | CliError::Analysis(_) => {
+                ExitCode::from(1)
+            }
         }
     }
 }

@@ -242,16 +242,6 @@ pub(crate) fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
     })
 }
 
-/// A GPU error as a command's failure: a bad `--adapter` or f64 where it is
-/// not offered is bad input (exit 2), the rest a device failure (exit 1).
-pub(crate) fn gpu_error(e: crate::gpu::GpuError) -> CliError {
-    if e.is_bad_input() {
-        CliError::Input(e.to_string())
-    } else {
-        CliError::Run(e.to_string())
-    }
-}
-
 /// A trajectory CSV writer on a new file at `path`.
 pub(crate) fn trajectory_writer(
     path: &std::path::Path,

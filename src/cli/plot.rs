@@ -47,7 +47,8 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
                 .map(load_config)
                 .transpose()?
                 .map(|c| c.pair_params());
-            let points = crate::output::read_trajectory(csv).map_err(CliError::Input)?;
+            let points =
+                crate::output::read_trajectory(csv).map_err(|e| CliError::Input(e.to_string()))?;
             if let (Some(p), Some(path)) = (&params, config) {
                 let sim = load_config(path)?.sim_settings();
                 crate::plot::check_matches(&points, p, &sim).map_err(|why| {

@@ -1,7 +1,7 @@
 //! `gearsim run`: one member from a config, on the CPU or a GPU.
 
 use super::progress::RunProgress;
-use super::{gpu_error, load_config, plot_error, CliError, DeviceChoice};
+use super::{load_config, plot_error, CliError, DeviceChoice};
 use crate::output::{metrics_json, metrics_table, TrajectoryWriter};
 use crate::simulate::{run_cpu, Integrator, Precision};
 use std::path::PathBuf;
@@ -91,8 +91,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let metrics = match args.device {
         DeviceChoice::Cpu => {
             let precision = args.precision.unwrap_or(Precision::F64);
-            run_cpu(&params, &sim, args.integrator, precision, &mut sink)
-                .map_err(CliError::Input)?
+            run_cpu(&params, &sim, args.integrator, precision, &mut sink)?
         }
         DeviceChoice::Gpu | DeviceChoice::Auto => {
             // the adapter --device gpu filters by, or the one auto chose (None: the CPU)
@@ -112,7 +111,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     precision,
                     ..Default::default()
                 };
-                let mut engine = crate::gpu::GpuEngine::new(&options).map_err(gpu_error)?;
+                let mut engine = crate::gpu::GpuEngine::new(&options)?;
                 eprintln!(
                     "running on {} in {}",
                     engine.adapter_label(),
@@ -123,8 +122,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     .map_err(|e| CliError::Run(e.to_string()))?
             } else {
                 let precision = args.precision.unwrap_or(Precision::F64);
-                run_cpu(&params, &sim, args.integrator, precision, &mut sink)
-                    .map_err(CliError::Input)?
+                run_cpu(&params, &sim, args.integrator, precision, &mut sink)?
             }
         }
     };

@@ -413,11 +413,10 @@ fn remove_stale(path: &Path) -> Result<(), StudyError> {
 /// section where `dir/check.csv` exists.
 pub(crate) fn summarize_dir(dir: &Path) -> Result<Summary, StudyError> {
     let members_csv = dir.join(super::run::MEMBERS_CSV);
-    let failed = |e: MembersCsvError| StudyError::Run(e.to_string());
-    let mut summary = super::summary::summarize(&members_csv).map_err(failed)?;
+    let mut summary = super::summary::summarize(&members_csv)?;
     let check_csv = dir.join(CHECK_CSV);
     if check_csv.exists() {
-        summary.check = Some(check_summary(&members_csv, &check_csv, &summary).map_err(failed)?);
+        summary.check = Some(check_summary(&members_csv, &check_csv, &summary)?);
     }
     Ok(summary)
 }

@@ -80,10 +80,7 @@ pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRu
     let cpu = |precision: Option<Precision>| -> Result<Box<dyn MemberRunner>, StudyError> {
         let precision = precision.unwrap_or(Precision::F64);
         Ok(match threads {
-            Some(n) if own_pool => Box::new(
-                CpuRunner::with_threads(precision, n)
-                    .map_err(|e| StudyError::Run(e.to_string()))?,
-            ),
+            Some(n) if own_pool => Box::new(CpuRunner::with_threads(precision, n)?),
             _ => Box::new(CpuRunner::new(precision)),
         })
     };

@@ -140,8 +140,16 @@ pub struct Manifest {
     pub outputs: std::collections::BTreeMap<String, FileRecord>,
 }
 
-fn io_err(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Run(format!("cannot {what} {}: {e}", path.display()))
+fn io_err(
+    what: &'static str,
+    path: &Path,
+    e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+) -> StudyError {
+    StudyError::Io {
+        what,
+        path: path.to_owned(),
+        source: e.into(),
+    }
 }
 
 /// SHA-256 (hex) of `bytes`.

@@ -251,8 +251,6 @@ pub fn any_runner(
             return Err(StudyError::Input(e.to_string()));
         }
     }
-    let r = choice
-        .retrying(notify)
-        .map_err(|e| StudyError::Run(e.to_string()))?;
+    let r = choice.retrying(notify)?;
     Ok(Box::new(r))
 }

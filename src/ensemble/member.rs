@@ -20,6 +20,7 @@
 use super::durable::Manifest;
 use super::plan::{Member, Study};
 use super::run::{split_study_toml, MEMBERS_CSV, STUDY_TOML};
+use super::runner::RunnerError;
 use super::study::Provenance;
 use super::{members, StudyError};
 use crate::config::Config;
@@ -243,7 +244,7 @@ impl StudyDir {
             at.ok_or_else(|| StudyError::Run(format!("member {i} is not simulated in its chunk")))?;
         let metrics = gpu
             .run_members(&to_run, self.study.sim_settings())
-            .map_err(|e| StudyError::Run(e.to_string()))?;
+            .map_err(RunnerError::from)?;
         Ok(metrics[at])
     }
 }
@@ -318,8 +319,7 @@ impl Engine {
             precision: device.precision,
             ..GpuOptions::default()
         };
-        let engine = GpuEngine::from_adapter(adapter, &options)
-            .map_err(|e| StudyError::Run(e.to_string()))?;
+        let engine = GpuEngine::from_adapter(adapter, &options).map_err(RunnerError::from)?;
         Ok(Engine::Gpu(Box::new(engine)))
     }
 
@@ -333,16 +333,17 @@ impl Engine {
             (Engine::Cpu(precision), sink) => {
                 let mut none = |_: &TrajectoryPoint| {};
                 let sink = sink.unwrap_or(&mut none);
-                run_cpu(p, sim, Integrator::Rk4, *precision, sink).map_err(StudyError::Run)
+                run_cpu(p, sim, Integrator::Rk4, *precision, sink)
+                    .map_err(|e| StudyError::Run(e.to_string()))
             }
             // untraced: the study's kernel, as a chunk of one member
             (Engine::Gpu(engine), None) => engine
                 .run_members(std::slice::from_ref(p), sim)
                 .map(|m| m[0])
-                .map_err(|e| StudyError::Run(e.to_string())),
+                .map_err(|e| RunnerError::from(e).into()),
             (Engine::Gpu(engine), Some(sink)) => engine
                 .run_single(p, sim, sink)
-                .map_err(|e| StudyError::Run(e.to_string())),
+                .map_err(|e| RunnerError::from(e).into()),
         }
     }
 }

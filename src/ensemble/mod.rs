@@ -80,8 +80,10 @@ pub use study::{
 pub use summary::{summarize, Summary};
 
 /// Why a study could not run: bad input (a config, a key, a distribution, an
-/// invalid member, shards that do not merge) or a failed run (device, I/O).
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+/// invalid member, shards that do not merge: [`StudyError::is_bad_input`])
+/// or a failed run (device, I/O), with the error that caused it as its
+/// source where there is one.
+#[derive(Debug, thiserror::Error)]
 pub enum StudyError {
     /// Bad input (the command line exits 2).
     #[error("{0}")]
@@ -98,6 +100,59 @@ pub enum StudyError {
         /// Members of the shard.
         total: u64,
     },
+    /// A file or directory of the study could not be read or written.
+    #[error("cannot {what} {path}: {source}", path = path.display())]
+    Io {
+        /// What was done (`write`, `sync`, `create the directory`, ...).
+        what: &'static str,
+        /// The file or directory.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A chunk failed on its runner; the finished chunks are kept.
+    #[error(
+        "chunk {chunk} (members [{start}, {end})) failed: {source}\n{done} of {total} members are done and kept in {dir}",
+        dir = dir.display()
+    )]
+    Chunk {
+        /// The chunk's number in the shard.
+        chunk: u64,
+        /// Its first member.
+        start: u64,
+        /// One past its last member.
+        end: u64,
+        /// Members of the shard finished and kept.
+        done: u64,
+        /// Members of the shard.
+        total: u64,
+        /// The study directory.
+        dir: std::path::PathBuf,
+        /// The runner's error.
+        #[source]
+        source: Box<RunnerError>,
+    },
+    /// A runner (a device) could not be started.
+    #[error(transparent)]
+    Runner(Box<RunnerError>),
+    /// A members.csv or check.csv could not be read.
+    #[error(transparent)]
+    MembersCsv(#[from] members::MembersCsvError),
+}
+
+impl From<RunnerError> for StudyError {
+    fn from(e: RunnerError) -> Self {
+        StudyError::Runner(Box::new(e))
+    }
+}
+
+impl StudyError {
+    /// Whether the input is at fault (a config, a flag, a directory of
+    /// another study) rather than the run (the command line exits 2, not 1).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, StudyError::Input(_))
+    }
 }
 
 impl From<lock::LockError> for StudyError {

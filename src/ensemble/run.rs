@@ -154,8 +154,16 @@ pub struct StudyReport {
     pub fallback: Option<FallbackRecord>,
 }
 
-fn io_error(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Run(format!("cannot {what} {}: {e}", path.display()))
+fn io_error(
+    what: &'static str,
+    path: &Path,
+    e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+) -> StudyError {
+    StudyError::Io {
+        what,
+        path: path.to_owned(),
+        source: e.into(),
+    }
 }
 
 fn input(msg: impl Into<String>) -> StudyError {
@@ -488,12 +496,15 @@ fn compute_chunk(
             if options.stop.is_set() {
                 return Err(StudyError::Interrupted { done, total });
             }
-            return Err(StudyError::Run(format!(
-                "chunk {k} (members [{}, {})) failed: {e}\n{done} of {total} members are done and kept in {}",
-                members.start,
-                members.end,
-                dir.display()
-            )));
+            return Err(StudyError::Chunk {
+                chunk: k,
+                start: members.start,
+                end: members.end,
+                done,
+                total,
+                dir: dir.to_owned(),
+                source: Box::new(e),
+            });
         }
     };
     if results.len() != to_run.len() {

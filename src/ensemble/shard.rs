@@ -14,21 +14,68 @@ pub struct Shard {
     pub count: u64,
 }
 
+/// Why a shard, or the shard of a Slurm array task, is not one.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardError {
+    /// N = 0.
+    #[error("--shard I/N needs N >= 1")]
+    NoShards,
+    /// I >= N.
+    #[error("--shard {index}/{count}: I is zero-based and must be below N (0..={last}), as a Slurm array 0-{last} passes it", last = count - 1)]
+    IndexTooLarge {
+        /// I.
+        index: u64,
+        /// N.
+        count: u64,
+    },
+    /// Not `I/N` with whole numbers.
+    #[error("--shard {text:?}: expected I/N with whole numbers, zero-based, e.g. 0/4 (the first of four)")]
+    Syntax {
+        /// The text given.
+        text: String,
+    },
+    /// A Slurm array variable is missing.
+    #[error("SLURM_ARRAY_TASK_ID is set but {name} is not; give --shard I/N")]
+    SlurmUnset {
+        /// The variable.
+        name: String,
+    },
+    /// A Slurm array variable is not a whole number.
+    #[error("{name}={value:?} is not a whole number; give --shard I/N")]
+    SlurmNotANumber {
+        /// The variable.
+        name: String,
+        /// Its value.
+        value: String,
+    },
+    /// The Slurm job array has gaps (e.g. `--array=0-6:2`).
+    #[error(
+        "the Slurm job array (SLURM_ARRAY_TASK_ID={id}, MIN={min}, MAX={max}, COUNT={count}) is not contiguous, \
+         so its task cannot name a shard; give --shard I/N (e.g. --shard $SLURM_ARRAY_TASK_ID/N)"
+    )]
+    SlurmNotContiguous {
+        /// SLURM_ARRAY_TASK_ID.
+        id: u64,
+        /// SLURM_ARRAY_TASK_MIN.
+        min: u64,
+        /// SLURM_ARRAY_TASK_MAX.
+        max: u64,
+        /// SLURM_ARRAY_TASK_COUNT.
+        count: u64,
+    },
+}
+
 impl Shard {
     /// The whole study (`0/1`).
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
 
     /// Shard `index` of `count`; refuses `count == 0` and `index >= count`.
-    pub fn new(index: u64, count: u64) -> Result<Self, String> {
+    pub fn new(index: u64, count: u64) -> Result<Self, ShardError> {
         if count == 0 {
-            return Err("--shard I/N needs N >= 1".to_owned());
+            return Err(ShardError::NoShards);
         }
         if index >= count {
-            return Err(format!(
-                "--shard {index}/{count}: I is zero-based and must be below N (0..={}), as a Slurm array 0-{} passes it",
-                count - 1,
-                count - 1
-            ));
+            return Err(ShardError::IndexTooLarge { index, count });
         }
         Ok(Shard { index, count })
     }
@@ -47,13 +94,11 @@ impl fmt::Display for Shard {
 }
 
 impl FromStr for Shard {
-    type Err = String;
+    type Err = ShardError;
 
     /// `I/N`, e.g. `3/8`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || {
-            format!("--shard {s:?}: expected I/N with whole numbers, zero-based, e.g. 0/4 (the first of four)")
-        };
+    fn from_str(s: &str) -> Result<Self, ShardError> {
+        let bad = || ShardError::Syntax { text: s.to_owned() };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let i: u64 = i.trim().parse().map_err(|_| bad())?;
         let n: u64 = n.trim().parse().map_err(|_| bad())?;
@@ -66,17 +111,16 @@ impl FromStr for Shard {
 /// outside a job array; an error for an array that is not contiguous.
 pub fn slurm_shard(
     var: &dyn Fn(&str) -> Option<String>,
-) -> Result<Option<(Shard, String)>, String> {
+) -> Result<Option<(Shard, String)>, ShardError> {
     if var("SLURM_ARRAY_TASK_ID").is_none() {
         return Ok(None);
     }
-    let num = |k: &str| -> Result<u64, String> {
-        let v = var(k).ok_or_else(|| {
-            format!("SLURM_ARRAY_TASK_ID is set but {k} is not; give --shard I/N")
-        })?;
-        v.trim()
-            .parse()
-            .map_err(|_| format!("{k}={v:?} is not a whole number; give --shard I/N"))
+    let num = |k: &str| -> Result<u64, ShardError> {
+        let v = var(k).ok_or_else(|| ShardError::SlurmUnset { name: k.to_owned() })?;
+        v.trim().parse().map_err(|_| ShardError::SlurmNotANumber {
+            name: k.to_owned(),
+            value: v.clone(),
+        })
     };
     let (id, min, max, count) = (
         num("SLURM_ARRAY_TASK_ID")?,
@@ -85,10 +129,12 @@ pub fn slurm_shard(
         num("SLURM_ARRAY_TASK_COUNT")?,
     );
     if max < min || max - min + 1 != count || id < min || id > max {
-        return Err(format!(
-            "the Slurm job array (SLURM_ARRAY_TASK_ID={id}, MIN={min}, MAX={max}, COUNT={count}) is not contiguous, \
-             so its task cannot name a shard; give --shard I/N (e.g. --shard $SLURM_ARRAY_TASK_ID/N)"
-        ));
+        return Err(ShardError::SlurmNotContiguous {
+            id,
+            min,
+            max,
+            count,
+        });
     }
     let shard = Shard::new(id - min, count)?;
     let why = format!(
@@ -119,7 +165,12 @@ mod tests {
             "2/4".parse::<Shard>().unwrap(),
             Shard { index: 2, count: 4 }
         );
-        assert!("4/4".parse::<Shard>().unwrap_err().contains("zero-based"));
-        assert!("1-4".parse::<Shard>().is_err());
+        let e = "4/4".parse::<Shard>().unwrap_err();
+        assert_eq!(e, ShardError::IndexTooLarge { index: 4, count: 4 });
+        assert!(e.to_string().contains("zero-based"), "{e}");
+        assert!(matches!(
+            "1-4".parse::<Shard>(),
+            Err(ShardError::Syntax { .. })
+        ));
     }
 }

@@ -113,31 +113,54 @@ fn to_json<T: serde::Serialize>(v: &T) -> String {
     s
 }
 
+/// Why the analysis files of a study could not be shown.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisFileError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}", path = path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file is not the JSON gearsim writes.
+    #[error("{path}: {source}", path = path.display())]
+    Parse {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
 /// The tables of the analysis files in `dir` (empty when it has none), for
 /// the terminal.
-pub fn tables(dir: &Path) -> Result<String, String> {
-    let read = |name: &str| -> Result<Option<String>, String> {
-        match std::fs::read_to_string(dir.join(name)) {
-            Ok(t) => Ok(Some(t)),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(format!("cannot read {}: {e}", dir.join(name).display())),
-        }
-    };
-    let parse = |name: &str, text: &str| format!("{}: {text}", dir.join(name).display());
+pub fn tables(dir: &Path) -> Result<String, AnalysisFileError> {
+    fn report<T: serde::de::DeserializeOwned>(
+        dir: &Path,
+        name: &str,
+    ) -> Result<Option<T>, AnalysisFileError> {
+        let path = dir.join(name);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(AnalysisFileError::Read { path, source }),
+        };
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|source| AnalysisFileError::Parse { path, source })
+    }
     let mut out = String::new();
-    if let Some(t) = read(SENSITIVITY_JSON)? {
-        let r: sobol_report::SobolReport =
-            serde_json::from_str(&t).map_err(|e| parse(SENSITIVITY_JSON, &e.to_string()))?;
+    if let Some(r) = report::<sobol_report::SobolReport>(dir, SENSITIVITY_JSON)? {
         out.push_str(&r.table());
     }
-    if let Some(t) = read(REGRESSION_JSON)? {
-        let r: regression_report::RegressionReport =
-            serde_json::from_str(&t).map_err(|e| parse(REGRESSION_JSON, &e.to_string()))?;
+    if let Some(r) = report::<regression_report::RegressionReport>(dir, REGRESSION_JSON)? {
         out.push_str(&r.table());
     }
-    if let Some(t) = read(CELLS_JSON)? {
-        let r: cells::CellsReport =
-            serde_json::from_str(&t).map_err(|e| parse(CELLS_JSON, &e.to_string()))?;
+    if let Some(r) = report::<cells::CellsReport>(dir, CELLS_JSON)? {
         out.push_str(&r.table());
     }
     Ok(out)
