@@ -260,6 +260,61 @@ pub(crate) fn trajectory_writer(
     })
 }
 
+/// Checks before a run that an output file can be written where `flag`
+/// (`--metrics`, `--plot`, ...) puts it: its extension is one of
+/// `extensions` (lower case, without the dot), it is not a directory, and
+/// its directory exists and takes a new file. The message names the flag,
+/// the path and the fix.
+pub(crate) fn check_output_file(
+    flag: &str,
+    path: &std::path::Path,
+    extensions: &[&str],
+) -> Result<(), String> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if !extensions.contains(&ext.as_str()) {
+        let want: Vec<String> = extensions.iter().map(|e| format!(".{e}")).collect();
+        return Err(format!(
+            "{flag} {}: the file name must end in {}",
+            path.display(),
+            want.join(" or ")
+        ));
+    }
+    if path.is_dir() {
+        return Err(format!(
+            "{flag} {}: is a directory; give a file name in it",
+            path.display()
+        ));
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(format!(
+            "{flag} {}: the directory {} does not exist; create it (mkdir -p {}) or write elsewhere",
+            path.display(),
+            parent.display(),
+            parent.display()
+        ));
+    }
+    // a probe file, removed at once: permissions, a read-only filesystem
+    let probe = parent.join(format!(".gearsim-probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(format!(
+            "{flag} {}: cannot write in {}: {e}; write elsewhere",
+            path.display(),
+            parent.display()
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -40,8 +40,7 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
     match command {
         PlotCommand::Trajectory { csv, config, out } => {
             crate::plot::check_extension(out).map_err(plot_error)?;
-            crate::output::check_output_file("--out", out, &["png", "svg"])
-                .map_err(CliError::Input)?;
+            super::check_output_file("--out", out, &["png", "svg"]).map_err(CliError::Input)?;
             let params = config
                 .as_deref()
                 .map(load_config)

@@ -158,7 +158,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
 /// written where they point, with the right extension, and the trajectory
 /// is not too large without `--allow-large` (all exit 2).
 fn check_run_outputs(args: &RunArgs, sim: &crate::integrate::SimSettings) -> Result<(), CliError> {
-    use crate::output::check_output_file;
+    use super::check_output_file;
     if let Some(path) = &args.metrics {
         check_output_file("--metrics", path, &["json"]).map_err(CliError::Input)?;
     }

@@ -309,26 +309,101 @@ pub fn write_chunk_record(chunks_dir: &Path, rec: &ChunkRecord) -> Result<(), St
     write_durable(&path, text.as_bytes())
 }
 
+/// Why a chunk file (or its record) in a study directory cannot be trusted.
+#[derive(Debug, thiserror::Error)]
+pub enum ChunkFileError {
+    /// The chunk has no record file.
+    #[error("it has no record ({path} is missing)", path = path.display())]
+    NoRecord {
+        /// The record file.
+        path: PathBuf,
+    },
+    /// The record file could not be read.
+    #[error("cannot read {path}: {source}", path = path.display())]
+    RecordUnreadable {
+        /// The record file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: io::Error,
+    },
+    /// The record file is not a chunk record.
+    #[error("{path} is not a chunk record ({source})", path = path.display())]
+    NotARecord {
+        /// The record file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The record is another chunk's.
+    #[error("{path} is the record of members [{first}, {end})", path = path.display())]
+    OtherMembers {
+        /// The record file.
+        path: PathBuf,
+        /// Its first member.
+        first: u64,
+        /// One past its last member.
+        end: u64,
+    },
+    /// The chunk is not one of the study's chunking.
+    #[error("not a chunk of this study's chunking")]
+    NotOfThisChunking,
+    /// The chunk file is missing.
+    #[error("missing")]
+    Missing,
+    /// The chunk file could not be read.
+    #[error("cannot read it: {0}")]
+    Unreadable(#[source] io::Error),
+    /// Another length than its record's.
+    #[error("{got} bytes, the manifest says {want} (truncated or overwritten)")]
+    Length {
+        /// Bytes of the file.
+        got: u64,
+        /// Bytes recorded.
+        want: u64,
+    },
+    /// Another SHA-256 than its record's (the first 12 hex digits of each).
+    #[error("its SHA-256 is {got}..., the manifest says {want}... (corrupted)")]
+    Checksum {
+        /// The file's.
+        got: String,
+        /// The record's.
+        want: String,
+    },
+    /// Its rows are not those of its members.
+    #[error(transparent)]
+    Rows(#[from] super::members::MembersCsvError),
+    /// Its parameter columns are not its members' ([`super::Study::check_param_columns`]).
+    #[error("{0}")]
+    Params(String),
+}
+
 /// The record of the chunk of members [first, end) in `chunks_dir`, or why
 /// there is none that can be trusted.
-pub fn read_chunk_record(chunks_dir: &Path, first: u64, end: u64) -> Result<ChunkRecord, String> {
+pub fn read_chunk_record(
+    chunks_dir: &Path,
+    first: u64,
+    end: u64,
+) -> Result<ChunkRecord, ChunkFileError> {
     let path = chunks_dir.join(chunk_record_name(first, end));
     let text = match fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Err(format!("it has no record ({} is missing)", path.display()))
+            return Err(ChunkFileError::NoRecord { path })
         }
-        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+        Err(source) => return Err(ChunkFileError::RecordUnreadable { path, source }),
     };
-    let rec: ChunkRecord = serde_json::from_str(&text)
-        .map_err(|e| format!("{} is not a chunk record ({e})", path.display()))?;
+    let rec: ChunkRecord = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(source) => return Err(ChunkFileError::NotARecord { path, source }),
+    };
     if (rec.first, rec.end) != (first, end) {
-        return Err(format!(
-            "{} is the record of members [{}, {})",
-            path.display(),
-            rec.first,
-            rec.end
-        ));
+        return Err(ChunkFileError::OtherMembers {
+            path,
+            first: rec.first,
+            end: rec.end,
+        });
     }
     Ok(rec)
 }
@@ -381,21 +456,20 @@ impl Manifest {
 
 /// The bytes of the file at `path` when it has length `bytes` and SHA-256
 /// `sha256`, else why not (unreadable, length, then checksum).
-pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, String> {
-    let data = fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
+pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, ChunkFileError> {
+    let data = fs::read(path).map_err(ChunkFileError::Unreadable)?;
     if data.len() as u64 != bytes {
-        return Err(format!(
-            "{} bytes, the manifest says {bytes} (truncated or overwritten)",
-            data.len()
-        ));
+        return Err(ChunkFileError::Length {
+            got: data.len() as u64,
+            want: bytes,
+        });
     }
     let got = sha256_hex(&data);
     if got != sha256 {
-        return Err(format!(
-            "its SHA-256 is {}..., the manifest says {}... (corrupted)",
-            &got[..12],
-            &sha256[..sha256.len().min(12)]
-        ));
+        return Err(ChunkFileError::Checksum {
+            got: got[..12].to_owned(),
+            want: sha256.chars().take(12).collect(),
+        });
     }
     Ok(data)
 }
@@ -484,11 +558,15 @@ mod tests {
         assert_eq!(r.bytes, 5);
         assert_eq!(r.sha256, sha256_hex(b"hello"));
         assert!(check_file(&p, 5, &r.sha256).is_ok());
-        assert!(check_file(&p, 4, &r.sha256)
-            .unwrap_err()
-            .contains("truncated"));
-        assert!(check_file(&p, 5, &sha256_hex(b"x"))
-            .unwrap_err()
-            .contains("corrupted"));
+        assert!(matches!(
+            check_file(&p, 4, &r.sha256),
+            Err(ChunkFileError::Length { got: 5, want: 4 })
+        ));
+        let e = check_file(&p, 5, &sha256_hex(b"x")).unwrap_err();
+        assert!(
+            matches!(&e, ChunkFileError::Checksum { want, .. } if *want == sha256_hex(b"x")[..12]),
+            "{e}"
+        );
+        assert!(e.to_string().contains("corrupted"), "{e}");
     }
 }

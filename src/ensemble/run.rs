@@ -50,9 +50,9 @@ use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
-    write_chunk_record, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord, FileRecord, Hasher,
-    Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON, PARTIAL_SUFFIX,
-    RECORD_SUFFIX,
+    write_chunk_record, ChunkFileError, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord,
+    FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
+    PARTIAL_SUFFIX, RECORD_SUFFIX,
 };
 use super::lock::{DirLock, LOCK_FILE};
 use super::members;
@@ -1090,9 +1090,9 @@ impl Session {
             let verdict = match on_disk.remove(&first) {
                 Some(end) if end == rec.end => self.prove(study, &rec),
                 _ if self.plan().index_of(rec.first, rec.end).is_none() => {
-                    Err("not a chunk of this study's chunking".to_owned())
+                    Err(ChunkFileError::NotOfThisChunking)
                 }
-                _ => Err("missing".to_owned()),
+                _ => Err(ChunkFileError::Missing),
             };
             match verdict {
                 Ok(()) => {
@@ -1182,16 +1182,17 @@ impl Session {
 
     /// Ok when the chunk file of `rec` has its length and SHA-256, whole rows
     /// of its members, and their parameter columns; else why not.
-    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), String> {
+    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), ChunkFileError> {
         if self.plan().index_of(rec.first, rec.end).is_none() {
-            return Err("not a chunk of this study's chunking".to_owned());
+            return Err(ChunkFileError::NotOfThisChunking);
         }
         let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
         let data = check_file(&path, rec.bytes, &rec.sha256)?;
         let name = path.display().to_string();
-        members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)
-            .map_err(|e| e.to_string())?;
-        study.check_param_columns(&data, rec.first..rec.end)
+        members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
+        study
+            .check_param_columns(&data, rec.first..rec.end)
+            .map_err(ChunkFileError::Params)
     }
 
     /// Removes a chunk that is not kept, and its record.
