@@ -147,7 +147,7 @@ pub fn make_runner(
         }
     }
     let faults = match std::env::var(crate::ensemble::gpu_runner::INJECT_FAULT_ENV) {
-        Ok(v) => FaultPlan::parse(&v).map_err(CliError::Input)?,
+        Ok(v) => FaultPlan::parse(&v).map_err(|e| CliError::Input(e.to_string()))?,
         Err(_) => None,
     };
     let request = RunnerRequest {

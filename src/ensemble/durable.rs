@@ -374,9 +374,9 @@ pub enum ChunkFileError {
     /// Its rows are not those of its members.
     #[error(transparent)]
     Rows(#[from] super::members::MembersCsvError),
-    /// Its parameter columns are not its members' ([`super::Study::check_param_columns`]).
-    #[error("{0}")]
-    Params(String),
+    /// Its parameter columns are not its members'.
+    #[error(transparent)]
+    Params(#[from] super::plan::ParamColumnsError),
 }
 
 /// The record of the chunk of members [first, end) in `chunks_dir`, or why

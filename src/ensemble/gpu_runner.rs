@@ -38,6 +38,14 @@ pub const GPU_MIN_CHUNK_MEMBERS: usize = 1 << 14;
 /// The environment variable of the fault-injection testing hook.
 pub const INJECT_FAULT_ENV: &str = "GEARSIM_INJECT_GPU_FAULT";
 
+/// A value of [`INJECT_FAULT_ENV`] that is not `K` or `K:COUNT`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{INJECT_FAULT_ENV}={value:?}: expected CHUNK or CHUNK:COUNT (a testing hook)")]
+pub struct FaultPlanError {
+    /// The value given.
+    pub value: String,
+}
+
 /// Injected device failures (a testing hook): chunk `chunk` fails `count`
 /// times, counted across all runners that share the plan (clones share it).
 #[derive(Clone, Debug)]
@@ -58,12 +66,13 @@ impl FaultPlan {
 
     /// The plan of the value `v` of [`INJECT_FAULT_ENV`] (`K` or `K:COUNT`);
     /// `None` for an empty value.
-    pub fn parse(v: &str) -> Result<Option<FaultPlan>, String> {
+    pub fn parse(v: &str) -> Result<Option<FaultPlan>, FaultPlanError> {
         if v.trim().is_empty() {
             return Ok(None);
         }
-        let bad =
-            || format!("{INJECT_FAULT_ENV}={v:?}: expected CHUNK or CHUNK:COUNT (a testing hook)");
+        let bad = || FaultPlanError {
+            value: v.to_owned(),
+        };
         let (k, n) = match v.split_once(':') {
             Some((k, n)) => (k, n.trim().parse::<u32>().map_err(|_| bad())?),
             None => (v, 1),

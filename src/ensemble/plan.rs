@@ -56,6 +56,43 @@ fn input(msg: impl Into<String>) -> StudyError {
     StudyError::Input(msg.into())
 }
 
+/// Why rows of members.csv are not the members a study gives
+/// ([`Study::check_param_columns`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ParamColumnsError {
+    /// More rows than members.
+    #[error("rows past member {last} (it should end there)")]
+    PastTheEnd {
+        /// The last member.
+        last: u64,
+    },
+    /// Fewer rows than members.
+    #[error("{rows} rows, members {}..{} need {}", members.start, members.end, members.end - members.start)]
+    RowCount {
+        /// Rows found.
+        rows: u64,
+        /// The members expected.
+        members: Range<u64>,
+    },
+    /// A member that cannot be sampled.
+    #[error(transparent)]
+    Member(Box<StudyError>),
+    /// A parameter column that is not what (seed, member) gives.
+    #[error("member {member}: {column} is {got:?}, seed {seed} gives {want} (rows of another seed or study, or edited)")]
+    Differs {
+        /// The member.
+        member: u64,
+        /// The column's name.
+        column: String,
+        /// The field as written.
+        got: String,
+        /// The study's seed.
+        seed: u64,
+        /// The field the study gives.
+        want: String,
+    },
+}
+
 impl Study {
     /// Checks `ensemble` against `config` (the config without its
     /// `[ensemble]` table; `members`/`seed` overrides already applied).
@@ -328,33 +365,35 @@ impl Study {
     /// varied values, `backlash_m`) that (seed, member) gives: rows of
     /// another seed or study are told from this one's by their parameters
     /// alone. Else the first row that differs, its column and both values.
-    pub fn check_param_columns(&self, rows: &[u8], members: Range<u64>) -> Result<(), String> {
+    pub fn check_param_columns(
+        &self,
+        rows: &[u8],
+        members: Range<u64>,
+    ) -> Result<(), ParamColumnsError> {
         let mut next = members.start;
         for line in rows.split_inclusive(|&c| c == b'\n') {
             if next >= members.end {
-                return Err(format!(
-                    "rows past member {} (it should end there)",
-                    members.end - 1
-                ));
+                return Err(ParamColumnsError::PastTheEnd {
+                    last: members.end - 1,
+                });
             }
             self.check_row(next, line)?;
             next += 1;
         }
         if next != members.end {
-            return Err(format!(
-                "{} rows, members {}..{} need {}",
-                next - members.start,
-                members.start,
-                members.end,
-                members.end - members.start
-            ));
+            return Err(ParamColumnsError::RowCount {
+                rows: next - members.start,
+                members,
+            });
         }
         Ok(())
     }
 
     /// One row of [`Study::check_param_columns`].
-    pub fn check_row(&self, i: u64, line: &[u8]) -> Result<(), String> {
-        let m = self.member(i).map_err(|e| e.to_string())?;
+    pub fn check_row(&self, i: u64, line: &[u8]) -> Result<(), ParamColumnsError> {
+        let m = self
+            .member(i)
+            .map_err(|e| ParamColumnsError::Member(Box::new(e)))?;
         let mut want = vec![i.to_string()];
         want.extend(m.values.iter().map(|&v| super::members::format_number(v)));
         want.push(super::members::format_number(m.backlash_m));
@@ -365,11 +404,13 @@ impl Study {
         for (name, want) in names.iter().zip(&want) {
             let field = got.next().unwrap_or_default();
             if field != want.as_bytes() {
-                return Err(format!(
-                    "member {i}: {name} is {:?}, seed {} gives {want} (rows of another seed or study, or edited)",
-                    String::from_utf8_lossy(field),
-                    self.ensemble.seed
-                ));
+                return Err(ParamColumnsError::Differs {
+                    member: i,
+                    column: (*name).to_owned(),
+                    got: String::from_utf8_lossy(field).into_owned(),
+                    seed: self.ensemble.seed,
+                    want: want.clone(),
+                });
             }
         }
         Ok(())
@@ -619,7 +660,7 @@ fn grid_design(
                 "[ensemble.grid] axis \"{key}\" is also in {other}; a key is either an axis or varied, once"
             )));
         }
-        let values = a.points().map_err(input)?;
+        let values = a.points().map_err(|e| input(e.to_string()))?;
         vary.push(Varied {
             key: VARY_KEYS[pos],
             param,

@@ -1190,9 +1190,7 @@ impl Session {
         let data = check_file(&path, rec.bytes, &rec.sha256)?;
         let name = path.display().to_string();
         members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
-        study
-            .check_param_columns(&data, rec.first..rec.end)
-            .map_err(ChunkFileError::Params)
+        Ok(study.check_param_columns(&data, rec.first..rec.end)?)
     }
 
     /// Removes a chunk that is not kept, and its record.

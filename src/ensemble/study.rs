@@ -113,28 +113,67 @@ pub struct GridAxis {
     pub linspace: Option<Vec<f64>>,
 }
 
+/// Why an `[ensemble.grid]` axis is not a valid one.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GridAxisError {
+    /// Both or neither of `values` and `linspace`.
+    #[error("[ensemble.grid] axis \"{key}\": give exactly one of values = [..] and linspace = [first, last, count]")]
+    ValuesOrLinspace {
+        /// The axis's key.
+        key: String,
+    },
+    /// `values = []`.
+    #[error("[ensemble.grid] axis \"{key}\": values = []: an axis needs at least one value")]
+    Empty {
+        /// The axis's key.
+        key: String,
+    },
+    /// A value that is not finite.
+    #[error("[ensemble.grid] axis \"{key}\": the value {value} is not finite; give finite values")]
+    NotFinite {
+        /// The axis's key.
+        key: String,
+        /// The value.
+        value: f64,
+    },
+    /// A `linspace` of other than three entries.
+    #[error("[ensemble.grid] axis \"{key}\": linspace has {len} entries; give linspace = [first, last, count]")]
+    LinspaceLength {
+        /// The axis's key.
+        key: String,
+        /// Its entries.
+        len: usize,
+    },
+    /// A `linspace` count that is not a whole number from 1 to 10^6.
+    #[error(
+        "[ensemble.grid] axis \"{key}\": linspace count = {count} is not a whole number from 1 to 1000000; \
+         give linspace = [first, last, count] with count the number of points (first and last included)"
+    )]
+    LinspaceCount {
+        /// The axis's key.
+        key: String,
+        /// The count given.
+        count: f64,
+    },
+}
+
 impl GridAxis {
     /// The axis values, or why the entry is not a valid axis.
-    pub fn points(&self) -> Result<Vec<f64>, String> {
+    pub fn points(&self) -> Result<Vec<f64>, GridAxisError> {
         let key = &self.key;
         let values = match (&self.values, &self.linspace) {
             (Some(v), None) => v.clone(),
             (None, Some(l)) => linspace_points(key, l)?,
-            _ => {
-                return Err(format!(
-                    "[ensemble.grid] axis \"{key}\": give exactly one of values = [..] and linspace = [first, last, count]"
-                ))
-            }
+            _ => return Err(GridAxisError::ValuesOrLinspace { key: key.clone() }),
         };
         if values.is_empty() {
-            return Err(format!(
-                "[ensemble.grid] axis \"{key}\": values = []: an axis needs at least one value"
-            ));
+            return Err(GridAxisError::Empty { key: key.clone() });
         }
-        if let Some(x) = values.iter().find(|x| !x.is_finite()) {
-            return Err(format!(
-                "[ensemble.grid] axis \"{key}\": the value {x} is not finite; give finite values"
-            ));
+        if let Some(&value) = values.iter().find(|x| !x.is_finite()) {
+            return Err(GridAxisError::NotFinite {
+                key: key.clone(),
+                value,
+            });
         }
         Ok(values)
     }
@@ -142,18 +181,18 @@ impl GridAxis {
 
 /// The points of `linspace = [first, last, count]` (CONVENTIONS.md: first
 /// and last included, like numpy's linspace).
-fn linspace_points(key: &str, l: &[f64]) -> Result<Vec<f64>, String> {
+fn linspace_points(key: &str, l: &[f64]) -> Result<Vec<f64>, GridAxisError> {
     let &[first, last, count] = l else {
-        return Err(format!(
-            "[ensemble.grid] axis \"{key}\": linspace has {} entries; give linspace = [first, last, count]",
-            l.len()
-        ));
+        return Err(GridAxisError::LinspaceLength {
+            key: key.to_owned(),
+            len: l.len(),
+        });
     };
     if !(count >= 1.0 && count.fract() == 0.0 && count <= 1e6) {
-        return Err(format!(
-            "[ensemble.grid] axis \"{key}\": linspace count = {count} is not a whole number from 1 to 1000000; \
-             give linspace = [first, last, count] with count the number of points (first and last included)"
-        ));
+        return Err(GridAxisError::LinspaceCount {
+            key: key.to_owned(),
+            count,
+        });
     }
     let n = count as u64;
     Ok((0..n)
