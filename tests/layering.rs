@@ -28,6 +28,9 @@ const FORBIDDEN: &[(&str, &str)] = &[
     ),
     ("env::args", "the command line is the CLI's"),
     ("indicatif", "progress display is the CLI's"),
+    ("is_terminal", "the library knows no terminal"),
+    ("io::stderr", "the library prints nothing"),
+    ("io::stdout", "the library prints nothing"),
     (
         "signal_hook",
         "signal handling is the CLI's (src/cli/signals.rs)",

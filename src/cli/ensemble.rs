@@ -357,6 +357,19 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     };
     print!("{}", report.summary.table());
     print!("{}", analysis_tables(&report.out_dir)?);
+    tell_the_result(args, &study, shard, &report);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// stderr after a finished study: the files written and the rate (unless
+/// quiet), a move to the CPU, diverged and jammed members, the check's
+/// warnings.
+fn tell_the_result(
+    args: &EnsembleArgs,
+    study: &Study,
+    shard: Shard,
+    report: &crate::ensemble::StudyReport,
+) {
     if !args.quiet {
         let n = report.members.end - report.members.start;
         let info = &report.runner;
@@ -416,7 +429,6 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     for w in report.summary.check.iter().flat_map(|c| &c.warnings) {
         eprintln!("warning: {w}");
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 /// What stderr says of the `jammed` of `total` members of a study.

@@ -61,7 +61,9 @@ pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRu
         ref faults,
     } = *request;
     if threads == Some(0) {
-        return Err(StudyError::Input("--threads must be at least 1".into()));
+        return Err(StudyError::Input(
+            "the thread count must be at least 1".into(),
+        ));
     }
     if device == DeviceRequest::Cpu && (adapter.is_some() || fallback_cpu) {
         return Err(StudyError::Input(
