@@ -2,7 +2,7 @@
 //! [`merge_studies`](crate::ensemble::merge_studies).
 //!
 //! `gearsim ensemble` installs SIGINT/SIGTERM handlers that set the study's
-//! [`StopFlag`]: the study stops after (CPU: abandons) the chunk in flight,
+//! [`StopFlag`](crate::ensemble::StopFlag): the study stops after (CPU: abandons) the chunk in flight,
 //! keeps everything finished, prints
 //! `interrupted: N of M members done; resume with: gearsim ensemble CONFIG --out DIR --resume ...`
 //! and exits 130. A second signal exits at once (also with 130; the finished
