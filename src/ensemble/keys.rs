@@ -90,9 +90,19 @@ impl Param {
     }
 }
 
-/// The position of `key` in [`VARY_KEYS`], or a message listing the allowed keys.
-pub fn lookup(key: &str) -> Result<usize, String> {
-    VARY_KEYS.iter().position(|k| *k == key).ok_or_else(|| {
+/// A key of `[ensemble.vary]` (or a grid axis) that no member can vary.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}", self.message())]
+pub struct VaryKeyError {
+    /// The key given.
+    pub key: String,
+}
+
+impl VaryKeyError {
+    /// The message: the key (long values cut), a hint (the nearest key, or
+    /// where tolerance stacks go) and the keys that can vary.
+    fn message(&self) -> String {
+        let key = self.key.as_str();
         let hint = if key.starts_with("tolerances.") || key.starts_with("ensemble.") {
             " (tolerance stacks go in [ensemble.tolerances], not in [ensemble.vary])".to_owned()
         } else {
@@ -105,7 +115,17 @@ pub fn lookup(key: &str) -> Result<usize, String> {
             key.escape_default(),
             VARY_KEYS.join(", ")
         ))
-    })
+    }
+}
+
+/// The position of `key` in [`VARY_KEYS`], or why it is none.
+pub fn lookup(key: &str) -> Result<usize, VaryKeyError> {
+    VARY_KEYS
+        .iter()
+        .position(|k| *k == key)
+        .ok_or_else(|| VaryKeyError {
+            key: key.to_owned(),
+        })
 }
 
 /// The fields of a distribution table (`{ normal = ..., min = ... }`).
@@ -180,7 +200,8 @@ fn parse_ensemble(text: &str) -> Result<Option<StudyConfig>, crate::config::Conf
     let doc: Doc = toml::from_str(text).map_err(|e| Config::schema_error_in(text, &e))?;
     if let Some(ensemble) = &doc.ensemble {
         for key in ensemble.vary.keys() {
-            if let Err(m) = lookup(key) {
+            if let Err(e) = lookup(key) {
+                let m = e.to_string();
                 return Err(Config::located_error(text, &["ensemble", "vary", key], &m));
             }
         }

@@ -105,7 +105,7 @@ impl Study {
         config.validate().map_err(|e| input(e.to_string()))?;
         let mut vary = Vec::new();
         for (key, dist) in &ensemble.vary {
-            let pos = keys::lookup(key).map_err(input)?;
+            let pos = keys::lookup(key).map_err(|e| input(e.to_string()))?;
             let param = checked_param(&config, pos, "[ensemble.vary]", key)?;
             dist.validate(key).map_err(|e| input(e.to_string()))?;
             vary.push(Varied {
@@ -644,8 +644,12 @@ fn grid_design(
     let mut axes = Vec::new();
     for (q, a) in grid.axes.iter().enumerate() {
         let key = a.key.as_str();
-        let pos = keys::lookup(key)
-            .map_err(|e| input(e.replacen("[ensemble.vary]", "[ensemble.grid] axis", 1)))?;
+        let pos = keys::lookup(key).map_err(|e| {
+            input(
+                e.to_string()
+                    .replacen("[ensemble.vary]", "[ensemble.grid] axis", 1),
+            )
+        })?;
         let param = checked_param(config, pos, "[ensemble.grid] axis", key)?;
         if vary.iter().any(|v| v.param_index == pos as u32) {
             let other = if vary
