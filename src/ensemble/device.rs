@@ -114,3 +114,58 @@ pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRu
     };
     Ok(ChosenRunner { runner, note })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(device: DeviceRequest) -> RunnerRequest<'static> {
+        RunnerRequest {
+            device,
+            precision: None,
+            threads: None,
+            adapter: None,
+            fallback_cpu: false,
+            faults: None,
+        }
+    }
+
+    #[test]
+    fn the_cpu_runs_in_f64_unless_asked_and_says_nothing() {
+        let chosen = make_runner(&request(DeviceRequest::Cpu), Box::new(|_| {})).unwrap();
+        let info = chosen.runner.describe();
+        assert_eq!(
+            (info.device.as_str(), info.precision),
+            ("cpu", Precision::F64)
+        );
+        assert!(chosen.note.is_none());
+        let f32 = RunnerRequest {
+            precision: Some(Precision::F32),
+            ..request(DeviceRequest::Cpu)
+        };
+        let chosen = make_runner(&f32, Box::new(|_| {})).unwrap();
+        assert_eq!(chosen.runner.describe().precision, Precision::F32);
+    }
+
+    #[test]
+    fn gpu_options_on_the_cpu_and_no_threads_are_bad_input() {
+        let bad = [
+            RunnerRequest {
+                threads: Some(0),
+                ..request(DeviceRequest::Cpu)
+            },
+            RunnerRequest {
+                adapter: Some("llvmpipe"),
+                ..request(DeviceRequest::Cpu)
+            },
+            RunnerRequest {
+                fallback_cpu: true,
+                ..request(DeviceRequest::Cpu)
+            },
+        ];
+        for r in &bad {
+            let e = make_runner(r, Box::new(|_| {})).err().expect("refused");
+            assert!(e.is_bad_input(), "{e}");
+        }
+    }
+}
