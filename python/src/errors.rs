@@ -93,7 +93,8 @@ pub fn run_error(py: Python<'_>, message: &str) -> PyErr {
 pub fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
     match e {
         StudyError::Input(m) => input_error(py, &m),
-        e @ (StudyError::Run(_) | StudyError::Interrupted { .. }) => run_error(py, &e.to_string()),
+        e if e.is_bad_input() => input_error(py, &e.to_string()),
+        e => run_error(py, &e.to_string()),
     }
 }
 

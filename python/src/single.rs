@@ -171,7 +171,7 @@ pub fn run(
             None => {
                 let precision = precision.unwrap_or(Precision::F64);
                 let m = run_cpu(&params, &sim, integrator, precision, &mut sink)
-                    .map_err(RunFailure::Input)?;
+                    .map_err(|e| RunFailure::Input(e.to_string()))?;
                 Ok((m, format!("cpu in {}", precision.name())))
             }
             Some(filter) => {

@@ -81,7 +81,11 @@ fn make_runner(args: &DeviceArgs) -> Result<(Box<dyn MemberRunner>, Option<Strin
             fallback_cpu: None,
             faults: None,
         };
-        let runner = choice.retrying().map_err(Failure::Device)?;
+        // a retried or failed chunk is said on stderr, as the CLI says it
+        let notify = Box::new(|m: &str| eprintln!("warning: {m}"));
+        let runner = choice
+            .retrying(notify)
+            .map_err(|e| Failure::Device(e.to_string()))?;
         Ok(Box::new(runner))
     };
     match args.device.as_str() {

@@ -50,9 +50,9 @@ use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
-    write_chunk_record, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord, FileRecord, Hasher,
-    Manifest, CHUNKS_DIR, CHUNK_DELAY_ENV, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
-    PARTIAL_SUFFIX, PAUSE_MID_WRITE_ENV, RECORD_SUFFIX,
+    write_chunk_record, ChunkFileError, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord,
+    FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
+    PARTIAL_SUFFIX, RECORD_SUFFIX,
 };
 use super::lock::{DirLock, LOCK_FILE};
 use super::members;
@@ -154,8 +154,16 @@ pub struct StudyReport {
     pub fallback: Option<FallbackRecord>,
 }
 
-fn io_error(what: &str, path: &Path, e: impl std::fmt::Display) -> StudyError {
-    StudyError::Run(format!("cannot {what} {}: {e}", path.display()))
+fn io_error(
+    what: &'static str,
+    path: &Path,
+    e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+) -> StudyError {
+    StudyError::Io {
+        what,
+        path: path.to_owned(),
+        source: e.into(),
+    }
 }
 
 fn input(msg: impl Into<String>) -> StudyError {
@@ -247,12 +255,40 @@ pub struct StudyHooks<'a> {
 /// on 2 cores for the default study.
 pub const CHECK_BLOCK_MEMBERS: u64 = 1 << 16;
 
+/// Testing hooks of a study run, injected by the caller (the command line
+/// reads them from [`super::durable::PAUSE_MID_WRITE_ENV`] and
+/// [`super::durable::CHUNK_DELAY_ENV`]); the
+/// default has none.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TestHooks {
+    /// Write half of this chunk's temporary file, fsync it, call `paused`
+    /// and sleep (up to 10 minutes) before finishing it, so that a test can
+    /// kill the run mid-write deterministically.
+    pub pause_mid_write: Option<u64>,
+    /// Told the chunk number when the run pauses mid-write.
+    pub paused: Option<fn(u64)>,
+    /// Sleep this long after each chunk, so that a test can stop a short
+    /// study part way.
+    pub chunk_delay: Option<Duration>,
+}
+
 /// [`run_study`] with all of [`StudyHooks`].
 pub fn run_study_with_hooks(
     study: &Study,
     options: &StudyOptions,
     runner: &mut dyn MemberRunner,
     hooks: StudyHooks,
+) -> Result<StudyReport, StudyError> {
+    run_study_with_test_hooks(study, options, runner, hooks, TestHooks::default())
+}
+
+/// [`run_study_with_hooks`] with [`TestHooks`].
+pub fn run_study_with_test_hooks(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    hooks: StudyHooks,
+    test_hooks: TestHooks,
 ) -> Result<StudyReport, StudyError> {
     let StudyHooks {
         progress,
@@ -327,8 +363,7 @@ pub fn run_study_with_hooks(
     let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
 
     // 4. The missing chunks.
-    let pause_at: Option<u64> = env_number(PAUSE_MID_WRITE_ENV);
-    let delay = env_number(CHUNK_DELAY_ENV).map(Duration::from_millis);
+    let delay = test_hooks.chunk_delay;
     let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
     let found_done = done;
     progress(done, total);
@@ -354,13 +389,13 @@ pub fn run_study_with_hooks(
         )?;
         chunk_rows(&mut text, &sampled, results);
         let now = runner.describe();
-        let record = session.write_chunk(k, &members, text.as_bytes(), pause_at, &now)?;
+        let record = session.write_chunk(k, &members, text.as_bytes(), &test_hooks, &now)?;
         session.done.insert(members.start, record);
         done += members.end - members.start;
         session.save_if_due()?;
         progress(done, total);
         if let Some(d) = delay {
-            // Testing hook (see CHUNK_DELAY_ENV).
+            // Testing hook (see TestHooks::chunk_delay).
             std::thread::sleep(d);
         }
     }
@@ -461,12 +496,15 @@ fn compute_chunk(
             if options.stop.is_set() {
                 return Err(StudyError::Interrupted { done, total });
             }
-            return Err(StudyError::Run(format!(
-                "chunk {k} (members [{}, {})) failed: {e}\n{done} of {total} members are done and kept in {}",
-                members.start,
-                members.end,
-                dir.display()
-            )));
+            return Err(StudyError::Chunk {
+                chunk: k,
+                start: members.start,
+                end: members.end,
+                done,
+                total,
+                dir: dir.to_owned(),
+                source: Box::new(e),
+            });
         }
     };
     if results.len() != to_run.len() {
@@ -479,11 +517,6 @@ fn compute_chunk(
         )));
     }
     Ok((sampled, results))
-}
-
-/// A testing hook's number from the environment.
-fn env_number(name: &str) -> Option<u64> {
-    std::env::var(name).ok().and_then(|v| v.trim().parse().ok())
 }
 
 /// The members.csv rows of a chunk into `text`: the results in order for
@@ -1057,9 +1090,9 @@ impl Session {
             let verdict = match on_disk.remove(&first) {
                 Some(end) if end == rec.end => self.prove(study, &rec),
                 _ if self.plan().index_of(rec.first, rec.end).is_none() => {
-                    Err("not a chunk of this study's chunking".to_owned())
+                    Err(ChunkFileError::NotOfThisChunking)
                 }
-                _ => Err("missing".to_owned()),
+                _ => Err(ChunkFileError::Missing),
             };
             match verdict {
                 Ok(()) => {
@@ -1149,15 +1182,15 @@ impl Session {
 
     /// Ok when the chunk file of `rec` has its length and SHA-256, whole rows
     /// of its members, and their parameter columns; else why not.
-    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), String> {
+    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), ChunkFileError> {
         if self.plan().index_of(rec.first, rec.end).is_none() {
-            return Err("not a chunk of this study's chunking".to_owned());
+            return Err(ChunkFileError::NotOfThisChunking);
         }
         let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
         let data = check_file(&path, rec.bytes, &rec.sha256)?;
         let name = path.display().to_string();
         members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
-        study.check_param_columns(&data, rec.first..rec.end)
+        Ok(study.check_param_columns(&data, rec.first..rec.end)?)
     }
 
     /// Removes a chunk that is not kept, and its record.
@@ -1174,7 +1207,7 @@ impl Session {
         k: u64,
         members: &Range<u64>,
         bytes: &[u8],
-        pause_at: Option<u64>,
+        test_hooks: &TestHooks,
         info: &RunnerInfo,
     ) -> Result<ChunkRecord, StudyError> {
         let path = self
@@ -1194,12 +1227,13 @@ impl Session {
         };
         write_chunk_record(&self.chunks_dir, &record)?;
         let mut f = DurableFile::create(&path)?;
-        if pause_at == Some(k) {
-            // Testing hook (see PAUSE_MID_WRITE_ENV).
+        if test_hooks.pause_mid_write == Some(k) {
             let half = bytes.len() / 2;
             f.write(&bytes[..half])?;
             f.sync()?;
-            eprintln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}");
+            if let Some(paused) = test_hooks.paused {
+                paused(k);
+            }
             std::thread::sleep(Duration::from_secs(600));
             f.write(&bytes[half..])?;
         } else {

@@ -7,7 +7,7 @@
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
     run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
-    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
+    RunnerError, RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
 };
 use gearsim::integrate::SimSettings;
 use gearsim::metrics::Metrics;
@@ -79,7 +79,11 @@ struct Faulty {
 }
 
 impl MemberRunner for Faulty {
-    fn run(&mut self, members: &[PairParams], sim: &SimSettings) -> Result<Vec<Metrics>, String> {
+    fn run(
+        &mut self,
+        members: &[PairParams],
+        sim: &SimSettings,
+    ) -> Result<Vec<Metrics>, RunnerError> {
         self.cpu.run(members, sim)
     }
     fn run_chunk(
@@ -87,9 +91,9 @@ impl MemberRunner for Faulty {
         chunk: &ChunkContext,
         members: &[PairParams],
         sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, String> {
+    ) -> Result<Vec<Metrics>, RunnerError> {
         if self.plan.strikes(chunk.index) {
-            return Err(format!("boom on fake-{}", self.serial));
+            return Err(RunnerError::Other(format!("boom on fake-{}", self.serial)));
         }
         self.cpu.run_chunk(chunk, members, sim)
     }
@@ -180,9 +184,23 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
         .on_notice(notify);
     let dir = t.join("stopped");
     let e = run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_err();
-    let StudyError::Run(m) = &e else {
+    let StudyError::Chunk {
+        chunk: 2,
+        start: 20,
+        end: 30,
+        done: 20,
+        total: 50,
+        source,
+        ..
+    } = &e
+    else {
         panic!("{e:?}")
     };
+    assert!(
+        matches!(**source, RunnerError::FailedTwice { .. }),
+        "{source:?}"
+    );
+    let m = e.to_string();
     assert!(m.contains("chunk 2 (members [20, 30)) failed"), "{m}");
     assert!(m.contains("FAKE error on adapter fake-2 in chunk [20, 30), again on a fresh device: boom on fake-2"), "{m}");
     assert!(m.contains("20 of 50 members are done and kept in"), "{m}");

@@ -28,6 +28,7 @@ mod gpu_ensemble;
 mod gpu_layout;
 mod gpu_paper_cases;
 mod gpu_progress;
+mod layering;
 mod plot;
 mod progress_tty;
 mod readme_cli;
