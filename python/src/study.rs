@@ -5,11 +5,10 @@
 use crate::convert::source_of;
 use crate::errors::{device_error, input_error, run_error, study_error, study_text_error, Origin};
 use crate::single::parse_precision;
-use gearsim::ensemble::gpu_runner::GpuChoice;
 use gearsim::ensemble::size::StudySize;
 use gearsim::ensemble::{
-    run_study_with_hooks, CpuRunner, Existing, MemberRunner, Shard, StopFlag, Study, StudyError,
-    StudyHooks, StudyOptions, StudyReport,
+    make_runner, run_study_with_hooks, DeviceRequest, Existing, MemberRunner, RunnerRequest, Shard,
+    StopFlag, Study, StudyError, StudyHooks, StudyOptions, StudyReport,
 };
 use gearsim::simulate::Precision;
 use pyo3::prelude::*;
@@ -63,53 +62,36 @@ struct DeviceArgs {
     adapter: Option<String>,
 }
 
-/// The runner for `args`, as `gearsim ensemble --device` builds it (a GPU
-/// runner retries a failed chunk once on a fresh device), and for auto the
-/// line saying what it took and why.
-fn make_runner(args: &DeviceArgs) -> Result<(Box<dyn MemberRunner>, Option<String>), Failure> {
-    let cpu = |p: Option<Precision>| Box::new(CpuRunner::new(p.unwrap_or(Precision::F64)));
-    let gpu = |adapter: Option<String>| -> Result<Box<dyn MemberRunner>, Failure> {
-        let options = gearsim::gpu::GpuOptions {
-            adapter: adapter.clone(),
-            precision: args.precision.unwrap_or(Precision::F32),
-            ..Default::default()
-        };
-        gearsim::gpu::find_adapter(&options).map_err(|e| Failure::Device(e.to_string()))?;
-        let choice = GpuChoice {
-            precision: args.precision,
-            adapter,
-            fallback_cpu: None,
-            faults: None,
-        };
-        // a retried or failed chunk is said on stderr, as the CLI says it
-        let notify = Box::new(|m: &str| eprintln!("warning: {m}"));
-        let runner = choice
-            .retrying(notify)
-            .map_err(|e| Failure::Device(e.to_string()))?;
-        Ok(Box::new(runner))
-    };
-    match args.device.as_str() {
-        "cpu" if args.adapter.is_some() => Err(Failure::Input(
-            "adapter selects a GPU adapter; it needs device=\"gpu\" or \"auto\"".into(),
-        )),
-        "cpu" => Ok((cpu(args.precision), None)),
-        "gpu" => Ok((gpu(args.adapter.clone())?, None)),
-        "auto" => {
-            let choice = gearsim::ensemble::auto::detect(args.adapter.as_deref(), args.precision);
-            let note = choice.describe(args.precision);
-            match choice {
-                gearsim::ensemble::auto::Choice::Gpu { adapter, .. } => {
-                    Ok((gpu(Some(adapter.name))?, Some(note)))
-                }
-                gearsim::ensemble::auto::Choice::Cpu { .. } => {
-                    Ok((cpu(args.precision), Some(note)))
-                }
-            }
+/// The runner for `args`: the library's [`make_runner`], as `gearsim
+/// ensemble --device` builds it (a GPU runner retries a failed chunk once on
+/// a fresh device, its notices on stderr as the CLI prints them), and for
+/// auto the line saying what it took and why.
+fn runner_for(args: &DeviceArgs) -> Result<(Box<dyn MemberRunner>, Option<String>), Failure> {
+    let device = match args.device.as_str() {
+        "cpu" => DeviceRequest::Cpu,
+        "gpu" => DeviceRequest::Gpu,
+        "auto" => DeviceRequest::Auto,
+        other => {
+            return Err(Failure::Input(format!(
+                "device {other:?} is not known; use \"cpu\", \"gpu\" or \"auto\""
+            )))
         }
-        other => Err(Failure::Input(format!(
-            "device {other:?} is not known; use \"cpu\", \"gpu\" or \"auto\""
-        ))),
-    }
+    };
+    let request = RunnerRequest {
+        device,
+        precision: args.precision,
+        threads: None,
+        adapter: args.adapter.as_deref(),
+        fallback_cpu: false,
+        faults: None,
+    };
+    let notify = Box::new(|m: &str| eprintln!("warning: {m}"));
+    // a device that is missing or fails is a DeviceError, a bad request a ConfigError
+    let chosen = make_runner(&request, notify).map_err(|e| match e.is_bad_input() {
+        true => Failure::Input(e.to_string()),
+        false => Failure::Device(e.to_string()),
+    })?;
+    Ok((chosen.runner, chosen.note))
 }
 
 /// Refuses a study past the limits of `gearsim::ensemble::size` unless
@@ -151,7 +133,7 @@ fn work(
     allow_large: bool,
     progress: &Progress,
 ) -> Result<StudyReport, Failure> {
-    let (mut runner, note) = make_runner(device)?;
+    let (mut runner, note) = runner_for(device)?;
     if let Some(note) = note {
         progress.note(note);
     }
