@@ -114,7 +114,7 @@ pub struct MemberRow {
     pub backlash_m: f64,
     /// The metrics in [`Metrics::NAMES`] order; NaN where the field is
     /// empty (a member that is not ok).
-    pub metrics: [f64; 11],
+    pub metrics: [f64; Metrics::NAMES.len()],
     /// ok, jammed or diverged (with its time).
     pub status: Status,
 }
@@ -328,12 +328,15 @@ pub fn parse_record(
             .parse::<f64>()
             .map_err(|_| bad(col, "not a number"))
     };
-    if rec.len() != p + 15 {
+    // member, the parameters, backlash_m, the metrics, status, diverged_at_s
+    let metrics = Metrics::NAMES.len();
+    let want = 1 + p + 1 + metrics + STATUS_COLUMNS.len();
+    if rec.len() != want {
         return Err(MembersCsvError::FieldCount {
             path: path.to_owned(),
             line,
             got: rec.len(),
-            want: p + 15,
+            want,
         });
     }
     row.member = field(0)
@@ -344,7 +347,7 @@ pub fn parse_record(
         row.params.push(num(1 + j)?);
     }
     row.backlash_m = num(1 + p)?;
-    let status_col = 13 + p;
+    let status_col = 2 + p + metrics;
     row.status = match field(status_col) {
         "ok" => Status::Ok,
         "jammed" => Status::Jammed,
@@ -355,7 +358,7 @@ pub fn parse_record(
     };
     // an ok member has every metric; the others none (see push_row)
     let ok = row.status == Status::Ok;
-    for k in 0..11 {
+    for k in 0..metrics {
         let col = 2 + p + k;
         row.metrics[k] = match (ok, field(col)) {
             (true, _) => num(col)?,
