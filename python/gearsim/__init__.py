@@ -46,18 +46,7 @@ __all__ = [
 ConfigLike = Union[str, "os.PathLike[str]", Dict[str, Any]]
 
 #: The trajectory's columns, those of ``gearsim run --trajectory``'s CSV.
-TRAJECTORY_COLUMNS = (
-    "t_s",
-    "s_m",
-    "ds_m_s",
-    "theta1_rad",
-    "omega1_rad_s",
-    "theta2_rad",
-    "omega2_rad_s",
-    "force_n",
-    "side",
-    "pairs",
-)
+TRAJECTORY_COLUMNS = tuple(_gearsim.TRAJECTORY_COLUMNS)
 
 
 def _config_arg(config: ConfigLike) -> Any:

@@ -102,24 +102,11 @@ fn check_size(
     runner: &dyn MemberRunner,
     allow_large: bool,
 ) -> Result<(), Failure> {
-    let size = StudySize::estimate(
-        study,
-        &shard.range(study.members()),
-        runner.estimated_rate(),
-    )
-    .map_err(Failure::Study)?;
-    let info = runner.describe();
-    let device = format!(
-        "{} ({}, {})",
-        info.device,
-        info.adapter,
-        info.precision.name()
-    );
+    let (size, line) = StudySize::on_runner(study, shard, runner).map_err(Failure::Study)?;
     match (size.refusal(), allow_large) {
         (Some(why), false) => Err(Failure::Input(format!(
-            "the study is too large to start: {why}.\n{}\nRun fewer members (members=N), a larger \
-             simulation.dt_s or a shorter simulation.duration_s; or pass allow_large=True to start it anyway",
-            size.describe(&device)
+            "the study is too large to start: {why}.\n{line}\nRun fewer members (members=N), a larger \
+             simulation.dt_s or a shorter simulation.duration_s; or pass allow_large=True to start it anyway"
         ))),
         _ => Ok(()),
     }

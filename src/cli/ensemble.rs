@@ -176,17 +176,10 @@ fn test_hooks() -> TestHooks {
     }
 }
 
-/// `word` quoted for a POSIX shell where needed.
+/// `word` quoted for a POSIX shell where needed. A command-line word
+/// cannot hold a NUL byte, the one thing shlex refuses to quote.
 fn shell_word(word: &str) -> String {
-    let plain = !word.is_empty()
-        && word
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=@%+,".contains(c));
-    if plain {
-        word.to_owned()
-    } else {
-        format!("'{}'", word.replace('\'', "'\\''"))
-    }
+    shlex::try_quote(word).map_or_else(|_| word.to_owned(), |w| w.into_owned())
 }
 
 /// The command that resumes the study of `args` in `out_dir`: the config,
@@ -448,19 +441,7 @@ fn check_size(
     shard: Shard,
     runner: &dyn MemberRunner,
 ) -> Result<(), CliError> {
-    let size = StudySize::estimate(
-        study,
-        &shard.range(study.members()),
-        runner.estimated_rate(),
-    )?;
-    let info = runner.describe();
-    let device = format!(
-        "{} ({}, {})",
-        info.device,
-        info.adapter,
-        info.precision.name()
-    );
-    let line = size.describe(&device);
+    let (size, line) = StudySize::on_runner(study, shard, runner)?;
     if let (Some(why), false) = (size.refusal(), args.allow_large) {
         return Err(CliError::Input(format!(
             "{}: the study is too large to start: {why}.\n{line}\nRun fewer members (--members N, or shards of it with \

@@ -2,7 +2,7 @@
 //! floats in their shortest round-trip form (`2e-7`, not `0.0000002`), tables
 //! of plain values inline (`torque1_nm = { mean = 0.0, ... }`).
 
-use super::source::{Located, Node};
+use super::source::{key_tree, Located, Node};
 use serde::Serialize;
 use std::fmt::Write as _;
 use toml::{Table, Value};
@@ -15,7 +15,7 @@ pub(super) fn to_toml<T: Serialize>(value: &T) -> Result<String, toml::ser::Erro
     let Ok(table) = plain.parse::<Table>() else {
         return Ok(plain);
     };
-    let order: Option<Located<Node>> = toml::from_str(&plain).ok();
+    let order: Option<Located<Node>> = key_tree(&plain);
     let mut out = String::new();
     section(&mut out, &[], &table, order.as_ref().map(|o| &o.value));
     Ok(out)

@@ -2,18 +2,13 @@
 //! the dotted key at a span, so that every error names its key and line.
 //!
 //! toml reports the byte span of what it refused but not the key path. The
-//! document is therefore also read into a tree of its keys with their spans
-//! ([`Located`]), through toml's span protocol (the one [`toml::Spanned`]
-//! uses). Tables made implicit by dotted keys or headers (`[load.torque1_nm]`
-//! without `[load]`) have no span of their own; they take the union of their
-//! entries'. Should the protocol change, the tree is simply absent and errors
-//! lose their key but keep toml's message and position.
+//! document is therefore also parsed by toml_edit (the parser under toml),
+//! whose public API keeps the span of every key and value, into a tree of
+//! keys with their spans ([`Located`]). Tables made implicit by dotted keys
+//! or headers (`[load.torque1_nm]` without `[load]`) have no span of their
+//! own; they take the union of their entries'.
 
 use super::ConfigError;
-use serde::de::{self, Deserializer, IntoDeserializer, MapAccess, SeqAccess, Visitor};
-use serde::Deserialize;
-use std::fmt;
-use std::marker::PhantomData;
 use std::ops::Range;
 
 /// The config text, checked for TOML syntax, with its key tree.
@@ -34,7 +29,7 @@ impl<'a> Source<'a> {
         }
         Ok(Source {
             text,
-            tree: toml::from_str(text).ok(),
+            tree: key_tree(text),
         })
     }
 
@@ -317,162 +312,60 @@ pub(super) struct Located<T> {
     pub(super) value: T,
 }
 
-// The span protocol of toml (serde_spanned): a struct of this name and fields
-// is answered by a map start, end, value when the deserializer has a span, and
-// by the plain value when it has none.
-const SPANNED: &str = "$__serde_spanned_private_Spanned";
-const SPAN_START: &str = "$__serde_spanned_private_start";
-const SPAN_END: &str = "$__serde_spanned_private_end";
-const SPAN_VALUE: &str = "$__serde_spanned_private_value";
+/// The key tree of `text` with the spans toml_edit's parser records (the
+/// same offsets toml's errors use); `None` if `text` is not TOML.
+pub(super) fn key_tree(text: &str) -> Option<Located<Node>> {
+    let document = toml_edit::ImDocument::parse(text).ok()?;
+    Some(table_node(document.as_table()))
+}
 
-impl<'de, T: Deserialize<'de>> Deserialize<'de> for Located<T> {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_struct(
-            SPANNED,
-            &[SPAN_START, SPAN_END, SPAN_VALUE],
-            LocatedVisitor(PhantomData),
-        )
+fn table_node(table: &toml_edit::Table) -> Located<Node> {
+    let entries = table
+        .iter()
+        .map(|(name, item)| (located_key(table.key(name), name), item_node(item)))
+        .collect();
+    Located {
+        span: table.span(),
+        value: Node::Table(entries),
     }
 }
 
-struct LocatedVisitor<T>(PhantomData<T>);
-
-impl<T> LocatedVisitor<T> {
-    fn plain<'de, D: Deserializer<'de>>(d: D) -> Result<Located<T>, D::Error>
-    where
-        T: Deserialize<'de>,
-    {
-        Ok(Located {
+fn item_node(item: &toml_edit::Item) -> Located<Node> {
+    match item {
+        toml_edit::Item::Table(table) => table_node(table),
+        toml_edit::Item::ArrayOfTables(tables) => Located {
+            span: tables.span(),
+            value: Node::Array(tables.iter().map(table_node).collect()),
+        },
+        toml_edit::Item::Value(value) => value_node(value),
+        toml_edit::Item::None => Located {
             span: None,
-            value: T::deserialize(d)?,
-        })
+            value: Node::Leaf,
+        },
     }
 }
 
-impl<'de, T: Deserialize<'de>> Visitor<'de> for LocatedVisitor<T> {
-    type Value = Located<T>;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("any TOML value")
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Located<T>, A::Error> {
-        let first: Option<String> = map.next_key()?;
-        if first.as_deref() == Some(SPAN_START) {
-            let start: usize = map.next_value()?;
-            let _: Option<String> = map.next_key()?;
-            let end: usize = map.next_value()?;
-            let _: Option<String> = map.next_key()?;
-            let value: T = map.next_value()?;
-            return Ok(Located {
-                span: Some(start..end),
-                value,
-            });
-        }
-        Self::plain(de::value::MapAccessDeserializer::new(Rest { first, map }))
-    }
-
-    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Located<T>, A::Error> {
-        Self::plain(de::value::SeqAccessDeserializer::new(seq))
-    }
-
-    fn visit_str<E: de::Error>(self, v: &str) -> Result<Located<T>, E> {
-        Self::plain(v.into_deserializer())
-    }
-
-    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Located<T>, E> {
-        Self::plain(v.into_deserializer())
-    }
-
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Located<T>, E> {
-        Self::plain(v.into_deserializer())
-    }
-
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Located<T>, E> {
-        Self::plain(v.into_deserializer())
-    }
-
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Located<T>, E> {
-        Self::plain(v.into_deserializer())
+fn value_node(value: &toml_edit::Value) -> Located<Node> {
+    let node = match value {
+        toml_edit::Value::Array(items) => Node::Array(items.iter().map(value_node).collect()),
+        toml_edit::Value::InlineTable(table) => Node::Table(
+            table
+                .iter()
+                .map(|(name, v)| (located_key(table.key(name), name), value_node(v)))
+                .collect(),
+        ),
+        _ => Node::Leaf,
+    };
+    Located {
+        span: value.span(),
+        value: node,
     }
 }
 
-/// A map whose first key has already been read.
-struct Rest<A> {
-    first: Option<String>,
-    map: A,
-}
-
-impl<'de, A: MapAccess<'de>> MapAccess<'de> for Rest<A> {
-    type Error = A::Error;
-
-    fn next_key_seed<K: de::DeserializeSeed<'de>>(
-        &mut self,
-        seed: K,
-    ) -> Result<Option<K::Value>, A::Error> {
-        match self.first.take() {
-            Some(key) => seed.deserialize(key.into_deserializer()).map(Some),
-            None => self.map.next_key_seed(seed),
-        }
-    }
-
-    fn next_value_seed<V: de::DeserializeSeed<'de>>(
-        &mut self,
-        seed: V,
-    ) -> Result<V::Value, A::Error> {
-        self.map.next_value_seed(seed)
-    }
-}
-
-impl<'de> Deserialize<'de> for Node {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(NodeVisitor)
-    }
-}
-
-struct NodeVisitor;
-
-impl<'de> Visitor<'de> for NodeVisitor {
-    type Value = Node;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("any TOML value")
-    }
-
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Node, A::Error> {
-        let mut entries = Vec::new();
-        while let Some(entry) = map.next_entry()? {
-            entries.push(entry);
-        }
-        Ok(Node::Table(entries))
-    }
-
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Node, A::Error> {
-        let mut items = Vec::new();
-        while let Some(item) = seq.next_element()? {
-            items.push(item);
-        }
-        Ok(Node::Array(items))
-    }
-
-    fn visit_str<E: de::Error>(self, _: &str) -> Result<Node, E> {
-        Ok(Node::Leaf)
-    }
-
-    fn visit_bool<E: de::Error>(self, _: bool) -> Result<Node, E> {
-        Ok(Node::Leaf)
-    }
-
-    fn visit_i64<E: de::Error>(self, _: i64) -> Result<Node, E> {
-        Ok(Node::Leaf)
-    }
-
-    fn visit_u64<E: de::Error>(self, _: u64) -> Result<Node, E> {
-        Ok(Node::Leaf)
-    }
-
-    fn visit_f64<E: de::Error>(self, _: f64) -> Result<Node, E> {
-        Ok(Node::Leaf)
+fn located_key(key: Option<&toml_edit::Key>, name: &str) -> Located<String> {
+    Located {
+        span: key.and_then(toml_edit::Key::span),
+        value: name.to_owned(),
     }
 }
 

@@ -15,6 +15,8 @@
 
 use super::members::{format_number, header_line};
 use super::plan::Study;
+use super::runner::MemberRunner;
+use super::shard::Shard;
 use super::StudyError;
 use std::ops::Range;
 
@@ -110,6 +112,27 @@ impl StudySize {
             members_csv_bytes: header + per_row * members as f64,
             rate,
         })
+    }
+
+    /// The size of `shard` of `study` on `runner` (at its planning rate),
+    /// with its [`StudySize::describe`] line naming the runner's device,
+    /// adapter and precision.
+    pub fn on_runner(
+        study: &Study,
+        shard: Shard,
+        runner: &dyn MemberRunner,
+    ) -> Result<(StudySize, String), StudyError> {
+        let range = shard.range(study.members());
+        let size = StudySize::estimate(study, &range, runner.estimated_rate())?;
+        let info = runner.describe();
+        let device = format!(
+            "{} ({}, {})",
+            info.device,
+            info.adapter,
+            info.precision.name()
+        );
+        let line = size.describe(&device);
+        Ok((size, line))
     }
 
     /// Estimated seconds on the device (the check included).

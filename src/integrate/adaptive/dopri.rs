@@ -39,16 +39,17 @@ const A: [[f64; 6]; 7] = [
         11.0 / 84.0,
     ],
 ];
-/// 5th-order weights (= the last row of A; stage 7 is the FSAL stage).
-const B5: [f64; 7] = [
-    35.0 / 384.0,
-    0.0,
-    500.0 / 1113.0,
-    125.0 / 192.0,
-    -2187.0 / 6784.0,
-    11.0 / 84.0,
-    0.0,
-];
+/// 5th-order weights: the last row of A (the method is FSAL), and 0 for
+/// stage 7.
+const B5: [f64; 7] = {
+    let mut b = [0.0; 7];
+    let mut i = 0;
+    while i < 6 {
+        b[i] = A[6][i];
+        i += 1;
+    }
+    b
+};
 /// 5th- minus 4th-order weights (error estimate).
 const E: [f64; 7] = [
     71.0 / 57600.0,
