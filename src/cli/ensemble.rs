@@ -480,3 +480,28 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
 fn analysis_tables(dir: &Path) -> Result<String, CliError> {
     Ok(crate::ensemble::analysis::tables(dir)?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::shell_word;
+
+    #[test]
+    fn shell_words_split_back_to_themselves() {
+        for word in [
+            "out/backlash_mc",
+            "my study/o'brien.toml",
+            "",
+            "a$b`c\"d",
+            "é ü",
+        ] {
+            let quoted = shell_word(word);
+            assert_eq!(
+                shlex::split(&quoted),
+                Some(vec![word.to_owned()]),
+                "{quoted}"
+            );
+        }
+        assert_eq!(shell_word("out/shard_3"), "out/shard_3");
+        assert_eq!(shell_word("a b"), "'a b'");
+    }
+}
