@@ -38,6 +38,28 @@ fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `gearsim run CONFIG` with the `(flag, value)` pairs of `flags`.
+fn run_with(config: &str, flags: &[(&str, &str)]) -> Output {
+    let mut args = vec!["run", config];
+    for (flag, value) in flags {
+        args.extend([*flag, *value]);
+    }
+    gearsim(&args, &[])
+}
+
+/// `gearsim bench --device gpu EXTRA --members 64 --steps 10`.
+fn bench_gpu(extra: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut args = vec!["bench", "--device", "gpu"];
+    args.extend_from_slice(extra);
+    args.extend(["--members", "64", "--steps", "10"]);
+    gearsim(&args, env)
+}
+
+/// `gearsim plot KIND INPUT --out OUT`.
+fn plot(kind: &str, input: &str, out: &str) -> Output {
+    gearsim(&["plot", kind, input, "--out", out], &[])
+}
+
 #[test]
 fn run_checks_its_output_paths_before_it_runs() {
     let t = tempfile::tempdir().unwrap();
@@ -45,16 +67,12 @@ fn run_checks_its_output_paths_before_it_runs() {
     let metrics = t.path().join("m.json");
     // --plot into a missing directory: refused before the run, so the
     // metrics (written after the run) are not there
-    let o = gearsim(
+    let o = run_with(
+        &case,
         &[
-            "run",
-            &case,
-            "--metrics",
-            path(&metrics),
-            "--plot",
-            "/nonexistent/dir/fig.png",
+            ("--metrics", path(&metrics)),
+            ("--plot", "/nonexistent/dir/fig.png"),
         ],
-        &[],
     );
     expect(
         &o,
@@ -65,46 +83,28 @@ fn run_checks_its_output_paths_before_it_runs() {
         ],
     );
     assert!(!metrics.exists());
-    let o = gearsim(&["run", &case, "--metrics", "/nonexistent/m.json"], &[]);
+    let o = run_with(&case, &[("--metrics", "/nonexistent/m.json")]);
     expect(
         &o,
         2,
         &["--metrics /nonexistent/m.json: the directory /nonexistent does not exist"],
     );
-    let o = gearsim(
-        &["run", &case, "--metrics", path(&t.path().join("m.txt"))],
-        &[],
-    );
+    let o = run_with(&case, &[("--metrics", path(&t.path().join("m.txt")))]);
     expect(&o, 2, &["m.txt: the file name must end in .json"]);
-    let o = gearsim(
-        &["run", &case, "--plot", path(&t.path().join("fig.jpg"))],
-        &[],
-    );
+    let o = run_with(&case, &[("--plot", path(&t.path().join("fig.jpg")))]);
     expect(&o, 2, &["fig.jpg", "(use .png or .svg)"]);
-    let o = gearsim(&["run", &case, "--metrics", path(t.path())], &[]);
+    let o = run_with(&case, &[("--metrics", path(t.path()))]);
     expect(&o, 2, &["must end in .json"]);
-    let o = gearsim(
-        &[
-            "run",
-            &case,
-            "--trajectory",
-            path(&t.path().join("missing/traj.csv")),
-        ],
-        &[],
+    let o = run_with(
+        &case,
+        &[("--trajectory", path(&t.path().join("missing/traj.csv")))],
     );
     expect(&o, 2, &["--trajectory", "does not exist"]);
     // and the good paths run
     let fig = t.path().join("fig.png");
-    let o = gearsim(
-        &[
-            "run",
-            &case,
-            "--metrics",
-            path(&metrics),
-            "--plot",
-            path(&fig),
-        ],
-        &[],
+    let o = run_with(
+        &case,
+        &[("--metrics", path(&metrics)), ("--plot", path(&fig))],
     );
     expect(&o, 0, &[]);
     assert!(metrics.is_file() && fig.is_file());
@@ -113,31 +113,13 @@ fn run_checks_its_output_paths_before_it_runs() {
 #[test]
 fn plot_refuses_what_is_not_a_study_or_a_writable_figure() {
     let t = tempfile::tempdir().unwrap();
-    let o = gearsim(
-        &[
-            "plot",
-            "study",
-            path(t.path()),
-            "--out",
-            path(&t.path().join("p")),
-        ],
-        &[],
-    );
+    let o = plot("study", path(t.path()), path(&t.path().join("p")));
     let want = format!(
         "not a study directory: {} (no members.csv)",
         t.path().display()
     );
     expect(&o, 2, &[&want, "gearsim ensemble"]);
-    let o = gearsim(
-        &[
-            "plot",
-            "study",
-            "/nonexistent/study",
-            "--out",
-            path(&t.path().join("p")),
-        ],
-        &[],
-    );
+    let o = plot("study", "/nonexistent/study", path(&t.path().join("p")));
     expect(
         &o,
         2,
@@ -146,26 +128,12 @@ fn plot_refuses_what_is_not_a_study_or_a_writable_figure() {
     assert!(!t.path().join("p").exists());
     // a trajectory figure into a missing directory: the message, not a dump
     let traj = t.path().join("t.csv");
-    let o = gearsim(
-        &[
-            "run",
-            &config("paper_case1_free.toml"),
-            "--trajectory",
-            path(&traj),
-        ],
-        &[],
+    let o = run_with(
+        &config("paper_case1_free.toml"),
+        &[("--trajectory", path(&traj))],
     );
     expect(&o, 0, &[]);
-    let o = gearsim(
-        &[
-            "plot",
-            "trajectory",
-            path(&traj),
-            "--out",
-            "/nonexistent/f.png",
-        ],
-        &[],
-    );
+    let o = plot("trajectory", path(&traj), "/nonexistent/f.png");
     expect(
         &o,
         2,
@@ -205,7 +173,7 @@ fn a_huge_trajectory_is_refused_before_the_run_with_its_size() {
     let rows = (1000.0 / dt).round() as u64 + 1;
     let traj = t.path().join("t.csv");
     let started = std::time::Instant::now();
-    let o = gearsim(&["run", path(&cfg), "--trajectory", path(&traj)], &[]);
+    let o = run_with(path(&cfg), &[("--trajectory", path(&traj))]);
     let err = expect(
         &o,
         2,
@@ -227,10 +195,7 @@ fn a_huge_trajectory_is_refused_before_the_run_with_its_size() {
     assert!(started.elapsed().as_secs() < 20);
     assert!(!traj.exists(), "refused before the file was made");
     // --plot alone holds the rows in memory: refused too
-    let o = gearsim(
-        &["run", path(&cfg), "--plot", path(&t.path().join("f.png"))],
-        &[],
-    );
+    let o = run_with(path(&cfg), &[("--plot", path(&t.path().join("f.png")))]);
     expect(&o, 2, &["its figure would hold", "rows in memory"]);
 }
 
@@ -268,18 +233,7 @@ fn adapter_errors_have_one_code_in_every_command() {
         expect(&o, 1, &["no GPU adapter found"]);
         let o = ensemble(&[], &none);
         expect(&o, 1, &["no GPU adapter found"]);
-        let o = gearsim(
-            &[
-                "bench",
-                "--device",
-                "gpu",
-                "--members",
-                "64",
-                "--steps",
-                "10",
-            ],
-            &none,
-        );
+        let o = bench_gpu(&[], &none);
         expect(&o, 1, &["no GPU adapter found"]);
     }
     if !has_adapter("gl") {
@@ -295,20 +249,7 @@ fn adapter_errors_have_one_code_in_every_command() {
     expect(&o, 2, &["no adapter matches \"nosuch\""]);
     let o = ensemble(&["--adapter", "nosuch"], &gl);
     expect(&o, 2, &["no adapter matches \"nosuch\""]);
-    let o = gearsim(
-        &[
-            "bench",
-            "--device",
-            "gpu",
-            "--adapter",
-            "nosuch",
-            "--members",
-            "64",
-            "--steps",
-            "10",
-        ],
-        &gl,
-    );
+    let o = bench_gpu(&["--adapter", "nosuch"], &gl);
     expect(&o, 2, &["matches no GPU adapter"]);
     // f64 on an adapter without SHADER_F64 (llvmpipe through GL): a bad
     // flag combination, 2, with the fix
@@ -319,20 +260,7 @@ fn adapter_errors_have_one_code_in_every_command() {
     expect(&o, 2, &["does not offer SHADER_F64", "use precision f32"]);
     let o = ensemble(&["--precision", "f64"], &gl);
     expect(&o, 2, &["does not offer SHADER_F64"]);
-    let o = gearsim(
-        &[
-            "bench",
-            "--device",
-            "gpu",
-            "--precision",
-            "f64",
-            "--members",
-            "64",
-            "--steps",
-            "10",
-        ],
-        &gl,
-    );
+    let o = bench_gpu(&["--precision", "f64"], &gl);
     expect(&o, 2, &["--precision f64"]);
     assert!(!out.join("members.csv").exists());
 }

@@ -6,12 +6,9 @@
 
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
-    run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
-    RunnerError, RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
+    run_study, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner, RunnerError,
+    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
 };
-use gearsim::integrate::SimSettings;
-use gearsim::metrics::Metrics;
-use gearsim::model::PairParams;
 use gearsim::simulate::Precision;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -21,20 +18,13 @@ use crate::common;
 
 use common::read;
 
-/// The study's base config with `duration` [s].
-fn base(duration: &str) -> String {
-    let fixed = "duration_s = 0.002";
-    assert!(common::STUDY_BASE.contains(fixed));
-    common::STUDY_BASE.replace(fixed, &format!("duration_s = {duration}"))
-}
-
 fn study(dir: &Path, members: u64, duration: &str) -> Study {
     let path = dir.join("study.toml");
     let text = format!(
         "{}\n[ensemble]\nmembers = {members}\nseed = 8\n[ensemble.vary]\n\
          \"load.torque1_nm.phase_rad\" = {{ uniform = [0.0, 6.283185307179586] }}\n\
          \"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}\n",
-        base(duration)
+        common::study_base_over(duration)
     );
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
@@ -70,51 +60,20 @@ fn assert_same_results(a: &Path, b: &Path) {
     }
 }
 
-/// A CPU runner posing as device "fake", adapter "fake-N" (the Nth built),
-/// failing the chunks `plan` says.
-struct Faulty {
-    cpu: CpuRunner,
-    serial: u32,
-    plan: FaultPlan,
-}
-
-impl MemberRunner for Faulty {
-    fn run(
-        &mut self,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        self.cpu.run(members, sim)
-    }
-    fn run_chunk(
-        &mut self,
-        chunk: &ChunkContext,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        if self.plan.strikes(chunk.index) {
-            return Err(RunnerError::Other(format!("boom on fake-{}", self.serial)));
-        }
-        self.cpu.run_chunk(chunk, members, sim)
-    }
-    fn describe(&self) -> RunnerInfo {
-        RunnerInfo {
-            device: "fake".into(),
-            adapter: format!("fake-{}", self.serial),
-            precision: Precision::F64,
-        }
-    }
-}
-
-/// A factory of [`Faulty`] runners sharing `plan`, counting how many it built.
+/// A factory of CPU runners posing as device "fake", adapter "fake-N" (the
+/// Nth built), failing the chunks `plan` says, counting how many it built.
 fn faulty_factory(plan: FaultPlan, built: Rc<RefCell<u32>>) -> RunnerFactory {
     Box::new(move || {
         *built.borrow_mut() += 1;
         let serial = *built.borrow();
-        Ok(Box::new(Faulty {
+        Ok(Box::new(common::Posing {
             cpu: CpuRunner::with_threads(Precision::F64, 2)?,
-            serial,
-            plan: plan.clone(),
+            info: RunnerInfo {
+                device: "fake".into(),
+                adapter: format!("fake-{serial}"),
+                precision: Precision::F64,
+            },
+            plan: Some(plan.clone()),
         }) as Box<dyn MemberRunner>)
     })
 }

@@ -140,9 +140,9 @@ fn kill(mut child: Child, dir: &Path, label: &str) {
     assert_only_whole_chunks(dir);
 }
 
-#[test]
-fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte_for_byte() {
-    let seed = std::env::var("GEARSIM_KILL_SEED")
+/// The seed of the kill instants: GEARSIM_KILL_SEED, else the clock (odd).
+fn kill_seed() -> u64 {
+    std::env::var("GEARSIM_KILL_SEED")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| {
@@ -151,7 +151,109 @@ fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte
                 .unwrap()
                 .as_nanos() as u64
                 | 1
-        });
+        })
+}
+
+/// Kill 1: at once, before or while it sets up.
+fn kill_at_the_start(config: &Path, dir: &Path, rng: &mut Rng, kills: &mut u32) {
+    let child = gearsim(config, dir, &[]).spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(rng.below(20)));
+    kill(child, dir, "kill 1 (at the start)");
+    *kills += 1;
+    if !dir.exists() {
+        // killed before it made its directory: there is nothing to resume,
+        // and --resume says so (exit 2); an empty directory resumes (starts)
+        let o = gearsim(config, dir, &["--resume"]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("does not exist"));
+        std::fs::create_dir(dir).unwrap();
+    }
+}
+
+/// A resume killed mid-write of chunk `have + 1 + (0..3)` (the test hook:
+/// half of a chunk's temporary file written and fsync'd).
+fn kill_mid_write(config: &Path, dir: &Path, rng: &mut Rng, have: u64, kills: u32) {
+    let k = have + 1 + rng.below(3);
+    let mut c = gearsim(config, dir, &["--resume"]);
+    c.env("GEARSIM_TEST_PAUSE_MID_WRITE", k.to_string());
+    let mut child = c.spawn().unwrap();
+    let partial = dir.join(CHUNKS_DIR).join(format!(
+        "members-{:012}-{:012}.csv.partial",
+        k * CHUNK,
+        (k + 1) * CHUNK
+    ));
+    wait_until(&mut child, "the mid-write pause", &mut || {
+        std::fs::metadata(&partial).is_ok_and(|m| m.len() > 0)
+    });
+    kill(
+        child,
+        dir,
+        &format!("kill {} (mid-write of chunk {k})", kills + 1),
+    );
+    assert!(partial.exists(), "the half-written chunk is there");
+}
+
+/// A resume killed at a random instant once `target` chunks are there.
+fn kill_past(config: &Path, dir: &Path, rng: &mut Rng, target: u64, kills: u32) {
+    let mut child = gearsim(config, dir, &["--resume"]).spawn().unwrap();
+    wait_until(&mut child, "more chunks", &mut || {
+        chunk_files(dir).0.len() as u64 >= target
+    });
+    // Anywhere in the next chunk: computing, writing, renaming, or
+    // updating the manifest.
+    std::thread::sleep(Duration::from_micros(rng.below(60_000)));
+    kill(
+        child,
+        dir,
+        &format!("kill {} (past {target} chunks)", kills + 1),
+    );
+}
+
+/// 7. SIGINT: a clean stop with the resume hint and exit 130; then the
+/// command the hint gives, run until done.
+fn interrupt_and_resume_by_the_hint(config: &Path, dir: &Path) {
+    let have = chunk_files(dir).0.len() as u64;
+    assert!(have < CHUNKS, "the study is not done yet ({have} chunks)");
+    let mut child = gearsim(config, dir, &["--resume"]).spawn().unwrap();
+    let want = (have + 2).min(CHUNKS - 1);
+    wait_until(&mut child, "chunks before SIGINT", &mut || {
+        chunk_files(dir).0.len() as u64 >= want
+    });
+    // SAFETY: a plain kill(2) of our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let hint = err
+        .lines()
+        .find(|l| l.starts_with("interrupted: "))
+        .unwrap_or_else(|| panic!("no interrupted line: {err}"));
+    println!("{hint}");
+    assert!(
+        hint.contains(" of 3000 members done; resume with: gearsim ensemble "),
+        "{hint}"
+    );
+    assert_only_whole_chunks(dir);
+
+    // Resume with the command the hint gives, until done.
+    let command = hint.split("resume with: ").nth(1).unwrap();
+    let words: Vec<&str> = command.split_whitespace().collect();
+    assert_eq!(words[0], "gearsim");
+    assert!(
+        words.contains(&"--resume") && words.contains(&"--threads"),
+        "{command}"
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_gearsim"))
+        .args(&words[1..])
+        .env_remove("GEARSIM_TEST_PAUSE_MID_WRITE")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte_for_byte() {
+    let seed = kill_seed();
     println!("GEARSIM_KILL_SEED={seed}");
     let mut rng = Rng(seed);
     let tmp = tempfile::tempdir().unwrap();
@@ -170,101 +272,23 @@ fn a_study_killed_at_random_points_and_resumed_matches_an_uninterrupted_run_byte
 
     let dir = t.join("killed");
     let mut kills = 0;
-    // 1. At once, before or while it sets up.
-    let child = gearsim(&config, &dir, &[]).spawn().unwrap();
-    std::thread::sleep(Duration::from_millis(rng.below(20)));
-    kill(child, &dir, "kill 1 (at the start)");
-    kills += 1;
-    if !dir.exists() {
-        // killed before it made its directory: there is nothing to resume,
-        // and --resume says so (exit 2); an empty directory resumes (starts)
-        let o = gearsim(&config, &dir, &["--resume"]).output().unwrap();
-        assert_eq!(o.status.code(), Some(2));
-        assert!(String::from_utf8_lossy(&o.stderr).contains("does not exist"));
-        std::fs::create_dir(&dir).unwrap();
-    }
+    kill_at_the_start(&config, &dir, &mut rng, &mut kills);
 
-    // 2.-6. Mid-write (the test hook: half of a chunk's temporary file
-    // written and fsync'd) and at random instants after a few more chunks.
+    // 2.-6. Mid-write and at random instants after a few more chunks.
     let mut target = 0;
     for round in 0..5 {
         let have = chunk_files(&dir).0.len() as u64;
         if round % 2 == 0 {
-            let k = have + 1 + rng.below(3);
-            let mut c = gearsim(&config, &dir, &["--resume"]);
-            c.env("GEARSIM_TEST_PAUSE_MID_WRITE", k.to_string());
-            let mut child = c.spawn().unwrap();
-            let partial = dir.join(CHUNKS_DIR).join(format!(
-                "members-{:012}-{:012}.csv.partial",
-                k * CHUNK,
-                (k + 1) * CHUNK
-            ));
-            wait_until(&mut child, "the mid-write pause", &mut || {
-                std::fs::metadata(&partial).is_ok_and(|m| m.len() > 0)
-            });
-            kill(
-                child,
-                &dir,
-                &format!("kill {} (mid-write of chunk {k})", kills + 1),
-            );
-            assert!(partial.exists(), "the half-written chunk is there");
+            kill_mid_write(&config, &dir, &mut rng, have, kills);
         } else {
             target = target.max(have) + 2 + rng.below(5);
-            let mut child = gearsim(&config, &dir, &["--resume"]).spawn().unwrap();
-            wait_until(&mut child, "more chunks", &mut || {
-                chunk_files(&dir).0.len() as u64 >= target
-            });
-            // Anywhere in the next chunk: computing, writing, renaming, or
-            // updating the manifest.
-            std::thread::sleep(Duration::from_micros(rng.below(60_000)));
-            kill(
-                child,
-                &dir,
-                &format!("kill {} (past {target} chunks)", kills + 1),
-            );
+            kill_past(&config, &dir, &mut rng, target, kills);
         }
         kills += 1;
     }
     assert!(kills >= 6);
 
-    // 7. SIGINT: a clean stop with the resume hint and exit 130.
-    let have = chunk_files(&dir).0.len() as u64;
-    assert!(have < CHUNKS, "the study is not done yet ({have} chunks)");
-    let mut child = gearsim(&config, &dir, &["--resume"]).spawn().unwrap();
-    let want = (have + 2).min(CHUNKS - 1);
-    wait_until(&mut child, "chunks before SIGINT", &mut || {
-        chunk_files(&dir).0.len() as u64 >= want
-    });
-    // SAFETY: a plain kill(2) of our own child.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let o = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(130), "{err}");
-    let hint = err
-        .lines()
-        .find(|l| l.starts_with("interrupted: "))
-        .unwrap_or_else(|| panic!("no interrupted line: {err}"));
-    println!("{hint}");
-    assert!(
-        hint.contains(" of 3000 members done; resume with: gearsim ensemble "),
-        "{hint}"
-    );
-    assert_only_whole_chunks(&dir);
-
-    // Resume with the command the hint gives, until done.
-    let command = hint.split("resume with: ").nth(1).unwrap();
-    let words: Vec<&str> = command.split_whitespace().collect();
-    assert_eq!(words[0], "gearsim");
-    assert!(
-        words.contains(&"--resume") && words.contains(&"--threads"),
-        "{command}"
-    );
-    let o = Command::new(env!("CARGO_BIN_EXE_gearsim"))
-        .args(&words[1..])
-        .env_remove("GEARSIM_TEST_PAUSE_MID_WRITE")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    interrupt_and_resume_by_the_hint(&config, &dir);
 
     for f in ["members.csv", "summary.csv", "summary.json"] {
         assert!(

@@ -12,17 +12,13 @@ use std::path::{Path, PathBuf};
 
 use crate::common;
 
-use common::{cpu, options, read, study_toml_without_run_lines, CHUNK, STUDY_BASE as BASE};
+use common::{
+    cpu, options, read, study_toml_without_run_lines, write_study_config as write_config, CHUNK,
+};
 
 /// The study: 90 members.
 fn study_text() -> String {
     format!("[ensemble]\nmembers = 90\nseed = 3\n{}", common::STUDY_VARY)
-}
-
-fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, format!("{BASE}\n{ensemble}")).unwrap();
-    path
 }
 
 fn study(dir: &Path) -> Study {
@@ -77,13 +73,7 @@ fn assert_same_study(a: &Path, b: &Path) {
 
 fn reference(study: &Study, t: &Path) -> PathBuf {
     let dir = t.join("reference");
-    let r = run_study(
-        study,
-        &options(&dir, Existing::Refuse),
-        &mut cpu(),
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let r = run_in(study, &dir, Existing::Refuse).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(r.computed_members, 90);
     dir
 }
@@ -192,24 +182,25 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
     assert_same_study(&dir, &whole);
 }
 
-#[test]
-fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let study = study(t);
-    let whole = reference(&study, t);
-    let input = |r: Result<StudyReport, StudyError>| match r {
+/// Runs `study` into `dir` on the CPU runner, `existing` as given.
+fn run_in(study: &Study, dir: &Path, existing: Existing) -> Result<StudyReport, StudyError> {
+    run_study(study, &options(dir, existing), &mut cpu(), &mut |_, _| {})
+}
+
+/// The message of the refusal `r` must be.
+fn input(r: Result<StudyReport, StudyError>) -> String {
+    match r {
         Err(StudyError::Input(m)) => m,
         other => panic!("expected a refusal, got {other:?}"),
-    };
+    }
+}
 
+/// A finished study or a foreign non-empty directory is refused without
+/// --resume/--force, --resume of a directory without a study is refused,
+/// --force runs there, and --resume of an empty directory just runs.
+fn refusals_of_existing_directories(study: &Study, t: &Path, whole: &Path) {
     // A finished study, or any non-empty directory, without --resume/--force.
-    let m = input(run_study(
-        &study,
-        &options(&whole, Existing::Refuse),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(study, whole, Existing::Refuse));
     assert!(
         m.contains("already holds files") && m.contains("--resume") && m.contains("--force"),
         "{m}"
@@ -217,73 +208,44 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     let other = t.join("other");
     std::fs::create_dir_all(&other).unwrap();
     std::fs::write(other.join("notes.txt"), "mine").unwrap();
-    let m = input(run_study(
-        &study,
-        &options(&other, Existing::Refuse),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(study, &other, Existing::Refuse));
     assert!(m.contains("notes.txt"), "{m}");
     // --resume of a directory that holds no study.
-    let m = input(run_study(
-        &study,
-        &options(&other, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(study, &other, Existing::Resume));
     assert!(
         m.contains("no manifest.json") && m.contains("--force"),
         "{m}"
     );
     // --force runs there, leaving the file that is not gearsim's.
-    run_study(
-        &study,
-        &options(&other, Existing::Overwrite),
-        &mut cpu(),
-        &mut |_, _| {},
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    run_in(study, &other, Existing::Overwrite).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(read(&other.join("notes.txt")), b"mine");
-    assert_same_study(&other, &whole);
+    assert_same_study(&other, whole);
     // --resume of an empty directory just runs (a missing one is refused:
     // tests/it/ensemble_study.rs).
     let fresh = t.join("fresh");
     std::fs::create_dir(&fresh).unwrap();
-    let r = run_study(
-        &study,
-        &options(&fresh, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let r = run_in(study, &fresh, Existing::Resume).unwrap();
     assert_eq!(r.computed_members, 90);
+}
 
-    // --resume against another config: another seed, other members, another
-    // precision, another shard, another gearsim version.
+/// --resume against another config: another seed, other members, another
+/// precision, another shard, another gearsim version, a broken manifest;
+/// then --force starts anew.
+fn refusals_of_other_studies(study: &Study, t: &Path, whole: &Path) {
     let dir = t.join("half");
-    run_until(&study, &dir, Existing::Refuse, 20);
+    run_until(study, &dir, Existing::Refuse, 20);
     let reseeded = Study::load(&write_config(t, "s2.toml", &study_text()), None, Some(4)).unwrap();
-    let m = input(run_study(
-        &reseeded,
-        &options(&dir, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(&reseeded, &dir, Existing::Resume));
     assert!(
         m.contains("belongs to another study") && m.contains("config, members or seed"),
         "{m}"
     );
     let more = Study::load(&write_config(t, "s3.toml", &study_text()), Some(91), None).unwrap();
-    let m = input(run_study(
-        &more,
-        &options(&dir, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(&more, &dir, Existing::Resume));
     assert!(m.contains("belongs to another study"), "{m}");
     let mut f32 = CpuRunner::new(Precision::F32);
     let m = input(run_study(
-        &study,
+        study,
         &options(&dir, Existing::Resume),
         &mut f32,
         &mut |_, _| {},
@@ -294,7 +256,7 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     );
     let mut sharded = options(&dir, Existing::Resume);
     sharded.shard = Shard::new(0, 2).unwrap();
-    let m = input(run_study(&study, &sharded, &mut cpu(), &mut |_, _| {}));
+    let m = input(run_study(study, &sharded, &mut cpu(), &mut |_, _| {}));
     assert!(
         m.contains("holds shard 0/1") && m.contains("--shard 0/1"),
         "{m}"
@@ -307,36 +269,30 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
         text.replace(&version, "\"gearsim_version\": \"0.0.1\""),
     )
     .unwrap();
-    let m = input(run_study(
-        &study,
-        &options(&dir, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(study, &dir, Existing::Resume));
     assert!(m.contains("started by gearsim 0.0.1"), "{m}");
     // A manifest that is not one.
     std::fs::write(dir.join(MANIFEST_JSON), "{ half").unwrap();
-    let m = input(run_study(
-        &study,
-        &options(&dir, Existing::Resume),
-        &mut cpu(),
-        &mut |_, _| {},
-    ));
+    let m = input(run_in(study, &dir, Existing::Resume));
     assert!(
         m.contains("not a gearsim study manifest") && m.contains("--force"),
         "{m}"
     );
     // Nothing was touched by the refusals; --force starts anew.
     assert!(dir.join(CHUNKS_DIR).is_dir());
-    let r = run_study(
-        &study,
-        &options(&dir, Existing::Overwrite),
-        &mut cpu(),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let r = run_in(study, &dir, Existing::Overwrite).unwrap();
     assert_eq!(r.computed_members, 90);
-    assert_same_study(&dir, &whole);
+    assert_same_study(&dir, whole);
+}
+
+#[test]
+fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let study = study(t);
+    let whole = reference(&study, t);
+    refusals_of_existing_directories(&study, t, &whole);
+    refusals_of_other_studies(&study, t, &whole);
 }
 
 #[test]

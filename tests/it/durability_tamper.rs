@@ -7,12 +7,9 @@
 
 use gearsim::ensemble::durable::{chunk_file_name, Manifest, CHUNKS_DIR, MANIFEST_JSON};
 use gearsim::ensemble::{
-    merge_studies, run_study, run_study_with_notes, ChunkContext, CpuRunner, Existing,
-    MemberRunner, RunnerError, RunnerInfo, Shard, Study, StudyError, StudyOptions, StudyReport,
+    merge_studies, run_study, run_study_with_notes, Existing, MemberRunner, RunnerInfo, Shard,
+    Study, StudyError, StudyOptions, StudyReport,
 };
-use gearsim::integrate::SimSettings;
-use gearsim::metrics::Metrics;
-use gearsim::model::PairParams;
 use gearsim::simulate::Precision;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -80,14 +77,38 @@ fn chunk_path(dir: &Path, first: u64) -> PathBuf {
         .join(chunk_file_name(first, first + CHUNK as u64))
 }
 
-/// A temporary directory, the seed-3 study, and its uninterrupted run in
-/// `whole` (the reference every repaired run must equal).
-fn seed3_and_its_whole_run() -> (tempfile::TempDir, Study, PathBuf) {
+/// A temporary directory, the seed-3 study, its uninterrupted run in
+/// `whole` (the reference every repaired run must equal) and the path of
+/// the directory `name` for the run under test.
+fn seed3_and_its_whole_run(name: &str) -> (tempfile::TempDir, Study, PathBuf, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
     let s3 = study(tmp.path(), 3);
     let whole = tmp.path().join("whole");
     run(&s3, &whole, Shard::WHOLE);
-    (tmp, s3, whole)
+    let dir = tmp.path().join(name);
+    (tmp, s3, whole, dir)
+}
+
+/// A temporary directory, the seed-3 study, and its directory `name` stopped
+/// on `runner` once `after` members are done.
+fn seed3_stopped(
+    name: &str,
+    runner: &mut dyn MemberRunner,
+    after: u64,
+) -> (tempfile::TempDir, Study, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let s3 = study(tmp.path(), 3);
+    let dir = tmp.path().join(name);
+    run_until(&s3, &dir, runner, after);
+    (tmp, s3, dir)
+}
+
+/// Some note holds every one of `parts`.
+fn assert_noted(notes: &[String], parts: &[&str]) {
+    assert!(
+        notes.iter().any(|n| parts.iter().all(|p| n.contains(p))),
+        "{notes:?}"
+    );
 }
 
 /// Takes the chunks starting at `firsts` off the manifest, their files kept:
@@ -112,14 +133,13 @@ fn alter_one_digit(path: &Path) {
 
 #[test]
 fn unlisted_chunks_with_a_changed_digit_or_another_seeds_rows_are_recomputed() {
-    let (tmp, s3, whole) = seed3_and_its_whole_run();
+    let (tmp, s3, whole, dir) = seed3_and_its_whole_run("killed");
     let t = tmp.path();
     // The same members of another seed, to substitute.
     let s4 = study(t, 4);
     let other = t.join("seed4");
     run_until(&s4, &other, &mut cpu(), 60);
 
-    let dir = t.join("killed");
     run_until(&s3, &dir, &mut cpu(), 60);
     unlist(&dir, &[20, 30, 40]);
     // Chunk 20 kept as it was (adopted), chunk 30 with one digit changed,
@@ -140,23 +160,20 @@ fn unlisted_chunks_with_a_changed_digit_or_another_seeds_rows_are_recomputed() {
     println!("{notes:#?}");
     assert_eq!(r.recomputed_chunks, 2, "{notes:?}");
     assert_eq!(r.computed_members, 50);
-    let has = |a: &str, b: &str| notes.iter().any(|n| n.contains(a) && n.contains(b));
-    assert!(
-        has("members-000000000030-000000000040.csv", "not adopted"),
-        "{notes:?}"
+    assert_noted(
+        &notes,
+        &["members-000000000030-000000000040.csv", "not adopted"],
     );
-    assert!(
-        has("members-000000000040-000000000050.csv", "seed 3 gives"),
-        "{notes:?}"
+    assert_noted(
+        &notes,
+        &["members-000000000040-000000000050.csv", "seed 3 gives"],
     );
     assert_same_results(&dir, &whole);
 }
 
 #[test]
 fn an_unlisted_chunk_without_its_record_is_recomputed_not_adopted() {
-    let (tmp, s3, whole) = seed3_and_its_whole_run();
-    let t = tmp.path();
-    let dir = t.join("killed");
+    let (_tmp, s3, whole, dir) = seed3_and_its_whole_run("killed");
     run_until(&s3, &dir, &mut cpu(), 40);
     unlist(&dir, &[30]);
     // A record-less chunk file with whole rows of the right members: the
@@ -170,20 +187,13 @@ fn an_unlisted_chunk_without_its_record_is_recomputed_not_adopted() {
     }
     let (r, notes) = resume(&s3, &dir);
     assert_eq!(r.recomputed_chunks, 1, "{notes:?}");
-    assert!(
-        notes
-            .iter()
-            .any(|n| n.contains("not adopted") && n.contains("no record")),
-        "{notes:?}"
-    );
+    assert_noted(&notes, &["not adopted", "no record"]);
     assert_same_results(&dir, &whole);
 }
 
 #[test]
 fn a_finished_study_restores_its_edited_or_missing_summaries_on_resume() {
-    let (tmp, s3, whole) = seed3_and_its_whole_run();
-    let t = tmp.path();
-    let dir = t.join("edited");
+    let (_tmp, s3, whole, dir) = seed3_and_its_whole_run("edited");
     run(&s3, &dir, Shard::WHOLE);
     let toml = read(&dir.join("study.toml"));
     // summary.csv: one digit changed; summary.json: gone; study.toml: edited.
@@ -194,12 +204,9 @@ fn a_finished_study_restores_its_edited_or_missing_summaries_on_resume() {
     std::fs::write(dir.join("study.toml"), &edited).unwrap();
     let (r, notes) = resume(&s3, &dir);
     assert_eq!(r.computed_members, 0);
-    assert!(
-        notes.iter().any(|n| n.contains("summary.csv")
-            && n.contains("summary.json")
-            && n.contains("study.toml")
-            && n.contains("rewritten")),
-        "{notes:?}"
+    assert_noted(
+        &notes,
+        &["summary.csv", "summary.json", "study.toml", "rewritten"],
     );
     assert_same_results(&dir, &whole);
     assert!(read(&dir.join("study.toml")) == toml, "study.toml restored");
@@ -207,11 +214,7 @@ fn a_finished_study_restores_its_edited_or_missing_summaries_on_resume() {
 
 #[test]
 fn a_manifest_with_an_edited_member_range_is_refused_saying_what_differs() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let s3 = study(t, 3);
-    let dir = t.join("half");
-    run_until(&s3, &dir, &mut cpu(), 30);
+    let (_tmp, s3, dir) = seed3_stopped("half", &mut cpu(), 30);
     let path = dir.join(MANIFEST_JSON);
     let text = String::from_utf8(read(&path)).unwrap();
     let edited = text.replacen(
@@ -241,44 +244,22 @@ fn a_manifest_with_an_edited_member_range_is_refused_saying_what_differs() {
     );
 }
 
-/// A runner that computes on the CPU but says it is a GPU: stands for a GPU
-/// run where there is none, to test the bookkeeping of who computed what.
-struct FakeGpu(CpuRunner);
-
-impl MemberRunner for FakeGpu {
-    fn run(
-        &mut self,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        self.0.run(members, sim)
-    }
-
-    fn run_chunk(
-        &mut self,
-        ctx: &ChunkContext,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        self.0.run_chunk(ctx, members, sim)
-    }
-
-    fn describe(&self) -> RunnerInfo {
-        RunnerInfo {
+/// A runner that computes on the CPU but says it is a GPU.
+fn fake_gpu() -> common::Posing {
+    common::Posing {
+        cpu: cpu(),
+        info: RunnerInfo {
             device: "gpu".to_owned(),
             adapter: "Fake GPU (test)".to_owned(),
             precision: Precision::F64,
-        }
+        },
+        plan: None,
     }
 }
 
 #[test]
 fn chunks_adopted_by_a_cpu_resume_stay_credited_to_the_gpu_that_computed_them() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let s3 = study(t, 3);
-    let dir = t.join("mixed");
-    run_until(&s3, &dir, &mut FakeGpu(cpu()), 50);
+    let (_tmp, s3, dir) = seed3_stopped("mixed", &mut fake_gpu(), 50);
     // Chunks 30 and 40 finished after the manifest's last update.
     unlist(&dir, &[30, 40]);
     resume(&s3, &dir);
@@ -296,24 +277,28 @@ fn chunks_adopted_by_a_cpu_resume_stay_credited_to_the_gpu_that_computed_them() 
     assert_eq!(text.matches("\"Fake GPU (test)\"").count(), 5, "{text}");
 }
 
-fn shards(t: &Path, study: &Study, name: &str) -> Vec<PathBuf> {
-    (0..3)
-        .map(|i| {
-            let d = t.join(format!("{name}{i}"));
-            run(study, &d, Shard::new(i, 3).unwrap());
-            d
-        })
-        .collect()
-}
-
-#[test]
-fn merge_refuses_a_shard_replaced_by_another_seed_or_edited() {
+/// A temporary directory, the seed-1 study, its uninterrupted run in
+/// `whole`, and its three shards run into `s0`, `s1`, `s2`.
+fn seed1_whole_and_shards() -> (tempfile::TempDir, PathBuf, Vec<PathBuf>) {
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     let s1 = study(t, 1);
     let whole = t.join("whole");
     run(&s1, &whole, Shard::WHOLE);
-    let dirs = shards(t, &s1, "s");
+    let dirs = (0..3)
+        .map(|i| {
+            let d = t.join(format!("s{i}"));
+            run(&s1, &d, Shard::new(i, 3).unwrap());
+            d
+        })
+        .collect();
+    (tmp, whole, dirs)
+}
+
+#[test]
+fn merge_refuses_a_shard_replaced_by_another_seed_or_edited() {
+    let (tmp, whole, dirs) = seed1_whole_and_shards();
+    let t = tmp.path();
     let s2 = study(t, 2);
     let seed2 = t.join("seed2-1");
     run(&s2, &seed2, Shard::new(1, 3).unwrap());
@@ -347,12 +332,8 @@ fn merge_refuses_a_shard_replaced_by_another_seed_or_edited() {
 
 #[test]
 fn merge_refuses_an_out_dir_holding_files_and_leaves_no_debris_when_it_fails() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, whole, dirs) = seed1_whole_and_shards();
     let t = tmp.path();
-    let s1 = study(t, 1);
-    let whole = t.join("whole");
-    run(&s1, &whole, Shard::WHOLE);
-    let dirs = shards(t, &s1, "s");
     // Into a directory holding another study: refused, nothing touched.
     let before = read(&whole.join("members.csv"));
     let e = merge_studies(&dirs, &whole).unwrap_err().to_string();
@@ -377,12 +358,8 @@ fn merge_refuses_an_out_dir_holding_files_and_leaves_no_debris_when_it_fails() {
 #[test]
 fn the_merge_command_overwrites_an_occupied_out_dir_only_with_force() {
     use gearsim::cli::ensemble::{merge, MergeArgs};
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, whole, dirs) = seed1_whole_and_shards();
     let t = tmp.path();
-    let s1 = study(t, 1);
-    let whole = t.join("whole");
-    run(&s1, &whole, Shard::WHOLE);
-    let dirs = shards(t, &s1, "s");
     let out = t.join("occupied");
     run(&study(t, 2), &out, Shard::WHOLE);
     std::fs::write(out.join("notes.txt"), "mine").unwrap();

@@ -12,7 +12,7 @@ use gearsim::simulate::Precision;
 use std::path::Path;
 
 use crate::common;
-use common::PAPER_PAIR;
+use common::{read_text as read, PAPER_PAIR};
 
 /// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a
 /// narrow grid: the members barely differ, so the study's interval is narrow
@@ -32,14 +32,14 @@ duration_s = 0.002
     )
 }
 
-const NARROW: &str = r#"
-[ensemble]
-members = 24
-seed = 3
-check_members = 6
-[ensemble.vary]
-"contact.backlash_mm" = { grid = [0.049, 0.051] }
-"#;
+/// 24 members, `check_members` of them checked at dt/2.
+fn narrow(check_members: u64) -> String {
+    common::ensemble_head(24, 3)
+        + &format!(
+            "check_members = {check_members}\n[ensemble.vary]\n\
+             \"contact.backlash_mm\" = {{ grid = [0.049, 0.051] }}\n"
+        )
+}
 
 fn load(dir: &Path, text: &str) -> Study {
     let path = dir.join("study.toml");
@@ -56,17 +56,13 @@ fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
 #[test]
 fn the_sample_is_evenly_spaced_and_the_rows_are_the_members_at_half_the_step() {
     assert_eq!(sample(24, 6), vec![2, 6, 10, 14, 18, 22]);
     assert_eq!(sample(3, 64), vec![0, 1, 2]);
     assert!(sample(10, 0).is_empty());
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(2e-7, NARROW));
+    let study = load(t.path(), &free_vibration(2e-7, &narrow(6)));
     let report = run(&study, &t.path().join("out"), Shard::WHOLE);
     let check = read(&t.path().join("out").join(CHECK_CSV));
     let rows: Vec<&str> = check.lines().collect();
@@ -94,7 +90,7 @@ fn the_sample_is_evenly_spaced_and_the_rows_are_the_members_at_half_the_step() {
 #[test]
 fn a_coarse_step_is_flagged_against_the_study_interval() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(2e-6, NARROW));
+    let study = load(t.path(), &free_vibration(2e-6, &narrow(6)));
     let report = run(&study, &t.path().join("out"), Shard::WHOLE);
     let c = report.summary.check.clone().expect("a check section");
     let force = c
@@ -151,7 +147,7 @@ fn a_coarse_step_is_flagged_against_the_study_interval() {
 #[test]
 fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     run(&study, &t.path().join("whole"), Shard::WHOLE);
     let dirs: Vec<_> = (0..3)
         .map(|i| {
@@ -168,13 +164,7 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
             "{f}"
         );
     }
-    let off = load(
-        t.path(),
-        &free_vibration(
-            4e-7,
-            &NARROW.replace("check_members = 6", "check_members = 0"),
-        ),
-    );
+    let off = load(t.path(), &free_vibration(4e-7, &narrow(0)));
     let report = run(&off, &t.path().join("off"), Shard::WHOLE);
     assert!(report.summary.check.is_none());
     assert!(!t.path().join("off").join(CHECK_CSV).exists());
@@ -187,7 +177,7 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
 #[test]
 fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     let out = t.path().join("out");
     run(&study, &out, Shard::WHOLE);
     let (check, summary) = (read(&out.join(CHECK_CSV)), read(&out.join("summary.csv")));
@@ -253,7 +243,7 @@ impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
 #[test]
 fn a_stop_during_the_check_interrupts_and_the_resume_is_byte_identical() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     let whole = t.path().join("whole");
     run(&study, &whole, Shard::WHOLE);
     let dir = t.path().join("stopped");

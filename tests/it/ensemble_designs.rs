@@ -13,17 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::common;
 
-use common::STUDY_BASE as BASE;
-
-fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, format!("{BASE}\n{ensemble}")).unwrap();
-    path
-}
-
-fn load(path: &Path) -> Study {
-    Study::load(path, None, None).unwrap_or_else(|e| panic!("{e}"))
-}
+use common::{load_study as load, read_text as read, write_study_config as write_config};
 
 fn run(study: &Study, out: &Path, shard: Shard) {
     let options = StudyOptions {
@@ -33,10 +23,6 @@ fn run(study: &Study, out: &Path, shard: Shard) {
     };
     let mut runner = CpuRunner::with_threads(Precision::F64, 2).unwrap();
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"));
-}
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// A CSV file without quoted fields: its header and rows of fields.
@@ -359,17 +345,14 @@ fn a_monte_carlo_study_writes_regression_coefficients_of_its_random_inputs() {
     let study = load(&write_config(
         t,
         "mc.toml",
-        r#"
-[ensemble]
-members = 40
-seed = 2
-check_members = 0
+        &(common::ensemble_head(40, 2)
+            + r#"check_members = 0
 [ensemble.vary]
 "load.torque1_nm.amplitude" = { uniform = [0.3, 0.9] }
 "load.torque1_nm.phase_rad" = 0.5
 [ensemble.tolerances]
 centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.027, max = 0.027 }
-"#,
+"#),
     ));
     run(&study, &t.join("mc"), Shard::WHOLE);
     let (h, rows) = table(&t.join("mc/members.csv"));

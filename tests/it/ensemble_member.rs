@@ -11,18 +11,17 @@ use crate::common;
 
 /// Some members jam: B0 = 0.01 mm and a wide centre-distance spread (B <= 0
 /// for about a third of them); a varied phase and face width.
-const JAM_STUDY: &str = r#"
-[ensemble]
-members = 24
-seed = 5
-check_members = 0
+fn jam_study() -> String {
+    common::ensemble_head(24, 5)
+        + r#"check_members = 0
 [ensemble.vary]
 "load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
 "gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
 [ensemble.tolerances]
 centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
 thickness_reduction_mm = [{ normal = { mean = 0.002, sd = 0.001 }, min = 0.0, max = 0.004 }, 0.0]
-"#;
+"#
+}
 
 fn gearsim(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
@@ -40,7 +39,7 @@ fn text(b: &[u8]) -> String {
 fn write_study_config(dir: &Path) -> PathBuf {
     let path = dir.join("jam.toml");
     let base = common::STUDY_BASE.replace("backlash_mm = 0.05", "backlash_mm = 0.01");
-    std::fs::write(&path, format!("{base}\n{JAM_STUDY}")).unwrap();
+    std::fs::write(&path, format!("{base}\n{}", jam_study())).unwrap();
     path
 }
 

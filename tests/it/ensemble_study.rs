@@ -1,7 +1,9 @@
 //! Monte-Carlo studies: reproducibility across chunks and shards, merging,
 //! jammed and diverged members, summaries checked from members.csv, refusals.
 
-use gearsim::ensemble::summary::{bin_start, wilson_interval, PERCENTILES, SENSITIVITY_BINS};
+use gearsim::ensemble::summary::{
+    bin_start, wilson_interval, Summary, PERCENTILES, SENSITIVITY_BINS,
+};
 use gearsim::ensemble::{
     merge_studies, run_study, CpuRunner, Shard, Study, StudyError, StudyOptions, StudyReport,
 };
@@ -12,17 +14,9 @@ use std::path::{Path, PathBuf};
 
 use crate::common;
 
-use common::STUDY_BASE as BASE;
-
-fn write_config(dir: &Path, name: &str, ensemble: &str) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, format!("{BASE}\n{ensemble}")).unwrap();
-    path
-}
-
-fn load(path: &Path) -> Study {
-    Study::load(path, None, None).unwrap_or_else(|e| panic!("{e}"))
-}
+use common::{
+    load_study as load, read_text as read, write_study_config as write_config, STUDY_BASE as BASE,
+};
 
 fn run(
     study: &Study,
@@ -54,10 +48,6 @@ fn input_error(study: &Study, out: PathBuf) -> String {
         panic!("{e:?}")
     };
     m
-}
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 const STUDY: &str = r#"
@@ -242,42 +232,12 @@ fn numpy_percentile(x: &[f64], p: f64) -> f64 {
     }
 }
 
-#[test]
-fn summary_matches_statistics_computed_from_members_csv() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let ensemble = r#"
-[ensemble]
-members = 150
-seed = 3
-[ensemble.vary]
-"load.torque1_nm.amplitude" = { uniform = [0.2, 1.2] }
-"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
-"contact.backlash_mm" = { lognormal = { median = 0.05, sigma = 0.2 }, max = 0.09 }
-"#;
-    let study = load(&write_config(t, "s.toml", ensemble));
-    let report = run(&study, &t.join("out"), Shard::WHOLE, None, 2);
-    let s = &report.summary;
+/// A members.csv field of a row, by column name, as a number.
+type Field<'a> = &'a dyn Fn(&Vec<String>, &str) -> f64;
 
-    // Read members.csv fully, independently of the library's reader.
-    let mut reader = csv::Reader::from_path(t.join("out/members.csv")).unwrap();
-    let header: Vec<String> = reader
-        .headers()
-        .unwrap()
-        .iter()
-        .map(str::to_owned)
-        .collect();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let rows: Vec<Vec<String>> = reader
-        .records()
-        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
-        .collect();
-    assert_eq!(rows.len(), 150);
-    let ok: Vec<&Vec<String>> = rows.iter().filter(|r| r[col("status")] == "ok").collect();
-    assert_eq!(s.members.ok as usize, ok.len());
-    assert!(ok.len() > 100);
-    let num = |r: &Vec<String>, name: &str| r[col(name)].parse::<f64>().unwrap();
-
+/// Each metric's count, extremes, percentiles, mean and sd in `s` are those
+/// of the `ok` rows.
+fn assert_metric_statistics(s: &Summary, ok: &[&Vec<String>], num: Field) {
     for (m, name) in Metrics::NAMES.iter().enumerate() {
         let mut x: Vec<f64> = ok.iter().map(|r| num(r, name)).collect();
         x.sort_by(f64::total_cmp);
@@ -305,8 +265,11 @@ seed = 3
             st.sd
         );
     }
+}
 
-    // Rattle: share of ok members with a back-flank impact, Wilson 95 % interval.
+/// Rattle: share of ok members with a back-flank impact, Wilson 95 %
+/// interval. Returns the count of rattling members.
+fn assert_rattle(s: &Summary, ok: &[&Vec<String>], num: Field) -> u64 {
     let k = ok.iter().filter(|r| num(r, "impacts_back") > 0.0).count() as u64;
     let n = ok.len() as u64;
     assert_eq!(s.rattle.members_with_back_impacts, k);
@@ -321,9 +284,13 @@ seed = 3
     assert!((lo - (centre - half)).abs() < 1e-15 && (hi - (centre + half)).abs() < 1e-15);
     assert_eq!(s.rattle.ci95_low, Some(lo));
     assert!(lo < p && p < hi);
+    k
+}
 
-    // Sensitivity to the backlash: 20 equal-count bins of the ok members
-    // sorted by contact.backlash_mm (ties in member order).
+/// Sensitivity to the backlash: 20 equal-count bins of the ok members
+/// sorted by contact.backlash_mm (ties in member order).
+fn assert_backlash_bins(s: &Summary, ok: &[&Vec<String>], num: Field) {
+    let n = ok.len() as u64;
     let sens = s
         .sensitivity
         .iter()
@@ -343,24 +310,16 @@ seed = 3
         let mean = by_b[a..e].iter().map(|v| v.1).sum::<f64>() / (e - a) as f64;
         assert!((bin.metric_means.0[3].unwrap() - mean).abs() < 1e-9 * mean);
     }
-    // Every varied column and backlash_m get a curve.
-    let names: Vec<&str> = s.sensitivity.iter().map(|c| c.parameter.as_str()).collect();
-    assert_eq!(
-        names,
-        [
-            "contact.backlash_mm",
-            "load.torque1_nm.amplitude",
-            "load.torque1_nm.phase_rad",
-            "backlash_m"
-        ]
-    );
+}
 
-    // summary.json and summary.csv carry the same numbers.
-    let json: serde_json::Value = serde_json::from_str(&read(&t.join("out/summary.json"))).unwrap();
+/// summary.json and summary.csv in `out` carry the numbers of `s`, with `k`
+/// rattling members.
+fn assert_summary_files(out: &Path, s: &Summary, k: u64) {
+    let json: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     assert_eq!(json["rattle"]["members_with_back_impacts"], k);
     assert_eq!(json["metrics"][3]["metric"], "max_force_n");
     assert_eq!(json["metrics"][3]["p95"].as_f64(), s.metrics[3].p95);
-    let csv_text = read(&t.join("out/summary.csv"));
+    let csv_text = read(&out.join("summary.csv"));
     assert!(csv_text.starts_with(
         "section,name,parameter,bin,count,mean,sd,min,p1,p5,p50,p95,p99,max,ci95_low,ci95_high\n"
     ));
@@ -374,15 +333,62 @@ seed = 3
 }
 
 #[test]
+fn summary_matches_statistics_computed_from_members_csv() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    let ensemble = common::ensemble_head(150, 3)
+        + r#"[ensemble.vary]
+"load.torque1_nm.amplitude" = { uniform = [0.2, 1.2] }
+"load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
+"contact.backlash_mm" = { lognormal = { median = 0.05, sigma = 0.2 }, max = 0.09 }
+"#;
+    let study = load(&write_config(t, "s.toml", &ensemble));
+    let report = run(&study, &t.join("out"), Shard::WHOLE, None, 2);
+    let s = &report.summary;
+
+    // Read members.csv fully, independently of the library's reader.
+    let mut reader = csv::Reader::from_path(t.join("out/members.csv")).unwrap();
+    let header: Vec<String> = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<Vec<String>> = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
+        .collect();
+    assert_eq!(rows.len(), 150);
+    let ok: Vec<&Vec<String>> = rows.iter().filter(|r| r[col("status")] == "ok").collect();
+    assert_eq!(s.members.ok as usize, ok.len());
+    assert!(ok.len() > 100);
+    let num = |r: &Vec<String>, name: &str| r[col(name)].parse::<f64>().unwrap();
+
+    assert_metric_statistics(s, &ok, &num);
+    let k = assert_rattle(s, &ok, &num);
+    assert_backlash_bins(s, &ok, &num);
+    // Every varied column and backlash_m get a curve.
+    let names: Vec<&str> = s.sensitivity.iter().map(|c| c.parameter.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "contact.backlash_mm",
+            "load.torque1_nm.amplitude",
+            "load.torque1_nm.phase_rad",
+            "backlash_m"
+        ]
+    );
+    assert_summary_files(&t.join("out"), s, k);
+}
+
+#[test]
 fn jammed_and_diverged_members_are_reported_and_the_study_goes_on() {
     let tmp = tempfile::tempdir().unwrap();
     let t = tmp.path();
     // B0 = 0.01 mm and a wide centre-distance spread: B <= 0 for some members.
-    let jam = r#"
-[ensemble]
-members = 40
-seed = 5
-[ensemble.tolerances]
+    let jam = common::ensemble_head(40, 5)
+        + r#"[ensemble.tolerances]
 centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
 "#;
     let path = t.join("jam.toml");
@@ -432,14 +438,11 @@ centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
     assert_eq!(report.summary.members.ok as usize, 40 - jammed.len());
 
     // A huge drive torque on some members: penetration beyond ha m = 2 mm.
-    let diverge = r#"
-[ensemble]
-members = 16
-seed = 9
-[ensemble.vary]
+    let diverge = common::ensemble_head(16, 9)
+        + r#"[ensemble.vary]
 "load.torque1_nm.mean" = { uniform = [0.0, 2e5] }
 "#;
-    let study = load(&write_config(t, "div.toml", diverge));
+    let study = load(&write_config(t, "div.toml", &diverge));
     let report = run(&study, &t.join("div"), Shard::WHOLE, Some(3), 2);
     let text = read(&t.join("div/members.csv"));
     let sim = study.sim_settings();
@@ -497,35 +500,38 @@ fn bad_keys_distributions_and_members_are_refused_with_clear_messages() {
             other => panic!("expected an input error, got {other:?}"),
         }
     };
-    let m = err(
-        "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.teeth\" = { uniform = [18.0, 22.0] }\n",
-    );
-    assert!(
-        m.contains("\"gears.teeth\" is not a per-member parameter"),
-        "{m}"
-    );
-    assert!(
-        m.contains("contact.backlash_mm, load.torque1_nm.mean"),
-        "{m}"
-    );
-    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.inertia_kg_m2.0\" = 1e-5\n");
-    assert!(m.contains("gives no gears.inertia_kg_m2"), "{m}");
-    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"contact.backlash_mm\" = { normal = { mean = 0.05, sd = 0.001 }, min = 0.1, max = 0.2 }\n");
-    assert!(
-        m.contains("\"contact.backlash_mm\"") && m.contains("keeps only"),
-        "{m}"
-    );
-    let m = err("[ensemble]\nmembers = 5\n[ensemble.vary]\n\"load.torque1_nm.amplitude\" = { uniform = [2.0, 1.0] }\n");
-    assert!(m.contains("needs low < high"), "{m}");
-    let m = err("[ensemble]\nmembers = 5\n[ensemble.tolerances]\ncentre_distance_deviation_mm = { normal = { mean = 0.0, sd = -1.0 } }\n");
-    assert!(
-        m.contains("[ensemble.tolerances]") && m.contains("sd = -1 must be > 0"),
-        "{m}"
-    );
-    let m = err("[ensemble]\nmembers = 5\nsed = 1\n");
-    assert!(m.contains("sed"), "{m}");
-    let m = err("[ensemble]\nmembers = 0\n");
-    assert!(m.contains("members = 0"), "{m}");
+    // Each refused [ensemble] table and what its message must hold.
+    let cases: [(&str, &[&str]); 7] = [
+        (
+            "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.teeth\" = { uniform = [18.0, 22.0] }\n",
+            &[
+                "\"gears.teeth\" is not a per-member parameter",
+                "contact.backlash_mm, load.torque1_nm.mean",
+            ],
+        ),
+        (
+            "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"gears.inertia_kg_m2.0\" = 1e-5\n",
+            &["gives no gears.inertia_kg_m2"],
+        ),
+        (
+            "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"contact.backlash_mm\" = { normal = { mean = 0.05, sd = 0.001 }, min = 0.1, max = 0.2 }\n",
+            &["\"contact.backlash_mm\"", "keeps only"],
+        ),
+        (
+            "[ensemble]\nmembers = 5\n[ensemble.vary]\n\"load.torque1_nm.amplitude\" = { uniform = [2.0, 1.0] }\n",
+            &["needs low < high"],
+        ),
+        (
+            "[ensemble]\nmembers = 5\n[ensemble.tolerances]\ncentre_distance_deviation_mm = { normal = { mean = 0.0, sd = -1.0 } }\n",
+            &["[ensemble.tolerances]", "sd = -1 must be > 0"],
+        ),
+        ("[ensemble]\nmembers = 5\nsed = 1\n", &["sed"]),
+        ("[ensemble]\nmembers = 0\n", &["members = 0"]),
+    ];
+    for (ensemble, wants) in cases {
+        let m = err(ensemble);
+        assert!(wants.iter().all(|w| m.contains(w)), "{m}");
+    }
 
     // A member whose config is invalid: the study names member, key and value.
     let path = write_config(

@@ -50,119 +50,160 @@ fn inputs<T: Real>(n: usize) -> (Vec<T>, Vec<T>, Vec<T>) {
     (x, a, p)
 }
 
+/// The kernel's sin, cos and pow of `x` and `a^p` on `adapter`: the probe
+/// buffer's last three sixths.
+fn run_probe<T: GpuReal>(adapter: &wgpu::Adapter, x: &[T], a: &[T], p: &[T]) -> Vec<T> {
+    let n = x.len();
+    let mut features = wgpu::Features::empty();
+    if T::PRECISION == Precision::F64 {
+        features |= wgpu::Features::SHADER_F64;
+    }
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        required_features: features,
+        ..Default::default()
+    }))
+    .unwrap();
+    let mut data = Vec::with_capacity(6 * n);
+    data.extend(x);
+    data.extend(a);
+    data.extend(p);
+    data.extend(std::iter::repeat_n(T::zero(), 3 * n));
+    let bytes = std::mem::size_of_val(&data[..]) as u64;
+    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+    });
+    let read = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: bytes,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let source = shader::source(T::PRECISION, gearsim::gpu::PHASE_TABLE_VEC4S) + PROBE;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: None,
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: None,
+        layout: None,
+        module: &module,
+        entry_point: Some("probe_elementary"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[wgpu::BindGroupEntry {
+            binding: 7,
+            resource: buffer.as_entire_binding(),
+        }],
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups((n as u32).div_ceil(64), 1, 1);
+    }
+    encoder.copy_buffer_to_buffer(&buffer, 0, &read, 0, bytes);
+    queue.submit([encoder.finish()]);
+    read.slice(..)
+        .map_async(wgpu::MapMode::Read, |r| r.unwrap());
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(std::time::Duration::from_secs(60)),
+        })
+        .unwrap();
+    let out: Vec<T> = bytemuck::pod_collect_to_vec(&read.slice(..).get_mapped_range().unwrap());
+    out[3 * n..].to_vec()
+}
+
+/// How the kernel, its Rust twin and libm differ on the probe's inputs.
+#[derive(Default)]
+struct Gaps {
+    /// Results where kernel and twin differ (counts).
+    sin_twin: usize,
+    cos_twin: usize,
+    pow_twin: usize,
+    /// Results where the twin differs from libm in T (counts).
+    sin_libm: usize,
+    pow_libm: usize,
+    /// The twin's error against f64 libm [eps].
+    sin_err: f64,
+    cos_err: f64,
+    pow_err: f64,
+    /// The kernel's own distance from the twin and from f64 libm [eps].
+    twin_gap: f64,
+    kernel_err: f64,
+}
+
+fn gaps<T: GpuReal>(x: &[T], a: &[T], p: &[T], kernel: &[T]) -> Gaps {
+    let n = x.len();
+    let (gpu_sin, gpu_cos, gpu_pow) = (&kernel[..n], &kernel[n..2 * n], &kernel[2 * n..]);
+    let mut g = Gaps::default();
+    let eps = T::epsilon().to_f64();
+    for i in 0..n {
+        let (s, c) = elementary::sin_cos(x[i]);
+        let q = elementary::pow(a[i], p[i]);
+        g.sin_twin += (s.to_f64().to_bits() != gpu_sin[i].to_f64().to_bits()) as usize;
+        g.cos_twin += (c.to_f64().to_bits() != gpu_cos[i].to_f64().to_bits()) as usize;
+        g.cos_err = g
+            .cos_err
+            .max((c.to_f64() - x[i].to_f64().cos()).abs() / T::epsilon().to_f64());
+        g.pow_twin += (q.to_f64().to_bits() != gpu_pow[i].to_f64().to_bits()) as usize;
+        g.sin_libm += (s != x[i].sin()) as usize;
+        g.pow_libm += (q != a[i].powf(p[i])) as usize;
+        // error in units of the type's epsilon, against f64 libm
+        let exact_sin = x[i].to_f64().sin();
+        let exact_pow = a[i].to_f64().powf(p[i].to_f64());
+        g.sin_err = g
+            .sin_err
+            .max((s.to_f64() - exact_sin).abs() / T::epsilon().to_f64());
+        g.pow_err = g
+            .pow_err
+            .max(((q.to_f64() - exact_pow) / exact_pow).abs() / T::epsilon().to_f64());
+        let (ks, kc, kq) = (
+            gpu_sin[i].to_f64(),
+            gpu_cos[i].to_f64(),
+            gpu_pow[i].to_f64(),
+        );
+        g.twin_gap = g
+            .twin_gap
+            .max((ks - s.to_f64()).abs() / eps)
+            .max((kc - c.to_f64()).abs() / eps)
+            .max(((kq - q.to_f64()) / q.to_f64()).abs() / eps);
+        g.kernel_err = g
+            .kernel_err
+            .max((ks - exact_sin).abs() / eps)
+            .max((kc - x[i].to_f64().cos()).abs() / eps)
+            .max(((kq - exact_pow) / exact_pow).abs() / eps);
+    }
+    g
+}
+
 fn check<T: GpuReal>() {
     for adapter in gpu_support::adapters(T::PRECISION == Precision::F64) {
         let label = AdapterReport::of(&adapter).label();
         let info = adapter.get_info();
-        let mut features = wgpu::Features::empty();
-        if T::PRECISION == Precision::F64 {
-            features |= wgpu::Features::SHADER_F64;
-        }
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            required_features: features,
-            ..Default::default()
-        }))
-        .unwrap();
         let n = 1 << 14;
         let (x, a, p) = inputs::<T>(n);
-        let mut data = Vec::with_capacity(6 * n);
-        data.extend(&x);
-        data.extend(&a);
-        data.extend(&p);
-        data.extend(std::iter::repeat_n(T::zero(), 3 * n));
-        let bytes = std::mem::size_of_val(&data[..]) as u64;
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: None,
-            contents: bytemuck::cast_slice(&data),
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        });
-        let read = device.create_buffer(&wgpu::BufferDescriptor {
-            label: None,
-            size: bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let source = shader::source(T::PRECISION, gearsim::gpu::PHASE_TABLE_VEC4S) + PROBE;
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: None,
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: None,
-            layout: None,
-            module: &module,
-            entry_point: Some("probe_elementary"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[wgpu::BindGroupEntry {
-                binding: 7,
-                resource: buffer.as_entire_binding(),
-            }],
-        });
-        let mut encoder = device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &group, &[]);
-            pass.dispatch_workgroups((n as u32).div_ceil(64), 1, 1);
-        }
-        encoder.copy_buffer_to_buffer(&buffer, 0, &read, 0, bytes);
-        queue.submit([encoder.finish()]);
-        read.slice(..)
-            .map_async(wgpu::MapMode::Read, |r| r.unwrap());
-        device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: Some(std::time::Duration::from_secs(60)),
-            })
-            .unwrap();
-        let out: Vec<T> = bytemuck::pod_collect_to_vec(&read.slice(..).get_mapped_range().unwrap());
-        let (gpu_sin, gpu_cos, gpu_pow) = (&out[3 * n..4 * n], &out[4 * n..5 * n], &out[5 * n..]);
-        let mut sin_twin = 0;
-        let mut cos_twin = 0;
-        let mut cos_err: f64 = 0.0;
-        let mut pow_twin = 0;
-        let mut sin_libm = 0;
-        let mut pow_libm = 0;
-        let mut sin_err: f64 = 0.0;
-        let mut pow_err: f64 = 0.0;
-        // the kernel's own distance from the twin and from f64 libm [eps]
-        let eps = T::epsilon().to_f64();
-        let mut twin_gap: f64 = 0.0;
-        let mut kernel_err: f64 = 0.0;
-        for i in 0..n {
-            let (s, c) = elementary::sin_cos(x[i]);
-            let q = elementary::pow(a[i], p[i]);
-            sin_twin += (s.to_f64().to_bits() != gpu_sin[i].to_f64().to_bits()) as usize;
-            cos_twin += (c.to_f64().to_bits() != gpu_cos[i].to_f64().to_bits()) as usize;
-            cos_err = cos_err.max((c.to_f64() - x[i].to_f64().cos()).abs() / T::epsilon().to_f64());
-            pow_twin += (q.to_f64().to_bits() != gpu_pow[i].to_f64().to_bits()) as usize;
-            sin_libm += (s != x[i].sin()) as usize;
-            pow_libm += (q != a[i].powf(p[i])) as usize;
-            // error in units of the type's epsilon, against f64 libm
-            let exact_sin = x[i].to_f64().sin();
-            let exact_pow = a[i].to_f64().powf(p[i].to_f64());
-            sin_err = sin_err.max((s.to_f64() - exact_sin).abs() / T::epsilon().to_f64());
-            pow_err =
-                pow_err.max(((q.to_f64() - exact_pow) / exact_pow).abs() / T::epsilon().to_f64());
-            let (ks, kc, kq) = (
-                gpu_sin[i].to_f64(),
-                gpu_cos[i].to_f64(),
-                gpu_pow[i].to_f64(),
-            );
-            twin_gap = twin_gap
-                .max((ks - s.to_f64()).abs() / eps)
-                .max((kc - c.to_f64()).abs() / eps)
-                .max(((kq - q.to_f64()) / q.to_f64()).abs() / eps);
-            kernel_err = kernel_err
-                .max((ks - exact_sin).abs() / eps)
-                .max((kc - x[i].to_f64().cos()).abs() / eps)
-                .max(((kq - exact_pow) / exact_pow).abs() / eps);
-        }
+        let kernel = run_probe(&adapter, &x, &a, &p);
+        let Gaps {
+            sin_twin,
+            cos_twin,
+            pow_twin,
+            sin_libm,
+            pow_libm,
+            sin_err,
+            cos_err,
+            pow_err,
+            twin_gap,
+            kernel_err,
+        } = gaps(&x, &a, &p, &kernel);
         println!(
             "{label} {}: kernel vs twin: sin {sin_twin}, cos {cos_twin}, pow {pow_twin} of {n} differ; twin vs libm: \
              sin {sin_libm}, pow {pow_libm} differ; twin error: sin {sin_err:.2}, cos {cos_err:.2} eps (absolute), pow {pow_err:.2} eps",

@@ -9,6 +9,7 @@
 //!   flight exits 130 soon, keeps the finished chunk, prints a resume
 //!   command, and that command completes the study to the bytes of an
 //!   uninterrupted run.
+use crate::common;
 use crate::gpu_support;
 
 use gearsim::gpu::{GpuError, GpuOptions, Precision, Watch};
@@ -91,34 +92,15 @@ fn a_stop_between_dispatches_interrupts_and_the_engine_runs_on() {
 }
 
 /// A GPU study of 2 chunks of about a second each on llvmpipe.
-const STUDY: &str = r#"
-[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
-
-[contact]
-backlash_mm = 0.05
-
-[load]
-torque1_nm = { mean = 0.5, amplitude = 0.6, frequency_rad_s = 5000.0 }
-torque2_nm = { mean = -2.0 }
-
-[simulation]
-dt_s = 4e-7
-duration_s = 0.02
-
-[ensemble]
-members = 1200
-seed = 5
-check_members = 0
+fn study() -> String {
+    common::study_base_over("0.02")
+        + &common::ensemble_head(1200, 5)
+        + r#"check_members = 0
 [ensemble.vary]
 "load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
 "contact.backlash_mm" = { uniform = [0.02, 0.08] }
-"#;
+"#
+}
 
 fn ensemble(config: &Path, out: &Path, extra: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
@@ -152,7 +134,7 @@ fn sigint_stops_a_gpu_study_between_dispatches_and_its_resume_is_byte_identical(
     }
     let t = tempfile::tempdir().unwrap();
     let config = t.path().join("gpu_study.toml");
-    std::fs::write(&config, STUDY).unwrap();
+    std::fs::write(&config, study()).unwrap();
     let whole = t.path().join("whole");
     let o = ensemble(&config, &whole, &["-q"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -54,6 +54,21 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_gearsim")
 }
 
+/// The lines holding `marker` (the bars), at least one, each within 80
+/// columns.
+fn bars_within_80_columns<'a>(lines: &'a [String], marker: &str) -> Vec<&'a String> {
+    let bars: Vec<&String> = lines.iter().filter(|l| l.contains(marker)).collect();
+    assert!(!bars.is_empty(), "no bar: {lines:?}");
+    for l in &bars {
+        assert!(
+            l.trim_end().chars().count() <= 80,
+            "{} columns: {l}",
+            l.chars().count()
+        );
+    }
+    bars
+}
+
 #[test]
 fn the_run_bar_shows_the_simulated_time_within_80_columns() {
     let t = tempfile::tempdir().unwrap();
@@ -73,18 +88,7 @@ fn the_run_bar_shows_the_simulated_time_within_80_columns() {
     let Some(lines) = on_a_terminal(&command) else {
         return;
     };
-    let bars: Vec<&String> = lines
-        .iter()
-        .filter(|l| l.contains("% of the simulated time"))
-        .collect();
-    assert!(!bars.is_empty(), "no bar: {lines:?}");
-    for l in &bars {
-        assert!(
-            l.trim_end().chars().count() <= 80,
-            "{} columns: {l}",
-            l.chars().count()
-        );
-    }
+    bars_within_80_columns(&lines, "% of the simulated time");
     assert!(metrics.is_file());
     // --quiet: no bar
     let quiet = on_a_terminal(&format!("{command} --quiet")).unwrap();
@@ -107,17 +111,7 @@ fn the_ensemble_bar_fits_80_columns_with_a_formatted_rate() {
     let Some(lines) = on_a_terminal(&command) else {
         return;
     };
-    let bars: Vec<&String> = lines
-        .iter()
-        .filter(|l| l.contains("/600 members "))
-        .collect();
-    assert!(!bars.is_empty(), "no bar: {lines:?}");
-    for l in &bars {
-        assert!(
-            l.trim_end().chars().count() <= 80,
-            "{} columns: {l}",
-            l.chars().count()
-        );
+    for l in bars_within_80_columns(&lines, "/600 members ") {
         // the rate: digits with at most 2 decimals and a k/M/G/T prefix
         let rate = l
             .split_whitespace()

@@ -117,38 +117,68 @@ fn truncated_moments(alpha: f64, beta: f64, g: impl Fn(f64) -> f64) -> (f64, f64
     (mass, mean, m2.sqrt(), m4 / (m2 * m2))
 }
 
-/// Exact (quadrature) mean, sd, kurtosis of a normal or lognormal, truncated
-/// or not, checked against the library's closed-form `mean()`/`sd()` and
-/// `kept_mass()`.
-fn exact_moments(d: &Distribution) -> (f64, f64, f64) {
-    let (mu, sigma, bounds, log) = match *d {
-        Distribution::Normal { mean, sd, bounds } => (mean, sd, bounds, false),
-        Distribution::Lognormal {
-            scale,
+/// A normal or lognormal on its standard scale: Z = (Y - mu) / sigma with
+/// Y = X (normal) or ln X (lognormal), truncated to [alpha, beta] (infinite
+/// where unbounded).
+struct Standard {
+    mu: f64,
+    sigma: f64,
+    log: bool,
+    alpha: f64,
+    beta: f64,
+}
+
+impl Standard {
+    fn of(d: &Distribution) -> Self {
+        let (mu, sigma, log) = match *d {
+            Distribution::Normal { mean, sd, .. } => (mean, sd, false),
+            Distribution::Lognormal { scale, sigma, .. } => (scale.mu(), sigma, true),
+            _ => unreachable!(),
+        };
+        let mut s = Standard {
+            mu,
             sigma,
-            bounds,
-        } => (scale.mu(), sigma, bounds, true),
-        _ => unreachable!(),
-    };
-    let to_z = |x: f64| {
-        let y = match (log, x > 0.0) {
+            log,
+            alpha: f64::NEG_INFINITY,
+            beta: f64::INFINITY,
+        };
+        let bounds = d.bounds();
+        if let Some(min) = bounds.min {
+            s.alpha = s.z(min);
+        }
+        if let Some(max) = bounds.max {
+            s.beta = s.z(max);
+        }
+        s
+    }
+
+    /// The z of `x` (-infinity for a lognormal's x <= 0).
+    fn z(&self, x: f64) -> f64 {
+        let y = match (self.log, x > 0.0) {
             (false, _) => x,
             (true, true) => x.ln(),
             (true, false) => f64::NEG_INFINITY,
         };
-        (y - mu) / sigma
-    };
-    let alpha = bounds.min.map_or(f64::NEG_INFINITY, to_z);
-    let beta = bounds.max.map_or(f64::INFINITY, to_z);
-    let g = |z: f64| {
-        let x = mu + sigma * z;
-        if log {
-            x.exp()
+        (y - self.mu) / self.sigma
+    }
+
+    /// The x of `z`.
+    fn x(&self, z: f64) -> f64 {
+        let y = self.mu + self.sigma * z;
+        if self.log {
+            y.exp()
         } else {
-            x
+            y
         }
-    };
-    let (mass, mean, sd, kurt) = truncated_moments(alpha, beta, g);
+    }
+}
+
+/// Exact (quadrature) mean, sd, kurtosis of a normal or lognormal, truncated
+/// or not, checked against the library's closed-form `mean()`/`sd()` and
+/// `kept_mass()`.
+fn exact_moments(d: &Distribution) -> (f64, f64, f64) {
+    let st = Standard::of(d);
+    let (mass, mean, sd, kurt) = truncated_moments(st.alpha, st.beta, |z| st.x(z));
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
     assert!(
         rel(d.kept_mass(), mass) < 1e-9,
@@ -170,33 +200,11 @@ fn exact_moments(d: &Distribution) -> (f64, f64, f64) {
 
 /// Exact CDF of a (truncated) normal or lognormal.
 fn exact_cdf(d: &Distribution) -> impl Fn(f64) -> f64 {
-    let (mu, sigma, bounds, log) = match *d {
-        Distribution::Normal { mean, sd, bounds } => (mean, sd, bounds, false),
-        Distribution::Lognormal {
-            scale,
-            sigma,
-            bounds,
-        } => (scale.mu(), sigma, bounds, true),
-        _ => unreachable!(),
-    };
-    let to_z = move |x: f64| {
-        let y = if log {
-            if x > 0.0 {
-                x.ln()
-            } else {
-                f64::NEG_INFINITY
-            }
-        } else {
-            x
-        };
-        (y - mu) / sigma
-    };
-    let alpha = bounds.min.map_or(f64::NEG_INFINITY, to_z);
-    let beta = bounds.max.map_or(f64::INFINITY, to_z);
-    let mass = normal_mass(alpha, beta);
+    let st = Standard::of(d);
+    let mass = normal_mass(st.alpha, st.beta);
     move |x: f64| {
-        let z = to_z(x).clamp(alpha, beta);
-        normal_mass(alpha, z) / mass
+        let z = st.z(x).clamp(st.alpha, st.beta);
+        normal_mass(st.alpha, z) / mass
     }
 }
 

@@ -6,17 +6,9 @@
 use gearsim::ensemble::{Study, StudyError};
 use std::path::Path;
 
-const BASE: &str = r#"[gears]
-teeth = [20, 80]
-module_mm = 2.0
-pressure_angle_deg = 20.0
-face_width_mm = 10.0
-youngs_modulus_mpa = 206800.0
-poisson_ratio = 0.3
-
-[contact]
-backlash_mm = 0.05
-
+const BASE: &str = concat!(
+    crate::common::paper_pair_toml!(),
+    r#"
 [simulation]
 dt_s = 4e-7
 duration_s = 0.002
@@ -24,7 +16,8 @@ duration_s = 0.002
 [ensemble]
 members = 10
 seed = 1
-"#;
+"#
+);
 
 /// The refusal of BASE + `tail` as a study, from `Study::load` and from the
 /// binary (exit 2, the same message on stderr).

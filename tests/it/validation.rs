@@ -33,22 +33,14 @@ fn paper_cases_rk4_against_adaptive() {
             assert_eq!(m.impacts_back, reference.impacts_back, "case {case} {name}");
             // the metrics agree too (peaks are O(dt^3) or better, means O(dt^2))
             let rel = |a: f64, b: f64| ((a - b) / b).abs();
-            assert!(
-                rel(m.max_penetration_m, reference.max_penetration_m) < 1e-3,
-                "case {case} {name}"
-            );
-            assert!(
-                rel(m.max_force_n, reference.max_force_n) < 2e-5,
-                "case {case} {name}"
-            );
-            assert!(
-                rel(m.dte_rms_m, reference.dte_rms_m) < 1e-3,
-                "case {case} {name}"
-            );
-            assert!(
-                rel(m.dissipated_energy_j, reference.dissipated_energy_j) < 1e-3,
-                "case {case} {name}"
-            );
+            for (got, want, tolerance) in [
+                (m.max_penetration_m, reference.max_penetration_m, 1e-3),
+                (m.max_force_n, reference.max_force_n, 2e-5),
+                (m.dte_rms_m, reference.dte_rms_m, 1e-3),
+                (m.dissipated_energy_j, reference.dissipated_energy_j, 1e-3),
+            ] {
+                assert!(rel(got, want) < tolerance, "case {case} {name}");
+            }
         }
     }
 }

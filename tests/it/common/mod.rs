@@ -134,6 +134,7 @@ backlash_mm = 0.05
 "#
     };
 }
+pub(crate) use paper_pair_toml;
 
 /// The paper's pair as config tables (`[gears]`, `[contact]`): a config
 /// adds `[load]` and `[simulation]`.
@@ -153,6 +154,36 @@ dt_s = 4e-7
 duration_s = 0.002
 "#
 );
+
+/// [`STUDY_BASE`] over `duration` [s] instead of its 2 ms.
+pub fn study_base_over(duration: &str) -> String {
+    let fixed = "duration_s = 0.002";
+    assert!(STUDY_BASE.contains(fixed));
+    STUDY_BASE.replace(fixed, &format!("duration_s = {duration}"))
+}
+
+/// The head of a study's `[ensemble]` table: its members and seed (its
+/// other keys and sub-tables follow).
+pub fn ensemble_head(members: u64, seed: u64) -> String {
+    format!("\n[ensemble]\nmembers = {members}\nseed = {seed}\n")
+}
+
+/// Writes `ensemble` after [`STUDY_BASE`] into `dir/name`.
+pub fn write_study_config(dir: &std::path::Path, name: &str, ensemble: &str) -> std::path::PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, format!("{STUDY_BASE}\n{ensemble}")).unwrap();
+    path
+}
+
+/// The study of the config at `path` (a refusal fails the test).
+pub fn load_study(path: &std::path::Path) -> gearsim::ensemble::Study {
+    gearsim::ensemble::Study::load(path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The text of `path` (a failed read names the file).
+pub fn read_text(path: &std::path::Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
 
 /// The varied keys and tolerances of the durable-study tests (after an
 /// `[ensemble]` table with members and seed).
@@ -215,4 +246,42 @@ pub fn options(
 /// The CPU runner of the study tests: f64 on two threads.
 pub fn cpu() -> gearsim::ensemble::CpuRunner {
     gearsim::ensemble::CpuRunner::with_threads(gearsim::simulate::Precision::F64, 2).unwrap()
+}
+
+/// A CPU runner that says it computes on `info`'s device and fails the
+/// chunks `plan` strikes ("boom on ADAPTER"): stands for a GPU where there
+/// is none, to test the bookkeeping of who computed what and the retries.
+pub struct Posing {
+    pub cpu: gearsim::ensemble::CpuRunner,
+    pub info: gearsim::ensemble::RunnerInfo,
+    pub plan: Option<gearsim::ensemble::gpu_runner::FaultPlan>,
+}
+
+impl gearsim::ensemble::MemberRunner for Posing {
+    fn run(
+        &mut self,
+        members: &[gearsim::model::PairParams],
+        sim: &gearsim::integrate::SimSettings,
+    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
+        self.cpu.run(members, sim)
+    }
+
+    fn run_chunk(
+        &mut self,
+        ctx: &gearsim::ensemble::ChunkContext,
+        members: &[gearsim::model::PairParams],
+        sim: &gearsim::integrate::SimSettings,
+    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
+        if self.plan.as_ref().is_some_and(|p| p.strikes(ctx.index)) {
+            return Err(gearsim::ensemble::RunnerError::Other(format!(
+                "boom on {}",
+                self.info.adapter
+            )));
+        }
+        self.cpu.run_chunk(ctx, members, sim)
+    }
+
+    fn describe(&self) -> gearsim::ensemble::RunnerInfo {
+        self.info.clone()
+    }
 }
