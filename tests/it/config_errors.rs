@@ -91,6 +91,12 @@ fn refused(text: &str) -> ConfigError {
     }
 }
 
+/// `key = value` in the example is refused with an error about `key` that
+/// names it and holds every one of `parts`.
+fn assert_refused(key: &str, value: &str, parts: &[&str]) {
+    assert_names(&refused(&with(key, value)), key, parts);
+}
+
 /// `e` is about `key`, and its message names it and holds every one of `parts`.
 fn assert_names(e: &ConfigError, key: &str, parts: &[&str]) {
     let shown = e.to_string();
@@ -302,24 +308,23 @@ fn wrong_types() {
         "gears.module_mm",
         &["string \"x\"", "expected a number", "line 4"],
     );
-    let e = refused(&with("contact.mesh_stiffness", "\"stiff\""));
-    assert_names(
-        &e,
+    assert_refused(
         "contact.mesh_stiffness",
+        "\"stiff\"",
         &["`stiff`", "`alternating`", "`constant`"],
     );
-    let e = refused(&with("gears.teeth", "[-20, 80]"));
-    assert_names(&e, "gears.teeth", &["-20", "a whole number from 0"]);
-    let e = refused(&with("gears.teeth", "[20.5, 80]"));
-    assert_names(&e, "gears.teeth", &["20.5"]);
-    let e = refused(&with("gears.poisson_ratio", "\"steel\""));
-    assert_names(
-        &e,
+    assert_refused(
+        "gears.teeth",
+        "[-20, 80]",
+        &["-20", "a whole number from 0"],
+    );
+    assert_refused("gears.teeth", "[20.5, 80]", &["20.5"]);
+    assert_refused(
         "gears.poisson_ratio",
+        "\"steel\"",
         &["a number, or an array of two numbers"],
     );
-    let e = refused(&with("load.torque2_nm", "5.0"));
-    assert_names(&e, "load.torque2_nm", &["5.0", "expected a table"]);
+    assert_refused("load.torque2_nm", "5.0", &["5.0", "expected a table"]);
 }
 
 #[test]
@@ -366,16 +371,14 @@ fn non_positive_sizes() {
             &[&format!("= {value} must be positive and finite"), "line"],
         );
     }
-    let e = refused(&with("gears.inertia_kg_m2", "[1e-5, 0.0]"));
-    assert_names(
-        &e,
+    assert_refused(
         "gears.inertia_kg_m2",
+        "[1e-5, 0.0]",
         &["[1e-5, 0.0]", "gear 2's value 0.0 must be positive"],
     );
-    let e = refused(&with("gears.youngs_modulus_mpa", "[206800.0, -1.0]"));
-    assert_names(
-        &e,
+    assert_refused(
         "gears.youngs_modulus_mpa",
+        "[206800.0, -1.0]",
         &["gear 2's value -1.0", "206800 for steel"],
     );
 }
@@ -407,14 +410,12 @@ fn out_of_range_ratios_and_angles() {
 
 #[test]
 fn fewer_than_five_teeth() {
-    let e = refused(&with("gears.teeth", "[4, 80]"));
-    assert_names(
-        &e,
+    assert_refused(
         "gears.teeth",
+        "[4, 80]",
         &["[4, 80]", "gear 1 has Z = 4", "Z < 5", "at least 5 teeth"],
     );
-    let e = refused(&with("gears.teeth", "[20, 0]"));
-    assert_names(&e, "gears.teeth", &["gear 2 has Z = 0"]);
+    assert_refused("gears.teeth", "[20, 0]", &["gear 2 has Z = 0"]);
 }
 
 #[test]
@@ -454,7 +455,6 @@ fn contact_ratio_out_of_range() {
 fn unstable_dt() {
     let limit = PairParams::paper_pair().max_stable_dt_s();
     assert!((1.07e-5..1.08e-5).contains(&limit), "{limit}");
-    let e = refused(&with("simulation.dt_s", "2e-5"));
     let parts = [
         "= 2e-5 is unstable for RK4",
         "1.07e-5 s",
@@ -462,7 +462,7 @@ fn unstable_dt() {
         "at 2K",
         "20x",
     ];
-    assert_names(&e, "simulation.dt_s", &parts);
+    assert_refused("simulation.dt_s", "2e-5", &parts);
     // the step shown is itself stable
     let text = with("simulation.dt_s", "1.07e-5")
         .replace("duration_s = 0.02", "duration_s = 0.0214")
@@ -479,10 +479,9 @@ fn unstable_dt() {
 #[test]
 fn backlash_not_positive() {
     for value in ["0.0", "-0.01", "nan"] {
-        let e = refused(&with("contact.backlash_mm", value));
-        assert_names(
-            &e,
+        assert_refused(
             "contact.backlash_mm",
+            value,
             &[&format!("= {value} must be positive"), "jams", "e.g. 0.05"],
         );
     }
@@ -491,61 +490,54 @@ fn backlash_not_positive() {
 #[test]
 fn window_outside_the_duration() {
     for value in ["0.02", "0.5", "-0.001"] {
-        let e = refused(&with("simulation.record_from_s", value));
         let parts = [
             &format!("= {value} ") as &str,
             "outside the duration",
             "record_from_s < 0.02",
         ];
-        assert_names(&e, "simulation.record_from_s", &parts);
+        assert_refused("simulation.record_from_s", value, &parts);
     }
     // inside the duration but after the last step's start: an empty window
-    let e = refused(&with("simulation.record_from_s", "0.0199999"));
-    assert_names(
-        &e,
+    assert_refused(
         "simulation.record_from_s",
+        "0.0199999",
         &["no step", "record_from_s <= 0.0199998"],
     );
 }
 
 #[test]
 fn duration_not_whole_steps() {
-    let e = refused(&with("simulation.duration_s", "0.0200001"));
     let parts = [
         "= 0.0200001",
         "whole number of steps",
         "100000.5 steps",
         "0.02 or 0.0200002",
     ];
-    assert_names(&e, "simulation.duration_s", &parts);
-    let e = refused(&with("simulation.duration_s", "1e-14"));
-    assert_names(
-        &e,
+    assert_refused("simulation.duration_s", "0.0200001", &parts);
+    assert_refused(
         "simulation.duration_s",
+        "1e-14",
         &["shorter than one step", "duration_s >= 2e-7"],
     );
-    let e = refused(&with("simulation.duration_s", "1e6"));
-    assert_names(
-        &e,
+    assert_refused(
         "simulation.duration_s",
+        "1e6",
         &["5.000e12 steps", "than the 1e12"],
     );
 }
 
 #[test]
 fn output_interval_not_whole_steps() {
-    let e = refused(&with("simulation.output_interval_s", "3e-7"));
     let parts = [
         "= 3e-7",
         "whole number of steps",
         "1.5 steps",
         "2e-7 or 4e-7",
     ];
-    assert_names(&e, "simulation.output_interval_s", &parts);
-    let e = refused(&with("simulation.output_interval_s", "0.04"));
-    assert_names(
-        &e,
+    assert_refused("simulation.output_interval_s", "3e-7", &parts);
+    assert_refused(
         "simulation.output_interval_s",
+        "0.04",
         &["longer than duration_s = 0.02"],
     );
 }
@@ -603,19 +595,17 @@ fn nan_and_inf() {
         ],
     );
     // far outside any plausible range, and in no other unit either
-    let e = refused(&with("gears.youngs_modulus_mpa", "1e308"));
-    assert_names(
-        &e,
+    assert_refused(
         "gears.youngs_modulus_mpa",
+        "1e308",
         &[
             "implausibly large",
             "give youngs_modulus_mpa in MPa, e.g. 206800",
         ],
     );
-    let e = refused(&with("gears.module_mm", "1e-300"));
-    assert_names(
-        &e,
+    assert_refused(
         "gears.module_mm",
+        "1e-300",
         &["implausibly small", "give module_mm in mm, e.g. 2.0"],
     );
 }
@@ -861,10 +851,9 @@ fn backlash_beyond_the_tooth_thickness() {
         ],
     );
     println!("{e}");
-    let e = refused(&with("contact.backlash_mm", "5000"));
-    assert_names(
-        &e,
+    assert_refused(
         "contact.backlash_mm",
+        "5000",
         &[
             "larger than the tooth thickness",
             "give backlash_mm in mm, e.g. 0.05",

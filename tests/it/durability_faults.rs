@@ -66,14 +66,20 @@ fn faulty_factory(plan: FaultPlan, built: Rc<RefCell<u32>>) -> RunnerFactory {
     Box::new(move || {
         *built.borrow_mut() += 1;
         let serial = *built.borrow();
-        Ok(Box::new(common::Posing {
+        let plan = plan.clone();
+        Ok(Box::new(common::HookedCpu {
             cpu: CpuRunner::with_threads(Precision::F64, 2)?,
             info: RunnerInfo {
                 device: "fake".into(),
                 adapter: format!("fake-{serial}"),
                 precision: Precision::F64,
             },
-            plan: Some(plan.clone()),
+            hook: Box::new(move |ctx, _| {
+                if plan.strikes(ctx.index) {
+                    return Err(RunnerError::Other(format!("boom on fake-{serial}")));
+                }
+                Ok(())
+            }),
         }) as Box<dyn MemberRunner>)
     })
 }
@@ -93,6 +99,17 @@ fn collector() -> (Notes, Notifier) {
     )
 }
 
+/// A retrying runner over the faulty runners of `plan`, with the count of
+/// runners it built and its notices.
+fn retrying_faulty(plan: FaultPlan) -> (RetryingRunner, Rc<RefCell<u32>>, Notes) {
+    let built = Rc::new(RefCell::new(0));
+    let (notes, notify) = collector();
+    let r = RetryingRunner::new(faulty_factory(plan, built.clone()))
+        .unwrap()
+        .on_notice(notify);
+    (r, built, notes)
+}
+
 fn reference(study: &Study, dir: &Path, chunk: usize, precision: Precision) -> PathBuf {
     let mut cpu = CpuRunner::with_threads(precision, 2).unwrap();
     run_in(study, dir, chunk, Existing::Refuse, &mut cpu).unwrap_or_else(|e| panic!("{e}"));
@@ -107,11 +124,7 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
     let whole = reference(&study, &t.join("reference"), 10, Precision::F64);
 
     // One failure of chunk 2: reported, retried on a fresh runner, same bytes.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 1), built.clone()))
-        .unwrap()
-        .on_notice(notify);
+    let (mut r, built, notes) = retrying_faulty(FaultPlan::new(2, 1));
     let dir = t.join("retried");
     let report =
         run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
@@ -136,11 +149,7 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
 
     // Two failures, no fallback: the study stops with chunks 0 and 1 kept,
     // and a resume finishes it to the same bytes.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 2), built.clone()))
-        .unwrap()
-        .on_notice(notify);
+    let (mut r, _, notes) = retrying_faulty(FaultPlan::new(2, 2));
     let dir = t.join("stopped");
     let e = run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_err();
     let StudyError::Chunk {
@@ -175,12 +184,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
     assert_same_results(&dir, &whole);
 
     // Two failures with a fallback: finished on the CPU, recorded.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(3, 2), built.clone()))
-        .unwrap()
-        .with_fallback(cpu_factory(Precision::F64))
-        .on_notice(notify);
+    let (r, _, notes) = retrying_faulty(FaultPlan::new(3, 2));
+    let mut r = r.with_fallback(cpu_factory(Precision::F64));
     let dir = t.join("fallback");
     let report =
         run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));

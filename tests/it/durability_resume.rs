@@ -78,16 +78,22 @@ fn reference(study: &Study, t: &Path) -> PathBuf {
     dir
 }
 
+/// A temporary directory, the study, and its uninterrupted run.
+fn study_and_reference() -> (tempfile::TempDir, Study, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = study(tmp.path());
+    let whole = reference(&study, tmp.path());
+    (tmp, study, whole)
+}
+
 fn manifest(dir: &Path) -> Manifest {
     Manifest::read(dir).unwrap().expect("a manifest")
 }
 
 #[test]
 fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no_op() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, study, whole) = study_and_reference();
     let t = tmp.path();
-    let study = study(t);
-    let whole = reference(&study, t);
 
     let dir = t.join("stopped");
     let e = run_until(&study, &dir, Existing::Refuse, 30);
@@ -287,20 +293,16 @@ fn refusals_of_other_studies(study: &Study, t: &Path, whole: &Path) {
 
 #[test]
 fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, study, whole) = study_and_reference();
     let t = tmp.path();
-    let study = study(t);
-    let whole = reference(&study, t);
     refusals_of_existing_directories(&study, t, &whole);
     refusals_of_other_studies(&study, t, &whole);
 }
 
 #[test]
 fn damaged_missing_and_unlisted_chunks_are_detected_and_recomputed() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, study, whole) = study_and_reference();
     let t = tmp.path();
-    let study = study(t);
-    let whole = reference(&study, t);
     let dir = t.join("damaged");
     run_until(&study, &dir, Existing::Refuse, 70);
     let chunks = dir.join(CHUNKS_DIR);

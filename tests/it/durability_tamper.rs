@@ -245,15 +245,15 @@ fn a_manifest_with_an_edited_member_range_is_refused_saying_what_differs() {
 }
 
 /// A runner that computes on the CPU but says it is a GPU.
-fn fake_gpu() -> common::Posing {
-    common::Posing {
+fn fake_gpu() -> common::HookedCpu {
+    common::HookedCpu {
         cpu: cpu(),
         info: RunnerInfo {
             device: "gpu".to_owned(),
             adapter: "Fake GPU (test)".to_owned(),
             precision: Precision::F64,
         },
-        plan: None,
+        hook: Box::new(|_, _| Ok(())),
     }
 }
 

@@ -9,7 +9,7 @@ use gearsim::ensemble::{
 };
 use gearsim::integrate::rk4::run_rk4;
 use gearsim::simulate::Precision;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::common;
 use common::{read_text as read, PAPER_PAIR};
@@ -45,6 +45,17 @@ fn load(dir: &Path, text: &str) -> Study {
     let path = dir.join("study.toml");
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The study's `n` shards run into `s0`, `s1`, ... under `t`.
+fn run_shards(study: &Study, t: &Path, n: u64) -> Vec<PathBuf> {
+    (0..n)
+        .map(|i| {
+            let dir = t.join(format!("s{i}"));
+            run(study, &dir, Shard::new(i, n).unwrap());
+            dir
+        })
+        .collect()
 }
 
 fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
@@ -149,13 +160,7 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
     let t = tempfile::tempdir().unwrap();
     let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     run(&study, &t.path().join("whole"), Shard::WHOLE);
-    let dirs: Vec<_> = (0..3)
-        .map(|i| {
-            let dir = t.path().join(format!("s{i}"));
-            run(&study, &dir, Shard::new(i, 3).unwrap());
-            dir
-        })
-        .collect();
+    let dirs = run_shards(&study, t.path(), 3);
     merge_studies(&dirs, &t.path().join("merged")).unwrap_or_else(|e| panic!("{e}"));
     for f in [CHECK_CSV, "members.csv", "summary.csv", "summary.json"] {
         assert_eq!(
@@ -191,13 +196,7 @@ fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
     assert_eq!(read(&out.join(CHECK_CSV)), check);
     assert_eq!(read(&out.join("summary.csv")), summary);
 
-    let dirs: Vec<_> = (0..2)
-        .map(|i| {
-            let dir = t.path().join(format!("s{i}"));
-            run(&study, &dir, Shard::new(i, 2).unwrap());
-            dir
-        })
-        .collect();
+    let dirs = run_shards(&study, t.path(), 2);
     let edited = read(&dirs[1].join(CHECK_CSV)).replacen(",0.", ",1.", 1);
     std::fs::write(dirs[1].join(CHECK_CSV), edited).unwrap();
     let e = merge_studies(&dirs, &t.path().join("merged")).unwrap_err();
@@ -205,35 +204,19 @@ fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
 }
 
 /// A runner that asks the study to stop when it is handed the check (the
-/// members at dt/2), as a SIGINT while the check runs would.
-struct StopAtTheCheck {
-    cpu: CpuRunner,
-    study_dt_s: f64,
-}
-
-impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
-    fn run(
-        &mut self,
-        members: &[gearsim::model::PairParams],
-        sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
-        self.cpu.run(members, sim)
-    }
-
-    fn run_chunk(
-        &mut self,
-        chunk: &gearsim::ensemble::ChunkContext,
-        members: &[gearsim::model::PairParams],
-        sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
-        if sim.dt_s < self.study_dt_s {
-            chunk.stop.stop();
-        }
-        self.cpu.run_chunk(chunk, members, sim)
-    }
-
-    fn describe(&self) -> gearsim::ensemble::RunnerInfo {
-        self.cpu.describe()
+/// members at dt/2, finer than the study's `study_dt_s`), as a SIGINT while
+/// the check runs would.
+fn stop_at_the_check(study_dt_s: f64) -> common::HookedCpu {
+    let cpu = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    common::HookedCpu {
+        info: gearsim::ensemble::MemberRunner::describe(&cpu),
+        cpu,
+        hook: Box::new(move |ctx, sim| {
+            if sim.dt_s < study_dt_s {
+                ctx.stop.stop();
+            }
+            Ok(())
+        }),
     }
 }
 
@@ -248,10 +231,7 @@ fn a_stop_during_the_check_interrupts_and_the_resume_is_byte_identical() {
     run(&study, &whole, Shard::WHOLE);
     let dir = t.path().join("stopped");
     let options = StudyOptions::new(&dir);
-    let mut stopping = StopAtTheCheck {
-        cpu: CpuRunner::with_threads(Precision::F64, 2).unwrap(),
-        study_dt_s: study.sim_settings().dt_s,
-    };
+    let mut stopping = stop_at_the_check(study.sim_settings().dt_s);
     let e = run_study(&study, &options, &mut stopping, &mut |_, _| {}).unwrap_err();
     assert!(
         matches!(

@@ -144,13 +144,20 @@ fn a_member_reproduces_its_row_on_the_software_adapters_in_f32() {
     }
 }
 
+/// A temporary directory holding the study config and the study run on the
+/// CPU into its `s`.
+fn cpu_study() -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = write_study_config(tmp.path());
+    let dir = tmp.path().join("s");
+    run_study(&config, &dir, &["--device", "cpu"], &[], false);
+    (tmp, dir)
+}
+
 #[test]
 fn a_members_config_runs_to_the_same_metrics_and_its_trajectory_is_written() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, dir) = cpu_study();
     let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
     let lines = members_lines(&dir);
     let n = (1..lines.len())
         .find(|&i| lines[i].contains(",ok,"))
@@ -223,11 +230,8 @@ fn a_members_config_runs_to_the_same_metrics_and_its_trajectory_is_written() {
 
 #[test]
 fn bad_members_and_directories_are_refused_with_exit_2() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, dir) = cpu_study();
     let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
     let d = dir.to_str().unwrap();
     let cases: [(&[&str], &str); 4] = [
         (&["member", d, "24"], "has 24 members, numbered 0 to 23"),
@@ -267,11 +271,7 @@ fn bad_members_and_directories_are_refused_with_exit_2() {
 
 #[test]
 fn a_row_that_does_not_reproduce_fails_with_exit_1() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
+    let (_tmp, dir) = cpu_study();
     let mut lines = members_lines(&dir);
     let n = (1..lines.len())
         .find(|&i| lines[i].contains(",ok,"))

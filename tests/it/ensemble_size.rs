@@ -20,6 +20,21 @@ fn gearsim() -> Command {
     c
 }
 
+/// `gearsim ensemble` of the default study with `members` on the CPU into
+/// `out`, run to its end: its stderr, and whether it exited with `code`.
+fn ensemble_of_default(members: &str, out: &std::path::Path, code: i32) -> String {
+    let o = gearsim()
+        .arg("ensemble")
+        .arg(default_study())
+        .args(["--members", members, "--device", "cpu", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "{err}");
+    err
+}
+
 /// The estimate against the study's own numbers: members x steps, the check's
 /// 2 x steps per checked member, and members.csv from the parameter columns
 /// of real members plus the metric allowance; then the real members.csv of a
@@ -39,15 +54,7 @@ fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
 
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("s");
-    let o = gearsim()
-        .arg("ensemble")
-        .arg(default_study())
-        .args(["--members", "400", "--device", "cpu", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let err = ensemble_of_default("400", &out, 0);
     let line = err
         .lines()
         .find(|l| l.starts_with("study: "))
@@ -72,15 +79,7 @@ fn an_absurd_study_is_refused_with_its_estimate_unless_allowed() {
     let started = Instant::now();
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("huge");
-    let o = gearsim()
-        .arg("ensemble")
-        .arg(default_study())
-        .args(["--members", "1000000000", "--device", "cpu", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = ensemble_of_default("1000000000", &out, 2);
     assert!(
         err.contains("the study is too large to start")
             && err.contains("its members.csv would be about")

@@ -84,6 +84,17 @@ fn elastic_impact_duration_and_peak() {
     }
 }
 
+/// The largest |q(x) / q(x0) - 1| over `traj`, x0 its first point.
+fn max_relative_drift(
+    traj: &[gearsim::integrate::TrajectoryPoint],
+    q: impl Fn(&gearsim::integrate::TrajectoryPoint) -> f64,
+) -> f64 {
+    let q0 = q(&traj[0]);
+    traj.iter()
+        .map(|x| (q(x) / q0 - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Without torque the line-of-action momentum is conserved (RK4 keeps linear
 /// invariants exactly, so only round-off remains); with damping "none" and a
 /// constant mesh the energy is too, to RK4's truncation error.
@@ -92,11 +103,7 @@ fn invariants_over_20_ms() {
     let (p, sim) = paper_case(1);
     let (m, traj) = collect(|sink| run_rk4::<f64>(&p, &sim, sink));
     assert!(m.impacts_drive + m.impacts_back > 20);
-    let p0 = momentum(&p, &traj[0]);
-    let drift = traj
-        .iter()
-        .map(|x| (momentum(&p, x) / p0 - 1.0).abs())
-        .fold(0.0, f64::max);
+    let drift = max_relative_drift(&traj, |x| momentum(&p, x));
     println!("RK4 momentum drift over 20 ms: {drift:.2e}");
     assert!(drift < 1e-13, "momentum drift {drift}");
 
@@ -109,11 +116,7 @@ fn invariants_over_20_ms() {
     };
     let (m, traj) = collect(|sink| run_rk4::<f64>(&elastic, &every_step, sink));
     assert!(m.impacts_drive + m.impacts_back > 20);
-    let e0 = energy(&elastic, &traj[0]);
-    let drift = traj
-        .iter()
-        .map(|x| (energy(&elastic, x) / e0 - 1.0).abs())
-        .fold(0.0, f64::max);
+    let drift = max_relative_drift(&traj, |x| energy(&elastic, x));
     // RK4 loses about 3e-9 of the energy per contact at this dt (its
     // amplitude error, see elastic_impact_duration_and_peak): the bound stated
     // for this path is 1e-6 over 20 ms at dt = 2e-7 s.

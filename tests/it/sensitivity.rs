@@ -43,20 +43,30 @@ fn random_point(r: u64, matrix: u64) -> [f64; 3] {
     x
 }
 
-/// Outputs in the Saltelli layout A, AB_1, AB_2, AB_3, B of `n` base rows.
-fn ishigami_outputs(n: u64) -> Vec<f64> {
+/// The outputs `f` in the Saltelli layout A, AB_1, AB_2, AB_3, B of `n`
+/// base rows, A and B of row r at `at(r, 0)` and `at(r, 1)`.
+fn saltelli_outputs(
+    n: u64,
+    at: impl Fn(u64, u64) -> [f64; 3],
+    f: impl Fn([f64; 3]) -> f64,
+) -> Vec<f64> {
     let mut y = Vec::with_capacity(n as usize * 5);
     for r in 0..n {
-        let (a, b) = (point(r, 0), point(r, 1));
-        y.push(ishigami(a));
+        let (a, b) = (at(r, 0), at(r, 1));
+        y.push(f(a));
         for k in 0..3 {
             let mut ab = a;
             ab[k] = b[k];
-            y.push(ishigami(ab));
+            y.push(f(ab));
         }
-        y.push(ishigami(b));
+        y.push(f(b));
     }
     y
+}
+
+/// Ishigami's outputs at the quasi-random points, in the Saltelli layout.
+fn ishigami_outputs(n: u64) -> Vec<f64> {
+    saltelli_outputs(n, point, ishigami)
 }
 
 #[test]
@@ -121,18 +131,7 @@ fn a_constant_output_has_no_indices() {
 #[test]
 fn an_input_that_is_not_used_has_zero_total_index() {
     // y = x1 + x2^2 ignores x3: AB_3 equals A on every row, so ST_3 = 0 exactly.
-    let mut y = Vec::new();
-    for r in 0..64 {
-        let (a, b) = (random_point(r, 0), random_point(r, 1));
-        let f = |x: [f64; 3]| x[0] + x[1] * x[1];
-        y.push(f(a));
-        for k in 0..3 {
-            let mut ab = a;
-            ab[k] = b[k];
-            y.push(f(ab));
-        }
-        y.push(f(b));
-    }
+    let y = saltelli_outputs(64, random_point, |x| x[0] + x[1] * x[1]);
     let SobolResult::Indices(ix) = sobol_indices(&y, 3, 10) else {
         panic!("not constant")
     };

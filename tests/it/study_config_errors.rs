@@ -54,13 +54,19 @@ fn at(dir: &Path, line: usize, column: usize) -> String {
     )
 }
 
+/// [`refused`], its message located at the tail's second line, `column`.
+fn refused_at_line_2(dir: &Path, tail: &str, column: usize) -> String {
+    let m = refused(dir, tail);
+    assert!(m.starts_with(&at(dir, line_of_tail(2), column)), "{m}");
+    m
+}
+
 #[test]
 fn an_unknown_vary_key_names_its_line_and_the_nearest_key() {
     let t = tempfile::tempdir().unwrap();
     let tail = "[ensemble.vary]\n\"contact.backlash_mn\" = { uniform = [0.02, 0.08] }\n";
-    let m = refused(t.path(), tail);
     // the value starts after `"contact.backlash_mn" = `: column 25
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 25)), "{m}");
+    let m = refused_at_line_2(t.path(), tail, 25);
     assert!(
         m.contains("\"contact.backlash_mn\" is not a per-member parameter (did you mean \"contact.backlash_mm\"?)"),
         "{m}"
@@ -71,8 +77,7 @@ fn an_unknown_vary_key_names_its_line_and_the_nearest_key() {
 fn an_unquoted_dotted_key_is_told_to_be_quoted() {
     let t = tempfile::tempdir().unwrap();
     let tail = "[ensemble.vary]\nload.torque1_nm.phase_rad = { uniform = [0.0, 6.28] }\n";
-    let m = refused(t.path(), tail);
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 1)), "{m}");
+    let m = refused_at_line_2(t.path(), tail, 1);
     assert!(
         m.contains("load.torque1_nm.phase_rad is written without quotes")
             && m.contains("quote the key: \"load.torque1_nm.phase_rad\" = { ... }"),
@@ -89,22 +94,20 @@ fn an_unquoted_dotted_key_is_told_to_be_quoted() {
 #[test]
 fn a_misspelt_distribution_or_tolerance_field_names_its_line_and_the_nearest() {
     let t = tempfile::tempdir().unwrap();
-    let m = refused(
+    let m = refused_at_line_2(
         t.path(),
         "[ensemble.vary]\n\"contact.backlash_mm\" = { uniforn = [0.02, 0.08] }\n",
+        27,
     );
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 27)), "{m}");
     assert!(
         m.contains(
             "unknown key `ensemble.vary.\"contact.backlash_mm\".uniforn` (did you mean `uniform`?)"
         ),
         "{m}"
     );
-    let m = refused(
-        t.path(),
-        "[ensemble.tolerances]\ncentre_distance_deviaton_mm = { normal = { mean = 0.0, sd = 0.01 } }\n",
-    );
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 1)), "{m}");
+    let tail = "[ensemble.tolerances]\n\
+                centre_distance_deviaton_mm = { normal = { mean = 0.0, sd = 0.01 } }\n";
+    let m = refused_at_line_2(t.path(), tail, 1);
     assert!(
         m.contains(
             "unknown key `ensemble.tolerances.centre_distance_deviaton_mm` (did you mean \
@@ -117,17 +120,15 @@ fn a_misspelt_distribution_or_tolerance_field_names_its_line_and_the_nearest() {
 #[test]
 fn a_bad_distribution_value_names_its_line() {
     let t = tempfile::tempdir().unwrap();
-    let m = refused(
+    let m = refused_at_line_2(
         t.path(),
         "[ensemble.vary]\n\"contact.backlash_mm\" = { normal = { mean = 0.05, sd = -1.0 } }\n",
+        25,
     );
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 25)), "{m}");
     assert!(m.contains("sd = -1 must be > 0"), "{m}");
-    let m = refused(
-        t.path(),
-        "[ensemble.tolerances]\ncentre_distance_deviation_mm = { normal = { mean = 0.0, sd = -0.01 } }\n",
-    );
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 32)), "{m}");
+    let tail = "[ensemble.tolerances]\n\
+                centre_distance_deviation_mm = { normal = { mean = 0.0, sd = -0.01 } }\n";
+    let m = refused_at_line_2(t.path(), tail, 32);
     assert!(
         m.contains("[ensemble.tolerances]") && m.contains("sd = -0.01 must be > 0"),
         "{m}"
@@ -138,13 +139,13 @@ fn a_bad_distribution_value_names_its_line() {
 fn a_huge_value_is_cut_in_the_message() {
     let t = tempfile::tempdir().unwrap();
     let huge = "x".repeat(1 << 20);
-    let m = refused(
+    let m = refused_at_line_2(
         t.path(),
         &format!("[ensemble.vary]\n\"contact.backlash_mm\" = \"{huge}\"\n"),
+        25,
     );
     assert!(m.len() < 600, "{} bytes", m.len());
     assert!(m.contains(&format!("… ({} characters)", 1 << 20)), "{m}");
-    assert!(m.starts_with(&at(t.path(), line_of_tail(2), 25)), "{m}");
     // and a huge key
     let m = refused(t.path(), &format!("[ensemble.vary]\n\"{huge}\" = 1.0\n"));
     assert!(m.len() < 1200, "{} bytes", m.len());

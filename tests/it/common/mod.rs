@@ -248,16 +248,24 @@ pub fn cpu() -> gearsim::ensemble::CpuRunner {
     gearsim::ensemble::CpuRunner::with_threads(gearsim::simulate::Precision::F64, 2).unwrap()
 }
 
-/// A CPU runner that says it computes on `info`'s device and fails the
-/// chunks `plan` strikes ("boom on ADAPTER"): stands for a GPU where there
-/// is none, to test the bookkeeping of who computed what and the retries.
-pub struct Posing {
+/// What a [`HookedCpu`] runs before each chunk; an error fails the chunk.
+pub type ChunkHook = Box<
+    dyn FnMut(
+        &gearsim::ensemble::ChunkContext,
+        &gearsim::integrate::SimSettings,
+    ) -> Result<(), gearsim::ensemble::RunnerError>,
+>;
+
+/// A CPU runner that reports itself as `info` and runs `hook` before each
+/// chunk: a GPU where there is none (for the bookkeeping of who computed
+/// what), injected failures, or a stop at a chosen point.
+pub struct HookedCpu {
     pub cpu: gearsim::ensemble::CpuRunner,
     pub info: gearsim::ensemble::RunnerInfo,
-    pub plan: Option<gearsim::ensemble::gpu_runner::FaultPlan>,
+    pub hook: ChunkHook,
 }
 
-impl gearsim::ensemble::MemberRunner for Posing {
+impl gearsim::ensemble::MemberRunner for HookedCpu {
     fn run(
         &mut self,
         members: &[gearsim::model::PairParams],
@@ -272,12 +280,7 @@ impl gearsim::ensemble::MemberRunner for Posing {
         members: &[gearsim::model::PairParams],
         sim: &gearsim::integrate::SimSettings,
     ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
-        if self.plan.as_ref().is_some_and(|p| p.strikes(ctx.index)) {
-            return Err(gearsim::ensemble::RunnerError::Other(format!(
-                "boom on {}",
-                self.info.adapter
-            )));
-        }
+        (self.hook)(ctx, sim)?;
         self.cpu.run_chunk(ctx, members, sim)
     }
 
