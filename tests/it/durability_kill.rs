@@ -209,8 +209,8 @@ fn kill_past(config: &Path, dir: &Path, rng: &mut Rng, target: u64, kills: u32) 
     );
 }
 
-/// 7. SIGINT: a clean stop with the resume hint and exit 130; then the
-/// command the hint gives, run until done.
+/// Step 7, a SIGINT: a clean stop with the resume hint and exit 130;
+/// then the command the hint gives, run until done.
 fn interrupt_and_resume_by_the_hint(config: &Path, dir: &Path) {
     let have = chunk_files(dir).0.len() as u64;
     assert!(have < CHUNKS, "the study is not done yet ({have} chunks)");

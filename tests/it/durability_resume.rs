@@ -48,6 +48,14 @@ fn run_until(study: &Study, out: &Path, existing: Existing, after: u64) -> Study
     r.expect_err("stopped")
 }
 
+/// `e` is the stop of the 90 members with `done` of them done.
+fn assert_interrupted(e: &StudyError, done: u64) {
+    assert!(
+        matches!(e, StudyError::Interrupted { done: d, total: 90 } if *d == done),
+        "{e:?}"
+    );
+}
+
 /// The final files of `a` and `b` are byte-identical (study.toml up to its
 /// run lines), and neither holds chunks or partial files any more.
 fn assert_same_study(a: &Path, b: &Path) {
@@ -97,16 +105,7 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
 
     let dir = t.join("stopped");
     let e = run_until(&study, &dir, Existing::Refuse, 30);
-    assert!(
-        matches!(
-            e,
-            StudyError::Interrupted {
-                done: 30,
-                total: 90
-            }
-        ),
-        "{e:?}"
-    );
+    assert_interrupted(&e, 30);
     assert_eq!(e.to_string(), "interrupted: 30 of 90 members done");
     let m = manifest(&dir);
     assert_eq!(
@@ -127,16 +126,7 @@ fn a_stopped_study_resumes_to_the_uninterrupted_bytes_and_a_finished_one_is_a_no
     // Stopped again during the resume, then resumed with another --chunk
     // (ignored, with a note: the chunking is the study directory's).
     let e = run_until(&study, &dir, Existing::Resume, 60);
-    assert!(
-        matches!(
-            e,
-            StudyError::Interrupted {
-                done: 60,
-                total: 90
-            }
-        ),
-        "{e:?}"
-    );
+    assert_interrupted(&e, 60);
     let mut opts = options(&dir, Existing::Resume);
     opts.chunk_size = Some(7);
     let (r, notes) = run_notes(&study, &opts);

@@ -334,14 +334,14 @@ fn assert_summary_files(out: &Path, s: &Summary, k: u64) {
 
 #[test]
 fn summary_matches_statistics_computed_from_members_csv() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
     let ensemble = common::ensemble_head(150, 3)
         + r#"[ensemble.vary]
 "load.torque1_nm.amplitude" = { uniform = [0.2, 1.2] }
 "load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
 "contact.backlash_mm" = { lognormal = { median = 0.05, sigma = 0.2 }, max = 0.09 }
 "#;
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
     let study = load(&write_config(t, "s.toml", &ensemble));
     let report = run(&study, &t.join("out"), Shard::WHOLE, None, 2);
     let s = &report.summary;
