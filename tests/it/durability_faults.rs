@@ -6,12 +6,9 @@
 
 use gearsim::ensemble::gpu_runner::{FaultPlan, GpuRunner};
 use gearsim::ensemble::{
-    run_study, ChunkContext, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner,
-    RunnerError, RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
+    run_study, CpuRunner, Existing, MemberRunner, Notifier, RetryingRunner, RunnerError,
+    RunnerFactory, RunnerInfo, Study, StudyError, StudyOptions, StudyReport,
 };
-use gearsim::integrate::SimSettings;
-use gearsim::metrics::Metrics;
-use gearsim::model::PairParams;
 use gearsim::simulate::Precision;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -21,20 +18,13 @@ use crate::common;
 
 use common::read;
 
-/// The study's base config with `duration` [s].
-fn base(duration: &str) -> String {
-    let fixed = "duration_s = 0.002";
-    assert!(common::STUDY_BASE.contains(fixed));
-    common::STUDY_BASE.replace(fixed, &format!("duration_s = {duration}"))
-}
-
 fn study(dir: &Path, members: u64, duration: &str) -> Study {
     let path = dir.join("study.toml");
     let text = format!(
         "{}\n[ensemble]\nmembers = {members}\nseed = 8\n[ensemble.vary]\n\
          \"load.torque1_nm.phase_rad\" = {{ uniform = [0.0, 6.283185307179586] }}\n\
          \"contact.backlash_mm\" = {{ normal = {{ mean = 0.05, sd = 0.008 }}, min = 0.02, max = 0.08 }}\n",
-        base(duration)
+        common::study_base_over(duration)
     );
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
@@ -70,51 +60,26 @@ fn assert_same_results(a: &Path, b: &Path) {
     }
 }
 
-/// A CPU runner posing as device "fake", adapter "fake-N" (the Nth built),
-/// failing the chunks `plan` says.
-struct Faulty {
-    cpu: CpuRunner,
-    serial: u32,
-    plan: FaultPlan,
-}
-
-impl MemberRunner for Faulty {
-    fn run(
-        &mut self,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        self.cpu.run(members, sim)
-    }
-    fn run_chunk(
-        &mut self,
-        chunk: &ChunkContext,
-        members: &[PairParams],
-        sim: &SimSettings,
-    ) -> Result<Vec<Metrics>, RunnerError> {
-        if self.plan.strikes(chunk.index) {
-            return Err(RunnerError::Other(format!("boom on fake-{}", self.serial)));
-        }
-        self.cpu.run_chunk(chunk, members, sim)
-    }
-    fn describe(&self) -> RunnerInfo {
-        RunnerInfo {
-            device: "fake".into(),
-            adapter: format!("fake-{}", self.serial),
-            precision: Precision::F64,
-        }
-    }
-}
-
-/// A factory of [`Faulty`] runners sharing `plan`, counting how many it built.
+/// A factory of CPU runners posing as device "fake", adapter "fake-N" (the
+/// Nth built), failing the chunks `plan` says, counting how many it built.
 fn faulty_factory(plan: FaultPlan, built: Rc<RefCell<u32>>) -> RunnerFactory {
     Box::new(move || {
         *built.borrow_mut() += 1;
         let serial = *built.borrow();
-        Ok(Box::new(Faulty {
+        let plan = plan.clone();
+        Ok(Box::new(common::HookedCpu {
             cpu: CpuRunner::with_threads(Precision::F64, 2)?,
-            serial,
-            plan: plan.clone(),
+            info: RunnerInfo {
+                device: "fake".into(),
+                adapter: format!("fake-{serial}"),
+                precision: Precision::F64,
+            },
+            hook: Box::new(move |ctx, _| {
+                if plan.strikes(ctx.index) {
+                    return Err(RunnerError::Other(format!("boom on fake-{serial}")));
+                }
+                Ok(())
+            }),
         }) as Box<dyn MemberRunner>)
     })
 }
@@ -134,6 +99,17 @@ fn collector() -> (Notes, Notifier) {
     )
 }
 
+/// A retrying runner over the faulty runners of `plan`, with the count of
+/// runners it built and its notices.
+fn retrying_faulty(plan: FaultPlan) -> (RetryingRunner, Rc<RefCell<u32>>, Notes) {
+    let built = Rc::new(RefCell::new(0));
+    let (notes, notify) = collector();
+    let r = RetryingRunner::new(faulty_factory(plan, built.clone()))
+        .unwrap()
+        .on_notice(notify);
+    (r, built, notes)
+}
+
 fn reference(study: &Study, dir: &Path, chunk: usize, precision: Precision) -> PathBuf {
     let mut cpu = CpuRunner::with_threads(precision, 2).unwrap();
     run_in(study, dir, chunk, Existing::Refuse, &mut cpu).unwrap_or_else(|e| panic!("{e}"));
@@ -148,11 +124,7 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
     let whole = reference(&study, &t.join("reference"), 10, Precision::F64);
 
     // One failure of chunk 2: reported, retried on a fresh runner, same bytes.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 1), built.clone()))
-        .unwrap()
-        .on_notice(notify);
+    let (mut r, built, notes) = retrying_faulty(FaultPlan::new(2, 1));
     let dir = t.join("retried");
     let report =
         run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));
@@ -177,11 +149,7 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
 
     // Two failures, no fallback: the study stops with chunks 0 and 1 kept,
     // and a resume finishes it to the same bytes.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(2, 2), built.clone()))
-        .unwrap()
-        .on_notice(notify);
+    let (mut r, _, notes) = retrying_faulty(FaultPlan::new(2, 2));
     let dir = t.join("stopped");
     let e = run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_err();
     let StudyError::Chunk {
@@ -216,12 +184,8 @@ fn a_failed_chunk_is_retried_on_a_fresh_runner_then_stops_or_falls_back() {
     assert_same_results(&dir, &whole);
 
     // Two failures with a fallback: finished on the CPU, recorded.
-    let built = Rc::new(RefCell::new(0));
-    let (notes, notify) = collector();
-    let mut r = RetryingRunner::new(faulty_factory(FaultPlan::new(3, 2), built.clone()))
-        .unwrap()
-        .with_fallback(cpu_factory(Precision::F64))
-        .on_notice(notify);
+    let (r, _, notes) = retrying_faulty(FaultPlan::new(3, 2));
+    let mut r = r.with_fallback(cpu_factory(Precision::F64));
     let dir = t.join("fallback");
     let report =
         run_in(&study, &dir, 10, Existing::Refuse, &mut r).unwrap_or_else(|e| panic!("{e}"));

@@ -9,10 +9,10 @@ use gearsim::ensemble::{
 };
 use gearsim::integrate::rk4::run_rk4;
 use gearsim::simulate::Precision;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::common;
-use common::PAPER_PAIR;
+use common::{read_text as read, PAPER_PAIR};
 
 /// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a
 /// narrow grid: the members barely differ, so the study's interval is narrow
@@ -32,19 +32,30 @@ duration_s = 0.002
     )
 }
 
-const NARROW: &str = r#"
-[ensemble]
-members = 24
-seed = 3
-check_members = 6
-[ensemble.vary]
-"contact.backlash_mm" = { grid = [0.049, 0.051] }
-"#;
+/// 24 members, `check_members` of them checked at dt/2.
+fn narrow(check_members: u64) -> String {
+    common::ensemble_head(24, 3)
+        + &format!(
+            "check_members = {check_members}\n[ensemble.vary]\n\
+             \"contact.backlash_mm\" = {{ grid = [0.049, 0.051] }}\n"
+        )
+}
 
 fn load(dir: &Path, text: &str) -> Study {
     let path = dir.join("study.toml");
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The study's `n` shards run into `s0`, `s1`, ... under `t`.
+fn run_shards(study: &Study, t: &Path, n: u64) -> Vec<PathBuf> {
+    (0..n)
+        .map(|i| {
+            let dir = t.join(format!("s{i}"));
+            run(study, &dir, Shard::new(i, n).unwrap());
+            dir
+        })
+        .collect()
 }
 
 fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
@@ -56,17 +67,13 @@ fn run(study: &Study, out: &Path, shard: Shard) -> StudyReport {
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
 #[test]
 fn the_sample_is_evenly_spaced_and_the_rows_are_the_members_at_half_the_step() {
     assert_eq!(sample(24, 6), vec![2, 6, 10, 14, 18, 22]);
     assert_eq!(sample(3, 64), vec![0, 1, 2]);
     assert!(sample(10, 0).is_empty());
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(2e-7, NARROW));
+    let study = load(t.path(), &free_vibration(2e-7, &narrow(6)));
     let report = run(&study, &t.path().join("out"), Shard::WHOLE);
     let check = read(&t.path().join("out").join(CHECK_CSV));
     let rows: Vec<&str> = check.lines().collect();
@@ -94,7 +101,7 @@ fn the_sample_is_evenly_spaced_and_the_rows_are_the_members_at_half_the_step() {
 #[test]
 fn a_coarse_step_is_flagged_against_the_study_interval() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(2e-6, NARROW));
+    let study = load(t.path(), &free_vibration(2e-6, &narrow(6)));
     let report = run(&study, &t.path().join("out"), Shard::WHOLE);
     let c = report.summary.check.clone().expect("a check section");
     let force = c
@@ -151,15 +158,9 @@ fn a_coarse_step_is_flagged_against_the_study_interval() {
 #[test]
 fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     run(&study, &t.path().join("whole"), Shard::WHOLE);
-    let dirs: Vec<_> = (0..3)
-        .map(|i| {
-            let dir = t.path().join(format!("s{i}"));
-            run(&study, &dir, Shard::new(i, 3).unwrap());
-            dir
-        })
-        .collect();
+    let dirs = run_shards(&study, t.path(), 3);
     merge_studies(&dirs, &t.path().join("merged")).unwrap_or_else(|e| panic!("{e}"));
     for f in [CHECK_CSV, "members.csv", "summary.csv", "summary.json"] {
         assert_eq!(
@@ -168,13 +169,7 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
             "{f}"
         );
     }
-    let off = load(
-        t.path(),
-        &free_vibration(
-            4e-7,
-            &NARROW.replace("check_members = 6", "check_members = 0"),
-        ),
-    );
+    let off = load(t.path(), &free_vibration(4e-7, &narrow(0)));
     let report = run(&off, &t.path().join("off"), Shard::WHOLE);
     assert!(report.summary.check.is_none());
     assert!(!t.path().join("off").join(CHECK_CSV).exists());
@@ -187,7 +182,7 @@ fn shards_merge_to_the_unsharded_check_and_zero_turns_it_off() {
 #[test]
 fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     let out = t.path().join("out");
     run(&study, &out, Shard::WHOLE);
     let (check, summary) = (read(&out.join(CHECK_CSV)), read(&out.join("summary.csv")));
@@ -201,13 +196,7 @@ fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
     assert_eq!(read(&out.join(CHECK_CSV)), check);
     assert_eq!(read(&out.join("summary.csv")), summary);
 
-    let dirs: Vec<_> = (0..2)
-        .map(|i| {
-            let dir = t.path().join(format!("s{i}"));
-            run(&study, &dir, Shard::new(i, 2).unwrap());
-            dir
-        })
-        .collect();
+    let dirs = run_shards(&study, t.path(), 2);
     let edited = read(&dirs[1].join(CHECK_CSV)).replacen(",0.", ",1.", 1);
     std::fs::write(dirs[1].join(CHECK_CSV), edited).unwrap();
     let e = merge_studies(&dirs, &t.path().join("merged")).unwrap_err();
@@ -215,35 +204,19 @@ fn an_edited_check_is_recomputed_on_resume_and_refused_by_merge() {
 }
 
 /// A runner that asks the study to stop when it is handed the check (the
-/// members at dt/2), as a SIGINT while the check runs would.
-struct StopAtTheCheck {
-    cpu: CpuRunner,
-    study_dt_s: f64,
-}
-
-impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
-    fn run(
-        &mut self,
-        members: &[gearsim::model::PairParams],
-        sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
-        self.cpu.run(members, sim)
-    }
-
-    fn run_chunk(
-        &mut self,
-        chunk: &gearsim::ensemble::ChunkContext,
-        members: &[gearsim::model::PairParams],
-        sim: &gearsim::integrate::SimSettings,
-    ) -> Result<Vec<gearsim::metrics::Metrics>, gearsim::ensemble::RunnerError> {
-        if sim.dt_s < self.study_dt_s {
-            chunk.stop.stop();
-        }
-        self.cpu.run_chunk(chunk, members, sim)
-    }
-
-    fn describe(&self) -> gearsim::ensemble::RunnerInfo {
-        self.cpu.describe()
+/// members at dt/2, finer than the study's `study_dt_s`), as a SIGINT while
+/// the check runs would.
+fn stop_at_the_check(study_dt_s: f64) -> common::HookedCpu {
+    let cpu = CpuRunner::with_threads(Precision::F64, 2).unwrap();
+    common::HookedCpu {
+        info: gearsim::ensemble::MemberRunner::describe(&cpu),
+        cpu,
+        hook: Box::new(move |ctx, sim| {
+            if sim.dt_s < study_dt_s {
+                ctx.stop.stop();
+            }
+            Ok(())
+        }),
     }
 }
 
@@ -253,15 +226,12 @@ impl gearsim::ensemble::MemberRunner for StopAtTheCheck {
 #[test]
 fn a_stop_during_the_check_interrupts_and_the_resume_is_byte_identical() {
     let t = tempfile::tempdir().unwrap();
-    let study = load(t.path(), &free_vibration(4e-7, NARROW));
+    let study = load(t.path(), &free_vibration(4e-7, &narrow(6)));
     let whole = t.path().join("whole");
     run(&study, &whole, Shard::WHOLE);
     let dir = t.path().join("stopped");
     let options = StudyOptions::new(&dir);
-    let mut stopping = StopAtTheCheck {
-        cpu: CpuRunner::with_threads(Precision::F64, 2).unwrap(),
-        study_dt_s: study.sim_settings().dt_s,
-    };
+    let mut stopping = stop_at_the_check(study.sim_settings().dt_s);
     let e = run_study(&study, &options, &mut stopping, &mut |_, _| {}).unwrap_err();
     assert!(
         matches!(

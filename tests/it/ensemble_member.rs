@@ -11,18 +11,17 @@ use crate::common;
 
 /// Some members jam: B0 = 0.01 mm and a wide centre-distance spread (B <= 0
 /// for about a third of them); a varied phase and face width.
-const JAM_STUDY: &str = r#"
-[ensemble]
-members = 24
-seed = 5
-check_members = 0
+fn jam_study() -> String {
+    common::ensemble_head(24, 5)
+        + r#"check_members = 0
 [ensemble.vary]
 "load.torque1_nm.phase_rad" = { uniform = [0.0, 6.283185307179586] }
 "gears.face_width_mm" = { normal = { mean = 10.0, sd = 0.5 }, min = 9.0, max = 11.0 }
 [ensemble.tolerances]
 centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.02 } }
 thickness_reduction_mm = [{ normal = { mean = 0.002, sd = 0.001 }, min = 0.0, max = 0.004 }, 0.0]
-"#;
+"#
+}
 
 fn gearsim(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
@@ -40,7 +39,7 @@ fn text(b: &[u8]) -> String {
 fn write_study_config(dir: &Path) -> PathBuf {
     let path = dir.join("jam.toml");
     let base = common::STUDY_BASE.replace("backlash_mm = 0.05", "backlash_mm = 0.01");
-    std::fs::write(&path, format!("{base}\n{JAM_STUDY}")).unwrap();
+    std::fs::write(&path, format!("{base}\n{}", jam_study())).unwrap();
     path
 }
 
@@ -145,13 +144,20 @@ fn a_member_reproduces_its_row_on_the_software_adapters_in_f32() {
     }
 }
 
+/// A temporary directory holding the study config and the study run on the
+/// CPU into its `s`.
+fn cpu_study() -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = write_study_config(tmp.path());
+    let dir = tmp.path().join("s");
+    run_study(&config, &dir, &["--device", "cpu"], &[], false);
+    (tmp, dir)
+}
+
 #[test]
 fn a_members_config_runs_to_the_same_metrics_and_its_trajectory_is_written() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, dir) = cpu_study();
     let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
     let lines = members_lines(&dir);
     let n = (1..lines.len())
         .find(|&i| lines[i].contains(",ok,"))
@@ -224,11 +230,8 @@ fn a_members_config_runs_to_the_same_metrics_and_its_trajectory_is_written() {
 
 #[test]
 fn bad_members_and_directories_are_refused_with_exit_2() {
-    let tmp = tempfile::tempdir().unwrap();
+    let (tmp, dir) = cpu_study();
     let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
     let d = dir.to_str().unwrap();
     let cases: [(&[&str], &str); 4] = [
         (&["member", d, "24"], "has 24 members, numbered 0 to 23"),
@@ -268,11 +271,7 @@ fn bad_members_and_directories_are_refused_with_exit_2() {
 
 #[test]
 fn a_row_that_does_not_reproduce_fails_with_exit_1() {
-    let tmp = tempfile::tempdir().unwrap();
-    let t = tmp.path();
-    let config = write_study_config(t);
-    let dir = t.join("s");
-    run_study(&config, &dir, &["--device", "cpu"], &[], false);
+    let (_tmp, dir) = cpu_study();
     let mut lines = members_lines(&dir);
     let n = (1..lines.len())
         .find(|&i| lines[i].contains(",ok,"))
