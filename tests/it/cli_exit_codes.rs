@@ -1,6 +1,6 @@
 //! Exit codes by the conventions (0 ok; 1 the run failed: device, I/O; 2
 //! bad input: config, flags) across the subcommands, and the checks made
-//! before a run (issue 15, points 3, 10 and 12). Each case spawns the binary
+//! before a run. Each case spawns the binary
 //! and asserts the code and the message.
 
 use std::path::{Path, PathBuf};

@@ -5,7 +5,7 @@
 use gearsim::config::{Config, ConfigError, ConfigErrorKind, PerGear};
 use gearsim::model::{DampingMode, GearGeometry, MeshStiffnessMode, PairParams};
 
-/// The example of the issue: MODEL.md §8's pair, paper case 3.
+/// The paper's pair (docs/MODEL.md §8), paper case 3.
 const FULL: &str = r#"
 [gears]
 teeth = [20, 80]
@@ -817,7 +817,7 @@ fn unit_slips_are_named_before_the_step() {
         assert_names(&e, key, &["implausibly", hint]);
         println!("{e}");
     }
-    // as the issue found them: E in Pa and the module in m were reported as an unstable dt
+    // unit slips: E in Pa and the module in m were once reported as an unstable dt
     let e = refused(&with("gears.youngs_modulus_mpa", "2.068e11"));
     assert!(!e.to_string().contains("dt_s"), "{e}");
     // the bounds themselves are plausible
@@ -917,7 +917,7 @@ fn coarse_steps_are_warned_about() {
     );
 }
 
-/// `gearsim run` prints the warning on stderr and runs (the issue's case:
+/// `gearsim run` prints the warning on stderr and runs (e.g.
 /// dt_s = 5e-6 in paper case 1).
 #[test]
 fn run_prints_the_warning() {

@@ -119,7 +119,7 @@ fn a_coarse_step_is_flagged_against_the_study_interval() {
     );
     let table = report.summary.table();
     assert!(table.contains("beyond its 95 % CI"));
-    // the table fits a terminal of 100 columns (issue 15, point 4): the
+    // the table fits a terminal of 100 columns: the
     // metric rows, the rattle lines and the check's rows with their warnings
     println!("{table}");
     let widest = table.lines().map(|l| l.chars().count()).max().unwrap();
@@ -221,7 +221,7 @@ fn stop_at_the_check(study_dt_s: f64) -> common::HookedCpu {
 }
 
 /// A stop while the check at dt/2 runs (after every chunk is done) stops the
-/// study (issue 15: a signal is honoured in every phase), and the resume
+/// study (a signal is honoured in every phase), and the resume
 /// runs the check and ends byte for byte as an uninterrupted run.
 #[test]
 fn a_stop_during_the_check_interrupts_and_the_resume_is_byte_identical() {

@@ -1,4 +1,4 @@
-//! Before a study starts (issue 15, point 2): its size and estimate on
+//! Before a study starts: its size and estimate on
 //! stderr, a refusal of an absurd size with the estimate (exit 2) unless
 //! `--allow-large`, and the check of every member before the first chunk
 //! showing progress and stopping on SIGINT (exit 130) within a block.

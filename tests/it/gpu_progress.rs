@@ -1,4 +1,4 @@
-//! Watching and stopping a GPU run (issue 15, point 1), on every adapter of
+//! Watching and stopping a GPU run, on every adapter of
 //! gpu_support (Mesa's software adapters here):
 //! - the engine reports its progress after every dispatch, in member-steps,
 //!   up to exactly members x steps, and the results are the same bits as an

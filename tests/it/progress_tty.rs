@@ -1,4 +1,4 @@
-//! The progress bars as a terminal shows them (issue 15, points 3 and 4):
+//! The progress bars as a terminal shows them:
 //! `gearsim run` and `gearsim ensemble` under a pseudo-terminal (util-linux
 //! `script`), every drawn line within 80 columns, the rate formatted
 //! (`694/s`, not `694.094285727484/s`). Without `script` the test says

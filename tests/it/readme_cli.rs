@@ -1,4 +1,4 @@
-//! The README's command line against the binary (issue 15, point 14):
+//! The README's command line against the binary:
 //! every flag that `gearsim COMMAND --help` lists is in the README's
 //! synopsis line of that command, and every `gearsim WORD` command that
 //! the README, docs/ and the sources name in backquotes exists.

@@ -1,5 +1,4 @@
-//! Study-level refusals (`[ensemble.vary]`, `[ensemble.tolerances]`; issue
-//! 15, point 11) name the file, line and column of the offending key, and
+//! Study-level refusals (`[ensemble.vary]`, `[ensemble.tolerances]`) name the file, line and column of the offending key, and
 //! the nearest valid key, as the config's own errors do; an unquoted dotted
 //! key gets the hint to quote it; a huge value is cut in the message.
 
