@@ -402,33 +402,33 @@ impl Distribution {
         }
     }
 
-    /// The standardised truncation interval `(alpha, beta)` of a normal or
-    /// lognormal (on ln X for the lognormal; infinite where unbounded).
-    fn standard_interval(&self) -> Option<(f64, f64)> {
-        let (loc, scale, bounds, log) = match *self {
-            Distribution::Normal { mean, sd, bounds } => (mean, sd, bounds, false),
+    /// A normal or lognormal as the normal of X or ln X.
+    fn gaussian(&self) -> Option<Gaussian> {
+        match *self {
+            Distribution::Normal { mean, sd, bounds } => Some(Gaussian {
+                loc: mean,
+                scale: sd,
+                bounds,
+                log: false,
+            }),
             Distribution::Lognormal {
                 scale,
                 sigma,
                 bounds,
-            } => (scale.mu(), sigma, bounds, true),
-            _ => return None,
-        };
-        let to_z = |x: f64| {
-            let x = if log {
-                if x > 0.0 {
-                    x.ln()
-                } else {
-                    f64::NEG_INFINITY
-                }
-            } else {
-                x
-            };
-            (x - loc) / scale
-        };
-        let alpha = bounds.min.map_or(f64::NEG_INFINITY, to_z);
-        let beta = bounds.max.map_or(f64::INFINITY, to_z);
-        Some((alpha, beta))
+            } => Some(Gaussian {
+                loc: scale.mu(),
+                scale: sigma,
+                bounds,
+                log: true,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The standardised truncation interval `(alpha, beta)` of a normal or
+    /// lognormal (on ln X for the lognormal; infinite where unbounded).
+    fn standard_interval(&self) -> Option<(f64, f64)> {
+        self.gaussian().map(|g| g.standard_interval())
     }
 
     /// The probability that the untruncated distribution falls inside
@@ -474,19 +474,12 @@ impl Distribution {
                 }
                 Ok(grid_point(first, last, member, members_total))
             }
-            Distribution::Normal { mean, sd, bounds } => {
-                self.rejection(bounds, member, param_index, |attempt| {
-                    mean + sd * standard_normal(seed, member, param_index, attempt)
-                })
-            }
-            Distribution::Lognormal {
-                scale,
-                sigma,
-                bounds,
-            } => {
-                let mu = scale.mu();
-                self.rejection(bounds, member, param_index, |attempt| {
-                    (mu + sigma * standard_normal(seed, member, param_index, attempt)).exp()
+            Distribution::Normal { .. } | Distribution::Lognormal { .. } => {
+                let g = self.gaussian().expect("a normal or lognormal");
+                self.rejection(g.bounds, member, param_index, |attempt| {
+                    g.of_normal(
+                        g.loc + g.scale * standard_normal(seed, member, param_index, attempt),
+                    )
                 })
             }
         }
@@ -540,43 +533,81 @@ impl Distribution {
                 (0.5 * (low + high), (high - low) / 12f64.sqrt())
             }
             Distribution::Grid { .. } => return None,
-            Distribution::Normal { mean, sd, bounds } => {
-                if bounds.is_none() {
-                    (mean, sd)
-                } else {
-                    let (alpha, beta) = self.standard_interval()?;
-                    let z = normal_mass(alpha, beta);
-                    let (pa, pb) = (normal_pdf(alpha), normal_pdf(beta));
-                    // x phi(x) -> 0 as x -> +-inf.
-                    let xpa = if alpha.is_finite() { alpha * pa } else { 0.0 };
-                    let xpb = if beta.is_finite() { beta * pb } else { 0.0 };
-                    let shift = (pa - pb) / z;
-                    let var = 1.0 + (xpa - xpb) / z - shift * shift;
-                    (mean + sd * shift, sd * var.max(0.0).sqrt())
-                }
-            }
-            Distribution::Lognormal {
-                scale,
-                sigma,
-                bounds,
-            } => {
-                let mu = scale.mu();
-                let s2 = sigma * sigma;
-                if bounds.is_none() {
-                    let mean = (mu + 0.5 * s2).exp();
-                    (mean, mean * s2.exp_m1().sqrt())
-                } else {
-                    let (alpha, beta) = self.standard_interval()?;
-                    let z = normal_mass(alpha, beta);
-                    let m1 = (mu + 0.5 * s2).exp() * normal_mass(alpha - sigma, beta - sigma) / z;
-                    let m2 = (2.0 * mu + 2.0 * s2).exp()
-                        * normal_mass(alpha - 2.0 * sigma, beta - 2.0 * sigma)
-                        / z;
-                    (m1, (m2 - m1 * m1).max(0.0).sqrt())
-                }
+            Distribution::Normal { .. } | Distribution::Lognormal { .. } => {
+                self.gaussian()?.moments()
             }
         };
         (mean.is_finite() && sd.is_finite()).then_some((mean, sd))
+    }
+}
+
+/// X ~ N(loc, scale^2) (normal), or ln X ~ N(loc, scale^2) (lognormal),
+/// kept within `bounds`.
+#[derive(Clone, Copy, Debug)]
+struct Gaussian {
+    loc: f64,
+    scale: f64,
+    bounds: Bounds,
+    log: bool,
+}
+
+impl Gaussian {
+    /// The value X of a value `y` of the normal: `y`, or `exp(y)` for a lognormal.
+    fn of_normal(&self, y: f64) -> f64 {
+        if self.log {
+            y.exp()
+        } else {
+            y
+        }
+    }
+
+    /// See [`Distribution::standard_interval`].
+    fn standard_interval(&self) -> (f64, f64) {
+        let to_z = |x: f64| {
+            let x = if self.log {
+                if x > 0.0 {
+                    x.ln()
+                } else {
+                    f64::NEG_INFINITY
+                }
+            } else {
+                x
+            };
+            (x - self.loc) / self.scale
+        };
+        let alpha = self.bounds.min.map_or(f64::NEG_INFINITY, to_z);
+        let beta = self.bounds.max.map_or(f64::INFINITY, to_z);
+        (alpha, beta)
+    }
+
+    /// Mean and standard deviation of X (truncated to `bounds`).
+    fn moments(&self) -> (f64, f64) {
+        let (mu, sigma) = (self.loc, self.scale);
+        if !self.log {
+            if self.bounds.is_none() {
+                return (mu, sigma);
+            }
+            let (alpha, beta) = self.standard_interval();
+            let z = normal_mass(alpha, beta);
+            let (pa, pb) = (normal_pdf(alpha), normal_pdf(beta));
+            // x phi(x) -> 0 as x -> +-inf.
+            let xpa = if alpha.is_finite() { alpha * pa } else { 0.0 };
+            let xpb = if beta.is_finite() { beta * pb } else { 0.0 };
+            let shift = (pa - pb) / z;
+            let var = 1.0 + (xpa - xpb) / z - shift * shift;
+            return (mu + sigma * shift, sigma * var.max(0.0).sqrt());
+        }
+        let s2 = sigma * sigma;
+        if self.bounds.is_none() {
+            let mean = (mu + 0.5 * s2).exp();
+            return (mean, mean * s2.exp_m1().sqrt());
+        }
+        let (alpha, beta) = self.standard_interval();
+        let z = normal_mass(alpha, beta);
+        let m1 = (mu + 0.5 * s2).exp() * normal_mass(alpha - sigma, beta - sigma) / z;
+        let m2 =
+            (2.0 * mu + 2.0 * s2).exp() * normal_mass(alpha - 2.0 * sigma, beta - 2.0 * sigma) / z;
+        (m1, (m2 - m1 * m1).max(0.0).sqrt())
     }
 }
 
