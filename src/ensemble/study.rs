@@ -343,18 +343,36 @@ fn toml_key(key: &str) -> String {
     }
 }
 
+/// Why [`StudyConfig::from_toml_str`] read no `[ensemble]` table.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyTableError {
+    /// The text is not TOML.
+    #[error("{0}")]
+    Toml(#[source] toml::de::Error),
+    /// The `[ensemble]` table is not one.
+    #[error("[ensemble]: {0}")]
+    Ensemble(#[source] toml::de::Error),
+}
+
+/// The message, for callers that add their own context to it.
+impl From<StudyTableError> for String {
+    fn from(e: StudyTableError) -> String {
+        e.to_string()
+    }
+}
+
 impl StudyConfig {
     /// The `[ensemble]` table of a whole config file's text, if it has one
     /// (the rest of the file is not looked at).
-    pub fn from_toml_str(text: &str) -> Result<Option<StudyConfig>, String> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+    pub fn from_toml_str(text: &str) -> Result<Option<StudyConfig>, StudyTableError> {
+        let table: toml::Table = text.parse().map_err(StudyTableError::Toml)?;
         match table.get("ensemble") {
             None => Ok(None),
             Some(v) => v
                 .clone()
                 .try_into::<StudyConfig>()
                 .map(Some)
-                .map_err(|e| format!("[ensemble]: {e}")),
+                .map_err(StudyTableError::Ensemble),
         }
     }
 
@@ -447,6 +465,18 @@ impl Provenance {
 mod tests {
     use super::*;
 
+    /// The `[ensemble]` table of `text`, which must have one.
+    fn parsed(text: &str) -> StudyConfig {
+        StudyConfig::from_toml_str(text)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .expect("an [ensemble] table")
+    }
+
+    /// `s` written as TOML reads back as `s`.
+    fn assert_round_trips(s: &StudyConfig) {
+        assert_eq!(&parsed(&s.to_toml_string()), s);
+    }
+
     #[test]
     fn round_trips_through_its_toml() {
         let text = r#"
@@ -462,15 +492,12 @@ seed = 7
 [ensemble.tolerances]
 thickness_reduction_mm = [{ normal = { mean = 0.01, sd = 0.002 } }, 0.01]
 "#;
-        let s = StudyConfig::from_toml_str(text).unwrap().unwrap();
+        let s = parsed(text);
         assert_eq!(s.members, 12);
         assert_eq!(s.vary.len(), 3);
         let t = s.tolerances.as_ref().unwrap();
         assert_eq!(t.centre_distance_deviation_mm, Distribution::fixed(0.0));
-        let again = StudyConfig::from_toml_str(&s.to_toml_string())
-            .unwrap()
-            .unwrap();
-        assert_eq!(again, s);
+        assert_round_trips(&s);
     }
 
     #[test]
@@ -488,21 +515,19 @@ axes = [
     { key = "contact.backlash_mm", values = [0.02, 0.030000000000000002] },
 ]
 "#;
-        let s = StudyConfig::from_toml_str(text).unwrap().unwrap();
+        let s = parsed(text);
         assert_eq!(s.members, 0, "members is optional");
         assert_eq!(s.design, Some(DesignKind::Sobol));
         let g = s.grid.as_ref().unwrap();
         assert_eq!(g.axes[0].points().unwrap().len(), 10);
         assert_eq!(g.axes[0].points().unwrap()[9], 1.0);
-        let again = StudyConfig::from_toml_str(&s.to_toml_string())
-            .unwrap()
-            .unwrap();
-        assert_eq!(again, s);
+        assert_round_trips(&s);
     }
 
     #[test]
     fn refuses_unknown_fields() {
         let e = StudyConfig::from_toml_str("[ensemble]\nmembers = 3\nsed = 1\n").unwrap_err();
-        assert!(e.contains("sed"), "{e}");
+        assert!(matches!(e, StudyTableError::Ensemble(_)), "{e}");
+        assert!(e.to_string().contains("sed"), "{e}");
     }
 }

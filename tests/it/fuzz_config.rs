@@ -606,7 +606,11 @@ fn arbitrary_study_tables_build_a_study_or_are_refused_with_a_message() {
             Ok(Some(e)) => e,
             Ok(None) => return Err(TestCaseError::fail("the [ensemble] table is lost")),
             Err(m) => {
-                prop_assert!(m.len() >= 10, "short message {m:?}");
+                prop_assert!(
+                    m.to_string().len() >= 10,
+                    "short message {:?}",
+                    m.to_string()
+                );
                 return Ok(());
             }
         };
