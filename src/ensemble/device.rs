@@ -19,6 +19,21 @@ pub enum DeviceRequest {
     Gpu,
 }
 
+/// A device request that cannot be met as asked (bad input).
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceRequestError {
+    /// `threads = 0`.
+    #[error("the thread count must be at least 1")]
+    NoThreads,
+    /// An adapter or a CPU fallback asked of the CPU.
+    #[error("an adapter and a CPU fallback are for a GPU run (device gpu or auto)")]
+    GpuOptionsOnCpu,
+    /// An adapter filter that matches none, or f64 where the adapters do
+    /// not offer it.
+    #[error(transparent)]
+    Adapter(Box<crate::gpu::GpuError>),
+}
+
 /// What a study's runner is built from.
 pub struct RunnerRequest<'a> {
     /// The device.
@@ -49,8 +64,8 @@ pub struct ChosenRunner {
 /// The runner of `request`. A GPU runner retries a failed chunk once on a
 /// fresh device (see [`super::runner::RetryingRunner`]), its notices (the
 /// retry, the move to the CPU) to `notify`. An adapter filter that matches
-/// none, or f64 where no adapter offers it, is [`StudyError::Input`]; no
-/// device at all is [`StudyError::Run`].
+/// none, or f64 where no adapter offers it, is a [`DeviceRequestError`] (bad
+/// input); no device at all is [`StudyError::Runner`].
 pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRunner, StudyError> {
     let RunnerRequest {
         device,
@@ -61,14 +76,10 @@ pub fn make_runner(request: &RunnerRequest, notify: Notifier) -> Result<ChosenRu
         ref faults,
     } = *request;
     if threads == Some(0) {
-        return Err(StudyError::Input(
-            "the thread count must be at least 1".into(),
-        ));
+        return Err(DeviceRequestError::NoThreads.into());
     }
     if device == DeviceRequest::Cpu && (adapter.is_some() || fallback_cpu) {
-        return Err(StudyError::Input(
-            "an adapter and a CPU fallback are for a GPU run (device gpu or auto)".into(),
-        ));
+        return Err(DeviceRequestError::GpuOptionsOnCpu.into());
     }
     // The global pool, when this process has not started it yet, so that
     // sampling keeps to the same threads as the simulation.

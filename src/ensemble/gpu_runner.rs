@@ -14,6 +14,7 @@
 //! the command line reads `GEARSIM_INJECT_GPU_FAULT=K` (or `K:COUNT`,
 //! [`INJECT_FAULT_ENV`]) and hands [`FaultPlan::parse`]'s plan in.
 
+use super::device::DeviceRequestError;
 use super::runner::{
     ChunkContext, MemberRunner, RetryingRunner, RunnerError, RunnerFactory, RunnerInfo,
 };
@@ -257,7 +258,7 @@ pub fn any_runner(
     };
     if let Err(e) = crate::gpu::find_adapter(&options) {
         if e.is_bad_input() {
-            return Err(StudyError::Input(e.to_string()));
+            return Err(DeviceRequestError::Adapter(Box::new(e)).into());
         }
     }
     let r = choice.retrying(notify)?;

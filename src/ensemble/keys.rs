@@ -167,7 +167,7 @@ fn unquoted_dotted_key(vary: &toml::Table) -> Option<(String, String)> {
 /// The `[ensemble]` table of a config's text, refusals located in the text
 /// (line, column, the dotted key, the nearest valid key) as the config's
 /// own are.
-fn parse_ensemble(text: &str) -> Result<Option<StudyConfig>, crate::config::ConfigError> {
+fn parse_ensemble(text: &str) -> Result<Option<StudyConfig>, ConfigError> {
     #[derive(serde::Deserialize)]
     struct Doc {
         ensemble: Option<StudyConfig>,
@@ -210,38 +210,52 @@ fn parse_ensemble(text: &str) -> Result<Option<StudyConfig>, crate::config::Conf
 }
 
 /// Where in the text a study-level refusal of [`super::Study::new`] points:
-/// the `[ensemble.vary]` key or the `[ensemble.tolerances]` entry its
-/// message names, if any.
+/// the `[ensemble.vary]` key of `ensemble` or the `[ensemble.tolerances]`
+/// entry it is about, if any.
 pub(crate) fn locate_study_refusal(
     text: &str,
     ensemble: &StudyConfig,
-    message: &str,
-) -> Option<crate::config::ConfigError> {
-    let mut keys: Vec<&String> = ensemble.vary.keys().collect();
-    keys.sort_by_key(|k| std::cmp::Reverse(k.len()));
-    let parts: Vec<&str> = if let Some(k) = keys
-        .into_iter()
-        .find(|k| message.contains(&format!("\"{k}\"")))
-    {
-        vec!["ensemble", "vary", k]
-    } else if message.starts_with("[ensemble.tolerances]") {
-        let field = ["centre_distance_deviation_mm", "thickness_reduction_mm"]
-            .into_iter()
-            .find(|f| message.contains(f))?;
-        vec!["ensemble", "tolerances", field]
-    } else {
+    refusal: &PlanError,
+) -> Option<ConfigError> {
+    let (table, key) = refusal.entry()?;
+    if table == "vary" && !ensemble.vary.contains_key(key) {
         return None;
-    };
-    Some(Config::located_error(text, &parts, message))
+    }
+    let message = refusal.to_string();
+    Some(Config::located_error(
+        text,
+        &["ensemble", table, key],
+        &message,
+    ))
+}
+
+/// Why a study config file was refused before its `[ensemble]` tables were
+/// checked against the config (bad input).
+#[derive(Debug, thiserror::Error)]
+pub enum StudyFileError {
+    /// The file could not be read.
+    #[error("{}: cannot read the study config: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The config or its `[ensemble]` tables, refused at a key or a position
+    /// of the file.
+    #[error(transparent)]
+    Refused(ConfigError),
 }
 
 // ---------------------------------------------------------------------------
 // The config fields behind the keys: the only place that knows them.
 
+use super::plan::PlanError;
 use super::study::StudyConfig;
 use super::StudyError;
-use crate::config::{Config, PerGear};
-use std::path::Path;
+use crate::config::{Config, ConfigError, PerGear};
+use std::path::{Path, PathBuf};
 
 /// Sets parameter `param` of `config` to `x` (config units). Material keys
 /// set both gears' value.
@@ -310,19 +324,23 @@ pub fn load_study_config(path: &Path) -> Result<(Config, Option<StudyConfig>), S
 pub(crate) fn load_study_text(
     path: &Path,
 ) -> Result<(String, Config, Option<StudyConfig>), StudyError> {
-    let name = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| StudyError::Input(format!("{name}: cannot read the study config: {e}")))?;
+    let text = read_study_config(path)?;
     let (config, ensemble) =
-        parse_study_text(&text).map_err(|e| StudyError::Input(e.in_file(path).to_string()))?;
+        parse_study_text(&text).map_err(|e| StudyFileError::Refused(e.in_file(path)))?;
     Ok((text, config, ensemble))
+}
+
+/// The text of the study config file `path`.
+pub(crate) fn read_study_config(path: &Path) -> Result<String, StudyFileError> {
+    std::fs::read_to_string(path).map_err(|source| StudyFileError::Read {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 /// A study config's text: the config (validated, without `[ensemble]`) and
 /// its `[ensemble]` table if it has one, refusals located in `text`.
-pub(crate) fn parse_study_text(
-    text: &str,
-) -> Result<(Config, Option<StudyConfig>), crate::config::ConfigError> {
+pub(crate) fn parse_study_text(text: &str) -> Result<(Config, Option<StudyConfig>), ConfigError> {
     Config::check_syntax(text)?;
     let ensemble = parse_ensemble(text)?;
     let config = Config::from_toml_str(&blank_ensemble_tables(text))?;

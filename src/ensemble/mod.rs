@@ -62,9 +62,10 @@ pub mod size;
 pub mod study;
 pub mod summary;
 
-pub use device::{make_runner, ChosenRunner, DeviceRequest, RunnerRequest};
+pub use device::{make_runner, ChosenRunner, DeviceRequest, DeviceRequestError, RunnerRequest};
+pub use keys::StudyFileError;
 pub use merge::{merge_studies, MergeReport};
-pub use plan::{Member, Study, StudyTextError};
+pub use plan::{Member, PlanError, Study, StudyTextError};
 pub use run::{
     run_study, run_study_with_hooks, run_study_with_notes, run_study_with_test_hooks, Existing,
     StudyHooks, StudyOptions, StudyReport, TestHooks,
@@ -139,6 +140,18 @@ pub enum StudyError {
     /// A members.csv or check.csv could not be read.
     #[error(transparent)]
     MembersCsv(#[from] members::MembersCsvError),
+
+    // Study configs, their plans and device requests (keys.rs, plan.rs,
+    // device.rs): all bad input.
+    /// A study config file that cannot be read, or refused at a key.
+    #[error(transparent)]
+    StudyFile(#[from] keys::StudyFileError),
+    /// `[ensemble]` tables that make no study, or an invalid member.
+    #[error(transparent)]
+    Plan(#[from] plan::PlanError),
+    /// A device request that cannot be met as asked.
+    #[error(transparent)]
+    Device(#[from] device::DeviceRequestError),
 }
 
 impl From<RunnerError> for StudyError {
@@ -151,7 +164,13 @@ impl StudyError {
     /// Whether the input is at fault (a config, a flag, a directory of
     /// another study) rather than the run (the command line exits 2, not 1).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, StudyError::Input(_))
+        matches!(
+            self,
+            StudyError::Input(_)
+                | StudyError::StudyFile(_)
+                | StudyError::Plan(_)
+                | StudyError::Device(_)
+        )
     }
 }
 

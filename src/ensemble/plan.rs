@@ -2,11 +2,13 @@
 //! each member's parameters as a function of (seed, member) alone.
 
 use super::design::{Axis, Design, GridDesign};
-use super::keys::{self, Param, TOLERANCE_INDEX_BASE, TOLERANCE_KEYS, VARY_KEYS};
-use super::sampling::Distribution;
-use super::study::{DesignKind, StudyConfig};
+use super::keys::{
+    self, Param, StudyFileError, VaryKeyError, TOLERANCE_INDEX_BASE, TOLERANCE_KEYS, VARY_KEYS,
+};
+use super::sampling::{Distribution, SamplingError};
+use super::study::{DesignKind, GridAxisError, StudyConfig};
 use super::StudyError;
-use crate::config::Config;
+use crate::config::{Config, ConfigError};
 use crate::integrate::SimSettings;
 use crate::model::PairParams;
 use sha2::{Digest, Sha256};
@@ -52,10 +54,6 @@ pub struct Study {
     sobol_input: Vec<Option<usize>>,
 }
 
-fn input(msg: impl Into<String>) -> StudyError {
-    StudyError::Input(msg.into())
-}
-
 /// Why rows of members.csv are not the members a study gives
 /// ([`Study::check_param_columns`]).
 #[derive(Debug, thiserror::Error)]
@@ -93,6 +91,267 @@ pub enum ParamColumnsError {
     },
 }
 
+/// Why a study config's `[ensemble]` tables make no study ([`Study::new`]),
+/// or why one of its members is invalid ([`Study::member`]): bad input, each
+/// refusal with its values.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The base config (without `[ensemble]`) is invalid.
+    #[error(transparent)]
+    BaseConfig(ConfigError),
+    /// An `[ensemble.vary]` key that no member can vary.
+    #[error(transparent)]
+    VaryKey(#[from] VaryKeyError),
+    /// An `[ensemble.vary]` distribution that cannot be sampled.
+    #[error(transparent)]
+    Distribution(Box<SamplingError>),
+    /// An `[ensemble.tolerances]` distribution that cannot be sampled.
+    #[error("{}", tolerance_message(.0))]
+    Tolerance(#[source] Box<SamplingError>),
+    /// An inertia varied (or a grid axis) where the config gives no inertias.
+    #[error(
+        "{table} \"{key}\": the config gives no gears.inertia_kg_m2 (the inertias come from \
+         gears.density_kg_m3 and the gear discs); give gears.inertia_kg_m2 = [J1, J2] in the config \
+         to vary them, or vary gears.density_kg_m3 or gears.face_width_mm instead"
+    )]
+    NoInertia {
+        /// `[ensemble.vary]` or `[ensemble.grid] axis`.
+        table: &'static str,
+        /// The key.
+        key: String,
+    },
+    /// `base_samples` in a design other than Sobol.
+    #[error(
+        "[ensemble] base_samples is a key of the Sobol design, and this study's design is {}; \
+         add design = \"sobol\" or remove base_samples",
+        design.name()
+    )]
+    BaseSamplesOutsideSobol {
+        /// The study's design.
+        design: DesignKind,
+    },
+    /// An `[ensemble.grid]` table in a design other than grid.
+    #[error(
+        "[ensemble.grid] belongs to design = \"grid\", and this study has design = \"{}\"; \
+         remove the design line (a grid table makes the design grid) or the [ensemble.grid] table",
+        design.name()
+    )]
+    GridTableOutsideGrid {
+        /// The study's design.
+        design: DesignKind,
+    },
+    /// A `grid` distribution in a Sobol or grid design.
+    #[error(
+        "\"{key}\" = {distribution}: a grid distribution spreads values over the member count, which design = \"{}\" \
+         lays out itself; make it an [ensemble.grid] axis (design grid) or give it a random distribution",
+        design.name()
+    )]
+    GridDistribution {
+        /// The `[ensemble.vary]` key or `[ensemble.tolerances]` entry.
+        key: String,
+        /// Its distribution.
+        distribution: Box<Distribution>,
+        /// The study's design.
+        design: DesignKind,
+    },
+    /// `members = 0` in a Monte-Carlo study.
+    #[error(
+        "[ensemble] members = 0 (or missing): a study needs at least one member; give members = N"
+    )]
+    NoMembers,
+    /// `members` other than the design's count.
+    #[error(
+        "[ensemble] members = {members} conflicts with design = \"{}\", which has {implied} members; \
+         leave members out (or --members off) for this design: its size follows from {}",
+        design.name(),
+        size_rule(*design)
+    )]
+    MembersConflict {
+        /// The members given.
+        members: u64,
+        /// The study's design.
+        design: DesignKind,
+        /// The design's member count.
+        implied: u64,
+    },
+    /// A Sobol design without `base_samples`.
+    #[error(
+        "[ensemble] design = \"sobol\" needs base_samples = N (the study runs N (d + 2) members for d random \
+         inputs); e.g. base_samples = 512"
+    )]
+    NoBaseSamples,
+    /// `base_samples` below 2.
+    #[error(
+        "[ensemble] base_samples = {base_samples}: the Sobol estimators need at least 2 base rows; give base_samples >= 2 \
+         (a few hundred for useful intervals)"
+    )]
+    FewBaseSamples {
+        /// The value given.
+        base_samples: u64,
+    },
+    /// A Sobol design without random inputs.
+    #[error(
+        "[ensemble] design = \"sobol\" has no random inputs: give [ensemble.vary] keys or \
+         [ensemble.tolerances] entries a distribution (uniform, normal, lognormal)"
+    )]
+    NoSobolInputs,
+    /// N (d + 2) past `u64`.
+    #[error("[ensemble] base_samples = {base_samples}: N (d + 2) members overflow; give a smaller base_samples")]
+    SobolOverflow {
+        /// The value given.
+        base_samples: u64,
+    },
+    /// A grid design without `[ensemble.grid]`.
+    #[error(
+        "[ensemble] design = \"grid\" needs an [ensemble.grid] table, e.g.\n[ensemble.grid]\n\
+         axes = [{{ key = \"load.torque1_nm.mean\", linspace = [0.0, 1.0, 11] }}]"
+    )]
+    NoGridTable,
+    /// `axes = []`.
+    #[error("[ensemble.grid] axes = []: a grid needs at least one axis")]
+    NoGridAxes,
+    /// `members_per_cell = 0`.
+    #[error("[ensemble.grid] members_per_cell = 0: give members_per_cell >= 1")]
+    NoMembersPerCell,
+    /// Several members per cell without random inputs: copies of one member.
+    #[error(
+        "[ensemble.grid] members_per_cell = {members_per_cell}, but the study has no random inputs, so every member of a \
+         cell would be the same; leave members_per_cell out (one member per cell) or give [ensemble.vary] / \
+         [ensemble.tolerances] distributions"
+    )]
+    CellCopies {
+        /// The value given.
+        members_per_cell: u64,
+    },
+    /// A grid axis key that no member can vary.
+    #[error("{}", .0.to_string().replacen("[ensemble.vary]", "[ensemble.grid] axis", 1))]
+    GridAxisKey(#[source] VaryKeyError),
+    /// A grid axis key that is also varied, or another axis.
+    #[error(
+        "[ensemble.grid] axis \"{key}\" is also in {}; a key is either an axis or varied, once",
+        if *another_axis { "another axis" } else { "[ensemble.vary]" }
+    )]
+    AxisTwice {
+        /// The key.
+        key: String,
+        /// Whether the other place is an axis (else `[ensemble.vary]`).
+        another_axis: bool,
+    },
+    /// A grid axis whose values are not valid.
+    #[error(transparent)]
+    GridAxis(#[from] GridAxisError),
+    /// Cells times members_per_cell past `u64`.
+    #[error("[ensemble.grid]: cells times members_per_cell overflow; give fewer points")]
+    GridOverflow,
+    /// A member's `[ensemble.vary]` draw failed.
+    #[error("member {member}: {source}")]
+    MemberDraw {
+        /// The member.
+        member: u64,
+        /// Why.
+        #[source]
+        source: Box<SamplingError>,
+    },
+    /// A member's `[ensemble.tolerances]` draw failed.
+    #[error("member {member}: {}", tolerance_message(source))]
+    MemberTolerance {
+        /// The member.
+        member: u64,
+        /// Why.
+        #[source]
+        source: Box<SamplingError>,
+    },
+    /// A member whose config is invalid.
+    #[error(
+        "member {member} of the study is invalid with {culprit}: {source}. Bound the distribution with min/max \
+         (truncation, e.g. {{ normal = {{ mean = .., sd = .. }}, min = .., max = .. }}) so that every member is valid"
+    )]
+    InvalidMember {
+        /// The member.
+        member: u64,
+        /// The values that make it invalid.
+        culprit: Culprit,
+        /// The config's refusal.
+        #[source]
+        source: ConfigError,
+    },
+}
+
+/// The values of an invalid member ([`PlanError::InvalidMember`]) that
+/// make it so.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Culprit {
+    /// A grid axis value that alone makes the base config invalid.
+    Axis {
+        /// The key.
+        key: &'static str,
+        /// Its value, config units.
+        value: f64,
+    },
+    /// A drawn value that alone makes the base config invalid.
+    Drawn {
+        /// The key.
+        key: &'static str,
+        /// Its value, config units.
+        value: f64,
+        /// Its distribution.
+        distribution: Box<Distribution>,
+    },
+    /// No value alone: all varied columns and their values.
+    All(Vec<(String, f64)>),
+}
+
+impl std::fmt::Display for Culprit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Culprit::Axis { key, value } => {
+                write!(f, "{key} = {value} (an [ensemble.grid] axis value)")
+            }
+            Culprit::Drawn {
+                key,
+                value,
+                distribution,
+            } => write!(f, "{key} = {value} (drawn from {distribution})"),
+            Culprit::All(values) => {
+                for (k, (key, x)) in values.iter().enumerate() {
+                    let sep = if k == 0 { "" } else { ", " };
+                    write!(f, "{sep}{key} = {x}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl PlanError {
+    /// The entry of the study config's text this refusal is about, as
+    /// (table below `[ensemble]`, key): an `[ensemble.vary]` key or an
+    /// `[ensemble.tolerances]` entry, where it names one.
+    pub(crate) fn entry(&self) -> Option<(&'static str, &str)> {
+        match self {
+            PlanError::VaryKey(VaryKeyError { key })
+            | PlanError::NoInertia { key, .. }
+            | PlanError::GridDistribution { key, .. }
+            | PlanError::AxisTwice { key, .. } => Some(("vary", key)),
+            PlanError::Distribution(e) => Some(("vary", &e.key)),
+            PlanError::Tolerance(e) => {
+                let field = e.key.split('[').next().unwrap_or_default();
+                Some(("tolerances", field))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// What a design's member count follows from, for [`PlanError::MembersConflict`].
+fn size_rule(design: DesignKind) -> &'static str {
+    if design == DesignKind::Sobol {
+        "base_samples N, N (d + 2) for d random inputs"
+    } else {
+        "the grid axes and members_per_cell"
+    }
+}
+
 impl Study {
     /// Checks `ensemble` against `config` (the config without its
     /// `[ensemble]` table; `members`/`seed` overrides already applied).
@@ -101,13 +360,19 @@ impl Study {
     /// are), `gears.inertia_kg_m2.N` when the config gives no inertias,
     /// distributions that cannot be sampled, `members = 0` and an invalid
     /// base config.
-    pub fn new(config: Config, mut ensemble: StudyConfig) -> Result<Study, StudyError> {
-        config.validate().map_err(|e| input(e.to_string()))?;
+    pub fn new(config: Config, ensemble: StudyConfig) -> Result<Study, StudyError> {
+        Ok(Study::plan(config, ensemble)?)
+    }
+
+    /// [`Study::new`], with the refusal's kind.
+    fn plan(config: Config, mut ensemble: StudyConfig) -> Result<Study, PlanError> {
+        config.validate().map_err(PlanError::BaseConfig)?;
         let mut vary = Vec::new();
         for (key, dist) in &ensemble.vary {
-            let pos = keys::lookup(key).map_err(|e| input(e.to_string()))?;
+            let pos = keys::lookup(key)?;
             let param = checked_param(&config, pos, "[ensemble.vary]", key)?;
-            dist.validate(key).map_err(|e| input(e.to_string()))?;
+            dist.validate(key)
+                .map_err(|e| PlanError::Distribution(Box::new(e)))?;
             vary.push(Varied {
                 key: VARY_KEYS[pos],
                 param,
@@ -123,7 +388,7 @@ impl Study {
                 let d = [t.centre_distance_deviation_mm.clone(), s1, s2];
                 for (dist, field) in d.iter().zip(TOLERANCE_FIELDS) {
                     dist.validate(field)
-                        .map_err(|e| input(tolerance_message(e)))?;
+                        .map_err(|e| PlanError::Tolerance(Box::new(e)))?;
                 }
                 Some(d)
             }
@@ -201,14 +466,9 @@ impl Study {
     /// Reads a study config file: the config and its `[ensemble]` table, with
     /// `members` and `seed` overridden where given.
     pub fn load(path: &Path, members: Option<u64>, seed: Option<u64>) -> Result<Study, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            input(format!(
-                "{}: cannot read the study config: {e}",
-                path.display()
-            ))
-        })?;
+        let text = keys::read_study_config(path)?;
         Study::from_toml_str(&text, members, seed).map_err(|e| match e {
-            StudyTextError::Config(e) => StudyError::Input(e.in_file(path).to_string()),
+            StudyTextError::Config(e) => StudyFileError::Refused(e.in_file(path)).into(),
             StudyTextError::Study(e) => e,
         })
     }
@@ -239,12 +499,11 @@ impl Study {
         }
         ensemble.provenance = None;
         let located = ensemble.clone();
-        Study::new(config, ensemble).map_err(|e| match e {
-            StudyError::Input(m) => match keys::locate_study_refusal(text, &located, &m) {
+        Study::plan(config, ensemble).map_err(|e| {
+            match keys::locate_study_refusal(text, &located, &e) {
                 Some(at) => StudyTextError::Config(at),
-                None => StudyTextError::Study(StudyError::Input(m)),
-            },
-            e => StudyTextError::Study(e),
+                None => StudyTextError::Study(e.into()),
+            }
         })
     }
 
@@ -322,7 +581,10 @@ impl Study {
                 _ => v
                     .dist
                     .sample(seed, self.stream_member(i, c), total, v.param_index)
-                    .map_err(|e| input(format!("member {i}: {}", e.with_key(v.key))))?,
+                    .map_err(|e| PlanError::MemberDraw {
+                        member: i,
+                        source: Box::new(e.with_key(v.key)),
+                    })?,
             };
             keys::apply(&mut cfg, v.param, x);
             values.push(x);
@@ -334,11 +596,9 @@ impl Study {
                 let stream = self.stream_member(i, self.vary.len() + j);
                 *slot = dist
                     .sample(seed, stream, total, TOLERANCE_INDEX_BASE + j as u32)
-                    .map_err(|e| {
-                        input(format!(
-                            "member {i}: {}",
-                            tolerance_message(e.with_key(TOLERANCE_FIELDS[j]))
-                        ))
+                    .map_err(|e| PlanError::MemberTolerance {
+                        member: i,
+                        source: Box::new(e.with_key(TOLERANCE_FIELDS[j])),
                     })?;
             }
             values.extend_from_slice(&d);
@@ -355,7 +615,7 @@ impl Study {
         };
         keys::apply(&mut cfg, Param::Backlash, check_b);
         if let Err(e) = cfg.validate() {
-            return Err(self.invalid_member(i, &values, &e.to_string()));
+            return Err(self.invalid_member(i, &values, e).into());
         }
         let params = (!jammed).then(|| cfg.pair_params());
         let member = Member {
@@ -472,42 +732,49 @@ impl Study {
 
     /// The error for an invalid member: names the key whose value alone makes
     /// the base config invalid where there is one, else all varied values.
-    fn invalid_member(&self, i: u64, values: &[f64], why: &str) -> StudyError {
+    fn invalid_member(&self, i: u64, values: &[f64], why: ConfigError) -> PlanError {
         let culprit = self.vary.iter().zip(values).find(|(v, &x)| {
             let mut c = self.config.clone();
             keys::apply(&mut c, v.param, x);
             c.validate().is_err()
         });
-        let what = match culprit {
-            Some((v, x)) if v.axis.is_some() => {
-                format!("{} = {x} (an [ensemble.grid] axis value)", v.key)
-            }
-            Some((v, x)) => format!("{} = {x} (drawn from {})", v.key, v.dist),
-            None => self
-                .columns
-                .iter()
-                .zip(values)
-                .map(|(k, x)| format!("{k} = {x}"))
-                .collect::<Vec<_>>()
-                .join(", "),
+        let culprit = match culprit {
+            Some((v, &value)) if v.axis.is_some() => Culprit::Axis { key: v.key, value },
+            Some((v, &value)) => Culprit::Drawn {
+                key: v.key,
+                value,
+                distribution: Box::new(v.dist.clone()),
+            },
+            None => Culprit::All(
+                self.columns
+                    .iter()
+                    .cloned()
+                    .zip(values.iter().copied())
+                    .collect(),
+            ),
         };
-        input(format!(
-            "member {i} of the study is invalid with {what}: {why}. Bound the distribution with min/max \
-             (truncation, e.g. {{ normal = {{ mean = .., sd = .. }}, min = .., max = .. }}) so that every member is valid"
-        ))
+        PlanError::InvalidMember {
+            member: i,
+            culprit,
+            source: why,
+        }
     }
 }
 
 /// The parameter at `pos` of [`VARY_KEYS`], refused when it is an inertia
 /// and the config gives none (`table` and `key` name the entry).
-fn checked_param(config: &Config, pos: usize, table: &str, key: &str) -> Result<Param, StudyError> {
+fn checked_param(
+    config: &Config,
+    pos: usize,
+    table: &'static str,
+    key: &str,
+) -> Result<Param, PlanError> {
     let param = Param::from_index(pos);
     if matches!(param, Param::Inertia(_)) && !keys::has_inertia(config) {
-        return Err(input(format!(
-            "{table} \"{key}\": the config gives no gears.inertia_kg_m2 (the inertias come from \
-             gears.density_kg_m3 and the gear discs); give gears.inertia_kg_m2 = [J1, J2] in the config \
-             to vary them, or vary gears.density_kg_m3 or gears.face_width_mm instead"
-        )));
+        return Err(PlanError::NoInertia {
+            table,
+            key: key.to_owned(),
+        });
     }
     Ok(param)
 }
@@ -521,25 +788,17 @@ fn resolve_design(
     ensemble: &mut StudyConfig,
     vary: &mut Vec<Varied>,
     tolerances: Option<&[Distribution; 3]>,
-) -> Result<Design, StudyError> {
+) -> Result<Design, PlanError> {
     let kind = ensemble.design.unwrap_or(if ensemble.grid.is_some() {
         DesignKind::Grid
     } else {
         DesignKind::MonteCarlo
     });
     if kind != DesignKind::Sobol && ensemble.base_samples.is_some() {
-        return Err(input(format!(
-            "[ensemble] base_samples is a key of the Sobol design, and this study's design is {}; \
-             add design = \"sobol\" or remove base_samples",
-            kind.name()
-        )));
+        return Err(PlanError::BaseSamplesOutsideSobol { design: kind });
     }
     if kind != DesignKind::Grid && ensemble.grid.is_some() {
-        return Err(input(format!(
-            "[ensemble.grid] belongs to design = \"grid\", and this study has design = \"{}\"; \
-             remove the design line (a grid table makes the design grid) or the [ensemble.grid] table",
-            kind.name()
-        )));
+        return Err(PlanError::GridTableOutsideGrid { design: kind });
     }
     if kind != DesignKind::MonteCarlo {
         refuse_grid_distributions(kind, vary, tolerances)?;
@@ -552,25 +811,17 @@ fn resolve_design(
         DesignKind::Grid => grid_design(config, ensemble, vary, random)?,
     };
     match implied {
-        None if ensemble.members == 0 => Err(input(
-            "[ensemble] members = 0 (or missing): a study needs at least one member; give members = N",
-        )),
+        None if ensemble.members == 0 => Err(PlanError::NoMembers),
         None => Ok(design),
         Some(n) if ensemble.members == 0 || ensemble.members == n => {
             ensemble.members = n;
             Ok(design)
         }
-        Some(n) => Err(input(format!(
-            "[ensemble] members = {} conflicts with design = \"{}\", which has {n} members; \
-             leave members out (or --members off) for this design: its size follows from {}",
-            ensemble.members,
-            kind.name(),
-            if kind == DesignKind::Sobol {
-                "base_samples N, N (d + 2) for d random inputs"
-            } else {
-                "the grid axes and members_per_cell"
-            }
-        ))),
+        Some(implied) => Err(PlanError::MembersConflict {
+            members: ensemble.members,
+            design: kind,
+            implied,
+        }),
     }
 }
 
@@ -580,16 +831,16 @@ fn refuse_grid_distributions(
     kind: DesignKind,
     vary: &[Varied],
     tolerances: Option<&[Distribution; 3]>,
-) -> Result<(), StudyError> {
+) -> Result<(), PlanError> {
     let tol = tolerances.into_iter().flatten().zip(TOLERANCE_FIELDS);
     let named = vary.iter().map(|v| (&v.dist, v.key)).chain(tol);
     for (dist, key) in named {
         if matches!(dist, Distribution::Grid { .. }) {
-            return Err(input(format!(
-                "\"{key}\" = {dist}: a grid distribution spreads values over the member count, which design = \"{}\" \
-                 lays out itself; make it an [ensemble.grid] axis (design grid) or give it a random distribution",
-                kind.name()
-            )));
+            return Err(PlanError::GridDistribution {
+                key: key.to_owned(),
+                distribution: Box::new(dist.clone()),
+                design: kind,
+            });
         }
     }
     Ok(())
@@ -600,28 +851,19 @@ fn refuse_grid_distributions(
 fn sobol_design(
     base_samples: Option<u64>,
     inputs: usize,
-) -> Result<(Design, Option<u64>), StudyError> {
+) -> Result<(Design, Option<u64>), PlanError> {
     let Some(n) = base_samples else {
-        return Err(input(
-            "[ensemble] design = \"sobol\" needs base_samples = N (the study runs N (d + 2) members for d random \
-             inputs); e.g. base_samples = 512",
-        ));
+        return Err(PlanError::NoBaseSamples);
     };
     if n < 2 {
-        return Err(input(format!(
-            "[ensemble] base_samples = {n}: the Sobol estimators need at least 2 base rows; give base_samples >= 2 \
-             (a few hundred for useful intervals)"
-        )));
+        return Err(PlanError::FewBaseSamples { base_samples: n });
     }
     if inputs == 0 {
-        return Err(input(
-            "[ensemble] design = \"sobol\" has no random inputs: give [ensemble.vary] keys or \
-             [ensemble.tolerances] entries a distribution (uniform, normal, lognormal)",
-        ));
+        return Err(PlanError::NoSobolInputs);
     }
-    let members = n.checked_mul(inputs as u64 + 2).ok_or_else(|| {
-        input(format!("[ensemble] base_samples = {n}: N (d + 2) members overflow; give a smaller base_samples"))
-    })?;
+    let members = n
+        .checked_mul(inputs as u64 + 2)
+        .ok_or(PlanError::SobolOverflow { base_samples: n })?;
     Ok((
         Design::Sobol {
             base_samples: n,
@@ -638,55 +880,37 @@ fn grid_design(
     ensemble: &StudyConfig,
     vary: &mut Vec<Varied>,
     random: usize,
-) -> Result<(Design, Option<u64>), StudyError> {
+) -> Result<(Design, Option<u64>), PlanError> {
     let Some(grid) = &ensemble.grid else {
-        return Err(input(
-            "[ensemble] design = \"grid\" needs an [ensemble.grid] table, e.g.\n[ensemble.grid]\n\
-             axes = [{ key = \"load.torque1_nm.mean\", linspace = [0.0, 1.0, 11] }]",
-        ));
+        return Err(PlanError::NoGridTable);
     };
     if grid.axes.is_empty() {
-        return Err(input(
-            "[ensemble.grid] axes = []: a grid needs at least one axis",
-        ));
+        return Err(PlanError::NoGridAxes);
     }
     let per_cell = grid.members_per_cell.unwrap_or(1);
     if per_cell == 0 {
-        return Err(input(
-            "[ensemble.grid] members_per_cell = 0: give members_per_cell >= 1",
-        ));
+        return Err(PlanError::NoMembersPerCell);
     }
     if per_cell > 1 && random == 0 {
-        return Err(input(format!(
-            "[ensemble.grid] members_per_cell = {per_cell}, but the study has no random inputs, so every member of a \
-             cell would be the same; leave members_per_cell out (one member per cell) or give [ensemble.vary] / \
-             [ensemble.tolerances] distributions"
-        )));
+        return Err(PlanError::CellCopies {
+            members_per_cell: per_cell,
+        });
     }
     let mut axes = Vec::new();
     for (q, a) in grid.axes.iter().enumerate() {
         let key = a.key.as_str();
-        let pos = keys::lookup(key).map_err(|e| {
-            input(
-                e.to_string()
-                    .replacen("[ensemble.vary]", "[ensemble.grid] axis", 1),
-            )
-        })?;
+        let pos = keys::lookup(key).map_err(PlanError::GridAxisKey)?;
         let param = checked_param(config, pos, "[ensemble.grid] axis", key)?;
         if vary.iter().any(|v| v.param_index == pos as u32) {
-            let other = if vary
+            let another_axis = vary
                 .iter()
-                .any(|v| v.param_index == pos as u32 && v.axis.is_some())
-            {
-                "another axis"
-            } else {
-                "[ensemble.vary]"
-            };
-            return Err(input(format!(
-                "[ensemble.grid] axis \"{key}\" is also in {other}; a key is either an axis or varied, once"
-            )));
+                .any(|v| v.param_index == pos as u32 && v.axis.is_some());
+            return Err(PlanError::AxisTwice {
+                key: key.to_owned(),
+                another_axis,
+            });
         }
-        let values = a.points().map_err(|e| input(e.to_string()))?;
+        let values = a.points()?;
         vary.push(Varied {
             key: VARY_KEYS[pos],
             param,
@@ -704,9 +928,10 @@ fn grid_design(
         axes,
         members_per_cell: per_cell,
     };
-    let members = design.cells().checked_mul(per_cell).ok_or_else(|| {
-        input("[ensemble.grid]: cells times members_per_cell overflow; give fewer points")
-    })?;
+    let members = design
+        .cells()
+        .checked_mul(per_cell)
+        .ok_or(PlanError::GridOverflow)?;
     Ok((Design::Grid(design), Some(members)))
 }
 
@@ -721,7 +946,7 @@ const TOLERANCE_FIELDS: [&str; 3] = [
 ];
 
 /// A sampling error of a tolerance entry, naming its table.
-fn tolerance_message(e: super::sampling::SamplingError) -> String {
+fn tolerance_message(e: &SamplingError) -> String {
     e.to_string()
         .replacen("[ensemble.vary] ", "[ensemble.tolerances] ", 1)
 }

@@ -426,7 +426,7 @@ centre_distance_deviation_mm = { normal = { mean = 0.0, sd = 0.01 }, min = -0.02
 fn input_error(t: &Path, ensemble: &str) -> String {
     let path = write_config(t, "bad.toml", ensemble);
     match Study::load(&path, None, None) {
-        Err(StudyError::Input(m)) => m,
+        Err(e @ (StudyError::StudyFile(_) | StudyError::Plan(_))) => e.to_string(),
         other => panic!("{ensemble}: {other:?}"),
     }
 }

@@ -40,7 +40,7 @@ fn run(
     run_study(study, &options, &mut runner, &mut |_, _| {}).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The message of the input error that running `study` into `out` must give.
+/// The message of the invalid member that running `study` into `out` must refuse.
 fn input_error(study: &Study, out: PathBuf) -> String {
     let options = StudyOptions::new(out);
     let e = run_study(
@@ -50,10 +50,10 @@ fn input_error(study: &Study, out: PathBuf) -> String {
         &mut |_, _| {},
     )
     .unwrap_err();
-    let StudyError::Input(m) = e else {
+    let e @ StudyError::Plan(gearsim::ensemble::PlanError::InvalidMember { .. }) = e else {
         panic!("{e:?}")
     };
-    m
+    e.to_string()
 }
 
 fn read(path: &Path) -> String {
@@ -493,8 +493,8 @@ fn bad_keys_distributions_and_members_are_refused_with_clear_messages() {
     let err = |ensemble: &str| -> String {
         let path = write_config(t, "bad.toml", ensemble);
         match Study::load(&path, None, None) {
-            Err(StudyError::Input(m)) => m,
-            other => panic!("expected an input error, got {other:?}"),
+            Err(e @ (StudyError::StudyFile(_) | StudyError::Plan(_))) => e.to_string(),
+            other => panic!("expected a study config refusal, got {other:?}"),
         }
     };
     let m = err(
@@ -664,7 +664,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
     );
     let e = ensemble(&bad).unwrap_err();
     assert!(
-        matches!(&e, CliError::Study(StudyError::Input(m)) if m.contains("not a per-member parameter")),
+        matches!(&e, CliError::Study(s @ StudyError::StudyFile(_)) if s.to_string().contains("not a per-member parameter")),
         "{e}"
     );
     assert_eq!(e.exit_code(), std::process::ExitCode::from(2));

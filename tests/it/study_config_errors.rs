@@ -32,8 +32,8 @@ fn refused(dir: &Path, tail: &str) -> String {
     let path = dir.join("study.toml");
     std::fs::write(&path, format!("{BASE}{tail}")).unwrap();
     let m = match Study::load(&path, None, None) {
-        Err(StudyError::Input(m)) => m,
-        Err(e) => panic!("not an input error: {e}"),
+        Err(e @ (StudyError::StudyFile(_) | StudyError::Plan(_))) => e.to_string(),
+        Err(e) => panic!("not a study config refusal: {e}"),
         Ok(_) => panic!("accepted:\n{tail}"),
     };
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_gearsim"))
