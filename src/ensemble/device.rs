@@ -174,9 +174,15 @@ mod tests {
                 ..request(DeviceRequest::Cpu)
             },
         ];
-        for r in &bad {
+        for (k, r) in bad.iter().enumerate() {
             let e = make_runner(r, Box::new(|_| {})).err().expect("refused");
             assert!(e.is_bad_input(), "{e}");
+            let kind_ok = match &e {
+                StudyError::Device(DeviceRequestError::NoThreads) => k == 0,
+                StudyError::Device(DeviceRequestError::GpuOptionsOnCpu) => k > 0,
+                _ => false,
+            };
+            assert!(kind_ok, "{k}: {e:?}");
         }
     }
 }
