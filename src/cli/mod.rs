@@ -207,7 +207,10 @@ pub(crate) fn plot_error(e: crate::plot::PlotError) -> CliError {
         crate::plot::PlotError::Draw(m) => {
             CliError::Run(format!("drawing failed: {}", readable(&m)))
         }
-        crate::plot::PlotError::Io { .. } => CliError::Run(e.to_string()),
+        // the embedded font: a broken build, not the user's input
+        crate::plot::PlotError::Io { .. } | crate::plot::PlotError::Font(_) => {
+            CliError::Run(e.to_string())
+        }
         _ => CliError::Input(e.to_string()),
     }
 }

@@ -1,7 +1,7 @@
 //! What every figure shares: the embedded font, the choice of backend by file
 //! extension, axis ranges that never collapse, and tick labels.
 
-use super::PlotError;
+use super::{FontError, PlotError};
 use plotters::chart::{ChartContext, SeriesAnno};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -15,16 +15,18 @@ pub(crate) const FONT: &str = "sans-serif";
 /// Registers DejaVu Sans (embedded, from the `dejavu` crate) as "sans-serif"
 /// with plotters' ab_glyph text backend, once per process.
 pub(crate) fn ensure_font() -> Result<(), PlotError> {
-    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
-    REGISTERED
-        .get_or_init(|| {
-            plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
-                .map_err(|_| "the embedded DejaVu Sans font cannot be parsed".to_string())?;
-            plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold())
-                .map_err(|_| "the embedded DejaVu Sans Bold font cannot be parsed".to_string())
-        })
-        .clone()
-        .map_err(PlotError::Draw)
+    static REGISTERED: OnceLock<Result<(), FontError>> = OnceLock::new();
+    let register =
+        |style, bytes, which| plotters::style::register_font(FONT, style, bytes).map_err(|_| which);
+    let registered = REGISTERED.get_or_init(|| {
+        register(
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+            FontError::Regular,
+        )?;
+        register(FontStyle::Bold, dejavu::sans::bold(), FontError::Bold)
+    });
+    Ok((*registered)?)
 }
 
 /// Output format, from the file extension.
@@ -48,34 +50,143 @@ pub(crate) fn format_of(path: &Path) -> Result<Format, PlotError> {
     }
 }
 
+/// A plotters backend whose errors live as long as needed to be reported
+/// (both the bitmap and the SVG backend): `DB: Backend` stands for
+/// `DB: DrawingBackend` with `DB::ErrorType: 'static`.
+pub(crate) trait Backend: DrawingBackend<ErrorType = <Self as Backend>::Error> {
+    /// The backend's error type.
+    type Error: std::error::Error + Send + Sync + 'static;
+}
+
+impl<DB: DrawingBackend> Backend for DB
+where
+    DB::ErrorType: 'static,
+{
+    type Error = DB::ErrorType;
+}
+
+/// The drawing area of a figure or of one of its panels.
+pub(crate) type Area<DB> = DrawingArea<DB, Shift>;
+
 /// A picture that can be drawn on any plotters backend; `raster` is true for
 /// the bitmap backend (see [`draw_line`]).
 pub(crate) trait Figure {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static;
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError>;
 }
 
 /// The chart type of every figure.
 pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// Where a chart's parts go \[px\]: the margin around it, the height of the
+/// x label area, the width of the y label area; and whether light grid
+/// lines are drawn (without them, no mesh at all).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Frame {
+    pub margin: u32,
+    pub x_labels: u32,
+    pub y_labels: u32,
+    pub grid: bool,
+}
+
+impl Frame {
+    /// A frame with light grid lines.
+    pub(crate) const fn new(margin: u32, x_labels: u32, y_labels: u32) -> Frame {
+        Frame {
+            margin,
+            x_labels,
+            y_labels,
+            grid: true,
+        }
+    }
+}
+
+/// One axis of a chart: its range, its description and its tick labels.
+pub(crate) struct Axis<'a> {
+    range: (f64, f64),
+    desc: &'a str,
+    ticks: Box<dyn Fn(&f64) -> String + 'a>,
+}
+
+/// An axis over `range` described by `desc`, with [`tick_formatter`]'s
+/// labels for that range.
+pub(crate) fn axis(range: (f64, f64), desc: &str) -> Axis<'_> {
+    Axis {
+        range,
+        desc,
+        ticks: Box::new(tick_formatter(range.0, range.1)),
+    }
+}
+
+impl<'a> Axis<'a> {
+    /// The axis with other tick labels.
+    pub(crate) fn ticks(self, ticks: impl Fn(&f64) -> String + 'a) -> Axis<'a> {
+        Axis {
+            ticks: Box::new(ticks),
+            ..self
+        }
+    }
+}
+
+/// The chart on `area` with its axes, their labels (15 px) and
+/// descriptions (17 px) and, from `frame`, its light grid lines; a caption
+/// (22 px) when `caption` is given.
+pub(crate) fn chart<'a, DB: Backend>(
+    area: &'a Area<DB>,
+    caption: Option<&str>,
+    frame: Frame,
+    x: Axis,
+    y: Axis,
+) -> Result<Chart<'a, DB>, PlotError> {
+    let mut builder = ChartBuilder::on(area);
+    if let Some(caption) = caption {
+        builder.caption(caption, (FONT, 22));
+    }
+    let mut chart = builder
+        .margin(frame.margin)
+        .x_label_area_size(frame.x_labels)
+        .y_label_area_size(frame.y_labels)
+        .build_cartesian_2d(x.range.0..x.range.1, y.range.0..y.range.1)?;
+    let mut mesh = chart.configure_mesh();
+    if frame.grid {
+        mesh.light_line_style(RGBColor(235, 235, 235));
+    } else {
+        mesh.disable_mesh();
+    }
+    mesh.x_desc(x.desc)
+        .y_desc(y.desc)
+        .x_label_formatter(&*x.ticks)
+        .y_label_formatter(&*y.ticks)
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()?;
+    Ok(chart)
+}
+
+/// Draws the series labels of `chart` in a box at `position`.
+pub(crate) fn series_labels<'a, DB: Backend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, 14))
+        .draw()?;
+    Ok(())
+}
+
 /// Draws the polyline `pts`. On a bitmap, lines wider than a pixel are drawn
 /// as separate segments: plotters' polygon outline of a wide polyline spikes
 /// (unbounded mitre joins) where the line turns back on itself, as a
 /// trajectory does at every impact. Vector output keeps one polyline.
-pub(crate) fn draw_line<'c, 'a, DB: DrawingBackend>(
+pub(crate) fn draw_line<'c, 'a, DB: Backend>(
     chart: &'c mut Chart<'a, DB>,
     pts: &[(f64, f64)],
     style: ShapeStyle,
     raster: bool,
-) -> Result<&'c mut SeriesAnno<'a, DB>, PlotError>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<&'c mut SeriesAnno<'a, DB>, PlotError> {
     if raster && style.stroke_width > 1 {
         Ok(chart.draw_series(
             pts.windows(2)
@@ -84,6 +195,33 @@ where
     } else {
         Ok(chart.draw_series(LineSeries::new(pts.iter().copied(), style))?)
     }
+}
+
+/// `pts` as a line of `style` ([`draw_line`]) with a dot of `radius` px in
+/// its colour at each point.
+pub(crate) fn draw_dotted_line<DB: Backend>(
+    chart: &mut Chart<'_, DB>,
+    pts: &[(f64, f64)],
+    style: ShapeStyle,
+    radius: u32,
+    raster: bool,
+) -> Result<(), PlotError> {
+    draw_line(chart, pts, style, raster)?;
+    let dot = style.color.filled();
+    chart.draw_series(pts.iter().map(|&p| Circle::new(p, radius, dot)))?;
+    Ok(())
+}
+
+/// The band of `rows` (x, low, high), in order of x, filled with `fill`.
+pub(crate) fn draw_band<'c, 'a, DB: Backend>(
+    chart: &'c mut Chart<'a, DB>,
+    rows: impl IntoIterator<Item = (f64, f64, f64)>,
+    fill: RGBAColor,
+) -> Result<&'c mut SeriesAnno<'a, DB>, PlotError> {
+    let rows: Vec<(f64, f64, f64)> = rows.into_iter().collect();
+    let upper = rows.iter().map(|r| (r.0, r.2));
+    let outline: Vec<(f64, f64)> = upper.chain(rows.iter().rev().map(|r| (r.0, r.1))).collect();
+    Ok(chart.draw_series(std::iter::once(Polygon::new(outline, fill.filled())))?)
 }
 
 /// What a legend entry shows beside its text.
@@ -103,14 +241,11 @@ pub(crate) const LEGEND_HEIGHT: u32 = 30;
 /// Splits `root` into the chart's area and a strip along its bottom edge,
 /// below the axis labels, where `entries` are drawn in one row starting at
 /// `left` pixels: the legend never covers data.
-pub(crate) fn with_legend_strip<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
+pub(crate) fn with_legend_strip<DB: Backend>(
+    root: &Area<DB>,
     left: i32,
     entries: &[(Swatch, String)],
-) -> Result<DrawingArea<DB, Shift>, PlotError>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<Area<DB>, PlotError> {
     let height = root.dim_in_pixel().1;
     let (chart, strip) = root.split_vertically(height.saturating_sub(LEGEND_HEIGHT));
     let style = TextStyle::from((FONT, 15).into_font()).color(&BLACK);
@@ -136,28 +271,25 @@ where
 pub(crate) fn save<F: Figure>(fig: &F, path: &Path, size: (u32, u32)) -> Result<(), PlotError> {
     let format = format_of(path)?;
     ensure_font()?;
-    let located = |e: PlotError| match e {
+    let drawn = match format {
+        Format::Png => render(
+            fig,
+            BitMapBackend::new(path, size).into_drawing_area(),
+            true,
+        ),
+        Format::Svg => render(fig, SVGBackend::new(path, size).into_drawing_area(), false),
+    };
+    drawn.map_err(|e| match e {
         PlotError::Draw(m) => PlotError::Draw(format!("{}: {m}", path.display())),
         other => other,
-    };
-    match format {
-        Format::Png => {
-            let root = BitMapBackend::new(path, size).into_drawing_area();
-            root.fill(&WHITE)
-                .map_err(PlotError::from)
-                .map_err(located)?;
-            fig.draw(&root, true).map_err(located)?;
-            root.present().map_err(PlotError::from).map_err(located)
-        }
-        Format::Svg => {
-            let root = SVGBackend::new(path, size).into_drawing_area();
-            root.fill(&WHITE)
-                .map_err(PlotError::from)
-                .map_err(located)?;
-            fig.draw(&root, false).map_err(located)?;
-            root.present().map_err(PlotError::from).map_err(located)
-        }
-    }
+    })
+}
+
+/// `fig` on a white `root`, written out.
+fn render<F: Figure, DB: Backend>(fig: &F, root: Area<DB>, raster: bool) -> Result<(), PlotError> {
+    root.fill(&WHITE)?;
+    fig.draw(&root, raster)?;
+    Ok(root.present()?)
 }
 
 /// plotters colour from a palette entry.

@@ -3,15 +3,15 @@
 //! contour; for one axis, curves with bands (the rattle probability with
 //! its 95 % Wilson interval, metrics' median with their 5-95 % band).
 
-use super::figure::{padded, rgb, tick_formatter, Figure, FONT};
-use super::study::{axis_label as human_label, capitalized, human_name, read_design_file};
-use super::study::{save_study_figure, StudyFigure, StudyPlotOptions, STUDY_SIZE};
+use super::figure::{
+    axis, chart, draw_band, finite_range, padded, rgb, series_labels, tick_formatter, Area,
+    Backend, Figure, Frame, FONT,
+};
+use super::study::{axis_label as human_label, capitalized, human_name};
+use super::study::{StudyFigure, Target, STUDY_SIZE};
 use super::PlotError;
 use crate::ensemble::analysis::cells::{Cell, CellsReport};
-use crate::ensemble::analysis::CELLS_JSON;
-use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
 
 /// The metrics mapped besides the rattle probability (their per-cell mean).
 const MAPPED: [&str; 3] = ["max_force_n", "impacts_back", "dte_rms_m"];
@@ -32,17 +32,13 @@ struct Map<'a> {
     title: String,
 }
 
-/// The figures of `dir`'s cells.json into `out_dir` (none when the study
-/// has none); grids of more than two axes are noted, not drawn.
+/// The figures of a study's cells.json, written to `to`; grids of more
+/// than two axes are noted, not drawn.
 pub(crate) fn figures(
-    dir: &Path,
-    out_dir: &Path,
+    report: &CellsReport,
+    to: Target,
     notes: &mut Vec<String>,
-    options: &StudyPlotOptions,
 ) -> Result<Vec<StudyFigure>, PlotError> {
-    let Some(report) = read_design_file::<CellsReport>(dir, CELLS_JSON)? else {
-        return Ok(Vec::new());
-    };
     if report.axes.len() > 2 {
         notes.push(format!(
             "operating map: {} axes; maps are drawn for one or two axes (cells.csv has every cell)",
@@ -70,15 +66,13 @@ pub(crate) fn figures(
             (Quantity::Metric(_), _) => format!("{human} per cell: median, mean, 5-95 % band"),
         };
         let map = Map {
-            report: &report,
+            report,
             quantity,
             title,
         };
         let stem = format!("{kind}_{name}");
         let title = map.title.clone();
-        out.push(save_study_figure(
-            &map, out_dir, stem, title, STUDY_SIZE, options,
-        )?);
+        out.push(to.save(&map, stem, title, STUDY_SIZE)?);
     }
     Ok(out)
 }
@@ -107,14 +101,7 @@ impl Map<'_> {
 }
 
 impl Figure for Map<'_> {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
         let members = format!(
             "{} cells, {} member{} each",
             self.report.cells.len(),
@@ -163,14 +150,7 @@ fn viridis(t: f64) -> RGBColor {
 }
 
 /// The two-axis heat map with its colour bar and the 50 % rattle contour.
-fn heat_map<DB: DrawingBackend>(
-    m: &Map,
-    root: &DrawingArea<DB, Shift>,
-    raster: bool,
-) -> Result<(), PlotError>
-where
-    DB::ErrorType: 'static,
-{
+fn heat_map<DB: Backend>(m: &Map, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
     let r = m.report;
     let (xl, xs) = human_label(&r.axes[0].key);
     let (yl, ys) = human_label(&r.axes[1].key);
@@ -178,31 +158,19 @@ where
     let yv: Vec<f64> = r.axes[1].values.iter().map(|v| v * ys).collect();
     let (xe, ye) = (edges(&xv), edges(&yv));
     let grid = value_grid(m, xv.len(), yv.len());
-    let range = super::figure::finite_range(grid.iter().flatten().flatten().copied());
+    let range = finite_range(grid.iter().flatten().flatten().copied());
     let (lo, hi) = match (m.quantity, range) {
         (Quantity::Rattle, _) => (0.0, 1.0),
         (_, r) => padded(r, 0.0),
     };
     let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 - 130);
-    let mut chart = ChartBuilder::on(&main)
-        .margin(14)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])?;
-    let (fx, fy) = (
-        tick_formatter(xe[0], xe[xe.len() - 1]),
-        tick_formatter(ye[0], ye[ye.len() - 1]),
-    );
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(xl.as_str())
-        .y_desc(yl.as_str())
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .draw()?;
+    let x = axis((xe[0], xe[xe.len() - 1]), &xl);
+    let y = axis((ye[0], ye[ye.len() - 1]), &yl);
+    let cells = Frame {
+        grid: false,
+        ..Frame::new(14, 50, 70)
+    };
+    let mut chart = chart(&main, None, cells, x, y)?;
     for (i, col) in grid.iter().enumerate() {
         for (j, v) in col.iter().enumerate() {
             let colour = match v {
@@ -237,13 +205,7 @@ where
             )
         });
     if !segments.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, 14))
-            .draw()?;
+        series_labels(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
     colour_bar(&bar, lo, hi, &m.label().0)
 }
@@ -320,15 +282,12 @@ fn contour(
 }
 
 /// A vertical colour bar from `lo` to `hi` with `label`.
-fn colour_bar<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
+fn colour_bar<DB: Backend>(
+    area: &Area<DB>,
     lo: f64,
     hi: f64,
     label: &str,
-) -> Result<(), PlotError>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<(), PlotError> {
     let mut chart = ChartBuilder::on(area)
         .margin_top(14)
         .margin_bottom(64)
@@ -360,10 +319,7 @@ where
 
 /// The one-axis curve: the rattle probability with its Wilson band, or a
 /// metric's median with its 5-95 % band and its mean.
-fn curve<DB: DrawingBackend>(m: &Map, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
-where
-    DB::ErrorType: 'static,
-{
+fn curve<DB: Backend>(m: &Map, root: &Area<DB>) -> Result<(), PlotError> {
     let r = m.report;
     let (xl, xs) = human_label(&r.axes[0].key);
     let (yl, ys) = m.label();
@@ -392,48 +348,27 @@ where
             m.title
         )));
     }
-    let (x0, x1) = padded(super::figure::finite_range(pts.iter().map(|p| p.0)), 0.03);
-    let yr = super::figure::finite_range(pts.iter().flat_map(|p| [p.2, p.3]));
-    let (y0, y1) = if m.quantity == Quantity::Rattle {
+    let x = padded(finite_range(pts.iter().map(|p| p.0)), 0.03);
+    let yr = finite_range(pts.iter().flat_map(|p| [p.2, p.3]));
+    let y = if m.quantity == Quantity::Rattle {
         (0.0, 1.0)
     } else {
         padded(yr, 0.05)
     };
-    let mut chart = ChartBuilder::on(root)
-        .margin(14)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
-    chart
-        .configure_mesh()
-        .x_desc(xl.as_str())
-        .y_desc(yl.as_str())
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()?;
+    let (x, y) = (axis(x, &xl), axis(y, &yl));
+    let mut chart = chart(root, None, Frame::new(14, 50, 80), x, y)?;
     let colour = rgb(super::palette::S);
-    let band: Vec<(f64, f64)> = pts
-        .iter()
-        .map(|p| (p.0, p.3))
-        .chain(pts.iter().rev().map(|p| (p.0, p.2)))
-        .collect();
     let (centre, band_name) = match m.quantity {
         Quantity::Rattle => ("rattle probability", "95 % Wilson interval"),
         Quantity::Metric(_) => ("median (p50)", "p5 - p95 of the cell's members"),
     };
-    chart
-        .draw_series(std::iter::once(Polygon::new(
-            band,
-            colour.mix(0.25).filled(),
-        )))?
-        .label(band_name)
-        .legend(move |(x, y)| {
-            Rectangle::new([(x, y - 6), (x + 18, y + 6)], colour.mix(0.25).filled())
-        });
+    draw_band(
+        &mut chart,
+        pts.iter().map(|p| (p.0, p.2, p.3)),
+        colour.mix(0.25),
+    )?
+    .label(band_name)
+    .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], colour.mix(0.25).filled()));
     chart
         .draw_series(LineSeries::new(
             pts.iter().map(|p| (p.0, p.1)),
@@ -453,14 +388,7 @@ where
                 PathElement::new(vec![(x, y), (x + 20, y)], mean.stroke_width(1))
             });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font((FONT, 14))
-        .draw()?;
-    Ok(())
+    series_labels(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 #[cfg(test)]

@@ -21,13 +21,15 @@ pub mod stats;
 mod study;
 mod trajectory;
 
+use crate::ensemble::members::MembersCsvError;
 use std::path::PathBuf;
 
 pub use study::{
     cloud_style, study, study_with, StudyFigure, StudyPlotOptions, StudyPlots, STUDY_SIZE,
 };
 pub use trajectory::{
-    check_matches, trajectory, trajectory_title, trajectory_with_title, TRAJECTORY_SIZE,
+    check_matches, trajectory, trajectory_title, trajectory_with_title, Mismatch, MismatchReason,
+    TRAJECTORY_SIZE,
 };
 
 /// The figures of a study's design files alone (sensitivity.json: Sobol
@@ -39,9 +41,18 @@ pub fn design_figures(
     out_dir: &std::path::Path,
     options: &StudyPlotOptions,
 ) -> Result<(Vec<StudyFigure>, Vec<String>), PlotError> {
-    let mut notes = Vec::new();
-    let mut figures = sensitivity::figures(dir, out_dir, &mut notes, options)?;
-    figures.extend(grid::figures(dir, out_dir, &mut notes, options)?);
+    use crate::ensemble::analysis::{CELLS_JSON, SENSITIVITY_JSON};
+    let to = study::Target {
+        dir: out_dir,
+        options,
+    };
+    let (mut figures, mut notes) = (Vec::new(), Vec::new());
+    if let Some(report) = study::read_design_file(dir, SENSITIVITY_JSON)? {
+        figures.extend(sensitivity::figures(&report, to, &mut notes)?);
+    }
+    if let Some(report) = study::read_design_file(dir, CELLS_JSON)? {
+        figures.extend(grid::figures(&report, to, &mut notes)?);
+    }
     Ok((figures, notes))
 }
 
@@ -63,9 +74,29 @@ pub enum PlotError {
     /// There is nothing that can be plotted (no points, no ok member, ...).
     #[error("nothing to plot: {0}")]
     NoData(String),
-    /// An input file is missing a column or cannot be parsed.
-    #[error("{0}")]
-    Input(String),
+    /// members.csv cannot be read as one (a row that is not a member's, ...).
+    #[error(transparent)]
+    Members(#[from] MembersCsvError),
+    /// members.csv lacks a column the plots need.
+    #[error("{}: no column named {column:?}", path.display())]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column (`status` or `backlash_m`).
+        column: &'static str,
+        /// The reader's refusal of the header.
+        #[source]
+        source: MembersCsvError,
+    },
+    /// A design file (sensitivity.json, cells.json) cannot be parsed.
+    #[error("{}: {source}", path.display())]
+    DesignFile {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -78,6 +109,21 @@ pub enum PlotError {
     /// plotters failed to draw or to write the image.
     #[error("drawing failed: {0}")]
     Draw(String),
+    /// The embedded font could not be registered.
+    #[error("drawing failed: {0}")]
+    Font(#[from] FontError),
+}
+
+/// An embedded font that plotters cannot parse (plotters' own error says
+/// no more than that).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum FontError {
+    /// DejaVu Sans.
+    #[error("the embedded DejaVu Sans font cannot be parsed")]
+    Regular,
+    /// DejaVu Sans Bold.
+    #[error("the embedded DejaVu Sans Bold font cannot be parsed")]
+    Bold,
 }
 
 impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>>

@@ -3,16 +3,12 @@
 //! intervals, one figure per output and an overview of the rattle indicator
 //! and the peak tooth force side by side.
 
-use super::figure::{rgb, Figure, FONT};
-use super::study::{human_name, read_design_file};
-use super::study::{sanitize, save_study_figure, StudyFigure, StudyPlotOptions, STUDY_SIZE};
+use super::figure::{rgb, series_labels, Area, Backend, Figure, FONT};
+use super::study::{human_name, sanitize, StudyFigure, Target, STUDY_SIZE};
 use super::PlotError;
-use crate::ensemble::analysis::sobol_report::{SobolOutput, SobolReport};
-use crate::ensemble::analysis::SENSITIVITY_JSON;
-use plotters::coord::Shift;
+use crate::ensemble::analysis::sobol_report::{SobolOutput, SobolReport, SobolRow};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use std::path::Path;
 
 /// Colour of the S1 bars.
 const S1_COLOUR: [u8; 3] = [31, 119, 180];
@@ -29,17 +25,13 @@ struct Bars<'a> {
     base_rows: u64,
 }
 
-/// The figures of `dir`'s sensitivity.json into `out_dir` (none when the
-/// study has none); outputs without indices go to `notes`.
+/// The figures of a study's sensitivity.json, written to `to`; outputs
+/// without indices go to `notes`.
 pub(crate) fn figures(
-    dir: &Path,
-    out_dir: &Path,
+    report: &SobolReport,
+    to: Target,
     notes: &mut Vec<String>,
-    options: &StudyPlotOptions,
 ) -> Result<Vec<StudyFigure>, PlotError> {
-    let Some(report) = read_design_file::<SobolReport>(dir, SENSITIVITY_JSON)? else {
-        return Ok(Vec::new());
-    };
     let with: Vec<&SobolOutput> = report
         .outputs
         .iter()
@@ -84,22 +76,13 @@ pub(crate) fn figures(
             STUDY_SIZE.1,
         );
         let title = bars.title.clone();
-        out.push(save_study_figure(
-            &bars, out_dir, stem, title, size, options,
-        )?);
+        out.push(to.save(&bars, stem, title, size)?);
     }
     Ok(out)
 }
 
 impl Figure for Bars<'_> {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        _raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: Backend>(&self, root: &Area<DB>, _raster: bool) -> Result<(), PlotError> {
         let caption = format!(
             "{} ({} base rows; bars: 95 % bootstrap intervals)",
             self.title, self.base_rows
@@ -113,26 +96,34 @@ impl Figure for Bars<'_> {
     }
 }
 
+/// Which Sobol index of an input.
+#[derive(Clone, Copy)]
+enum Index {
+    /// The first-order index S1.
+    First,
+    /// The total index ST.
+    Total,
+}
+
+/// Index `kind` of row `r` with its 95 % interval, when there is one.
+fn index(r: &SobolRow, kind: Index) -> (f64, Option<f64>, Option<f64>) {
+    match kind {
+        Index::First => (r.S1, r.S1_low, r.S1_high),
+        Index::Total => (r.ST, r.ST_low, r.ST_high),
+    }
+}
+
 /// One output's bars: S1 and ST side by side for each input.
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    o: &SobolOutput,
-) -> Result<(), PlotError>
-where
-    DB::ErrorType: 'static,
-{
+fn draw_panel<DB: Backend>(area: &Area<DB>, o: &SobolOutput) -> Result<(), PlotError> {
     let n = o.indices.len() as f64;
     let values = o.indices.iter().flat_map(|r| {
-        [
-            Some(r.S1),
-            r.S1_low,
-            r.S1_high,
-            Some(r.ST),
-            r.ST_low,
-            r.ST_high,
-        ]
-        .into_iter()
-        .flatten()
+        [Index::First, Index::Total]
+            .into_iter()
+            .flat_map(|kind| {
+                let (v, low, high) = index(r, kind);
+                [Some(v), low, high]
+            })
+            .flatten()
     });
     let (lo, hi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let top = hi.min(2.0) + 0.05;
@@ -159,28 +150,23 @@ where
         vec![(0.0, 0.0), (n, 0.0)],
         BLACK.stroke_width(1),
     )))?;
-    for (kind, colour, offset) in [
-        ("S1 (first order)", S1_COLOUR, 0.12),
-        ("ST (total)", ST_COLOUR, 0.52),
+    for (kind, name, colour, offset) in [
+        (Index::First, "S1 (first order)", S1_COLOUR, 0.12),
+        (Index::Total, "ST (total)", ST_COLOUR, 0.52),
     ] {
         let fill = rgb(colour).mix(0.8).filled();
         let rows = o.indices.iter().enumerate();
-        let bar = |(i, r): (usize, &crate::ensemble::analysis::sobol_report::SobolRow)| {
-            let v = if offset < 0.5 { r.S1 } else { r.ST };
+        let bar = |(i, r): (usize, &SobolRow)| {
             let x = i as f64 + offset;
+            let v = index(r, kind).0;
             Rectangle::new([(x, 0.0), (x + 0.36, v.clamp(bottom, top))], fill)
         };
         chart
             .draw_series(rows.map(bar))?
-            .label(kind)
+            .label(name)
             .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], fill));
         for (i, r) in o.indices.iter().enumerate() {
-            let (l, h) = if offset < 0.5 {
-                (r.S1_low, r.S1_high)
-            } else {
-                (r.ST_low, r.ST_high)
-            };
-            if let (Some(l), Some(h)) = (l, h) {
+            if let (_, Some(l), Some(h)) = index(r, kind) {
                 let x = i as f64 + offset + 0.18;
                 let (l, h) = (l.clamp(bottom, top), h.clamp(bottom, top));
                 let s = BLACK.stroke_width(2);
@@ -192,13 +178,7 @@ where
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font((FONT, 14))
-        .draw()?;
+    series_labels(&mut chart, SeriesLabelPosition::UpperRight)?;
     for (i, r) in o.indices.iter().enumerate() {
         let (px, py) = chart.backend_coord(&(i as f64 + 0.5, bottom));
         let style = TextStyle::from((FONT, 13).into_font()).pos(Pos::new(HPos::Center, VPos::Top));

@@ -1,12 +1,13 @@
 //! Plots of a study directory written by `gearsim ensemble`.
 
 use super::figure::{
-    draw_line, padded, rgb, save, short_number, tick_formatter, with_legend_strip, Figure, Swatch,
-    FONT,
+    axis, chart, draw_band, draw_dotted_line, draw_line, finite_range, padded, rgb, save,
+    short_number, tick_formatter, with_legend_strip, Area, Backend, Figure, Frame, Swatch,
 };
 use super::stats::{equal_count_bins, proportion_bins, Bin, ProportionBin};
 use super::{palette, PlotError};
-use plotters::coord::Shift;
+use crate::ensemble::members::{MemberRow, MembersCsvError, MembersReader};
+use crate::metrics::{Metrics, Status};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashSet};
@@ -20,7 +21,7 @@ pub const STUDY_SIZE: (u32, u32) = (960, 640);
 const BINS: usize = 20;
 
 /// The column that holds the member's backlash [m].
-const BACKLASH: &str = "backlash_m";
+const BACKLASH: &str = crate::ensemble::members::BACKLASH_COLUMN;
 
 /// One figure written by [`study`], as PNG (and SVG on request).
 #[derive(Clone, Debug, PartialEq)]
@@ -74,6 +75,7 @@ pub(crate) fn sanitize(name: &str) -> String {
 /// The human name, unit and display factor (file unit to displayed unit) of
 /// every column gearsim writes: members.csv's metrics (MODEL.md §10), its
 /// effective backlash, every `[ensemble.vary]` key and the tolerance stack.
+#[rustfmt::skip]
 const COLUMN_NAMES: [(&str, &str, &str, f64); 36] = [
     (BACKLASH, "effective backlash B", "µm", 1e6),
     ("impacts_drive", "drive-flank impacts", "count", 1.0),
@@ -81,97 +83,32 @@ const COLUMN_NAMES: [(&str, &str, &str, f64); 36] = [
     ("max_impact_velocity_m_s", "peak impact speed V", "m/s", 1.0),
     ("max_force_n", "peak tooth force P", "N", 1.0),
     ("max_penetration_m", "peak penetration δ", "µm", 1e6),
-    (
-        "drive_contact_fraction",
-        "time on the drive flank",
-        "%",
-        100.0,
-    ),
-    (
-        "back_contact_fraction",
-        "time on the back flank",
-        "%",
-        100.0,
-    ),
-    (
-        "separated_fraction",
-        "time with the teeth apart",
-        "%",
-        100.0,
-    ),
-    (
-        "dte_mean_m",
-        "mean of S (DTE with the backlash offset)",
-        "µm",
-        1e6,
-    ),
+    ("drive_contact_fraction", "time on the drive flank", "%", 100.0),
+    ("back_contact_fraction", "time on the back flank", "%", 100.0),
+    ("separated_fraction", "time with the teeth apart", "%", 100.0),
+    ("dte_mean_m", "mean of S (DTE with the backlash offset)", "µm", 1e6),
     ("dte_rms_m", "RMS of S about its mean", "µm", 1e6),
-    (
-        "dissipated_energy_j",
-        "energy dissipated in impacts",
-        "mJ",
-        1e3,
-    ),
+    ("dissipated_energy_j", "energy dissipated in impacts", "mJ", 1e3),
     ("contact.backlash_mm", "nominal backlash B0", "µm", 1e3),
     ("load.torque1_nm.mean", "mean drive torque T1", "N m", 1.0),
     ("load.torque1_nm.amplitude", "T1 amplitude", "N m", 1.0),
-    (
-        "load.torque1_nm.frequency_rad_s",
-        "T1 frequency",
-        "rad/s",
-        1.0,
-    ),
+    ("load.torque1_nm.frequency_rad_s", "T1 frequency", "rad/s", 1.0),
     ("load.torque1_nm.phase_rad", "T1 phase", "rad", 1.0),
-    (
-        "load.torque2_nm.mean",
-        "mean torque T2 on gear 2",
-        "N m",
-        1.0,
-    ),
+    ("load.torque2_nm.mean", "mean torque T2 on gear 2", "N m", 1.0),
     ("load.torque2_nm.amplitude", "T2 amplitude", "N m", 1.0),
-    (
-        "load.torque2_nm.frequency_rad_s",
-        "T2 frequency",
-        "rad/s",
-        1.0,
-    ),
+    ("load.torque2_nm.frequency_rad_s", "T2 frequency", "rad/s", 1.0),
     ("load.torque2_nm.phase_rad", "T2 phase", "rad", 1.0),
-    (
-        "load.initial_omega_rad_s.0",
-        "initial speed ω1(0)",
-        "rad/s",
-        1.0,
-    ),
-    (
-        "load.initial_omega_rad_s.1",
-        "initial speed ω2(0)",
-        "rad/s",
-        1.0,
-    ),
+    ("load.initial_omega_rad_s.0", "initial speed ω1(0)", "rad/s", 1.0),
+    ("load.initial_omega_rad_s.1", "initial speed ω2(0)", "rad/s", 1.0),
     ("gears.face_width_mm", "face width L", "mm", 1.0),
     ("gears.inertia_kg_m2.0", "inertia J1", "kg m²", 1.0),
     ("gears.inertia_kg_m2.1", "inertia J2", "kg m²", 1.0),
     ("gears.youngs_modulus_mpa", "Young's modulus E", "GPa", 1e-3),
     ("gears.poisson_ratio", "Poisson ratio ν", "", 1.0),
     ("gears.density_kg_m3", "density ρ", "kg/m³", 1.0),
-    (
-        "tolerances.centre_distance_deviation_mm",
-        "centre-distance deviation Δa",
-        "µm",
-        1e3,
-    ),
-    (
-        "tolerances.thickness_reduction_mm.0",
-        "tooth-thickness reduction s1",
-        "µm",
-        1e3,
-    ),
-    (
-        "tolerances.thickness_reduction_mm.1",
-        "tooth-thickness reduction s2",
-        "µm",
-        1e3,
-    ),
+    ("tolerances.centre_distance_deviation_mm", "centre-distance deviation Δa", "µm", 1e3),
+    ("tolerances.thickness_reduction_mm.0", "tooth-thickness reduction s1", "µm", 1e3),
+    ("tolerances.thickness_reduction_mm.1", "tooth-thickness reduction s2", "µm", 1e3),
     // the check's and summary's derived names
     ("rattle", "rattle probability P(impacts_back > 0)", "", 1.0),
     ("member", "member", "", 1.0),
@@ -251,68 +188,28 @@ struct Members {
 
 impl Members {
     fn read(path: &Path) -> Result<Members, PlotError> {
-        let file = std::fs::File::open(path).map_err(|source| PlotError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mut reader = csv::ReaderBuilder::new()
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_reader(file);
-        let bad = |e: csv::Error| PlotError::Input(format!("{}: {e}", path.display()));
-        let header: Vec<String> = reader
-            .headers()
-            .map_err(bad)?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        let find = |name: &str| header.iter().position(|h| h == name);
-        let missing =
-            |name: &str| PlotError::Input(format!("{}: no column named {name:?}", path.display()));
-        let status_col = find("status").ok_or_else(|| missing("status"))?;
-        let backlash_col = find(BACKLASH).ok_or_else(|| missing(BACKLASH))?;
-        let first_param = find("member").map_or(0, |m| m + 1);
-        let param_cols: Vec<usize> = (first_param..backlash_col).collect();
-        let metric_cols: Vec<usize> = (backlash_col + 1..header.len())
-            .filter(|&i| i != status_col && header[i] != "diverged_at_s" && header[i] != "member")
-            .collect();
+        let mut reader = MembersReader::open(path).map_err(|e| refused(path, e))?;
         let mut m = Members {
-            params: param_cols.iter().map(|&i| header[i].clone()).collect(),
-            metrics: metric_cols.iter().map(|&i| header[i].clone()).collect(),
+            params: reader.params.clone(),
+            metrics: Metrics::NAMES.iter().map(|n| n.to_string()).collect(),
             param_values: Vec::new(),
             backlash: Vec::new(),
             metric_values: Vec::new(),
             status_counts: BTreeMap::new(),
             total: 0,
         };
-        let num = |r: &csv::StringRecord, i: usize| -> f64 {
-            r.get(i)
-                .and_then(|s| s.parse::<f64>().ok())
-                .unwrap_or(f64::NAN)
-        };
-        for record in reader.records() {
-            let r = record.map_err(bad)?;
-            if r.iter().all(|f| f.is_empty()) {
-                continue;
-            }
+        let mut row = MemberRow::default();
+        while reader.next_row(&mut row)? {
             m.total += 1;
-            let status = r.get(status_col).unwrap_or("").to_string();
-            let ok = status == "ok";
             *m.status_counts
-                .entry(if status.is_empty() {
-                    "(none)".into()
-                } else {
-                    status
-                })
+                .entry(row.status.name().to_owned())
                 .or_default() += 1;
-            if !ok {
+            if row.status != Status::Ok {
                 continue;
             }
-            m.param_values
-                .push(param_cols.iter().map(|&i| num(&r, i)).collect());
-            m.backlash.push(num(&r, backlash_col));
-            m.metric_values
-                .push(metric_cols.iter().map(|&i| num(&r, i)).collect());
+            m.param_values.push(row.params.clone());
+            m.backlash.push(row.backlash_m);
+            m.metric_values.push(row.metrics.to_vec());
         }
         Ok(m)
     }
@@ -351,6 +248,34 @@ impl Members {
     }
 }
 
+/// What `MembersReader::open` refuses, as the plots say it: a file that
+/// cannot be opened is an I/O error, a header without `status` or
+/// `backlash_m` names the first of them it lacks.
+fn refused(path: &Path, e: MembersCsvError) -> PlotError {
+    let lacking = match &e {
+        MembersCsvError::InFile { source, .. } => match source.as_ref() {
+            MembersCsvError::NotOurs { header } => {
+                let has = |column: &str| header.split(',').any(|h| h == column);
+                ["status", BACKLASH].into_iter().find(|c| !has(c))
+            }
+            _ => None,
+        },
+        _ => None,
+    };
+    match (e, lacking) {
+        (MembersCsvError::Open { source, .. }, _) => PlotError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        (source, Some(column)) => PlotError::MissingColumn {
+            path: path.to_path_buf(),
+            column,
+            source,
+        },
+        (e, None) => PlotError::Members(e),
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 enum XVar {
     Param(usize),
@@ -372,7 +297,7 @@ impl Histogram {
     fn new(title: String, x_label: String, values: &[f64]) -> Self {
         let v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         let n = v.len();
-        let (lo, hi) = super::figure::finite_range(v.iter().copied()).unwrap_or((0.0, 1.0));
+        let (lo, hi) = finite_range(v.iter().copied()).unwrap_or((0.0, 1.0));
         let integral = v.iter().all(|x| x.fract() == 0.0) && hi - lo <= 60.0;
         let (start, width, count) = if integral {
             // one bar per integer value
@@ -405,47 +330,19 @@ impl Histogram {
 }
 
 impl Figure for Histogram {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        _raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: Backend>(&self, root: &Area<DB>, _raster: bool) -> Result<(), PlotError> {
         let first = self.bars.first().map_or(0.0, |b| b.0);
         let last = self.bars.last().map_or(1.0, |b| b.1);
         let (x0, x1) = padded(Some((first, last)), 0.03);
         let top = self.bars.iter().map(|b| b.2).max().unwrap_or(0).max(1) as f64;
-        let fx = tick_formatter(x0, x1);
+        let x = axis((x0, x1), &self.x_label);
         // Counts (and integral values) are labelled at whole numbers only.
-        let whole = |v: &f64| {
-            if (v - v.round()).abs() <= 1e-9 * v.abs().max(1.0) {
-                format!("{}", v.round() + 0.0)
-            } else {
-                String::new()
-            }
-        };
-        let fx: &dyn Fn(&f64) -> String = if self.integral { &whole } else { &fx };
+        let x = if self.integral { x.ticks(whole) } else { x };
+        let y = axis((0.0, top * 1.08), "members").ticks(whole);
         let fill = rgb(palette::MEMBERS).mix(0.75);
         let legend = [(Swatch::Fill(fill), format!("ok members (n = {})", self.n))];
         let area = with_legend_strip(root, 84, &legend)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&self.title, (FONT, 22))
-            .margin(14)
-            .x_label_area_size(50)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, 0.0..top * 1.08)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
-            .y_desc("members")
-            .x_label_formatter(fx)
-            .y_label_formatter(&whole)
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
+        let mut chart = chart(&area, Some(&self.title), Frame::new(14, 50, 70), x, y)?;
         let fill = rgb(palette::MEMBERS).mix(0.75);
         chart.draw_series(
             self.bars
@@ -463,6 +360,15 @@ impl Figure for Histogram {
     }
 }
 
+/// `v` as a whole number, or nothing when it is not one (tick labels).
+fn whole(v: &f64) -> String {
+    if (v - v.round()).abs() <= 1e-9 * v.abs().max(1.0) {
+        format!("{}", v.round() + 0.0)
+    } else {
+        String::new()
+    }
+}
+
 /// One metric against one variable: members, binned mean and 5-95 % band.
 struct Scatter {
     title: String,
@@ -473,23 +379,9 @@ struct Scatter {
 }
 
 impl Figure for Scatter {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
-        let (x0, x1) = padded(
-            super::figure::finite_range(self.points.iter().map(|p| p.0)),
-            0.04,
-        );
-        let (y0, y1) = padded(
-            super::figure::finite_range(self.points.iter().map(|p| p.1)),
-            0.06,
-        );
-        let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(y0, y1));
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
+        let x = padded(finite_range(self.points.iter().map(|p| p.0)), 0.04);
+        let y = padded(finite_range(self.points.iter().map(|p| p.1)), 0.06);
         let (radius, alpha) = cloud_style(self.points.len());
         let dot = rgb(palette::MEMBERS).mix(alpha);
         let band = rgb(palette::BINNED).mix(palette::BAND_OPACITY);
@@ -507,22 +399,8 @@ impl Figure for Scatter {
             (Swatch::Line(line), "binned mean".to_owned()),
         ];
         let area = with_legend_strip(root, 104, &legend)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&self.title, (FONT, 22))
-            .margin(14)
-            .x_label_area_size(50)
-            .y_label_area_size(90)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
-            .y_desc(self.y_label.as_str())
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
+        let (x, y) = (axis(x, &self.x_label), axis(y, &self.y_label));
+        let mut chart = chart(&area, Some(&self.title), Frame::new(14, 50, 90), x, y)?;
         // the cloud first, then the band and the mean over it: at 10 000
         // members the cloud would otherwise hide them
         chart.draw_series(
@@ -530,21 +408,14 @@ impl Figure for Scatter {
                 .iter()
                 .map(|&p| Circle::new(p, radius, dot.filled())),
         )?;
+        let rows = self.bins.iter().map(|b| (b.x_mean, b.y_q05, b.y_q95));
+        draw_band(&mut chart, rows, band)?;
         let q95: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_q95)).collect();
         let q05: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_q05)).collect();
-        let mut outline = q95.clone();
-        outline.extend(q05.iter().rev());
-        chart.draw_series(std::iter::once(Polygon::new(outline, band.filled())))?;
         draw_line(&mut chart, &q95, edge, raster)?;
         draw_line(&mut chart, &q05, edge, raster)?;
         let mean: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.y_mean)).collect();
-        draw_line(&mut chart, &mean, line, raster)?;
-        chart.draw_series(
-            self.bins
-                .iter()
-                .map(|b| Circle::new((b.x_mean, b.y_mean), 3, rgb(palette::BINNED).filled())),
-        )?;
-        Ok(())
+        draw_dotted_line(&mut chart, &mean, line, 3, raster)
     }
 }
 
@@ -572,20 +443,8 @@ struct Rattle {
 }
 
 impl Figure for Rattle {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
-        let (x0, x1) = padded(
-            super::figure::finite_range(self.bins.iter().map(|b| b.x_mean)),
-            0.05,
-        );
-        let (y0, y1) = (-0.02, 1.05);
-        let (fx, fy) = (tick_formatter(x0, x1), tick_formatter(0.0, 1.0));
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
+        let x = padded(finite_range(self.bins.iter().map(|b| b.x_mean)), 0.05);
         let band = rgb(palette::BINNED).mix(palette::BAND_OPACITY);
         let line = rgb(palette::BINNED).stroke_width(2);
         let legend = [
@@ -601,34 +460,18 @@ impl Figure for Rattle {
             (Swatch::Fill(band), "95 % Wilson interval".to_owned()),
         ];
         let area = with_legend_strip(root, 94, &legend)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(&self.title, (FONT, 22))
-            .margin(14)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
-            .y_desc("rattle probability P(impacts_back > 0)")
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
-        let mut outline: Vec<(f64, f64)> =
-            self.bins.iter().map(|b| (b.x_mean, b.wilson95.1)).collect();
-        outline.extend(self.bins.iter().rev().map(|b| (b.x_mean, b.wilson95.0)));
-        chart.draw_series(std::iter::once(Polygon::new(outline, band.filled())))?;
+        let x = axis(x, &self.x_label);
+        // the ticks of [0, 1] on an axis a little wider, so that 0 and 1 show
+        let y = axis((-0.02, 1.05), "rattle probability P(impacts_back > 0)")
+            .ticks(tick_formatter(0.0, 1.0));
+        let mut chart = chart(&area, Some(&self.title), Frame::new(14, 50, 80), x, y)?;
+        let rows = self
+            .bins
+            .iter()
+            .map(|b| (b.x_mean, b.wilson95.0, b.wilson95.1));
+        draw_band(&mut chart, rows, band)?;
         let share: Vec<(f64, f64)> = self.bins.iter().map(|b| (b.x_mean, b.share)).collect();
-        draw_line(&mut chart, &share, line, raster)?;
-        chart.draw_series(
-            self.bins
-                .iter()
-                .map(|b| Circle::new((b.x_mean, b.share), 4, rgb(palette::BINNED).filled())),
-        )?;
-        Ok(())
+        draw_dotted_line(&mut chart, &share, line, 4, raster)
     }
 }
 
@@ -657,12 +500,14 @@ impl Job {
             Job::Rattle(r) => &r.title,
         }
     }
+}
 
-    fn save(&self, path: &Path) -> Result<(), PlotError> {
+impl Figure for Job {
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
         match self {
-            Job::Hist(f) => save(f, path, STUDY_SIZE),
-            Job::Scatter(f) => save(f, path, STUDY_SIZE),
-            Job::Rattle(f) => save(f, path, STUDY_SIZE),
+            Job::Hist(f) => f.draw(root, raster),
+            Job::Scatter(f) => f.draw(root, raster),
+            Job::Rattle(f) => f.draw(root, raster),
         }
     }
 }
@@ -689,35 +534,44 @@ pub(crate) fn read_design_file<T: serde::de::DeserializeOwned>(
     };
     serde_json::from_str(&text)
         .map(Some)
-        .map_err(|e| PlotError::Input(format!("{}: {e}", path.display())))
+        .map_err(|source| PlotError::DesignFile { path, source })
 }
 
-/// `fig` written as `out_dir/stem.png` of `size` pixels and, with
-/// `options.svg`, as `out_dir/stem.svg` too.
-pub(crate) fn save_study_figure<F: Figure>(
-    fig: &F,
-    out_dir: &Path,
-    stem: String,
-    title: String,
-    size: (u32, u32),
-    options: &StudyPlotOptions,
-) -> Result<StudyFigure, PlotError> {
-    let png = out_dir.join(format!("{stem}.png"));
-    save(fig, &png, size)?;
-    let svg = match options.svg {
-        true => {
-            let svg = out_dir.join(format!("{stem}.svg"));
-            save(fig, &svg, size)?;
-            Some(svg)
-        }
-        false => None,
-    };
-    Ok(StudyFigure {
-        name: stem,
-        title,
-        png,
-        svg,
-    })
+/// Where a study's figures go: the output directory, and whether each
+/// figure is written as SVG too.
+#[derive(Clone, Copy)]
+pub(crate) struct Target<'a> {
+    pub dir: &'a Path,
+    pub options: &'a StudyPlotOptions,
+}
+
+impl Target<'_> {
+    /// `fig` written as `dir/stem.png` of `size` pixels and, with
+    /// `options.svg`, as `dir/stem.svg` too.
+    pub(crate) fn save<F: Figure>(
+        &self,
+        fig: &F,
+        stem: String,
+        title: String,
+        size: (u32, u32),
+    ) -> Result<StudyFigure, PlotError> {
+        let png = self.dir.join(format!("{stem}.png"));
+        save(fig, &png, size)?;
+        let svg = match self.options.svg {
+            true => {
+                let svg = self.dir.join(format!("{stem}.svg"));
+                save(fig, &svg, size)?;
+                Some(svg)
+            }
+            false => None,
+        };
+        Ok(StudyFigure {
+            name: stem,
+            title,
+            png,
+            svg,
+        })
+    }
 }
 
 /// [`study_with`] with the default options: PNG figures and the index.
@@ -787,26 +641,15 @@ pub fn study_with(
         }
     }
 
+    let target = Target {
+        dir: out_dir,
+        options,
+    };
     let figures: Vec<(StudyFigure, Group)> = jobs
-        .par_iter()
+        .into_par_iter()
         .map(|(stem, group, job)| {
-            let png = out_dir.join(format!("{stem}.png"));
-            job.save(&png)?;
-            let svg = match options.svg {
-                true => {
-                    let svg = out_dir.join(format!("{stem}.svg"));
-                    job.save(&svg)?;
-                    Some(svg)
-                }
-                false => None,
-            };
-            let figure = StudyFigure {
-                name: stem.clone(),
-                title: job.title().to_string(),
-                png,
-                svg,
-            };
-            Ok((figure, *group))
+            let title = job.title().to_string();
+            Ok((target.save(&job, stem, title, STUDY_SIZE)?, group))
         })
         .collect::<Result<_, PlotError>>()?;
 

@@ -1,14 +1,12 @@
 //! One trajectory on one sheet: the analogues of Yang and Sun's figures 8-10.
 
 use super::figure::{
-    decimate, draw_line, finite_range, padded, rgb, save, short_number, tick_formatter,
-    with_legend_strip, Figure, Swatch, FONT,
+    axis, chart, decimate, draw_line, finite_range, padded, rgb, save, short_number,
+    with_legend_strip, Area, Backend, Chart, Figure, Frame, Swatch, FONT,
 };
 use super::{palette, PlotError};
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Torque};
-use plotters::coord::types::RangedCoordf64;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -176,14 +174,7 @@ impl TrajectorySheet {
 }
 
 impl Figure for TrajectorySheet {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw<DB: Backend>(&self, root: &Area<DB>, raster: bool) -> Result<(), PlotError> {
         let root = root.titled(&self.title, (FONT, 24))?;
         let panels = root.split_evenly((3, 1));
         self.draw_displacement(&panels[0], raster)?;
@@ -192,50 +183,33 @@ impl Figure for TrajectorySheet {
     }
 }
 
-/// A panel's chart against t: the axes, the mesh and the labels.
-type TimeChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// The frame of each panel's chart.
+const PANEL: Frame = Frame::new(12, 45, 85);
 
 impl TrajectorySheet {
     /// The chart of one panel on `area`, from the sheet's times and `y0..y1`,
     /// with `y_desc` on its vertical axis.
-    fn time_chart<'a, DB: DrawingBackend>(
+    fn time_chart<'a, DB: Backend>(
         &self,
-        area: &'a DrawingArea<DB, Shift>,
-        (y0, y1): (f64, f64),
+        area: &'a Area<DB>,
+        y: (f64, f64),
         y_desc: &str,
-    ) -> Result<TimeChart<'a, DB>, PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
-        let (t0, t1) = self.t_range;
-        let (fx, fy) = (tick_formatter(t0, t1), tick_formatter(y0, y1));
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(85)
-            .build_cartesian_2d(t0..t1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc("t [ms]")
-            .y_desc(y_desc)
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
-        Ok(chart)
+    ) -> Result<Chart<'a, DB>, PlotError> {
+        chart(
+            area,
+            None,
+            PANEL,
+            axis(self.t_range, "t [ms]"),
+            axis(y, y_desc),
+        )
     }
 
     /// Panel 1: S(t) with the backlash band and the contacts shaded by flank.
-    fn draw_displacement<DB: DrawingBackend>(
+    fn draw_displacement<DB: Backend>(
         &self,
-        panel: &DrawingArea<DB, Shift>,
+        panel: &Area<DB>,
         raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    ) -> Result<(), PlotError> {
         let mut values: Vec<f64> = self.s_um.iter().map(|p| p.1).collect();
         if let Some(b) = self.backlash_um {
             values.extend([b, -b]);
@@ -284,14 +258,7 @@ impl TrajectorySheet {
     }
 
     /// Panel 2: the contact force.
-    fn draw_force<DB: DrawingBackend>(
-        &self,
-        panel: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw_force<DB: Backend>(&self, panel: &Area<DB>, raster: bool) -> Result<(), PlotError> {
         let forces = self.force_n.iter().map(|p| p.1).chain([0.0]);
         let range = padded(finite_range(forces), 0.08);
         let mut chart = self.time_chart(panel, range, "contact force P [N]")?;
@@ -301,14 +268,7 @@ impl TrajectorySheet {
     }
 
     /// Panel 3: both angular velocities.
-    fn draw_speeds<DB: DrawingBackend>(
-        &self,
-        panel: &DrawingArea<DB, Shift>,
-        raster: bool,
-    ) -> Result<(), PlotError>
-    where
-        DB::ErrorType: 'static,
-    {
+    fn draw_speeds<DB: Backend>(&self, panel: &Area<DB>, raster: bool) -> Result<(), PlotError> {
         let speeds = self.omega.iter().flat_map(|s| s.iter().map(|p| p.1));
         let range = padded(finite_range(speeds), 0.08);
         let styles = [palette::OMEGA1, palette::OMEGA2].map(|c| rgb(c).stroke_width(2));
@@ -327,6 +287,97 @@ impl TrajectorySheet {
     }
 }
 
+/// Why a trajectory cannot come from a run of a config: every reason
+/// found, in the order [`check_matches`] looks (shown joined by "; ").
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mismatch {
+    /// The reasons, at least one.
+    pub reasons: Vec<MismatchReason>,
+}
+
+impl std::fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, reason) in self.reasons.iter().enumerate() {
+            if i > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{reason}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Mismatch {}
+
+/// One way in which a trajectory differs from what a config's run writes.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MismatchReason {
+    /// The first two samples are not one output interval apart.
+    #[error(
+        "its samples are {apart_s:e} s apart, the config's output_interval_s is {interval_s:e} s"
+    )]
+    Interval {
+        /// The time between the first two samples \[s\].
+        apart_s: f64,
+        /// The config's output interval \[s\].
+        interval_s: f64,
+    },
+    /// The last sample is after the run's end, or (without a divergence)
+    /// more than one interval before it.
+    #[error("it ends at t = {end_s:e} s, the config's duration_s is {duration_s:e} s")]
+    End {
+        /// The time of the last sample \[s\].
+        end_s: f64,
+        /// The config's duration \[s\].
+        duration_s: f64,
+    },
+    /// The sample at t = 0 has other speeds than the config's.
+    #[error(
+        "its initial speeds are [{}, {}] rad/s, the config's initial_omega_rad_s = [{}, {}]",
+        found_rad_s[0], found_rad_s[1], config_rad_s[0], config_rad_s[1]
+    )]
+    InitialSpeeds {
+        /// omega1, omega2 at t = 0 in the trajectory \[rad/s\].
+        found_rad_s: [f64; 2],
+        /// The config's initial speeds \[rad/s\].
+        config_rad_s: [f64; 2],
+    },
+    /// A sample whose contact state is impossible with the config's backlash.
+    #[error(
+        "at t = {t_s:e} s it has S = {s_m:e} m on side {side}, impossible with the config's backlash B = {backlash_m:e} m \
+         (contact needs |S| >= B, the gap |S| <= B)"
+    )]
+    Contact {
+        /// The sample's time \[s\].
+        t_s: f64,
+        /// Its relative displacement S \[m\].
+        s_m: f64,
+        /// Its contact side (0: gap, 1: drive flank, -1: back flank).
+        side: i32,
+        /// The config's backlash B \[m\].
+        backlash_m: f64,
+    },
+    /// Most free flights accelerate the gears otherwise than the config's
+    /// torques and inertias do; the first such interval is named.
+    #[error(
+        "in free flight from t = {from_s:e} s to {to_s:e} s its speeds change by [{:e}, {:e}] rad/s, not as the \
+         config's torques and inertias would have them ({off} of {checked} free-flight intervals disagree)",
+        change_rad_s[0], change_rad_s[1]
+    )]
+    Torque {
+        /// Start of the first disagreeing interval \[s\].
+        from_s: f64,
+        /// Its end \[s\].
+        to_s: f64,
+        /// The change of omega1, omega2 over it \[rad/s\].
+        change_rad_s: [f64; 2],
+        /// Free-flight intervals that disagree.
+        off: usize,
+        /// Free-flight intervals checked.
+        checked: usize,
+    },
+}
+
 /// Why the trajectory `points` cannot come from a run of `params` and
 /// `sim`, or `Ok` when nothing says so: its sampling interval, its end
 /// (the duration, unless the run diverged), its initial speeds, and its
@@ -337,16 +388,16 @@ pub fn check_matches(
     points: &[TrajectoryPoint],
     params: &PairParams,
     sim: &SimSettings,
-) -> Result<(), String> {
+) -> Result<(), Mismatch> {
     let near = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.abs().max(b.abs());
     let interval = sim.output_every_steps as f64 * sim.dt_s;
     let mut why = Vec::new();
     if let [a, b, ..] = points {
         if !near(b.t_s - a.t_s, interval, 1e-6) {
-            why.push(format!(
-                "its samples are {:e} s apart, the config's output_interval_s is {interval:e} s",
-                b.t_s - a.t_s
-            ));
+            why.push(MismatchReason::Interval {
+                apart_s: b.t_s - a.t_s,
+                interval_s: interval,
+            });
         }
     }
     let diverged = points
@@ -356,31 +407,31 @@ pub fn check_matches(
         let end = sim.duration_s();
         let early = !diverged && last.t_s < end - interval * 1.000001;
         if last.t_s > end * (1.0 + 1e-9) || early {
-            why.push(format!(
-                "it ends at t = {:e} s, the config's duration_s is {end:e} s",
-                last.t_s
-            ));
+            why.push(MismatchReason::End {
+                end_s: last.t_s,
+                duration_s: end,
+            });
         }
     }
     if let Some(first) = points.first().filter(|p| p.t_s == 0.0) {
         let [w1, w2] = params.initial_omega_rad_s;
         if !near(first.omega1_rad_s, w1, 1e-9) || !near(first.omega2_rad_s, w2, 1e-9) {
-            why.push(format!(
-                "its initial speeds are [{}, {}] rad/s, the config's initial_omega_rad_s = [{w1}, {w2}]",
-                first.omega1_rad_s, first.omega2_rad_s
-            ));
+            why.push(MismatchReason::InitialSpeeds {
+                found_rad_s: [first.omega1_rad_s, first.omega2_rad_s],
+                config_rad_s: [w1, w2],
+            });
         }
     }
     why.extend(contact_mismatch(points, params.backlash_m));
     why.extend(torque_mismatch(points, params));
     match why.is_empty() {
         true => Ok(()),
-        false => Err(why.join("; ")),
+        false => Err(Mismatch { reasons: why }),
     }
 }
 
 /// The first sample whose contact state is impossible with backlash `b`.
-fn contact_mismatch(points: &[TrajectoryPoint], b: f64) -> Option<String> {
+fn contact_mismatch(points: &[TrajectoryPoint], b: f64) -> Option<MismatchReason> {
     let slack = 1e-5 * b + 1e-15;
     let p = points
         .iter()
@@ -389,20 +440,20 @@ fn contact_mismatch(points: &[TrajectoryPoint], b: f64) -> Option<String> {
             0 => p.s_m.abs() > b + slack,
             side => p.s_m * f64::from(side) < b - slack,
         })?;
-    Some(format!(
-        "at t = {:e} s it has S = {:e} m on side {}, impossible with the config's backlash B = {:e} m \
-         (contact needs |S| >= B, the gap |S| <= B)",
-        p.t_s, p.s_m, p.side, b
-    ))
+    Some(MismatchReason::Contact {
+        t_s: p.t_s,
+        s_m: p.s_m,
+        side: p.side,
+        backlash_m: b,
+    })
 }
-
 /// Whether the free flights of `points` (both ends of a sample interval in
 /// the gap, no force) accelerate the gears as the config's torques do:
 /// Δω_i = ∫ T_i dt / J_i over the interval (RK4 is exact to far better than
 /// the 1e-3 allowed here). A contact between two samples breaks this for
 /// its interval only, so the trajectory is refused when most intervals
 /// disagree; the first one is named.
-fn torque_mismatch(points: &[TrajectoryPoint], params: &PairParams) -> Option<String> {
+fn torque_mismatch(points: &[TrajectoryPoint], params: &PairParams) -> Option<MismatchReason> {
     let impulse = |t: &crate::model::Torque<f64>, a: f64, b: f64| {
         let swing = match t.frequency {
             0.0 => t.amplitude * t.phase.sin() * (b - a),
@@ -431,9 +482,11 @@ fn torque_mismatch(points: &[TrajectoryPoint], params: &PairParams) -> Option<St
         }
     }
     let (t0, t1, dw) = first.filter(|_| 2 * off > checked)?;
-    Some(format!(
-        "in free flight from t = {t0:e} s to {t1:e} s its speeds change by [{:e}, {:e}] rad/s, not as the \
-         config's torques and inertias would have them ({off} of {checked} free-flight intervals disagree)",
-        dw[0], dw[1]
-    ))
+    Some(MismatchReason::Torque {
+        from_s: t0,
+        to_s: t1,
+        change_rad_s: dw,
+        off,
+        checked,
+    })
 }

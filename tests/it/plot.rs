@@ -3,10 +3,11 @@
 
 use gearsim::integrate::rk4::run_rk4;
 use gearsim::integrate::{SimSettings, TrajectoryPoint};
+use gearsim::metrics::Metrics;
 use gearsim::model::{PairParams, Torque};
-use gearsim::plot::{self, palette, PlotError, STUDY_SIZE, TRAJECTORY_SIZE};
+use gearsim::plot::{self, palette, PlotError, StudyPlots, STUDY_SIZE, TRAJECTORY_SIZE};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn simulate(params: &PairParams) -> Vec<TrajectoryPoint> {
     let sim = SimSettings {
@@ -278,19 +279,7 @@ fn trajectory_with_non_finite_values() {
 
 // ---------------------------------------------------------------- studies
 
-const METRICS: [&str; 11] = [
-    "impacts_drive",
-    "impacts_back",
-    "max_impact_velocity_m_s",
-    "max_force_n",
-    "max_penetration_m",
-    "drive_contact_fraction",
-    "back_contact_fraction",
-    "separated_fraction",
-    "dte_mean_m",
-    "dte_rms_m",
-    "dissipated_energy_j",
-];
+const METRICS: [&str; 11] = Metrics::NAMES;
 const PARAMS: [&str; 2] = ["contact.backlash_mm", "load.torque1_nm.amplitude"];
 
 /// A deterministic uniform generator on [0, 1).
@@ -405,6 +394,15 @@ fn study_writes_every_figure_and_the_index() {
     assert_eq!(names, expected);
     assert_eq!(plots.files().len(), 2 * expected.len() + 1);
 
+    assert_figures_are_drawn(&plots, &out);
+    assert_data_in_their_colours(&out);
+    assert_human_labels(&out);
+    assert_index_shows_everything(&plots, &out, 2 * expected.len());
+}
+
+/// Each figure of `plots` is in `out` as a PNG of [`STUDY_SIZE`] with ink
+/// and as an SVG with its title.
+fn assert_figures_are_drawn(plots: &StudyPlots, out: &Path) {
     for f in &plots.figures {
         assert_eq!(f.png, out.join(format!("{}.png", f.name)));
         let svg_path = f.svg.clone().expect("asked for SVG");
@@ -422,7 +420,10 @@ fn study_writes_every_figure_and_the_index() {
         assert!(svg.contains("<svg"), "{}", f.name);
         assert!(svg.contains(&f.title), "{}: no title", f.name);
     }
-    // The data are drawn in their colours.
+}
+
+/// The data of [`write_study`]'s 193 ok members are drawn in their colours.
+fn assert_data_in_their_colours(out: &Path) {
     let rows = 60..STUDY_SIZE.1 - 60;
     let rattle = decode(&out.join("rattle_vs_backlash_m.png"));
     assert!(pixels_like(&rattle, rows.clone(), palette::BINNED, 10) > 300);
@@ -439,8 +440,10 @@ fn study_writes_every_figure_and_the_index() {
     );
     let hist = decode(&out.join("hist_max_force_n.png"));
     assert!(pixels_like(&hist, rows, over_white(palette::MEMBERS, 0.75), 6) > 2000);
+}
 
-    // Human names with units on the axes and in the titles.
+/// Human names with units on the axes and in the titles.
+fn assert_human_labels(out: &Path) {
     let svg = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
     let s = svg("scatter_max_force_n_vs_backlash_m.svg");
     assert!(s.contains("effective backlash B [µm]") && s.contains("peak tooth force P [N]"));
@@ -455,28 +458,31 @@ fn study_writes_every_figure_and_the_index() {
     assert!(s.contains("Rattle probability against T1 amplitude"));
     assert!(s.contains("rattle probability P(impacts_back &gt; 0)"));
     assert!(s.contains("95 % Wilson interval"));
+}
 
-    // The index shows every image written, by relative links, and the summary.
+/// The index shows every image written to `out` (`images` of them), by
+/// relative links, and the summary.
+fn assert_index_shows_everything(plots: &StudyPlots, out: &Path, images: usize) {
     let html = std::fs::read_to_string(&plots.index_html).unwrap();
     assert_eq!(plots.index_html, out.join("index.html"));
-    let mut images = 0;
-    for entry in std::fs::read_dir(&out).unwrap() {
+    let mut linked = 0;
+    for entry in std::fs::read_dir(out).unwrap() {
         let name = entry.unwrap().file_name().into_string().unwrap();
         if name.ends_with(".png") {
             assert!(
                 html.contains(&format!("src=\"{name}\"")),
                 "index lacks {name}"
             );
-            images += 1;
+            linked += 1;
         } else if name.ends_with(".svg") {
             assert!(
                 html.contains(&format!("href=\"{name}\"")),
                 "index lacks {name}"
             );
-            images += 1;
+            linked += 1;
         }
     }
-    assert_eq!(images, 2 * expected.len());
+    assert_eq!(linked, images);
     // numbers to 4 significant digits
     for value in [
         "<th>metric</th>",
@@ -493,13 +499,25 @@ fn study_writes_every_figure_and_the_index() {
     assert!(html.contains("193 ok") && html.contains("5 jammed") && html.contains("2 diverged"));
 }
 
+/// A study of `ok`, `jammed` and `diverged` members ([`write_study`]) in a
+/// new directory, plotted into its `plots` folder.
+fn plotted_study(
+    ok: usize,
+    jammed: usize,
+    diverged: usize,
+) -> (tempfile::TempDir, PathBuf, Result<StudyPlots, PlotError>) {
+    let dir = tempfile::tempdir().unwrap();
+    write_study(dir.path(), ok, jammed, diverged);
+    let out = dir.path().join("plots");
+    let plots = plot::study(dir.path(), &out);
+    (dir, out, plots)
+}
+
 /// PNG only unless SVG is asked for, and the index links no SVG then.
 #[test]
 fn study_is_png_by_default() {
-    let dir = tempfile::tempdir().unwrap();
-    write_study(dir.path(), 40, 0, 0);
-    let out = dir.path().join("plots");
-    let plots = plot::study(dir.path(), &out).unwrap();
+    let (_dir, out, plots) = plotted_study(40, 0, 0);
+    let plots = plots.unwrap();
     assert!(plots.figures.iter().all(|f| f.svg.is_none()));
     assert_eq!(plots.files().len(), plots.figures.len() + 1);
     let written = std::fs::read_dir(&out).unwrap().count();
@@ -556,10 +574,8 @@ fn study_of_10000_members_shows_its_band_over_the_cloud() {
 
 #[test]
 fn study_with_one_member() {
-    let dir = tempfile::tempdir().unwrap();
-    write_study(dir.path(), 1, 0, 0);
-    let out = dir.path().join("plots");
-    let plots = plot::study(dir.path(), &out).unwrap();
+    let (_dir, _, plots) = plotted_study(1, 0, 0);
+    let plots = plots.unwrap();
     assert_eq!(plots.ok_members, 1);
     // rattle and each metric against backlash_m and the amplitude (the
     // backlash_mm column is backlash_m), and the histograms
@@ -574,10 +590,8 @@ fn study_with_one_member() {
 
 #[test]
 fn study_with_no_ok_member_says_why() {
-    let dir = tempfile::tempdir().unwrap();
-    write_study(dir.path(), 0, 4, 1);
-    let out = dir.path().join("plots");
-    let err = plot::study(dir.path(), &out).unwrap_err();
+    let (_dir, _, plots) = plotted_study(0, 4, 1);
+    let err = plots.unwrap_err();
     assert!(matches!(err, PlotError::NoData(_)), "{err}");
     let msg = err.to_string();
     assert!(
@@ -613,7 +627,13 @@ fn study_with_constant_columns_and_missing_files() {
     std::fs::write(empty.path().join("members.csv"), "member,x\n0,1\n").unwrap();
     let err = plot::study(empty.path(), &empty.path().join("out")).unwrap_err();
     assert!(
-        matches!(err, PlotError::Input(_)) && err.to_string().contains("status"),
+        matches!(
+            err,
+            PlotError::MissingColumn {
+                column: "status",
+                ..
+            }
+        ) && err.to_string().contains("status"),
         "{err}"
     );
 }
@@ -633,39 +653,40 @@ fn a_trajectory_is_checked_against_its_config() {
     let points = simulate(&params);
     assert!(points.iter().any(|p| p.side != 0), "the run has contact");
     plot::check_matches(&points, &params, &sim).unwrap();
+    let why = |params: &PairParams, sim: &SimSettings| {
+        plot::check_matches(&points, params, sim)
+            .unwrap_err()
+            .to_string()
+    };
     let mut other = params;
     other.backlash_m *= 0.9;
-    let e = plot::check_matches(&points, &other, &sim).unwrap_err();
+    let e = why(&other, &sim);
     assert!(
         e.contains("impossible with the config's backlash B = 4.5e-5 m"),
         "{e}"
     );
     other = params;
     other.initial_omega_rad_s = [0.0, 0.0];
-    let e = plot::check_matches(&points, &other, &sim).unwrap_err();
+    let e = why(&other, &sim);
     assert!(e.contains("initial speeds are [50, 0] rad/s"), "{e}");
-    let e = plot::check_matches(
-        &points,
+    let e = why(
         &params,
         &SimSettings {
             output_every_steps: 2,
             ..sim
         },
-    )
-    .unwrap_err();
+    );
     assert!(
         e.contains("samples are 1e-6 s apart, the config's output_interval_s is 4e-7 s"),
         "{e}"
     );
-    let e = plot::check_matches(
-        &points,
+    let e = why(
         &params,
         &SimSettings {
             steps: 30_000,
             ..sim
         },
-    )
-    .unwrap_err();
+    );
     assert!(e.contains("the config's duration_s is 6e-3 s"), "{e}");
 
     // the command: the paper's case-1 trajectory against case 2's config
