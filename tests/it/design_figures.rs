@@ -4,36 +4,15 @@
 //! compared with the committed image (same size, all but a sliver of
 //! pixels identical), and a study without design files draws none.
 
-use std::path::{Path, PathBuf};
+use crate::readme_figures::{assert_fresh, repo};
+use gearsim::plot::StudyFigure;
+use std::path::Path;
 
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
-fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
-    let old = image::open(committed)
-        .unwrap_or_else(|e| panic!("{}: {e}", committed.display()))
-        .to_rgb8();
+/// [`assert_fresh`], and the figure is not blank: a figure of bars or cells
+/// has many colours.
+fn assert_fresh_and_colourful(committed: &Path, regenerated: &Path, regenerate_with: &str) {
+    assert_fresh(committed, regenerated, regenerate_with);
     let new = image::open(regenerated).unwrap().to_rgb8();
-    assert_eq!(
-        old.dimensions(),
-        new.dimensions(),
-        "{} changed size; regenerate it with: {regenerate_with}",
-        committed.display()
-    );
-    let differ = old
-        .pixels()
-        .zip(new.pixels())
-        .filter(|(p, q)| p != q)
-        .count();
-    let share = differ as f64 / (old.width() * old.height()) as f64;
-    assert!(
-        share < 0.005,
-        "{} is stale ({:.2} % of pixels differ); regenerate it with: {regenerate_with}",
-        committed.display(),
-        share * 100.0
-    );
-    // Not blank: a figure of bars or cells has many colours.
     let mut colours: Vec<[u8; 3]> = new.pixels().map(|p| p.0).collect();
     colours.sort_unstable();
     colours.dedup();
@@ -45,21 +24,24 @@ fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
     );
 }
 
+/// The design figures of the study data in `data` (under the repository),
+/// drawn into a new directory, with the notes.
+fn design_figures(data: &str) -> (tempfile::TempDir, Vec<StudyFigure>, Vec<String>) {
+    let out = tempfile::tempdir().unwrap();
+    let (figures, notes) =
+        gearsim::plot::design_figures(&repo(data), out.path(), &Default::default()).unwrap();
+    (out, figures, notes)
+}
+
 #[test]
 fn the_readme_sensitivity_figure_is_fresh() {
-    let out = tempfile::tempdir().unwrap();
-    let (figures, notes) = gearsim::plot::design_figures(
-        &repo("docs/figures/sensitivity/data"),
-        out.path(),
-        &Default::default(),
-    )
-    .unwrap();
+    let (out, figures, notes) = design_figures("docs/figures/sensitivity/data");
     // The overview and one figure per output with indices (11 metrics and rattle).
     assert_eq!(figures.len(), 13, "{notes:?}");
     let command = "cargo run --release -- ensemble configs/tolerance_sobol.toml --out out/tolerance_sobol && \
                    cargo run --release -- plot study out/tolerance_sobol --out out/tolerance_sobol/plots \
                    (then copy sensitivity.json, sensitivity.csv to docs/figures/sensitivity/data and sobol_overview.png to docs/figures/sensitivity)";
-    assert_fresh(
+    assert_fresh_and_colourful(
         &repo("docs/figures/sensitivity/sobol_overview.png"),
         &out.path().join("sobol_overview.png"),
         command,
@@ -68,13 +50,7 @@ fn the_readme_sensitivity_figure_is_fresh() {
 
 #[test]
 fn the_readme_operating_maps_are_fresh() {
-    let out = tempfile::tempdir().unwrap();
-    let (figures, _) = gearsim::plot::design_figures(
-        &repo("docs/figures/rattle_map/data"),
-        out.path(),
-        &Default::default(),
-    )
-    .unwrap();
+    let (out, figures, _) = design_figures("docs/figures/rattle_map/data");
     let names: Vec<&str> = figures.iter().map(|f| f.name.as_str()).collect();
     assert_eq!(
         names,
@@ -89,7 +65,7 @@ fn the_readme_operating_maps_are_fresh() {
                    cargo run --release -- plot study out/rattle_map --out out/rattle_map/plots \
                    (then copy cells.json to docs/figures/rattle_map/data and map_rattle_probability.png, map_max_force_n.png to docs/figures/rattle_map)";
     for name in ["map_rattle_probability", "map_max_force_n"] {
-        assert_fresh(
+        assert_fresh_and_colourful(
             &repo(&format!("docs/figures/rattle_map/{name}.png")),
             &out.path().join(format!("{name}.png")),
             command,
@@ -99,13 +75,7 @@ fn the_readme_operating_maps_are_fresh() {
 
 #[test]
 fn a_study_without_design_files_has_no_design_figures() {
-    let out = tempfile::tempdir().unwrap();
-    let (figures, notes) = gearsim::plot::design_figures(
-        &repo("docs/figures/study/data"),
-        out.path(),
-        &Default::default(),
-    )
-    .unwrap();
+    let (_out, figures, notes) = design_figures("docs/figures/study/data");
     assert!(
         figures.is_empty() && notes.is_empty(),
         "{figures:?} {notes:?}"

@@ -5,7 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-fn repo(path: &str) -> PathBuf {
+/// `path` in the repository.
+pub(crate) fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
@@ -15,7 +16,9 @@ fn differing_share(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
     differ as f64 / (a.width() * a.height()) as f64
 }
 
-fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
+/// `regenerated` is `committed` drawn again: the same size, and all but a
+/// sliver of pixels identical; the failure says how to regenerate it.
+pub(crate) fn assert_fresh(committed: &Path, regenerated: &Path, regenerate_with: &str) {
     let old = image::open(committed)
         .unwrap_or_else(|e| panic!("{}: {e}", committed.display()))
         .to_rgb8();
