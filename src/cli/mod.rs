@@ -207,7 +207,7 @@ pub(crate) fn plot_error(e: crate::plot::PlotError) -> CliError {
         crate::plot::PlotError::Draw(m) => {
             CliError::Run(format!("drawing failed: {}", readable(&m)))
         }
-        // the embedded font: a broken build, not the user's input
+        // a font that cannot be registered fails the run, as drawing does
         crate::plot::PlotError::Io { .. } | crate::plot::PlotError::Font(_) => {
             CliError::Run(e.to_string())
         }

@@ -169,13 +169,14 @@ fn members_text(n: usize) -> String {
     format!("{n} ok member{}", if n == 1 { "" } else { "s" })
 }
 
-/// members.csv, split into its parts; only ok members' values are kept.
+/// members.csv (read by [`MembersReader`]), split into its parts; only ok
+/// members' values are kept.
 struct Members {
     /// Varied parameters (config keys), in file order.
     params: Vec<String>,
-    /// Metric columns, in file order.
+    /// Metric columns ([`Metrics::NAMES`]).
     metrics: Vec<String>,
-    /// Per ok member: param values (NaN where empty or unparsable).
+    /// Per ok member: param values (config units).
     param_values: Vec<Vec<f64>>,
     /// Per ok member: backlash [m].
     backlash: Vec<f64>,
