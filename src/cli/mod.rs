@@ -207,7 +207,10 @@ pub(crate) fn plot_error(e: crate::plot::PlotError) -> CliError {
         crate::plot::PlotError::Draw(m) => {
             CliError::Run(format!("drawing failed: {}", readable(&m)))
         }
-        crate::plot::PlotError::Io { .. } => CliError::Run(e.to_string()),
+        // a font that cannot be registered fails the run, as drawing does
+        crate::plot::PlotError::Io { .. } | crate::plot::PlotError::Font(_) => {
+            CliError::Run(e.to_string())
+        }
         _ => CliError::Input(e.to_string()),
     }
 }
