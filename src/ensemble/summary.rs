@@ -28,6 +28,7 @@
 
 use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::order_stats::{key_value, ordered_key, Answer, Query, Selector};
+use crate::integrate::compensated::NeumaierSum as Sum;
 use crate::metrics::{Metrics, Status};
 pub use crate::stats::{lerp, percentile_ranks, wilson_interval, WILSON_Z95};
 use serde::ser::SerializeMap;
@@ -212,29 +213,6 @@ pub struct SummaryWarning {
     pub key: String,
     /// What is wrong and the fix.
     pub message: String,
-}
-
-/// Neumaier-compensated sum.
-#[derive(Clone, Copy, Debug, Default)]
-struct Sum {
-    sum: f64,
-    c: f64,
-}
-
-impl Sum {
-    #[inline]
-    fn add(&mut self, x: f64) {
-        let t = self.sum + x;
-        if self.sum.abs() >= x.abs() {
-            self.c += (self.sum - t) + x;
-        } else {
-            self.c += (x - t) + self.sum;
-        }
-        self.sum = t;
-    }
-    fn value(&self) -> f64 {
-        self.sum + self.c
-    }
 }
 
 #[derive(Clone, Copy, Debug)]

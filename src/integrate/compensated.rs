@@ -12,6 +12,33 @@ pub fn kahan_add<V: Arith>(sum: &mut V, carry: &mut V, x: V) {
     *sum = t;
 }
 
+/// Neumaier-compensated sum of f64 values (the adaptive reference's metric
+/// window and the study summaries).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NeumaierSum {
+    sum: f64,
+    carry: f64,
+}
+
+impl NeumaierSum {
+    /// Adds `x`.
+    #[inline]
+    pub fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.carry += (self.sum - t) + x;
+        } else {
+            self.carry += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+
+    /// The compensated total.
+    pub fn value(&self) -> f64 {
+        self.sum + self.carry
+    }
+}
+
 /// Running mean and sum of squared deviations, each with its Kahan carry
 /// (the values are `mean - mean_carry` and `m2 - m2_carry`).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]

@@ -4,28 +4,7 @@ use super::dopri::DpStep;
 use crate::metrics::{Metrics, Status};
 use crate::model::Side;
 
-/// Neumaier-compensated sum.
-#[derive(Clone, Copy, Debug, Default)]
-pub(super) struct Sum {
-    pub(super) sum: f64,
-    pub(super) carry: f64,
-}
-
-impl Sum {
-    pub(super) fn add(&mut self, x: f64) {
-        let t = self.sum + x;
-        if self.sum.abs() >= x.abs() {
-            self.carry += (self.sum - t) + x;
-        } else {
-            self.carry += (x - t) + self.sum;
-        }
-        self.sum = t;
-    }
-
-    pub(super) fn value(&self) -> f64 {
-        self.sum + self.carry
-    }
-}
+pub(super) use crate::integrate::compensated::NeumaierSum as Sum;
 
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Acc {
