@@ -91,10 +91,10 @@ pub fn run_error(py: Python<'_>, message: &str) -> PyErr {
 /// A study's error as its exception: bad input is a `ConfigError`, a failed
 /// run a `RunError` (the finished chunks are kept).
 pub fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
-    match e {
-        StudyError::Input(m) => input_error(py, &m),
-        e if e.is_bad_input() => input_error(py, &e.to_string()),
-        e => run_error(py, &e.to_string()),
+    if e.is_bad_input() {
+        input_error(py, &e.to_string())
+    } else {
+        run_error(py, &e.to_string())
     }
 }
 

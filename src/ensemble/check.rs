@@ -23,9 +23,11 @@
 //!   in a sensitive (chaotic) regime change a lot one by one at dt/2 while the
 //!   statistics do not; the paired standard error tells the two apart.
 
+use super::durable::io_err;
 use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::plan::Study;
-use super::runner::{ChunkContext, MemberRunner, StopFlag};
+use super::run::remove_if_exists;
+use super::runner::{ChunkContext, MemberRunner, RunnerError, StopFlag};
 use super::summary::Summary;
 use super::StudyError;
 use crate::integrate::SimSettings;
@@ -62,6 +64,26 @@ pub fn half_step(sim: &SimSettings) -> SimSettings {
         record_from_step: 2 * sim.record_from_step,
         output_every_steps: 2 * sim.output_every_steps,
     }
+}
+
+/// Why the check at dt/2 failed (the run, not the input).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// Its runner failed.
+    #[error("the check at dt/2 failed: {source}")]
+    Failed {
+        /// The runner's error.
+        #[source]
+        source: RunnerError,
+    },
+    /// Its runner answered with the wrong number of results.
+    #[error("the check at dt/2: the runner returned {got} results for {want} members")]
+    ResultCount {
+        /// Results returned.
+        got: usize,
+        /// Members given.
+        want: usize,
+    },
 }
 
 /// check.csv of the sampled members in `range` (a shard's members), run on
@@ -103,16 +125,16 @@ pub fn run_check(
             if stop.is_set() {
                 StudyError::Interrupted { done, total: done }
             } else {
-                StudyError::Run(format!("the check at dt/2 failed: {e}"))
+                CheckError::Failed { source: e }.into()
             }
         })?
     };
     if results.len() != to_run.len() {
-        return Err(StudyError::Run(format!(
-            "the check at dt/2: the runner returned {} results for {} members",
-            results.len(),
-            to_run.len()
-        )));
+        return Err(CheckError::ResultCount {
+            got: results.len(),
+            want: to_run.len(),
+        }
+        .into());
     }
     let mut rows = String::new();
     super::run::chunk_rows(&mut rows, &sampled, results);
@@ -393,17 +415,7 @@ pub(crate) fn write_check(
     let path = dir.join(CHECK_CSV);
     match run_check(study, range, runner, stop)? {
         Some(text) => super::durable::write_durable(&path, text.as_bytes()),
-        None => remove_stale(&path),
-    }
-}
-
-fn remove_stale(path: &Path) -> Result<(), StudyError> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(StudyError::Run(format!(
-            "cannot remove {}: {e}",
-            path.display()
-        ))),
-        _ => Ok(()),
+        None => remove_if_exists(&path),
     }
 }
 
@@ -428,12 +440,7 @@ pub(crate) fn merge_checks(shard_dirs: &[&Path], out: &Path) -> Result<(), Study
         let data = match std::fs::read_to_string(&path) {
             Ok(d) => d,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(e) => {
-                return Err(StudyError::Run(format!(
-                    "cannot read {}: {e}",
-                    path.display()
-                )))
-            }
+            Err(e) => return Err(io_err("read", &path, e)),
         };
         let (header, rows) = data.split_once('\n').unwrap_or((&data, ""));
         if text.is_empty() {
@@ -444,7 +451,7 @@ pub(crate) fn merge_checks(shard_dirs: &[&Path], out: &Path) -> Result<(), Study
     }
     let path = out.join(CHECK_CSV);
     if text.is_empty() {
-        return remove_stale(&path);
+        return remove_if_exists(&path);
     }
     super::durable::write_durable(&path, text.as_bytes())
 }

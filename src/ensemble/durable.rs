@@ -33,6 +33,7 @@
 //! them agree. The re-derived parameter columns catch rows of another seed or
 //! study even then; the metrics columns are only as good as their hash.
 
+use super::run::ResumeError;
 use super::StudyError;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -140,7 +141,8 @@ pub struct Manifest {
     pub outputs: std::collections::BTreeMap<String, FileRecord>,
 }
 
-fn io_err(
+/// [`StudyError::Io`]: `what` of `path` failed with `e`.
+pub(crate) fn io_err(
     what: &'static str,
     path: &Path,
     e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
@@ -428,20 +430,18 @@ impl Manifest {
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(io_err("read", &path, e)),
         };
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| {
-            StudyError::Input(format!(
-                "{}: not a gearsim study manifest ({e}); use --force to start the study in {} anew",
-                path.display(),
-                dir.display()
-            ))
-        })?;
+        let m: Manifest =
+            serde_json::from_str(&text).map_err(|source| ResumeError::NotAManifest {
+                path: path.clone(),
+                dir: dir.to_owned(),
+                source,
+            })?;
         if m.format != MANIFEST_FORMAT {
-            return Err(StudyError::Input(format!(
-                "{}: format {:?}, this gearsim reads {MANIFEST_FORMAT:?}; resume with the gearsim that started it, \
-                 or use --force to start anew",
-                path.display(),
-                m.format
-            )));
+            return Err(ResumeError::ManifestFormat {
+                path,
+                format: m.format,
+            }
+            .into());
         }
         Ok(Some(m))
     }

@@ -17,7 +17,7 @@
 //! (tested); a hardware GPU compiles the traced kernel separately and may
 //! differ in the last bits, which [`MemberRun::traced_differs`] reports.
 
-use super::durable::Manifest;
+use super::durable::{io_err, Manifest};
 use super::plan::{Member, Study};
 use super::run::{split_study_toml, MEMBERS_CSV, STUDY_TOML};
 use super::runner::RunnerError;
@@ -31,8 +31,139 @@ use crate::simulate::{run_cpu, Integrator, Precision};
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
-fn input(msg: impl Into<String>) -> StudyError {
-    StudyError::Input(msg.into())
+/// Why a member of a study directory cannot be run again: the directory,
+/// the member number or the recorded device are bad input
+/// ([`MemberError::is_bad_input`]), the rest a failed run.
+#[derive(Debug, thiserror::Error)]
+pub enum MemberError {
+    /// Not a directory of `gearsim ensemble`.
+    #[error(
+        "{dir} is not a study directory ({why}); give the --out directory of `gearsim ensemble`",
+        dir = dir.display()
+    )]
+    NotAStudy {
+        /// The directory.
+        dir: PathBuf,
+        /// What it lacks.
+        #[source]
+        why: NotAStudyReason,
+    },
+    /// Its provenance is not one.
+    #[error(transparent)]
+    Provenance(#[from] ProvenanceError),
+    /// Its study hash is not its text's.
+    #[error(
+        "{path}: the study hash does not match the file (was it edited?); the members cannot be rebuilt from it",
+        path = path.display()
+    )]
+    StudyHash {
+        /// The study.toml.
+        path: PathBuf,
+    },
+    /// A member number past the study's.
+    #[error("member {i}: the study in {dir} has {members} members, numbered 0 to {}", members - 1, dir = dir.display())]
+    NoSuchMember {
+        /// The member asked for.
+        i: u64,
+        /// The directory.
+        dir: PathBuf,
+        /// The study's members.
+        members: u64,
+    },
+    /// A recorded precision that is neither.
+    #[error("precision {0:?} is not f32 or f64")]
+    Precision(String),
+    /// The member's device is not recorded.
+    #[error(
+        "{dir}: member {i} is in no chunk of the manifest, and the study ran on several devices ({devices}): \
+         which one computed it is not recorded here; run it from the shard directory that holds it",
+        dir = dir.display()
+    )]
+    DeviceUnknown {
+        /// The directory.
+        dir: PathBuf,
+        /// The member.
+        i: u64,
+        /// The devices of the provenance.
+        devices: String,
+    },
+    /// The member is jammed in its chunk's record (internal).
+    #[error("member {0} is not simulated in its chunk")]
+    NotSimulated(u64),
+    /// The recorded adapter is not on this machine.
+    #[error(
+        "the member was computed on the adapter {adapter:?}, which this machine does not offer (adapters: {}); \
+         its row is reproducible only there",
+        if labels.is_empty() { "none".to_owned() } else { labels.join("; ") }
+    )]
+    NoAdapter {
+        /// The recorded adapter.
+        adapter: String,
+        /// The adapters found.
+        labels: Vec<String>,
+    },
+    /// The CPU run failed.
+    #[error(transparent)]
+    Simulate(#[from] crate::simulate::SimulateError),
+}
+
+impl MemberError {
+    /// Whether the directory, the member number or the record is at fault
+    /// (the command line exits 2), rather than the run.
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(
+            self,
+            MemberError::NotSimulated(_) | MemberError::NoAdapter { .. } | MemberError::Simulate(_)
+        )
+    }
+}
+
+/// What makes a directory no study directory.
+#[derive(Debug, thiserror::Error)]
+pub enum NotAStudyReason {
+    /// No study.toml.
+    #[error("no {STUDY_TOML}")]
+    NoStudyToml,
+    /// Its study.toml could not be read.
+    #[error("cannot read {path}: {source}", path = path.display())]
+    Unreadable {
+        /// The study.toml.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Its study.toml has no provenance.
+    #[error("{path} has no [ensemble.provenance]", path = path.display())]
+    NoProvenance {
+        /// The study.toml.
+        path: PathBuf,
+    },
+}
+
+/// Why the `[ensemble.provenance]` of a study.toml could not be read.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {why}", path = path.display())]
+pub struct ProvenanceError {
+    /// The study.toml.
+    pub path: PathBuf,
+    /// Why.
+    #[source]
+    pub why: ProvenanceProblem,
+}
+
+/// What is wrong with a study.toml's `[ensemble.provenance]`.
+#[derive(Debug, thiserror::Error)]
+pub enum ProvenanceProblem {
+    /// Not TOML.
+    #[error("{0}")]
+    Toml(#[source] toml::de::Error),
+    /// No such table.
+    #[error("no [ensemble.provenance] table")]
+    Missing,
+    /// A table that is not a provenance.
+    #[error("[ensemble.provenance]: {0}")]
+    Invalid(#[source] toml::de::Error),
 }
 
 /// A study directory, read: its study and what computed its members.
@@ -82,29 +213,24 @@ impl StudyDir {
     /// `gearsim ensemble`, or one whose study.toml was edited.
     pub fn open(dir: &Path) -> Result<StudyDir, StudyError> {
         let path = dir.join(STUDY_TOML);
-        let not_a_study = |why: String| {
-            input(format!(
-                "{} is not a study directory ({why}); give the --out directory of `gearsim ensemble`",
-                dir.display()
-            ))
+        let not_a_study = |why| MemberError::NotAStudy {
+            dir: dir.to_owned(),
+            why,
         };
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            not_a_study(match e.kind() {
-                std::io::ErrorKind::NotFound => format!("no {STUDY_TOML}"),
-                _ => format!("cannot read {}: {e}", path.display()),
+        let text = std::fs::read_to_string(&path).map_err(|source| {
+            not_a_study(match source.kind() {
+                std::io::ErrorKind::NotFound => NotAStudyReason::NoStudyToml,
+                _ => NotAStudyReason::Unreadable {
+                    path: path.clone(),
+                    source,
+                },
             })
         })?;
-        let (resolved, rest) = split_study_toml(&text).ok_or_else(|| {
-            not_a_study(format!("{} has no [ensemble.provenance]", path.display()))
-        })?;
-        let provenance =
-            parse_provenance(rest).map_err(|e| input(format!("{}: {e}", path.display())))?;
+        let (resolved, rest) = split_study_toml(&text)
+            .ok_or_else(|| not_a_study(NotAStudyReason::NoProvenance { path: path.clone() }))?;
+        let provenance = parse_provenance(&path, rest).map_err(MemberError::from)?;
         if super::plan::study_hash(resolved, &provenance.precision) != provenance.study_hash {
-            return Err(input(format!(
-                "{}: the study hash does not match the file (was it edited?); the members cannot be rebuilt \
-                 from it",
-                path.display()
-            )));
+            return Err(MemberError::StudyHash { path }.into());
         }
         let study = Study::load(&path, None, None)?;
         let manifest = Manifest::read(dir).ok().flatten();
@@ -120,11 +246,12 @@ impl StudyDir {
     pub fn check_member(&self, i: u64) -> Result<(), StudyError> {
         let m = self.study.members();
         if i >= m {
-            return Err(input(format!(
-                "member {i}: the study in {} has {m} members, numbered 0 to {}",
-                self.dir.display(),
-                m - 1
-            )));
+            return Err(MemberError::NoSuchMember {
+                i,
+                dir: self.dir.clone(),
+                members: m,
+            }
+            .into());
         }
         Ok(())
     }
@@ -136,7 +263,7 @@ impl StudyDir {
             let precision = match precision {
                 "f32" => Precision::F32,
                 "f64" => Precision::F64,
-                other => return Err(input(format!("precision {other:?} is not f32 or f64"))),
+                other => return Err(MemberError::Precision(other.to_owned()).into()),
             };
             Ok(MemberDevice {
                 device: device.to_owned(),
@@ -157,12 +284,12 @@ impl StudyDir {
         match p.devices.as_slice() {
             [one] => from(&one.device, &one.adapter, &one.precision, None),
             [] if !p.device.contains(',') => from(&p.device, &p.adapter, &p.precision, None),
-            _ => Err(input(format!(
-                "{}: member {i} is in no chunk of the manifest, and the study ran on several devices ({}): \
-                 which one computed it is not recorded here; run it from the shard directory that holds it",
-                self.dir.display(),
-                p.device
-            ))),
+            _ => Err(MemberError::DeviceUnknown {
+                dir: self.dir.clone(),
+                i,
+                devices: p.device.clone(),
+            }
+            .into()),
         }
     }
 
@@ -174,10 +301,7 @@ impl StudyDir {
         match std::fs::File::open(&path) {
             Ok(file) => Ok(find_row(file, i, &path)?.map(|row| (path, row))),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(StudyError::Run(format!(
-                "cannot read {}: {e}",
-                path.display()
-            ))),
+            Err(e) => Err(io_err("read", &path, e)),
         }
     }
 
@@ -240,8 +364,7 @@ impl StudyDir {
                 to_run.push(p);
             }
         }
-        let at =
-            at.ok_or_else(|| StudyError::Run(format!("member {i} is not simulated in its chunk")))?;
+        let at = at.ok_or(MemberError::NotSimulated(i))?;
         let metrics = gpu
             .run_members(&to_run, self.study.sim_settings())
             .map_err(RunnerError::from)?;
@@ -269,7 +392,7 @@ fn find_row(file: std::fs::File, i: u64, path: &Path) -> Result<Option<String>, 
         line.clear();
         let n = reader
             .read_line(&mut line)
-            .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", path.display())))?;
+            .map_err(|e| io_err("read", path, e))?;
         if n == 0 {
             return Ok(None);
         }
@@ -279,15 +402,23 @@ fn find_row(file: std::fs::File, i: u64, path: &Path) -> Result<Option<String>, 
     }
 }
 
-fn parse_provenance(text: &str) -> Result<Provenance, String> {
-    let table: toml::Table = text.parse().map_err(|e| format!("{e}"))?;
-    table
-        .get("ensemble")
-        .and_then(|e| e.get("provenance"))
-        .cloned()
-        .ok_or_else(|| "no [ensemble.provenance] table".to_owned())?
-        .try_into()
-        .map_err(|e| format!("[ensemble.provenance]: {e}"))
+/// The `[ensemble.provenance]` table of the TOML `text`, the tail of the
+/// study.toml at `path`.
+pub(crate) fn parse_provenance(path: &Path, text: &str) -> Result<Provenance, ProvenanceError> {
+    let parse = || {
+        let table: toml::Table = text.parse().map_err(ProvenanceProblem::Toml)?;
+        table
+            .get("ensemble")
+            .and_then(|e| e.get("provenance"))
+            .cloned()
+            .ok_or(ProvenanceProblem::Missing)?
+            .try_into()
+            .map_err(ProvenanceProblem::Invalid)
+    };
+    parse().map_err(|why| ProvenanceError {
+        path: path.to_owned(),
+        why,
+    })
 }
 
 /// The CPU reference or a GPU engine on the recorded adapter.
@@ -307,12 +438,11 @@ impl Engine {
             .map(|a| AdapterReport::of(a).label())
             .collect();
         let Some(at) = labels.iter().position(|l| *l == device.adapter) else {
-            return Err(StudyError::Run(format!(
-                "the member was computed on the adapter {:?}, which this machine does not offer (adapters: {}); \
-                 its row is reproducible only there",
-                device.adapter,
-                if labels.is_empty() { "none".to_owned() } else { labels.join("; ") }
-            )));
+            return Err(MemberError::NoAdapter {
+                adapter: device.adapter.clone(),
+                labels,
+            }
+            .into());
         };
         let adapter = adapters.into_iter().nth(at).expect("found above");
         let options = GpuOptions {
@@ -334,7 +464,7 @@ impl Engine {
                 let mut none = |_: &TrajectoryPoint| {};
                 let sink = sink.unwrap_or(&mut none);
                 run_cpu(p, sim, Integrator::Rk4, *precision, sink)
-                    .map_err(|e| StudyError::Run(e.to_string()))
+                    .map_err(|e| MemberError::from(e).into())
             }
             // untraced: the study's kernel, as a chunk of one member
             (Engine::Gpu(engine), None) => engine

@@ -288,6 +288,12 @@ impl MembersReader {
         })
     }
 
+    /// The position of the varied parameter column `name` in
+    /// [`MemberRow::params`], if the file has it.
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p == name)
+    }
+
     /// Reads the next row into `row`; false at the end of the file.
     pub fn next_row(&mut self, row: &mut MemberRow) -> Result<bool, MembersCsvError> {
         let more = self

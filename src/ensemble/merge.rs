@@ -8,14 +8,17 @@
 
 use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
-use super::durable::{DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON};
-use super::lock::{DirLock, LOCK_FILE};
-use super::plan::{study_hash, Study};
-use super::run::{
-    split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV, STUDY_TOML,
-    SUMMARY_CSV, SUMMARY_JSON,
+use super::durable::{
+    io_err, DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON,
 };
-use super::study::{DeviceShare, Provenance, StudyConfig};
+use super::lock::{DirLock, LOCK_FILE};
+use super::member::{parse_provenance, ProvenanceError};
+use super::plan::{study_hash, ParamColumnsError, Study};
+use super::run::{
+    remove_if_exists, split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV,
+    STUDY_TOML, SUMMARY_CSV, SUMMARY_JSON,
+};
+use super::study::{DeviceShare, Provenance};
 use super::summary::Summary;
 use super::StudyError;
 use std::fs;
@@ -49,8 +52,291 @@ pub struct MergeReport {
     pub study_hash: String,
 }
 
-fn input(msg: impl Into<String>) -> StudyError {
-    StudyError::Input(msg.into())
+/// Why shards do not merge (bad input: [`MergeError::is_bad_input`]), or
+/// why reading one failed.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// No shard given.
+    #[error("merge needs at least one shard directory")]
+    NoShards,
+    /// A shard still running or stopped.
+    #[error(
+        "{dir} holds an unfinished study (shard {shard}, {done} of its {members} members done); finish it with \
+         `gearsim ensemble CONFIG --out {dir} --resume` (and the shard's other flags) and merge again",
+        dir = dir.display()
+    )]
+    Unfinished {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// Members done.
+        done: u64,
+        /// Its members.
+        members: u64,
+    },
+    /// A directory without a readable study.toml.
+    #[error(
+        "{path}: {source}; is {dir} the output directory of `gearsim ensemble`?",
+        path = path.display(),
+        dir = dir.display()
+    )]
+    NoStudyToml {
+        /// Its study.toml.
+        path: PathBuf,
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A study.toml without provenance.
+    #[error(
+        "{path}: no [ensemble.provenance] table; was it written by `gearsim ensemble`?",
+        path = path.display()
+    )]
+    NoProvenance {
+        /// The study.toml.
+        path: PathBuf,
+    },
+    /// A provenance that is not one.
+    #[error(transparent)]
+    Provenance(#[from] ProvenanceError),
+    /// A study.toml whose hash is not its text's.
+    #[error(
+        "{path}: the study hash does not match the file (was it edited?); rerun that shard",
+        path = path.display()
+    )]
+    StudyHash {
+        /// The study.toml.
+        path: PathBuf,
+    },
+    /// check.csv is not the one the manifest records.
+    #[error(
+        "{path}: {} the shard's manifest records; rerun that shard with --resume (it runs the check again)",
+        if *missing { "is missing, unlike what" } else { "differs from what" },
+        path = path.display()
+    )]
+    CheckCsv {
+        /// The check.csv.
+        path: PathBuf,
+        /// Whether it is missing (else it differs).
+        missing: bool,
+    },
+    /// Manifest and study.toml record different hashes of members.csv.
+    #[error(
+        "{dir}: the SHA-256 of members.csv in {MANIFEST_JSON} ({}...) and in {STUDY_TOML} ({}...) differ (one \
+         was edited); rerun that shard",
+        &in_manifest[..in_manifest.len().min(12)],
+        &in_study_toml[..in_study_toml.len().min(12)],
+        dir = dir.display()
+    )]
+    HashesDiffer {
+        /// The shard directory.
+        dir: PathBuf,
+        /// The manifest's hash.
+        in_manifest: String,
+        /// The study.toml's hash.
+        in_study_toml: String,
+    },
+    /// Neither records a hash of members.csv.
+    #[error(
+        "{dir}: neither {MANIFEST_JSON} nor {STUDY_TOML} records the SHA-256 of its members.csv (written by an \
+         older gearsim?), so its content cannot be checked; rerun that shard",
+        dir = dir.display()
+    )]
+    NoHash {
+        /// The shard directory.
+        dir: PathBuf,
+    },
+    /// Shards of two studies.
+    #[error(
+        "{first} and {other} are shards of different studies (study hashes {} and {}: their config, members, \
+         seed or precision differ); merge only the shards of one study",
+        &first_hash[..12],
+        &other_hash[..12],
+        first = first.display(),
+        other = other.display()
+    )]
+    DifferentStudies {
+        /// The first shard.
+        first: PathBuf,
+        /// The other shard.
+        other: PathBuf,
+        /// The first's study hash.
+        first_hash: String,
+        /// The other's.
+        other_hash: String,
+    },
+    /// Two shards hold the same members.
+    #[error(
+        "shards overlap: {dir} holds members {}..{} and {prev} holds {}..{}; give each shard once",
+        range[0],
+        range[1],
+        prev_range[0],
+        prev_range[1],
+        dir = dir.display(),
+        prev = prev.display()
+    )]
+    Overlap {
+        /// The shard.
+        dir: PathBuf,
+        /// Its members.
+        range: [u64; 2],
+        /// The shard before it.
+        prev: PathBuf,
+        /// Its members.
+        prev_range: [u64; 2],
+    },
+    /// Members no shard holds.
+    #[error(
+        "members {from}..{to} of the {members} are missing: no shard directory holds them (run the missing \
+         shard and merge again)"
+    )]
+    Missing {
+        /// The first missing member.
+        from: u64,
+        /// One past the last.
+        to: u64,
+        /// The study's members.
+        members: u64,
+    },
+    /// `--out` is a shard.
+    #[error("--out {dir} is one of the shard directories; merge into a new directory", dir = dir.display())]
+    OutIsShard {
+        /// The shard directory.
+        dir: PathBuf,
+    },
+    /// `--out` names a file.
+    #[error("--out {path}: exists and is not a directory", path = path.display())]
+    OutNotADirectory {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// `--out` holds files, and no `--force`.
+    #[error(
+        "--out {dir} already holds files ({shown}); merge into a new or empty directory, or pass --force to \
+         replace the study files there (manifest.json, chunks/, members.csv, summaries, study.toml; other files \
+         are left)",
+        dir = dir.display()
+    )]
+    OutHoldsFiles {
+        /// The directory.
+        dir: PathBuf,
+        /// Its first file names, comma-separated.
+        shown: String,
+    },
+    /// A shard's members.csv cannot be opened.
+    #[error("{path}: {source}", path = path.display())]
+    OpenMembers {
+        /// The members.csv.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A shard's members.csv could not be read (a failed run, not input).
+    #[error("{path}: {source}", path = path.display())]
+    ReadMembers {
+        /// The members.csv.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Another header than the first shard's.
+    #[error(
+        "{path}: its columns differ from those of {first}; the shards are not of one study",
+        path = path.display(),
+        first = first.display()
+    )]
+    Columns {
+        /// The members.csv.
+        path: PathBuf,
+        /// The first shard's.
+        first: PathBuf,
+    },
+    /// A line that is not the member expected next.
+    #[error(
+        "{path} (shard {shard}): line {line} should be member {expected} of the shard's members {}..{}; the \
+         file is damaged or incomplete, rerun that shard",
+        range[0],
+        range[1],
+        path = path.display()
+    )]
+    Line {
+        /// The members.csv.
+        path: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// The 1-based line.
+        line: u64,
+        /// The member expected there.
+        expected: u64,
+        /// The shard's members.
+        range: [u64; 2],
+    },
+    /// A row whose parameter columns its (seed, member) does not give.
+    #[error(
+        "{path} (shard {shard}): line {line}: {source}; this is not the shard's own result, rerun that shard",
+        path = path.display()
+    )]
+    Row {
+        /// The members.csv.
+        path: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// The 1-based line.
+        line: u64,
+        /// What differs.
+        #[source]
+        source: ParamColumnsError,
+    },
+    /// Fewer members than the shard holds.
+    #[error(
+        "{path} (shard {shard}): holds members {}..{got_end}, its study.toml says {}..{}; the file is \
+         incomplete, rerun that shard",
+        range[0],
+        range[0],
+        range[1],
+        path = path.display()
+    )]
+    Incomplete {
+        /// The members.csv.
+        path: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// One past the last member found.
+        got_end: u64,
+        /// The shard's members.
+        range: [u64; 2],
+    },
+    /// members.csv changed since the shard finished.
+    #[error(
+        "{path} (shard {shard}): its SHA-256 is {}..., the shard recorded {}... when it finished (members.csv \
+         was changed since); rerun that shard",
+        &got[..12],
+        &recorded[..recorded.len().min(12)],
+        path = path.display()
+    )]
+    Changed {
+        /// The members.csv.
+        path: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// Its SHA-256 now.
+        got: String,
+        /// The one recorded.
+        recorded: String,
+    },
+}
+
+impl MergeError {
+    /// Whether the shards or `--out` are at fault (the command line exits 2)
+    /// rather than the reading of a file.
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, MergeError::ReadMembers { .. })
+    }
 }
 
 fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
@@ -59,50 +345,26 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
         if m.complete.is_none() {
             let done: u64 = m.chunks.iter().map(|c| c.end - c.first).sum();
             let [a, b] = m.member_range;
-            return Err(input(format!(
-                "{} holds an unfinished study (shard {}, {done} of its {} members done); finish it with \
-                 `gearsim ensemble CONFIG --out {} --resume` (and the shard's other flags) and merge again",
-                dir.display(),
-                m.shard,
-                b - a,
-                dir.display()
-            )));
+            return Err(MergeError::Unfinished {
+                dir: dir.to_owned(),
+                shard: m.shard.clone(),
+                done,
+                members: b - a,
+            }
+            .into());
         }
     }
     let path = dir.join(STUDY_TOML);
-    let text = fs::read_to_string(&path).map_err(|e| {
-        input(format!(
-            "{}: {e}; is {} the output directory of `gearsim ensemble`?",
-            path.display(),
-            dir.display()
-        ))
+    let text = fs::read_to_string(&path).map_err(|source| MergeError::NoStudyToml {
+        path: path.clone(),
+        dir: dir.to_owned(),
+        source,
     })?;
-    let (resolved, rest) = split_study_toml(&text).ok_or_else(|| {
-        input(format!(
-            "{}: no [ensemble.provenance] table; was it written by `gearsim ensemble`?",
-            path.display()
-        ))
-    })?;
-    let table: toml::Table = rest
-        .parse()
-        .map_err(|e| input(format!("{}: {e}", path.display())))?;
-    let provenance: Provenance = table
-        .get("ensemble")
-        .and_then(|e| e.get("provenance"))
-        .cloned()
-        .ok_or_else(|| {
-            input(format!(
-                "{}: no [ensemble.provenance] table",
-                path.display()
-            ))
-        })?
-        .try_into()
-        .map_err(|e| input(format!("{}: [ensemble.provenance]: {e}", path.display())))?;
+    let (resolved, rest) =
+        split_study_toml(&text).ok_or_else(|| MergeError::NoProvenance { path: path.clone() })?;
+    let provenance = parse_provenance(&path, rest).map_err(MergeError::from)?;
     if study_hash(resolved, &provenance.precision) != provenance.study_hash {
-        return Err(input(format!(
-            "{}: the study hash does not match the file (was it edited?); rerun that shard",
-            path.display()
-        )));
+        return Err(MergeError::StudyHash { path }.into());
     }
     let study = Study::load(&path, None, None)?;
     let members_sha256 = recorded_hash(dir, manifest.as_ref(), &provenance)?;
@@ -126,11 +388,11 @@ fn verify_check(dir: &Path, manifest: &Manifest) -> Result<(), StudyError> {
     if now.as_ref() == manifest.outputs.get(CHECK_CSV) {
         return Ok(());
     }
-    Err(input(format!(
-        "{}: {} the shard's manifest records; rerun that shard with --resume (it runs the check again)",
-        path.display(),
-        if now.is_some() { "differs from what" } else { "is missing, unlike what" }
-    )))
+    Err(MergeError::CheckCsv {
+        path,
+        missing: now.is_none(),
+    }
+    .into())
 }
 
 /// The SHA-256 of members.csv that the shard recorded: its manifest's and
@@ -142,19 +404,17 @@ fn recorded_hash(
 ) -> Result<String, StudyError> {
     let in_manifest = manifest.and_then(|m| m.complete.as_ref().map(|c| c.sha256.clone()));
     match (in_manifest, provenance.members_sha256.clone()) {
-        (Some(a), Some(b)) if a != b => Err(input(format!(
-            "{}: the SHA-256 of members.csv in {MANIFEST_JSON} ({}...) and in {STUDY_TOML} ({}...) differ (one was \
-             edited); rerun that shard",
-            dir.display(),
-            &a[..a.len().min(12)],
-            &b[..b.len().min(12)]
-        ))),
+        (Some(a), Some(b)) if a != b => Err(MergeError::HashesDiffer {
+            dir: dir.to_owned(),
+            in_manifest: a,
+            in_study_toml: b,
+        }
+        .into()),
         (Some(h), _) | (None, Some(h)) => Ok(h),
-        (None, None) => Err(input(format!(
-            "{}: neither {MANIFEST_JSON} nor {STUDY_TOML} records the SHA-256 of its members.csv (written by an older \
-             gearsim?), so its content cannot be checked; rerun that shard",
-            dir.display()
-        ))),
+        (None, None) => Err(MergeError::NoHash {
+            dir: dir.to_owned(),
+        }
+        .into()),
     }
 }
 
@@ -171,7 +431,7 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// study.toml (its provenance: shard `0/1`, all members, the devices of the
 /// shards, the summed wall time).
 ///
-/// Refused ([`StudyError::Input`]): shards of different studies (config,
+/// Refused ([`MergeError`], bad input): shards of different studies (config,
 /// members, seed or precision differ), overlapping or missing member ranges,
 /// a shard whose members.csv differs from its recorded SHA-256 or holds
 /// parameter columns that its (seed, member) does not give, an `out_dir`
@@ -191,7 +451,7 @@ pub fn merge_studies_with(
     force: bool,
 ) -> Result<MergeReport, StudyError> {
     if dirs.is_empty() {
-        return Err(input("merge needs at least one shard directory"));
+        return Err(MergeError::NoShards.into());
     }
     let mut shards = dirs
         .iter()
@@ -200,25 +460,16 @@ pub fn merge_studies_with(
     let first = &shards[0];
     for s in &shards[1..] {
         if s.provenance.study_hash != first.provenance.study_hash {
-            return Err(input(format!(
-                "{} and {} are shards of different studies (study hashes {} and {}: their config, members, seed \
-                 or precision differ); merge only the shards of one study",
-                first.dir.display(),
-                s.dir.display(),
-                &first.provenance.study_hash[..12],
-                &s.provenance.study_hash[..12]
-            )));
+            return Err(MergeError::DifferentStudies {
+                first: first.dir.clone(),
+                other: s.dir.clone(),
+                first_hash: first.provenance.study_hash.clone(),
+                other_hash: s.provenance.study_hash.clone(),
+            }
+            .into());
         }
     }
-    let members = StudyConfig::from_toml_str(&first.resolved)
-        .map_err(input)?
-        .ok_or_else(|| {
-            input(format!(
-                "{}: no [ensemble] table",
-                first.dir.join(STUDY_TOML).display()
-            ))
-        })?
-        .members;
+    let members = first.study.members();
     shards.sort_by_key(|s| s.provenance.member_range);
     let mut next = 0u64;
     let mut prev: Option<&ShardDir> = None;
@@ -226,41 +477,42 @@ pub fn merge_studies_with(
         let [a, b] = s.provenance.member_range;
         if a < next {
             let p = prev.expect("a shard before");
-            return Err(input(format!(
-                "shards overlap: {} holds members {a}..{b} and {} holds {}..{}; give each shard once",
-                s.dir.display(),
-                p.dir.display(),
-                p.provenance.member_range[0],
-                p.provenance.member_range[1]
-            )));
+            return Err(MergeError::Overlap {
+                dir: s.dir.clone(),
+                range: [a, b],
+                prev: p.dir.clone(),
+                prev_range: p.provenance.member_range,
+            }
+            .into());
         }
         if a > next {
-            return Err(input(format!(
-                "members {next}..{a} of the {members} are missing: no shard directory holds them (run the missing \
-                 shard and merge again)"
-            )));
+            return Err(MergeError::Missing {
+                from: next,
+                to: a,
+                members,
+            }
+            .into());
         }
         next = b;
         prev = Some(s);
     }
     if next != members {
-        return Err(input(format!(
-            "members {next}..{members} of the {members} are missing: no shard directory holds them (run the missing \
-             shard and merge again)"
-        )));
+        return Err(MergeError::Missing {
+            from: next,
+            to: members,
+            members,
+        }
+        .into());
     }
     if let Some(s) = shards.iter().find(|s| same_dir(&s.dir, out_dir)) {
-        return Err(input(format!(
-            "--out {} is one of the shard directories; merge into a new directory",
-            s.dir.display()
-        )));
+        return Err(MergeError::OutIsShard { dir: s.dir.clone() }.into());
     }
 
     if out_dir.exists() && !out_dir.is_dir() {
-        return Err(input(format!(
-            "--out {}: exists and is not a directory",
-            out_dir.display()
-        )));
+        return Err(MergeError::OutNotADirectory {
+            path: out_dir.to_owned(),
+        }
+        .into());
     }
     let _lock = DirLock::acquire(out_dir)?;
     refuse_unless_forced(out_dir, force)?;
@@ -273,26 +525,24 @@ pub fn merge_studies_with(
     let written = finish(&shards, out_dir, members, merged);
     if written.is_err() {
         // Leave nothing half done: no members.csv without its summaries.
-        for name in [
-            MEMBERS_CSV,
-            CHECK_CSV,
-            SUMMARY_CSV,
-            SUMMARY_JSON,
-            STUDY_TOML,
-        ]
-        .into_iter()
-        .chain(ANALYSIS_FILES)
-        {
+        for name in std::iter::once(MEMBERS_CSV).chain(written_from_members()) {
             let _ = fs::remove_file(out_dir.join(name));
         }
     }
     written
 }
 
+/// The files a merge writes after members.csv (from it and the shards).
+fn written_from_members() -> impl Iterator<Item = &'static str> {
+    [CHECK_CSV, SUMMARY_CSV, SUMMARY_JSON, STUDY_TOML]
+        .into_iter()
+        .chain(ANALYSIS_FILES)
+}
+
 /// An `out_dir` that holds files (other than the lock) is refused unless `force`.
 fn refuse_unless_forced(out_dir: &Path, force: bool) -> Result<(), StudyError> {
     let mut names: Vec<String> = fs::read_dir(out_dir)
-        .map_err(|e| StudyError::Run(format!("cannot read {}: {e}", out_dir.display())))?
+        .map_err(|e| io_err("read", out_dir, e))?
         .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
         .filter(|n| n != LOCK_FILE)
         .collect();
@@ -302,42 +552,22 @@ fn refuse_unless_forced(out_dir: &Path, force: bool) -> Result<(), StudyError> {
     names.sort();
     let more = if names.len() > 5 { ", ..." } else { "" };
     names.truncate(5);
-    Err(input(format!(
-        "--out {} already holds files ({}{more}); merge into a new or empty directory, or pass --force to replace \
-         the study files there (manifest.json, chunks/, members.csv, summaries, study.toml; other files are left)",
-        out_dir.display(),
-        names.join(", ")
-    )))
+    Err(MergeError::OutHoldsFiles {
+        dir: out_dir.to_owned(),
+        shown: names.join(", ") + more,
+    }
+    .into())
 }
 
 /// Removes the files of a study that `out_dir` held (--force), but members.csv
 /// (replaced by the merge's).
 fn remove_old_study(out_dir: &Path) -> Result<(), StudyError> {
-    for name in [
-        MANIFEST_JSON,
-        CHECK_CSV,
-        SUMMARY_CSV,
-        SUMMARY_JSON,
-        STUDY_TOML,
-    ]
-    .into_iter()
-    .chain(ANALYSIS_FILES)
-    {
-        let path = out_dir.join(name);
-        match fs::remove_file(&path) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(StudyError::Run(format!(
-                    "cannot remove {}: {e}",
-                    path.display()
-                )))
-            }
-            _ => {}
-        }
+    for name in std::iter::once(MANIFEST_JSON).chain(written_from_members()) {
+        remove_if_exists(&out_dir.join(name))?;
     }
     let chunks = out_dir.join(CHUNKS_DIR);
     if chunks.is_dir() {
-        fs::remove_dir_all(&chunks)
-            .map_err(|e| StudyError::Run(format!("cannot remove {}: {e}", chunks.display())))?;
+        fs::remove_dir_all(&chunks).map_err(|e| io_err("remove", &chunks, e))?;
     }
     Ok(())
 }
@@ -409,8 +639,14 @@ fn concatenate(shards: &[ShardDir], out: &mut DurableFile) -> Result<FileRecord,
     let mut line = Vec::new();
     for s in shards {
         let src = s.dir.join(MEMBERS_CSV);
-        let run = |e: std::io::Error| StudyError::Run(format!("{}: {e}", src.display()));
-        let f = fs::File::open(&src).map_err(|e| input(format!("{}: {e}", src.display())))?;
+        let run = |source| MergeError::ReadMembers {
+            path: src.clone(),
+            source,
+        };
+        let f = fs::File::open(&src).map_err(|source| MergeError::OpenMembers {
+            path: src.clone(),
+            source,
+        })?;
         let mut r = BufReader::with_capacity(1 << 20, f);
         let mut own = Hasher::default();
         line.clear();
@@ -424,11 +660,11 @@ fn concatenate(shards: &[ShardDir], out: &mut DurableFile) -> Result<FileRecord,
             }
             Some(h) if *h == line => {}
             Some(_) => {
-                return Err(input(format!(
-                    "{}: its columns differ from those of {}; the shards are not of one study",
-                    src.display(),
-                    shards[0].dir.join(MEMBERS_CSV).display()
-                )))
+                return Err(MergeError::Columns {
+                    path: src,
+                    first: shards[0].dir.join(MEMBERS_CSV),
+                }
+                .into())
             }
         }
         let [a, b] = s.provenance.member_range;
@@ -444,41 +680,46 @@ fn concatenate(shards: &[ShardDir], out: &mut DurableFile) -> Result<FileRecord,
                 .next()
                 .and_then(|f| std::str::from_utf8(f).ok()?.parse::<u64>().ok());
             if id != Some(expected) || expected >= b || line.last() != Some(&b'\n') {
-                return Err(input(format!(
-                    "{} (shard {shard}): line {} should be member {expected} of the shard's members {a}..{b}; the \
-                     file is damaged or incomplete, rerun that shard",
-                    src.display(),
-                    expected - a + 2
-                )));
+                return Err(MergeError::Line {
+                    path: src,
+                    shard: shard.clone(),
+                    line: expected - a + 2,
+                    expected,
+                    range: [a, b],
+                }
+                .into());
             }
-            s.study.check_row(expected, &line).map_err(|why| {
-                input(format!(
-                    "{} (shard {shard}): line {}: {why}; this is not the shard's own result, rerun that shard",
-                    src.display(),
-                    expected - a + 2
-                ))
-            })?;
+            s.study
+                .check_row(expected, &line)
+                .map_err(|source| MergeError::Row {
+                    path: src.clone(),
+                    shard: shard.clone(),
+                    line: expected - a + 2,
+                    source,
+                })?;
             own.update(&line);
             out.write(&line)?;
             merged.update(&line);
             expected += 1;
         }
         if expected != b {
-            return Err(input(format!(
-                "{} (shard {shard}): holds members {a}..{expected}, its study.toml says {a}..{b}; the file is \
-                 incomplete, rerun that shard",
-                src.display()
-            )));
+            return Err(MergeError::Incomplete {
+                path: src,
+                shard: shard.clone(),
+                got_end: expected,
+                range: [a, b],
+            }
+            .into());
         }
         let got = own.finish().sha256;
         if got != s.members_sha256 {
-            return Err(input(format!(
-                "{} (shard {shard}): its SHA-256 is {}..., the shard recorded {}... when it finished (members.csv \
-                 was changed since); rerun that shard",
-                src.display(),
-                &got[..12],
-                &s.members_sha256[..s.members_sha256.len().min(12)]
-            )));
+            return Err(MergeError::Changed {
+                path: src,
+                shard: shard.clone(),
+                got,
+                recorded: s.members_sha256.clone(),
+            }
+            .into());
         }
     }
     Ok(merged.finish())

@@ -139,6 +139,30 @@ pub enum StudyError {
     /// A members.csv or check.csv could not be read.
     #[error(transparent)]
     MembersCsv(#[from] members::MembersCsvError),
+    // The study directory and what reads it: its lock, a resume, a run's
+    // own failures, the check, the analyses, a member run again, a merge.
+    /// The directory is locked by another process (bad input), or its lock
+    /// could not be taken.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+    /// A directory that cannot be resumed or started in (bad input).
+    #[error(transparent)]
+    Resume(#[from] run::ResumeError),
+    /// The run itself failed (a runner's answer, a chunk changed on disk).
+    #[error(transparent)]
+    Failed(#[from] run::RunFailure),
+    /// The check at dt/2 failed.
+    #[error(transparent)]
+    Check(#[from] check::CheckError),
+    /// The analysis files could not be computed.
+    #[error(transparent)]
+    Analysis(#[from] analysis::AnalysisError),
+    /// A member could not be run again.
+    #[error(transparent)]
+    Member(#[from] member::MemberError),
+    /// Shards that do not merge, or a merge that failed.
+    #[error(transparent)]
+    Merge(#[from] merge::MergeError),
 }
 
 impl From<RunnerError> for StudyError {
@@ -151,15 +175,21 @@ impl StudyError {
     /// Whether the input is at fault (a config, a flag, a directory of
     /// another study) rather than the run (the command line exits 2, not 1).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, StudyError::Input(_))
-    }
-}
-
-impl From<lock::LockError> for StudyError {
-    fn from(e: lock::LockError) -> Self {
-        match e {
-            lock::LockError::Held { .. } => StudyError::Input(e.to_string()),
-            lock::LockError::Io { .. } => StudyError::Run(e.to_string()),
+        match self {
+            StudyError::Input(_) => true,
+            StudyError::Lock(e) => matches!(e, lock::LockError::Held { .. }),
+            StudyError::Resume(_) => true,
+            StudyError::Member(e) => e.is_bad_input(),
+            StudyError::Merge(e) => e.is_bad_input(),
+            StudyError::Run(_)
+            | StudyError::Interrupted { .. }
+            | StudyError::Io { .. }
+            | StudyError::Chunk { .. }
+            | StudyError::Runner(_)
+            | StudyError::MembersCsv(_)
+            | StudyError::Failed(_)
+            | StudyError::Check(_)
+            | StudyError::Analysis(_) => false,
         }
     }
 }

@@ -154,20 +154,215 @@ pub struct StudyReport {
     pub fallback: Option<FallbackRecord>,
 }
 
-fn io_error(
-    what: &'static str,
-    path: &Path,
-    e: impl Into<Box<dyn std::error::Error + Send + Sync>>,
-) -> StudyError {
-    StudyError::Io {
-        what,
-        path: path.to_owned(),
-        source: e.into(),
-    }
+use super::durable::io_err as io_error;
+
+/// Why a study directory cannot be started in or resumed (bad input).
+#[derive(Debug, thiserror::Error)]
+pub enum ResumeError {
+    /// `--out` names a file.
+    #[error("--out {path}: exists and is not a directory", path = path.display())]
+    NotADirectory {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// `--resume` of a directory that does not exist.
+    #[error(
+        "--resume: {dir} does not exist, so there is no study to continue; check the directory, or drop \
+         --resume to start a new study there (an existing empty directory with --resume starts one too)",
+        dir = dir.display()
+    )]
+    NoDirectory {
+        /// The directory.
+        dir: PathBuf,
+    },
+    /// Files there, and neither `--resume` nor `--force`.
+    #[error(
+        "--out {dir} already holds files ({shown}); to continue the study it holds use --resume, to start anew in it \
+         use --force (which removes gearsim's files there), or choose another directory",
+        dir = dir.display()
+    )]
+    HoldsFiles {
+        /// The directory.
+        dir: PathBuf,
+        /// Its first file names, comma-separated.
+        shown: String,
+    },
+    /// `--resume` of files without a manifest.
+    #[error(
+        "--resume: {dir} holds files ({shown}) but no {MANIFEST_JSON}, so it is not a resumable study directory \
+         (it may have been written by an older gearsim); use --force to start anew in it",
+        dir = dir.display()
+    )]
+    NoManifest {
+        /// The directory.
+        dir: PathBuf,
+        /// Its first file names, comma-separated.
+        shown: String,
+    },
+    /// The manifest is not JSON of a manifest.
+    #[error(
+        "{path}: not a gearsim study manifest ({source}); use --force to start the study in {dir} anew",
+        path = path.display(),
+        dir = dir.display()
+    )]
+    NotAManifest {
+        /// The manifest.
+        path: PathBuf,
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A manifest of another format.
+    #[error(
+        "{path}: format {format:?}, this gearsim reads {want:?}; resume with the gearsim that started it, \
+         or use --force to start anew",
+        path = path.display(),
+        want = durable::MANIFEST_FORMAT
+    )]
+    ManifestFormat {
+        /// The manifest.
+        path: PathBuf,
+        /// Its format.
+        format: String,
+    },
+    /// A study started by another gearsim version.
+    #[error(
+        "--resume: the study in {dir} was started by gearsim {started}, this is gearsim {this}; resume it with \
+         gearsim {started}, or use --force to start anew",
+        dir = dir.display(),
+        this = env!("CARGO_PKG_VERSION")
+    )]
+    Version {
+        /// The directory.
+        dir: PathBuf,
+        /// The version that started it.
+        started: String,
+    },
+    /// The directory holds another study.
+    #[error(
+        "--resume: {dir} belongs to another study (study hash {recorded}... in {manifest}, this config gives \
+         {this}...): {why}; resume it with its own config (its study.toml once it finishes), or use another --out",
+        dir = dir.display(),
+        recorded = &recorded[..recorded.len().min(12)],
+        manifest = manifest.display(),
+        this = &this[..12]
+    )]
+    OtherStudy {
+        /// The directory.
+        dir: PathBuf,
+        /// Its manifest.
+        manifest: PathBuf,
+        /// The study hash it records.
+        recorded: String,
+        /// This study's hash.
+        this: String,
+        /// What differs.
+        why: StudyMismatch,
+    },
+    /// The directory holds another shard.
+    #[error(
+        "--resume: {dir} holds shard {shard} (members {}..{}), this run is shard {this}; give --shard {shard}",
+        range[0],
+        range[1],
+        dir = dir.display()
+    )]
+    OtherShard {
+        /// The directory.
+        dir: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// Its members.
+        range: [u64; 2],
+        /// This run's shard.
+        this: String,
+    },
+    /// The manifest's member range is not its shard's.
+    #[error(
+        "--resume: {manifest} lists members {}..{} for shard {shard}, but shard {this} of this study is members \
+         {}..{}: the shard and study agree, the member range does not (the manifest was edited or damaged); \
+         use --force to start anew in it",
+        recorded[0],
+        recorded[1],
+        range[0],
+        range[1],
+        manifest = manifest.display()
+    )]
+    MemberRange {
+        /// The manifest.
+        manifest: PathBuf,
+        /// The range it lists.
+        recorded: [u64; 2],
+        /// Its shard.
+        shard: String,
+        /// This run's shard.
+        this: String,
+        /// This run's members.
+        range: [u64; 2],
+    },
+    /// A manifest with chunk size 0.
+    #[error(
+        "{manifest}: chunk_size 0; the manifest is damaged, use --force to start anew",
+        manifest = manifest.display()
+    )]
+    ChunkSizeZero {
+        /// The manifest.
+        manifest: PathBuf,
+    },
 }
 
-fn input(msg: impl Into<String>) -> StudyError {
-    StudyError::Input(msg.into())
+/// What makes a directory's study another one.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyMismatch {
+    /// It was run in another precision.
+    #[error(
+        "it was started in precision {started}, this run is {this} (give --precision {started})"
+    )]
+    Precision {
+        /// Its precision.
+        started: String,
+        /// This run's.
+        this: String,
+    },
+    /// Same precision, another study.
+    #[error("its config, members or seed differ from this one")]
+    Study,
+}
+
+/// Why a study run failed past its runner's own errors.
+#[derive(Debug, thiserror::Error)]
+pub enum RunFailure {
+    /// A runner answered with the wrong number of results.
+    #[error("the {device} runner returned {got} results for {want} members")]
+    ResultCount {
+        /// The runner's device.
+        device: String,
+        /// Results returned.
+        got: usize,
+        /// Members given.
+        want: usize,
+    },
+    /// A chunk to assemble was never recorded done.
+    #[error("internal: chunk [{start}, {end}) is not done")]
+    ChunkNotDone {
+        /// Its first member.
+        start: u64,
+        /// One past its last.
+        end: u64,
+    },
+    /// A finished chunk file changed on disk.
+    #[error(
+        "{path} changed while the study ran: {source}; run again with --resume to recompute it",
+        path = path.display()
+    )]
+    ChunkChanged {
+        /// The chunk file.
+        path: PathBuf,
+        /// What changed.
+        #[source]
+        source: durable::ChunkFileError,
+    },
 }
 
 /// Writes `text` to `path` durably (a temporary file, fsync, rename, so a
@@ -202,10 +397,11 @@ pub(crate) fn write_summaries(dir: &Path, study: &Study) -> Result<Summary, Stud
 /// [`StudyHooks::progress`]).
 ///
 /// Every member of the shard is sampled and checked before any is
-/// simulated: an invalid member is an [`StudyError::Input`] and nothing is
-/// run. Jammed members (B <= 0) are written, not simulated; diverged members
-/// are written with their time. Device and I/O failures are
-/// [`StudyError::Run`]; a stop is [`StudyError::Interrupted`]. Either way the
+/// simulated: an invalid member is bad input ([`StudyError::is_bad_input`])
+/// and nothing is run, and so is a directory that cannot be resumed
+/// ([`ResumeError`]). Jammed members (B <= 0) are written, not simulated;
+/// diverged members are written with their time. Device and I/O failures
+/// are a failed run; a stop is [`StudyError::Interrupted`]. Either way the
 /// finished chunks are kept and [`Existing::Resume`] continues the study.
 pub fn run_study(
     study: &Study,
@@ -297,23 +493,15 @@ pub fn run_study_with_test_hooks(
     } = hooks;
     let started = Instant::now();
     let range = options.shard.range(study.members());
-    let total = range.end - range.start;
     let info = runner.describe();
     let precision = info.precision.name();
     let study_hash = study.hash(precision);
     let dir = options.out_dir.clone();
     if dir.exists() && !dir.is_dir() {
-        return Err(input(format!(
-            "--out {}: exists and is not a directory",
-            dir.display()
-        )));
+        return Err(ResumeError::NotADirectory { path: dir.clone() }.into());
     }
     if matches!(options.existing, Existing::Resume) && !dir.exists() {
-        return Err(input(format!(
-            "--resume: {} does not exist, so there is no study to continue; check the directory, or drop \
-             --resume to start a new study there (an existing empty directory with --resume starts one too)",
-            dir.display()
-        )));
+        return Err(ResumeError::NoDirectory { dir }.into());
     }
     // One process at a time (dropped, it goes: on return, on a panic).
     let _lock = DirLock::acquire(&dir)?;
@@ -360,9 +548,48 @@ pub fn run_study_with_test_hooks(
             }
         }
     };
-    let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
-
     // 4. The missing chunks.
+    let computed_members = run_missing_chunks(
+        study,
+        options,
+        runner,
+        &mut session,
+        &range,
+        progress,
+        &test_hooks,
+    )?;
+
+    // 5. The study's files.
+    super::check::write_check(study, &range, runner, &dir, &options.stop)?;
+    let summary = session.finish(study, &info, &study_hash)?;
+    Ok(StudyReport {
+        out_dir: dir,
+        members: range,
+        summary,
+        runner: runner.describe(),
+        study_hash,
+        wall_time_s: session.manifest.wall_time_s,
+        computed_members,
+        recomputed_chunks: session.recomputed,
+        fallback: session.manifest.fallback.clone(),
+    })
+}
+
+/// Computes and writes the chunks of `range` that `session` does not hold
+/// yet, in order, saving the manifest as it goes; returns the members
+/// computed. A set stop flag ends it between chunks
+/// ([`StudyError::Interrupted`], the manifest saved).
+fn run_missing_chunks(
+    study: &Study,
+    options: &StudyOptions,
+    runner: &mut dyn MemberRunner,
+    session: &mut Session,
+    range: &Range<u64>,
+    progress: &mut dyn FnMut(u64, u64),
+    test_hooks: &TestHooks,
+) -> Result<u64, StudyError> {
+    let total = range.end - range.start;
+    let plan = ChunkPlan::new(range.clone(), session.manifest.chunk_size);
     let delay = test_hooks.chunk_delay;
     let mut done: u64 = session.done.values().map(|c| c.end - c.first).sum();
     let found_done = done;
@@ -381,7 +608,7 @@ pub fn run_study_with_test_hooks(
             study,
             options,
             runner,
-            &mut session,
+            session,
             k,
             &members,
             (done, total),
@@ -389,7 +616,7 @@ pub fn run_study_with_test_hooks(
         )?;
         chunk_rows(&mut text, &sampled, results);
         let now = runner.describe();
-        let record = session.write_chunk(k, &members, text.as_bytes(), &test_hooks, &now)?;
+        let record = session.write_chunk(k, &members, text.as_bytes(), test_hooks, &now)?;
         session.done.insert(members.start, record);
         done += members.end - members.start;
         session.save_if_due()?;
@@ -400,22 +627,7 @@ pub fn run_study_with_test_hooks(
         }
     }
     session.save()?;
-
-    // 5. The study's files.
-    let computed_members = done - found_done;
-    super::check::write_check(study, &range, runner, &dir, &options.stop)?;
-    let summary = session.finish(study, &info, &study_hash)?;
-    Ok(StudyReport {
-        out_dir: dir,
-        members: range,
-        summary,
-        runner: runner.describe(),
-        study_hash,
-        wall_time_s: session.manifest.wall_time_s,
-        computed_members,
-        recomputed_chunks: session.recomputed,
-        fallback: session.manifest.fallback.clone(),
-    })
+    Ok(done - found_done)
 }
 
 /// Samples and checks every member of `range` before the first chunk, in
@@ -509,12 +721,12 @@ fn compute_chunk(
     };
     if results.len() != to_run.len() {
         session.save()?;
-        return Err(StudyError::Run(format!(
-            "the {} runner returned {} results for {} members",
-            info.device,
-            results.len(),
-            to_run.len()
-        )));
+        return Err(RunFailure::ResultCount {
+            device: info.device.clone(),
+            got: results.len(),
+            want: to_run.len(),
+        }
+        .into());
     }
     Ok((sampled, results))
 }
@@ -641,10 +853,10 @@ fn inspect(
     range: &Range<u64>,
 ) -> Result<Prior, StudyError> {
     if dir.exists() && !dir.is_dir() {
-        return Err(input(format!(
-            "--out {}: exists and is not a directory",
-            dir.display()
-        )));
+        return Err(ResumeError::NotADirectory {
+            path: dir.to_owned(),
+        }
+        .into());
     }
     let mut names = listing(dir)?;
     names.retain(|n| n != LOCK_FILE);
@@ -656,12 +868,11 @@ fn inspect(
         s
     };
     match options.existing {
-        Existing::Refuse if !names.is_empty() => Err(input(format!(
-            "--out {} already holds files ({}); to continue the study it holds use --resume, to start anew in it \
-             use --force (which removes gearsim's files there), or choose another directory",
-            dir.display(),
-            shown()
-        ))),
+        Existing::Refuse if !names.is_empty() => Err(ResumeError::HoldsFiles {
+            dir: dir.to_owned(),
+            shown: shown(),
+        }
+        .into()),
         Existing::Refuse => Ok(Prior::Fresh { clean: false }),
         Existing::Overwrite => Ok(Prior::Fresh { clean: true }),
         Existing::Resume => {
@@ -679,79 +890,68 @@ fn inspect(
                 if debris {
                     return Ok(Prior::Fresh { clean: true });
                 }
-                return Err(input(format!(
-                    "--resume: {} holds files ({}) but no {MANIFEST_JSON}, so it is not a resumable study directory \
-                     (it may have been written by an older gearsim); use --force to start anew in it",
-                    dir.display(),
-                    shown()
-                )));
+                return Err(ResumeError::NoManifest {
+                    dir: dir.to_owned(),
+                    shown: shown(),
+                }
+                .into());
             };
             let mpath = dir.join(MANIFEST_JSON);
             let version = env!("CARGO_PKG_VERSION");
             if m.gearsim_version != version {
-                return Err(input(format!(
-                    "--resume: the study in {} was started by gearsim {}, this is gearsim {version}; resume it with \
-                     gearsim {}, or use --force to start anew",
-                    dir.display(),
-                    m.gearsim_version,
-                    m.gearsim_version
-                )));
+                return Err(ResumeError::Version {
+                    dir: dir.to_owned(),
+                    started: m.gearsim_version,
+                }
+                .into());
             }
             if m.study_hash != study_hash {
                 let why = if m.precision != precision {
-                    format!(
-                        "it was started in precision {}, this run is {precision} (give --precision {})",
-                        m.precision, m.precision
-                    )
+                    StudyMismatch::Precision {
+                        started: m.precision,
+                        this: precision.to_owned(),
+                    }
                 } else {
-                    "its config, members or seed differ from this one".to_owned()
+                    StudyMismatch::Study
                 };
-                return Err(input(format!(
-                    "--resume: {} belongs to another study (study hash {}... in {}, this config gives {}...): {why}; \
-                     resume it with its own config (its study.toml once it finishes), or use another --out",
-                    dir.display(),
-                    &m.study_hash[..m.study_hash.len().min(12)],
-                    mpath.display(),
-                    &study_hash[..12]
-                )));
+                return Err(ResumeError::OtherStudy {
+                    dir: dir.to_owned(),
+                    manifest: mpath,
+                    recorded: m.study_hash,
+                    this: study_hash.to_owned(),
+                    why,
+                }
+                .into());
             }
             if m.shard != options.shard.to_string() {
-                return Err(input(format!(
-                    "--resume: {} holds shard {} (members {}..{}), this run is shard {}; give --shard {}",
-                    dir.display(),
-                    m.shard,
-                    m.member_range[0],
-                    m.member_range[1],
-                    options.shard,
-                    m.shard
-                )));
+                return Err(ResumeError::OtherShard {
+                    dir: dir.to_owned(),
+                    shard: m.shard,
+                    range: m.member_range,
+                    this: options.shard.to_string(),
+                }
+                .into());
             }
             if m.member_range != [range.start, range.end] {
-                return Err(input(format!(
-                    "--resume: {} lists members {}..{} for shard {}, but shard {} of this study is members {}..{}: \
-                     the shard and study agree, the member range does not (the manifest was edited or damaged); \
-                     use --force to start anew in it",
-                    mpath.display(),
-                    m.member_range[0],
-                    m.member_range[1],
-                    m.shard,
-                    options.shard,
-                    range.start,
-                    range.end
-                )));
+                return Err(ResumeError::MemberRange {
+                    manifest: mpath,
+                    recorded: m.member_range,
+                    shard: m.shard,
+                    this: options.shard.to_string(),
+                    range: [range.start, range.end],
+                }
+                .into());
             }
             if m.chunk_size == 0 {
-                return Err(input(format!(
-                    "{}: chunk_size 0; the manifest is damaged, use --force to start anew",
-                    mpath.display()
-                )));
+                return Err(ResumeError::ChunkSizeZero { manifest: mpath }.into());
             }
             Ok(Prior::Resume(Box::new(m)))
         }
     }
 }
 
-fn remove_if_exists(path: &Path) -> Result<(), StudyError> {
+/// Removes `path`; one that is not there is fine.
+pub(crate) fn remove_if_exists(path: &Path) -> Result<(), StudyError> {
     match fs::remove_file(path) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
@@ -1281,25 +1481,28 @@ impl Session {
         let plan = self.plan();
         for k in 0..plan.count() {
             let r = plan.chunk(k);
-            let rec = self.done.get(&r.start).cloned().ok_or_else(|| {
-                StudyError::Run(format!(
-                    "internal: chunk [{}, {}) is not done",
-                    r.start, r.end
-                ))
-            })?;
+            let rec = self
+                .done
+                .get(&r.start)
+                .cloned()
+                .ok_or(RunFailure::ChunkNotDone {
+                    start: r.start,
+                    end: r.end,
+                })?;
             let cpath = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
             match check_file(&cpath, rec.bytes, &rec.sha256) {
                 Ok(data) => {
                     out.write(&data)?;
                     hash.update(&data);
                 }
-                Err(why) => {
+                Err(source) => {
                     self.done.remove(&r.start);
                     self.save()?;
-                    return Err(StudyError::Run(format!(
-                        "{} changed while the study ran: {why}; run again with --resume to recompute it",
-                        cpath.display()
-                    )));
+                    return Err(RunFailure::ChunkChanged {
+                        path: cpath,
+                        source,
+                    }
+                    .into());
                 }
             }
         }

@@ -122,18 +122,10 @@ where
     DB::ErrorType: 'static,
 {
     let n = o.indices.len() as f64;
-    let values = o.indices.iter().flat_map(|r| {
-        [
-            Some(r.S1),
-            r.S1_low,
-            r.S1_high,
-            Some(r.ST),
-            r.ST_low,
-            r.ST_high,
-        ]
-        .into_iter()
-        .flatten()
-    });
+    let values = o
+        .indices
+        .iter()
+        .flat_map(|r| r.values().into_iter().flatten());
     let (lo, hi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let top = hi.min(2.0) + 0.05;
     let bottom = lo.max(-1.0) - 0.05;

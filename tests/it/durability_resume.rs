@@ -199,7 +199,7 @@ fn existing_directories_and_other_studies_are_refused_with_their_remedy() {
     let study = study(t);
     let whole = reference(&study, t);
     let input = |r: Result<StudyReport, StudyError>| match r {
-        Err(StudyError::Input(m)) => m,
+        Err(StudyError::Resume(e)) => e.to_string(),
         other => panic!("expected a refusal, got {other:?}"),
     };
 

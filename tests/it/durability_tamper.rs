@@ -229,7 +229,9 @@ fn a_manifest_with_an_edited_member_range_is_refused_saying_what_differs() {
     )
     .unwrap_err();
     let m = match e {
-        StudyError::Input(m) => m,
+        StudyError::Resume(e @ gearsim::ensemble::run::ResumeError::MemberRange { .. }) => {
+            e.to_string()
+        }
         other => panic!("{other:?}"),
     };
     assert!(
@@ -323,7 +325,10 @@ fn merge_refuses_a_shard_replaced_by_another_seed_or_edited() {
     std::fs::copy(seed2.join("members.csv"), dirs[1].join("members.csv")).unwrap();
     let e = merge_studies(&dirs, &t.join("m1")).unwrap_err();
     let m = e.to_string();
-    assert!(matches!(e, StudyError::Input(_)), "{m}");
+    assert!(
+        matches!(&e, StudyError::Merge(gearsim::ensemble::merge::MergeError::Row { shard, .. }) if shard == "1/3"),
+        "{m}"
+    );
     assert!(
         m.contains("s1/members.csv") && m.contains("shard 1/3") && m.contains("member 30"),
         "{m}"

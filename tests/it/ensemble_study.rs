@@ -126,13 +126,29 @@ fn shards_merge_to_the_unsharded_study_and_bad_merges_are_refused() {
     ];
     let e = merge_studies(&twice, &t.join("bad")).unwrap_err();
     assert!(
-        matches!(&e, StudyError::Input(m) if m.contains("shards overlap") && m.contains("20..40")),
+        matches!(
+            &e,
+            StudyError::Merge(gearsim::ensemble::merge::MergeError::Overlap {
+                range: [20, 40],
+                ..
+            })
+        ) && e.to_string().contains("shards overlap")
+            && e.to_string().contains("20..40"),
         "{e}"
     );
     let gap = vec![shard_dirs[0].clone(), shard_dirs[2].clone()];
     let e = merge_studies(&gap, &t.join("bad")).unwrap_err();
     assert!(
-        matches!(&e, StudyError::Input(m) if m.contains("members 20..40 of the 60 are missing")),
+        matches!(
+            &e,
+            StudyError::Merge(gearsim::ensemble::merge::MergeError::Missing {
+                from: 20,
+                to: 40,
+                members: 60
+            })
+        ) && e
+            .to_string()
+            .contains("members 20..40 of the 60 are missing"),
         "{e}"
     );
     let tail = vec![shard_dirs[0].clone(), shard_dirs[1].clone()];
@@ -676,7 +692,18 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
     })
     .unwrap_err();
     assert!(
-        matches!(&e, CliError::Study(StudyError::Input(m)) if m.contains("members 15..30 of the 30 are missing")),
+        matches!(
+            &e,
+            CliError::Study(StudyError::Merge(
+                gearsim::ensemble::merge::MergeError::Missing {
+                    from: 15,
+                    to: 30,
+                    members: 30
+                }
+            ))
+        ) && e
+            .to_string()
+            .contains("members 15..30 of the 30 are missing"),
         "{e}"
     );
 }
@@ -875,12 +902,15 @@ fn resume_refuses_a_missing_directory_and_starts_in_an_empty_one() {
     let mut notes = Vec::new();
     let missing = t.join("new");
     match resume(&missing, &mut notes) {
-        Err(StudyError::Input(m)) => assert!(
-            m.contains("new does not exist")
-                && m.contains("no study to continue")
-                && m.contains("drop --resume"),
-            "{m}"
-        ),
+        Err(StudyError::Resume(e @ gearsim::ensemble::run::ResumeError::NoDirectory { .. })) => {
+            let m = e.to_string();
+            assert!(
+                m.contains("new does not exist")
+                    && m.contains("no study to continue")
+                    && m.contains("drop --resume"),
+                "{m}"
+            )
+        }
         other => panic!("{other:?}"),
     }
     assert!(!missing.exists(), "the refusal created nothing");

@@ -8,7 +8,7 @@
 //! A cell's members are consecutive, so the file is read once, one cell in
 //! memory at a time.
 
-use super::{field, for_each_row, short, text_table};
+use super::{field, for_each_row, short, text_table, AnalysisError};
 use crate::ensemble::design::GridDesign;
 use crate::metrics::Metrics;
 use crate::stats::{lerp, percentile_ranks, wilson_interval};
@@ -69,7 +69,7 @@ struct Acc {
 }
 
 /// The cells report of the members.csv at `path` of grid design `grid`.
-pub fn analyze(path: &Path, grid: &GridDesign) -> Result<CellsReport, String> {
+pub fn analyze(path: &Path, grid: &GridDesign) -> Result<CellsReport, AnalysisError> {
     let mut cells = Vec::new();
     let mut acc: Option<Acc> = None;
     let nm = Metrics::NAMES.len();
@@ -89,7 +89,6 @@ pub fn analyze(path: &Path, grid: &GridDesign) -> Result<CellsReport, String> {
                 v.push(y);
             }
         }
-        Ok(())
     })?;
     if let Some(a) = acc {
         cells.push(finish(grid, a));

@@ -18,10 +18,11 @@ pub mod regression_report;
 pub mod sobol_report;
 
 use super::design::Design;
+use super::members::{MemberRow, MembersCsvError, MembersReader};
 use super::plan::Study;
 use super::StudyError;
-use crate::metrics::Metrics;
-use std::path::Path;
+use crate::metrics::{Metrics, Status};
+use std::path::{Path, PathBuf};
 
 /// sensitivity.csv: Sobol indices of a `sobol` design.
 pub const SENSITIVITY_CSV: &str = "sensitivity.csv";
@@ -67,13 +68,12 @@ pub(crate) fn write_analysis(dir: &Path, study: &Study) -> Result<(), StudyError
     let mut written: Vec<(&str, String)> = Vec::new();
     match study.design() {
         Design::Sobol { base_samples, .. } => {
-            let r =
-                sobol_report::analyze(&members, &inputs, *base_samples).map_err(StudyError::Run)?;
+            let r = sobol_report::analyze(&members, &inputs, *base_samples)?;
             written.push((SENSITIVITY_CSV, r.to_csv()));
             written.push((SENSITIVITY_JSON, to_json(&r)));
         }
         Design::Grid(g) => {
-            let r = cells::analyze(&members, g).map_err(StudyError::Run)?;
+            let r = cells::analyze(&members, g)?;
             written.push((CELLS_CSV, r.to_csv()));
             // Compact: a map has many cells (one line per cell would not help a reader more).
             let mut json = serde_json::to_string(&r).expect("the cells serialise");
@@ -81,8 +81,7 @@ pub(crate) fn write_analysis(dir: &Path, study: &Study) -> Result<(), StudyError
             written.push((CELLS_JSON, json));
         }
         Design::MonteCarlo if !inputs.is_empty() => {
-            let r = regression_report::analyze(&members, &inputs, study.members())
-                .map_err(StudyError::Run)?;
+            let r = regression_report::analyze(&members, &inputs, study.members())?;
             written.push((REGRESSION_CSV, r.to_csv()));
             written.push((REGRESSION_JSON, to_json(&r)));
         }
@@ -91,20 +90,10 @@ pub(crate) fn write_analysis(dir: &Path, study: &Study) -> Result<(), StudyError
     for name in ANALYSIS_FILES {
         match written.iter().find(|(n, _)| *n == name) {
             Some((_, text)) => super::run::write_file(&dir.join(name), text)?,
-            None => remove_stale(&dir.join(name))?,
+            None => super::run::remove_if_exists(&dir.join(name))?,
         }
     }
     Ok(())
-}
-
-fn remove_stale(path: &Path) -> Result<(), StudyError> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(StudyError::Run(format!(
-            "cannot remove {}: {e}",
-            path.display()
-        ))),
-        _ => Ok(()),
-    }
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> String {
@@ -166,6 +155,25 @@ pub fn tables(dir: &Path) -> Result<String, AnalysisFileError> {
     Ok(out)
 }
 
+/// Why the analysis files of a study could not be computed from its
+/// members.csv (the run failed, not the input).
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// members.csv could not be read.
+    #[error(transparent)]
+    Members(#[from] MembersCsvError),
+    /// members.csv lacks an input column.
+    #[error("{path}: no column {column} (the header is {header})", path = path.display())]
+    NoColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column looked for.
+        column: String,
+        /// The header, comma-separated.
+        header: String,
+    },
+}
+
 /// One row of members.csv as the analyses see it.
 pub(crate) struct Row<'a> {
     /// Member number.
@@ -183,78 +191,42 @@ pub(crate) struct Row<'a> {
 pub(crate) fn for_each_row(
     path: &Path,
     inputs: &[String],
-    mut f: impl FnMut(&Row) -> Result<(), String>,
-) -> Result<(), String> {
-    let name = path.display().to_string();
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .from_path(path)
-        .map_err(|e| format!("cannot open {name}: {e}"))?;
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|e| format!("{name}: cannot read the header: {e}"))?
-        .iter()
-        .map(str::to_owned)
-        .collect();
-    let col = |c: &str| {
-        header
-            .iter()
-            .position(|h| h == c)
-            .ok_or_else(|| format!("{name}: no column {c} (the header is {})", header.join(",")))
-    };
-    let member_col = col("member")?;
-    let status_col = col("status")?;
+    mut f: impl FnMut(&Row),
+) -> Result<(), AnalysisError> {
+    let mut reader = MembersReader::open(path)?;
     let input_cols = inputs
         .iter()
-        .map(|c| col(c))
+        .map(|c| {
+            reader
+                .param_index(c)
+                .ok_or_else(|| AnalysisError::NoColumn {
+                    path: path.to_owned(),
+                    column: c.clone(),
+                    header: reader.header.join(","),
+                })
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let metric_cols = Metrics::NAMES
-        .iter()
-        .map(|c| col(c))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut rec = csv::StringRecord::new();
-    let (mut xs, mut ys) = (
-        vec![0.0; inputs.len()],
-        vec![f64::NAN; metric_cols.len() + 1],
-    );
-    let mut line = 1u64;
-    while reader
-        .read_record(&mut rec)
-        .map_err(|e| format!("{name}: {e}"))?
-    {
-        line += 1;
-        let num = |c: usize| {
-            let field = rec.get(c).unwrap_or("");
-            field.parse::<f64>().map_err(|_| {
-                format!(
-                    "{name}: line {line}, column {} ({}): not a number: {field:?}",
-                    c + 1,
-                    header[c]
-                )
-            })
-        };
-        let member = rec
-            .get(member_col)
-            .unwrap_or("")
-            .parse::<u64>()
-            .map_err(|_| format!("{name}: line {line}: not a member number"))?;
-        let ok = rec.get(status_col) == Some("ok");
+    let mut row = MemberRow::default();
+    let nm = Metrics::NAMES.len();
+    let (mut xs, mut ys) = (vec![0.0; inputs.len()], vec![f64::NAN; nm + 1]);
+    while reader.next_row(&mut row)? {
         for (x, &c) in xs.iter_mut().zip(&input_cols) {
-            *x = num(c)?;
+            *x = row.params[c];
         }
-        ys.fill(f64::NAN);
-        if ok {
-            for (y, &c) in ys.iter_mut().zip(&metric_cols) {
-                *y = num(c)?;
-            }
-            ys[metric_cols.len()] = f64::from(u8::from(ys[IMPACTS_BACK] > 0.0));
-        }
+        let ok = row.status == Status::Ok;
+        // the metrics are NaN unless ok (MemberRow), and so is the indicator
+        ys[..nm].copy_from_slice(&row.metrics);
+        ys[nm] = if ok {
+            f64::from(u8::from(row.metrics[IMPACTS_BACK] > 0.0))
+        } else {
+            f64::NAN
+        };
         f(&Row {
-            member,
+            member: row.member,
             ok,
             inputs: &xs,
             outputs: &ys,
-        })?;
+        });
     }
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! smallest stride that keeps at most that many), so that the result is a
 //! function of members.csv and the study's size alone (shards merge to it).
 
-use super::{field, for_each_row, output_names, short, text_table};
+use super::{field, for_each_row, output_names, short, text_table, AnalysisError};
 use crate::ensemble::sensitivity::{rank_transform, standardized_regression};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -74,7 +74,7 @@ pub fn analyze(
     path: &Path,
     inputs: &[String],
     study_members: u64,
-) -> Result<RegressionReport, String> {
+) -> Result<RegressionReport, AnalysisError> {
     let stride = study_members.div_ceil(REGRESSION_MAX_MEMBERS).max(1);
     let names = output_names();
     let mut x: Vec<Vec<f64>> = vec![Vec::new(); inputs.len()];
@@ -88,7 +88,6 @@ pub fn analyze(
                 c.push(v);
             }
         }
-        Ok(())
     })?;
     let x_rank: Vec<Vec<f64>> = x.iter().map(|c| rank_transform(c)).collect();
     let outputs = names

@@ -6,7 +6,7 @@
 //! diverged) is dropped whole, and so is a base row not wholly in the file
 //! (a shard's edges); the report counts both.
 
-use super::{field, for_each_row, output_names, short, text_table};
+use super::{field, for_each_row, output_names, short, text_table, AnalysisError};
 use crate::ensemble::sensitivity::{sobol_indices, SobolResult, BOOTSTRAP_RESAMPLES};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -72,6 +72,20 @@ pub struct SobolRow {
     pub ST_high: Option<f64>,
 }
 
+impl SobolRow {
+    /// S1, its interval, ST, its interval: the order of sensitivity.csv.
+    pub fn values(&self) -> [Option<f64>; 6] {
+        [
+            Some(self.S1),
+            self.S1_low,
+            self.S1_high,
+            Some(self.ST),
+            self.ST_low,
+            self.ST_high,
+        ]
+    }
+}
+
 /// One base row as read: its members' ok flags and outputs by slot.
 #[derive(Default)]
 struct BaseRow {
@@ -82,7 +96,11 @@ struct BaseRow {
 
 /// The Sobol report of the members.csv at `path` of a Sobol design with
 /// `inputs` and `base_samples` rows.
-pub fn analyze(path: &Path, inputs: &[String], base_samples: u64) -> Result<SobolReport, String> {
+pub fn analyze(
+    path: &Path,
+    inputs: &[String],
+    base_samples: u64,
+) -> Result<SobolReport, AnalysisError> {
     let d = inputs.len();
     let step = d + 2;
     let names = output_names();
@@ -101,7 +119,6 @@ pub fn analyze(path: &Path, inputs: &[String], base_samples: u64) -> Result<Sobo
         for (o, &y) in r.outputs.iter_mut().zip(row.outputs) {
             o[slot] = y;
         }
-        Ok(())
     })?;
     let incomplete = rows.values().filter(|r| r.present != step).count() as u64;
     let usable: Vec<&BaseRow> = rows
@@ -207,15 +224,7 @@ impl SobolReport {
                 continue;
             }
             for r in &o.indices {
-                let v = [
-                    Some(r.S1),
-                    r.S1_low,
-                    r.S1_high,
-                    Some(r.ST),
-                    r.ST_low,
-                    r.ST_high,
-                ]
-                .map(field);
+                let v = r.values().map(field);
                 let _ = writeln!(out, "{},{},{}", o.metric, r.input, v.join(","));
             }
         }
