@@ -104,7 +104,7 @@ pub enum MemberError {
     },
     /// The CPU run failed.
     #[error(transparent)]
-    Simulate(#[from] crate::simulate::SimulateError),
+    Simulate(Box<crate::simulate::SimulateError>),
 }
 
 impl MemberError {
@@ -157,13 +157,13 @@ pub struct ProvenanceError {
 pub enum ProvenanceProblem {
     /// Not TOML.
     #[error("{0}")]
-    Toml(#[source] toml::de::Error),
+    Toml(#[source] Box<toml::de::Error>),
     /// No such table.
     #[error("no [ensemble.provenance] table")]
     Missing,
     /// A table that is not a provenance.
     #[error("[ensemble.provenance]: {0}")]
-    Invalid(#[source] toml::de::Error),
+    Invalid(#[source] Box<toml::de::Error>),
 }
 
 /// A study directory, read: its study and what computed its members.
@@ -406,14 +406,16 @@ fn find_row(file: std::fs::File, i: u64, path: &Path) -> Result<Option<String>, 
 /// study.toml at `path`.
 pub(crate) fn parse_provenance(path: &Path, text: &str) -> Result<Provenance, ProvenanceError> {
     let parse = || {
-        let table: toml::Table = text.parse().map_err(ProvenanceProblem::Toml)?;
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e| ProvenanceProblem::Toml(Box::new(e)))?;
         table
             .get("ensemble")
             .and_then(|e| e.get("provenance"))
             .cloned()
             .ok_or(ProvenanceProblem::Missing)?
             .try_into()
-            .map_err(ProvenanceProblem::Invalid)
+            .map_err(|e| ProvenanceProblem::Invalid(Box::new(e)))
     };
     parse().map_err(|why| ProvenanceError {
         path: path.to_owned(),
@@ -464,7 +466,7 @@ impl Engine {
                 let mut none = |_: &TrajectoryPoint| {};
                 let sink = sink.unwrap_or(&mut none);
                 run_cpu(p, sim, Integrator::Rk4, *precision, sink)
-                    .map_err(|e| MemberError::from(e).into())
+                    .map_err(|e| MemberError::Simulate(Box::new(e)).into())
             }
             // untraced: the study's kernel, as a chunk of one member
             (Engine::Gpu(engine), None) => engine

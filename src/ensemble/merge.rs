@@ -290,7 +290,7 @@ pub enum MergeError {
         line: u64,
         /// What differs.
         #[source]
-        source: ParamColumnsError,
+        source: Box<ParamColumnsError>,
     },
     /// Fewer members than the shard holds.
     #[error(
@@ -695,7 +695,7 @@ fn concatenate(shards: &[ShardDir], out: &mut DurableFile) -> Result<FileRecord,
                     path: src.clone(),
                     shard: shard.clone(),
                     line: expected - a + 2,
-                    source,
+                    source: Box::new(source),
                 })?;
             own.update(&line);
             out.write(&line)?;

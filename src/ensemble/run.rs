@@ -246,14 +246,12 @@ pub enum ResumeError {
          {this}...): {why}; resume it with its own config (its study.toml once it finishes), or use another --out",
         dir = dir.display(),
         recorded = &recorded[..recorded.len().min(12)],
-        manifest = manifest.display(),
+        manifest = dir.join(MANIFEST_JSON).display(),
         this = &this[..12]
     )]
     OtherStudy {
-        /// The directory.
+        /// The directory (its manifest.json tells).
         dir: PathBuf,
-        /// Its manifest.
-        manifest: PathBuf,
         /// The study hash it records.
         recorded: String,
         /// This study's hash.
@@ -323,7 +321,7 @@ pub enum StudyMismatch {
         /// Its precision.
         started: String,
         /// This run's.
-        this: String,
+        this: &'static str,
     },
     /// Same precision, another study.
     #[error("its config, members or seed differ from this one")]
@@ -361,7 +359,7 @@ pub enum RunFailure {
         path: PathBuf,
         /// What changed.
         #[source]
-        source: durable::ChunkFileError,
+        source: Box<durable::ChunkFileError>,
     },
 }
 
@@ -849,7 +847,7 @@ fn inspect(
     dir: &Path,
     options: &StudyOptions,
     study_hash: &str,
-    precision: &str,
+    precision: &'static str,
     range: &Range<u64>,
 ) -> Result<Prior, StudyError> {
     if dir.exists() && !dir.is_dir() {
@@ -909,14 +907,13 @@ fn inspect(
                 let why = if m.precision != precision {
                     StudyMismatch::Precision {
                         started: m.precision,
-                        this: precision.to_owned(),
+                        this: precision,
                     }
                 } else {
                     StudyMismatch::Study
                 };
                 return Err(ResumeError::OtherStudy {
                     dir: dir.to_owned(),
-                    manifest: mpath,
                     recorded: m.study_hash,
                     this: study_hash.to_owned(),
                     why,
@@ -1500,7 +1497,7 @@ impl Session {
                     self.save()?;
                     return Err(RunFailure::ChunkChanged {
                         path: cpath,
-                        source,
+                        source: Box::new(source),
                     }
                     .into());
                 }
