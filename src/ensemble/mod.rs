@@ -86,12 +86,6 @@ pub use summary::{summarize, Summary};
 /// source where there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
-    /// Bad input (the command line exits 2).
-    #[error("{0}")]
-    Input(String),
-    /// The run failed (exit 1); the finished chunks are kept.
-    #[error("{0}")]
-    Run(String),
     /// Stopped by its [`StopFlag`] (SIGINT/SIGTERM) between chunks; the
     /// finished chunks are kept (the command line exits 130).
     #[error("interrupted: {done} of {total} members done")]
@@ -152,6 +146,31 @@ pub enum StudyError {
     /// A device request that cannot be met as asked.
     #[error(transparent)]
     Device(#[from] device::DeviceRequestError),
+
+    // The study directory and what reads it: its lock, a resume, a run's
+    // own failures, the check, the analyses, a member run again, a merge.
+    /// The directory is locked by another process (bad input), or its lock
+    /// could not be taken.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+    /// A directory that cannot be resumed or started in (bad input).
+    #[error(transparent)]
+    Resume(#[from] run::ResumeError),
+    /// The run itself failed (a runner's answer, a chunk changed on disk).
+    #[error(transparent)]
+    Failed(#[from] run::RunFailure),
+    /// The check at dt/2 failed.
+    #[error(transparent)]
+    Check(#[from] check::CheckError),
+    /// The analysis files could not be computed.
+    #[error(transparent)]
+    Analysis(#[from] analysis::AnalysisError),
+    /// A member could not be run again.
+    #[error(transparent)]
+    Member(#[from] member::MemberError),
+    /// Shards that do not merge, or a merge that failed.
+    #[error(transparent)]
+    Merge(#[from] merge::MergeError),
 }
 
 impl From<RunnerError> for StudyError {
@@ -164,21 +183,20 @@ impl StudyError {
     /// Whether the input is at fault (a config, a flag, a directory of
     /// another study) rather than the run (the command line exits 2, not 1).
     pub fn is_bad_input(&self) -> bool {
-        matches!(
-            self,
-            StudyError::Input(_)
-                | StudyError::StudyFile(_)
-                | StudyError::Plan(_)
-                | StudyError::Device(_)
-        )
-    }
-}
-
-impl From<lock::LockError> for StudyError {
-    fn from(e: lock::LockError) -> Self {
-        match e {
-            lock::LockError::Held { .. } => StudyError::Input(e.to_string()),
-            lock::LockError::Io { .. } => StudyError::Run(e.to_string()),
+        match self {
+            StudyError::Lock(e) => matches!(e, lock::LockError::Held { .. }),
+            StudyError::Resume(_) => true,
+            StudyError::StudyFile(_) | StudyError::Plan(_) | StudyError::Device(_) => true,
+            StudyError::Member(e) => e.is_bad_input(),
+            StudyError::Merge(e) => e.is_bad_input(),
+            StudyError::Interrupted { .. }
+            | StudyError::Io { .. }
+            | StudyError::Chunk { .. }
+            | StudyError::Runner(_)
+            | StudyError::MembersCsv(_)
+            | StudyError::Failed(_)
+            | StudyError::Check(_)
+            | StudyError::Analysis(_) => false,
         }
     }
 }

@@ -354,13 +354,6 @@ pub enum StudyTableError {
     Ensemble(#[source] toml::de::Error),
 }
 
-/// The message, for callers that add their own context to it.
-impl From<StudyTableError> for String {
-    fn from(e: StudyTableError) -> String {
-        e.to_string()
-    }
-}
-
 impl StudyConfig {
     /// The `[ensemble]` table of a whole config file's text, if it has one
     /// (the rest of the file is not looked at).

@@ -116,15 +116,10 @@ fn index(r: &SobolRow, kind: Index) -> (f64, Option<f64>, Option<f64>) {
 /// One output's bars: S1 and ST side by side for each input.
 fn draw_panel<DB: Backend>(area: &Area<DB>, o: &SobolOutput) -> Result<(), PlotError> {
     let n = o.indices.len() as f64;
-    let values = o.indices.iter().flat_map(|r| {
-        [Index::First, Index::Total]
-            .into_iter()
-            .flat_map(|kind| {
-                let (v, low, high) = index(r, kind);
-                [Some(v), low, high]
-            })
-            .flatten()
-    });
+    let values = o
+        .indices
+        .iter()
+        .flat_map(|r| r.values().into_iter().flatten());
     let (lo, hi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let top = hi.min(2.0) + 0.05;
     let bottom = lo.max(-1.0) - 0.05;

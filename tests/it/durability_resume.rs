@@ -186,7 +186,7 @@ fn run_in(study: &Study, dir: &Path, existing: Existing) -> Result<StudyReport, 
 /// The message of the refusal `r` must be.
 fn input(r: Result<StudyReport, StudyError>) -> String {
     match r {
-        Err(StudyError::Input(m)) => m,
+        Err(StudyError::Resume(e)) => e.to_string(),
         other => panic!("expected a refusal, got {other:?}"),
     }
 }
