@@ -107,6 +107,12 @@ fn shards_merge_to_the_unsharded_study_and_bad_merges_are_refused() {
     );
     assert_eq!(again.study_hash, whole.study_hash);
 
+    refusals_of_bad_merges(&study, t, &shard_dirs);
+}
+
+/// Overlapping, missing, other-study and other-precision shards of the
+/// three `shard_dirs` of `study` are refused, and nothing is written.
+fn refusals_of_bad_merges(study: &Study, t: &std::path::Path, shard_dirs: &[std::path::PathBuf]) {
     // Overlapping (a shard twice) and missing shards are refused.
     let twice = vec![
         shard_dirs[0].clone(),
@@ -173,7 +179,7 @@ fn shards_merge_to_the_unsharded_study_and_bad_merges_are_refused() {
         ..StudyOptions::new(t.join("f32"))
     };
     run_study(
-        &study,
+        study,
         &options,
         &mut CpuRunner::new(Precision::F32),
         &mut |_, _| {},
