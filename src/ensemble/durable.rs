@@ -154,6 +154,12 @@ pub(crate) fn io_err(
     }
 }
 
+/// The first 12 characters of a hash for a message (all of it when shorter,
+/// or when a hand-edited file put a multi-byte character there).
+pub(crate) fn short_hash(hash: &str) -> &str {
+    hash.get(..12).unwrap_or(hash)
+}
+
 /// SHA-256 (hex) of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     hex(&Sha256::digest(bytes))
@@ -520,6 +526,15 @@ impl Hasher {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn short_hashes_never_cut_a_character() {
+        let hash = sha256_hex(b"x");
+        assert_eq!(short_hash(&hash), &hash[..12]);
+        assert_eq!(short_hash("abc"), "abc");
+        let edited = format!("a{}", "é".repeat(6)); // byte 12 is inside a character
+        assert_eq!(short_hash(&edited), edited);
+    }
 
     #[test]
     fn chunk_plans_and_names() {

@@ -9,7 +9,7 @@
 use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{
-    io_err, DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON,
+    io_err, short_hash, DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON,
 };
 use super::lock::{DirLock, LOCK_FILE};
 use super::member::{parse_provenance, ProvenanceError};
@@ -127,8 +127,8 @@ pub enum MergeError {
     #[error(
         "{dir}: the SHA-256 of members.csv in {MANIFEST_JSON} ({}...) and in {STUDY_TOML} ({}...) differ (one \
          was edited); rerun that shard",
-        &in_manifest[..in_manifest.len().min(12)],
-        &in_study_toml[..in_study_toml.len().min(12)],
+        short_hash(in_manifest),
+        short_hash(in_study_toml),
         dir = dir.display()
     )]
     HashesDiffer {
@@ -153,8 +153,8 @@ pub enum MergeError {
     #[error(
         "{first} and {other} are shards of different studies (study hashes {} and {}: their config, members, \
          seed or precision differ); merge only the shards of one study",
-        &first_hash[..12],
-        &other_hash[..12],
+        short_hash(first_hash),
+        short_hash(other_hash),
         first = first.display(),
         other = other.display()
     )]
@@ -315,8 +315,8 @@ pub enum MergeError {
     #[error(
         "{path} (shard {shard}): its SHA-256 is {}..., the shard recorded {}... when it finished (members.csv \
          was changed since); rerun that shard",
-        &got[..12],
-        &recorded[..recorded.len().min(12)],
+        short_hash(got),
+        short_hash(recorded),
         path = path.display()
     )]
     Changed {

@@ -154,7 +154,7 @@ pub struct StudyReport {
     pub fallback: Option<FallbackRecord>,
 }
 
-use super::durable::io_err as io_error;
+use super::durable::{io_err as io_error, short_hash};
 
 /// Why a study directory cannot be started in or resumed (bad input).
 #[derive(Debug, thiserror::Error)]
@@ -245,9 +245,9 @@ pub enum ResumeError {
         "--resume: {dir} belongs to another study (study hash {recorded}... in {manifest}, this config gives \
          {this}...): {why}; resume it with its own config (its study.toml once it finishes), or use another --out",
         dir = dir.display(),
-        recorded = &recorded[..recorded.len().min(12)],
+        recorded = short_hash(recorded),
         manifest = dir.join(MANIFEST_JSON).display(),
-        this = &this[..12]
+        this = short_hash(this)
     )]
     OtherStudy {
         /// The directory (its manifest.json tells).
