@@ -335,6 +335,32 @@ fn merge_refuses_a_shard_replaced_by_another_seed_or_edited() {
     assert_same_results(&t.join("m3"), &whole);
 }
 
+/// A hash in study.toml edited by hand into text that is not hex (a
+/// multi-byte character where the message cuts it) is refused, not a panic.
+#[test]
+fn merge_refuses_a_hand_edited_hash_without_a_panic() {
+    let (tmp, _, dirs) = seed1_whole_and_shards();
+    let toml_path = dirs[0].join("study.toml");
+    let text = std::fs::read_to_string(&toml_path).unwrap();
+    let start = text.find("members_sha256 = \"").unwrap() + "members_sha256 = \"".len();
+    let end = start + text[start..].find('"').unwrap();
+    let edited = format!("{}a{}{}", &text[..start], "é".repeat(9), &text[end..]);
+    std::fs::write(&toml_path, edited).unwrap();
+    let e = merge_studies(&dirs, &tmp.path().join("m")).unwrap_err();
+    let m = e.to_string();
+    assert!(
+        matches!(
+            &e,
+            StudyError::Merge(gearsim::ensemble::merge::MergeError::HashesDiffer { .. })
+        ),
+        "{m}"
+    );
+    assert!(
+        m.contains("(aééééééééé...)") && m.contains("rerun that shard"),
+        "{m}"
+    );
+}
+
 #[test]
 fn merge_refuses_an_out_dir_holding_files_and_leaves_no_debris_when_it_fails() {
     let (tmp, whole, dirs) = seed1_whole_and_shards();
