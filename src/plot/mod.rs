@@ -41,16 +41,16 @@ pub fn design_figures(
     out_dir: &std::path::Path,
     options: &StudyPlotOptions,
 ) -> Result<(Vec<StudyFigure>, Vec<String>), PlotError> {
-    use crate::ensemble::analysis::{CELLS_JSON, SENSITIVITY_JSON};
+    use crate::ensemble::analysis::{read_report, CELLS_JSON, SENSITIVITY_JSON};
     let to = study::Target {
         dir: out_dir,
         options,
     };
     let (mut figures, mut notes) = (Vec::new(), Vec::new());
-    if let Some(report) = study::read_design_file(dir, SENSITIVITY_JSON)? {
+    if let Some(report) = read_report(dir, SENSITIVITY_JSON)? {
         figures.extend(sensitivity::figures(&report, to, &mut notes)?);
     }
-    if let Some(report) = study::read_design_file(dir, CELLS_JSON)? {
+    if let Some(report) = read_report(dir, CELLS_JSON)? {
         figures.extend(grid::figures(&report, to, &mut notes)?);
     }
     Ok((figures, notes))
@@ -112,6 +112,18 @@ pub enum PlotError {
     /// The embedded font could not be registered.
     #[error("drawing failed: {0}")]
     Font(#[from] FontError),
+}
+
+/// A design file that cannot be read is the plot's file error, one that
+/// does not parse its [`PlotError::DesignFile`].
+impl From<crate::ensemble::analysis::AnalysisFileError> for PlotError {
+    fn from(e: crate::ensemble::analysis::AnalysisFileError) -> Self {
+        use crate::ensemble::analysis::AnalysisFileError;
+        match e {
+            AnalysisFileError::Read { path, source } => PlotError::Io { path, source },
+            AnalysisFileError::Parse { path, source } => PlotError::DesignFile { path, source },
+        }
+    }
 }
 
 /// An embedded font that plotters cannot parse (plotters' own error says

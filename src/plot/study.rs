@@ -521,23 +521,6 @@ pub struct StudyPlotOptions {
     pub svg: bool,
 }
 
-/// The design file `name` (sensitivity.json, cells.json) of the study
-/// directory `dir`; `None` when the study has none.
-pub(crate) fn read_design_file<T: serde::de::DeserializeOwned>(
-    dir: &Path,
-    name: &str,
-) -> Result<Option<T>, PlotError> {
-    let path = dir.join(name);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(PlotError::Io { path, source }),
-    };
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|source| PlotError::DesignFile { path, source })
-}
-
 /// Where a study's figures go: the output directory, and whether each
 /// figure is written as SVG too.
 #[derive(Clone, Copy)]

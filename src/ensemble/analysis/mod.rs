@@ -125,31 +125,34 @@ pub enum AnalysisFileError {
     },
 }
 
+/// The analysis file `name` (sensitivity.json, regression.json,
+/// cells.json) of the study directory `dir`; `None` when the study has none.
+pub fn read_report<T: serde::de::DeserializeOwned>(
+    dir: &Path,
+    name: &str,
+) -> Result<Option<T>, AnalysisFileError> {
+    let path = dir.join(name);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(AnalysisFileError::Read { path, source }),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|source| AnalysisFileError::Parse { path, source })
+}
+
 /// The tables of the analysis files in `dir` (empty when it has none), for
 /// the terminal.
 pub fn tables(dir: &Path) -> Result<String, AnalysisFileError> {
-    fn report<T: serde::de::DeserializeOwned>(
-        dir: &Path,
-        name: &str,
-    ) -> Result<Option<T>, AnalysisFileError> {
-        let path = dir.join(name);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(AnalysisFileError::Read { path, source }),
-        };
-        serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|source| AnalysisFileError::Parse { path, source })
-    }
     let mut out = String::new();
-    if let Some(r) = report::<sobol_report::SobolReport>(dir, SENSITIVITY_JSON)? {
+    if let Some(r) = read_report::<sobol_report::SobolReport>(dir, SENSITIVITY_JSON)? {
         out.push_str(&r.table());
     }
-    if let Some(r) = report::<regression_report::RegressionReport>(dir, REGRESSION_JSON)? {
+    if let Some(r) = read_report::<regression_report::RegressionReport>(dir, REGRESSION_JSON)? {
         out.push_str(&r.table());
     }
-    if let Some(r) = report::<cells::CellsReport>(dir, CELLS_JSON)? {
+    if let Some(r) = read_report::<cells::CellsReport>(dir, CELLS_JSON)? {
         out.push_str(&r.table());
     }
     Ok(out)
