@@ -11,7 +11,7 @@
 //! cargo run --release --example measure -- gpu-throughput [MEMBERS STEPS]
 //! ```
 
-use gearsim::bench::{bench_members, bench_sim};
+use gearsim::bench::{bench_members, bench_sim, member_steps_per_s};
 use gearsim::ensemble::members::{MemberRow, MembersReader};
 use gearsim::ensemble::{run_study, CpuRunner, Study, StudyOptions, StudyReport};
 use gearsim::gpu::{enumerate_adapters, AdapterReport, GpuEngine, GpuOptions};
@@ -168,7 +168,7 @@ fn cpu_seconds() -> f64 {
 
 /// (member-steps per wall second, per CPU second of this process) of the
 /// bench study on `adapter`.
-fn member_steps_per_s(
+fn gpu_rates(
     adapter: &wgpu::Adapter,
     workgroup_size: u32,
     members: usize,
@@ -187,10 +187,10 @@ fn member_steps_per_s(
     let started = Instant::now();
     let cpu = cpu_seconds();
     engine.run_members(&list, &bench_sim(steps)).expect("a run");
-    let work = members as f64 * steps as f64;
+    let (wall_s, cpu_s) = (started.elapsed().as_secs_f64(), cpu_seconds() - cpu);
     (
-        work / started.elapsed().as_secs_f64(),
-        work / (cpu_seconds() - cpu),
+        member_steps_per_s(members, steps, wall_s),
+        member_steps_per_s(members, steps, cpu_s),
     )
 }
 
@@ -208,7 +208,7 @@ fn gpu_workgroups(members: usize, steps: usize, repeat: usize) {
         for wg in [8, 16, 32, 64, 128, 256] {
             let (mut wall, mut cpu) = (0.0f64, 0.0f64);
             for _ in 0..repeat {
-                let (w, c) = member_steps_per_s(&adapter, wg, members, steps as u64);
+                let (w, c) = gpu_rates(&adapter, wg, members, steps as u64);
                 wall = wall.max(w);
                 cpu = cpu.max(c);
             }
@@ -226,7 +226,7 @@ fn gpu_throughput(members: usize, steps: usize) {
     for adapter in enumerate_adapters(wgpu::Backends::all()) {
         let label = AdapterReport::of(&adapter).label();
         let wg = gearsim::gpu::DEFAULT_WORKGROUP_SIZE;
-        let (wall, cpu) = member_steps_per_s(&adapter, wg, members, steps as u64);
+        let (wall, cpu) = gpu_rates(&adapter, wg, members, steps as u64);
         println!(
             "{label}: {wall:.3e} member-steps/s wall, {cpu:.3e} per CPU second ({members} members x {steps} steps, load {})",
             load()

@@ -20,7 +20,8 @@
 //   MemberParams + Uniforms     model::MemberConsts, SimSettings, Forcing
 //   MemberMetrics               integrate::step_metrics::StepMetrics
 //   Mode, Contact, Derivative   model::{Mode, Contact, Derivative}
-//   StepTorques, ForceCubic     integrate::rk4::{StepTorques, ForceCubic}
+//   StepTorques                 integrate::torques::StepTorques
+//   ForceCubic                  integrate::rk4::ForceCubic
 //   sin_cos_real, pow_real      model::elementary::{sin_cos, pow}
 //   STATUS_*                    gpu::layout::STATUS_*
 //
@@ -235,7 +236,7 @@ const PHASE_TABLE_VEC4S: u32 = 2048u;
 // function variables of `advance`, handed down by value or pointer. On
 // llvmpipe/lavapipe a `var<private>` struct is kept in memory and every
 // access is a masked load or store per SIMD group: the same kernel with
-// private variables ran 5x slower on lavapipe (measured with tests/it/gpu_bench.rs).
+// private variables ran 5x slower on lavapipe (measured with examples/measure.rs).
 
 // ---------------------------------------------------------------------------
 // Elementary functions from basic operations (the same in f32 and f64).

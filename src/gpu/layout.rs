@@ -295,11 +295,10 @@ impl<R: GpuReal> Forcing<R> {
 
 impl<R: GpuReal> MemberParams<R> {
     /// The kernel's parameters of `p`, converted exactly as the CPU path
-    /// converts them (`PairParams::consts`, `Rk4Member::new`).
+    /// converts them (`PairParams::consts`, `integrate::initial_state`).
     pub fn from_pair(p: &PairParams, trace_slot: i32) -> Self {
         let c = p.consts::<R>();
-        let [w1, w2] = p.initial_omega_rad_s;
-        let rb = p.mesh.base_radius_m;
+        let start = crate::integrate::initial_state::<R>(p);
         MemberParams {
             backlash: c.backlash,
             hertz_stiffness: c.hertz_stiffness,
@@ -307,8 +306,8 @@ impl<R: GpuReal> MemberParams<R> {
             rb2_over_j2: c.rb2_over_j2,
             inv_j1: c.inv_j1,
             inv_effective_mass: c.inv_effective_mass,
-            initial_v: R::c(rb[0] * w1 - rb[1] * w2),
-            initial_omega1: R::c(w1),
+            initial_v: start.v,
+            initial_omega1: start.omega1,
             torque1: Forcing::from_model(&c.torque[0]),
             torque2: Forcing::from_model(&c.torque[1]),
             trace_slot,

@@ -1061,15 +1061,15 @@ impl GpuEngine {
             set,
             members,
             part,
+            traced,
             mut uniforms,
             sim,
-            ..
         } = job;
         let n = part.len() as u32;
         let steps = sim.steps as u32;
         let every = uniforms.output_every_steps;
         // no rows after t = 0 without an interval
-        let traced = if every == 0 { &[][..] } else { job.traced };
+        let traced = if every == 0 { &[][..] } else { traced };
         let (advance, spec) = self.advance_pipeline::<R>(members, part, !traced.is_empty());
         let max_steps = self.max_steps_per_dispatch::<R>(spec.phase_table, traced.len(), every)?;
         let capacity = if traced.is_empty() {

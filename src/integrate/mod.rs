@@ -108,8 +108,31 @@ pub fn initial_state<T: Real>(params: &PairParams) -> State<T> {
 }
 
 /// The trajectory row at t = 0 in precision `T`: [`initial_state`] in the
-/// gap, the first row of every trajectory on the CPU and the GPU.
+/// gap. The GPU's t = 0 rows; equal to the CPU's first row,
+/// `Rk4Member::new(params).observe(dt)`.
 pub fn initial_point<T: Real>(params: &PairParams) -> TrajectoryPoint {
     let consts = params.consts::<T>();
     TrajectoryPoint::observe(&consts, &Mode::gap(), &initial_state(params), 0, 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::rk4::Rk4Member;
+
+    /// The GPU's t = 0 row is the CPU's first row, bit for bit.
+    #[test]
+    fn initial_point_is_the_first_rk4_row() {
+        let mut p = PairParams::paper_pair();
+        p.initial_omega_rad_s = [104.7, 26.1];
+        let dt = 1e-6;
+        assert_eq!(
+            initial_point::<f64>(&p),
+            Rk4Member::<f64>::new(&p).observe(dt)
+        );
+        assert_eq!(
+            initial_point::<f32>(&p),
+            Rk4Member::<f32>::new(&p).observe(dt)
+        );
+    }
 }

@@ -1,6 +1,7 @@
 //! The metrics window's accumulators, exact in time.
 
 use super::dopri::DpStep;
+use crate::integrate::step_metrics::side_index;
 use crate::metrics::{Metrics, Status};
 use crate::model::Side;
 
@@ -31,10 +32,10 @@ impl Acc {
         self.max_penetration = self.max_penetration.max(penetration);
     }
 
-    /// Merges a piece of duration `h` on `side` starting at S = `s0`.
+    /// Merges the piece `st` (its duration and quadratures) on `side`.
     pub(super) fn piece(&mut self, side: Side, st: &DpStep) {
         let h = st.h;
-        self.side_time[(side.sigma() + 1) as usize].add(h);
+        self.side_time[side_index(side)].add(h);
         self.dissipated.add(st.quad[2]);
         if h <= 0.0 {
             return;
