@@ -35,6 +35,13 @@ impl Precision {
             Precision::F64 => "f64",
         }
     }
+
+    /// The precision [`Precision::name`] names (`None` for any other text).
+    pub fn from_name(name: &str) -> Option<Precision> {
+        [Precision::F32, Precision::F64]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
 }
 
 /// Why [`run_cpu`] cannot run a member.

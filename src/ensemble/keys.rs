@@ -253,7 +253,6 @@ pub enum StudyFileError {
 
 use super::plan::PlanError;
 use super::study::StudyConfig;
-use super::StudyError;
 use crate::config::{Config, ConfigError, PerGear};
 use std::path::{Path, PathBuf};
 
@@ -310,26 +309,6 @@ pub fn config_toml(config: &Config) -> String {
     config.to_toml_string()
 }
 
-/// Reads a study config file: the config (validated, without `[ensemble]`)
-/// and its `[ensemble]` table if it has one.
-///
-/// The `[ensemble]` tables are read by [`StudyConfig::from_toml_str`]; the
-/// rest is parsed by [`Config::from_toml_str`] with the ensemble lines
-/// blanked out, so that its error positions are those of the file.
-pub fn load_study_config(path: &Path) -> Result<(Config, Option<StudyConfig>), StudyError> {
-    load_study_text(path).map(|(_, config, ensemble)| (config, ensemble))
-}
-
-/// [`load_study_config`] and the file's text (to locate later refusals).
-pub(crate) fn load_study_text(
-    path: &Path,
-) -> Result<(String, Config, Option<StudyConfig>), StudyError> {
-    let text = read_study_config(path)?;
-    let (config, ensemble) =
-        parse_study_text(&text).map_err(|e| StudyFileError::Refused(e.in_file(path)))?;
-    Ok((text, config, ensemble))
-}
-
 /// The text of the study config file `path`.
 pub(crate) fn read_study_config(path: &Path) -> Result<String, StudyFileError> {
     std::fs::read_to_string(path).map_err(|source| StudyFileError::Read {
@@ -340,6 +319,10 @@ pub(crate) fn read_study_config(path: &Path) -> Result<String, StudyFileError> {
 
 /// A study config's text: the config (validated, without `[ensemble]`) and
 /// its `[ensemble]` table if it has one, refusals located in `text`.
+///
+/// The `[ensemble]` tables are read by [`StudyConfig::from_toml_str`]; the
+/// rest is parsed by [`Config::from_toml_str`] with the ensemble lines
+/// blanked out, so that its error positions are those of the file.
 pub(crate) fn parse_study_text(text: &str) -> Result<(Config, Option<StudyConfig>), ConfigError> {
     Config::check_syntax(text)?;
     let ensemble = parse_ensemble(text)?;

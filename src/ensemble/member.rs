@@ -217,22 +217,19 @@ impl StudyDir {
             dir: dir.to_owned(),
             why,
         };
-        let text = std::fs::read_to_string(&path).map_err(|source| {
-            not_a_study(match source.kind() {
+        let (_, provenance, study) = read_study_toml(dir).map_err(|problem| match problem {
+            StudyTomlProblem::Read(source) => not_a_study(match source.kind() {
                 std::io::ErrorKind::NotFound => NotAStudyReason::NoStudyToml,
-                _ => NotAStudyReason::Unreadable {
-                    path: path.clone(),
-                    source,
-                },
+                _ => NotAStudyReason::Unreadable { path, source },
             })
+            .into(),
+            StudyTomlProblem::NoProvenance => {
+                not_a_study(NotAStudyReason::NoProvenance { path }).into()
+            }
+            StudyTomlProblem::Provenance(e) => MemberError::from(e).into(),
+            StudyTomlProblem::Hash => MemberError::StudyHash { path }.into(),
+            StudyTomlProblem::Study(e) => e,
         })?;
-        let (resolved, rest) = split_study_toml(&text)
-            .ok_or_else(|| not_a_study(NotAStudyReason::NoProvenance { path: path.clone() }))?;
-        let provenance = parse_provenance(&path, rest).map_err(MemberError::from)?;
-        if super::plan::study_hash(resolved, &provenance.precision) != provenance.study_hash {
-            return Err(MemberError::StudyHash { path }.into());
-        }
-        let study = Study::load(&path, None, None)?;
         let manifest = Manifest::read(dir).ok().flatten();
         Ok(StudyDir {
             dir: dir.to_owned(),
@@ -260,11 +257,8 @@ impl StudyDir {
     /// the provenance; an error when neither tells.
     pub fn member_device(&self, i: u64) -> Result<MemberDevice, StudyError> {
         let from = |device: &str, adapter: &str, precision: &str, chunk| {
-            let precision = match precision {
-                "f32" => Precision::F32,
-                "f64" => Precision::F64,
-                other => return Err(MemberError::Precision(other.to_owned()).into()),
-            };
+            let precision = Precision::from_name(precision)
+                .ok_or_else(|| MemberError::Precision(precision.to_owned()))?;
             Ok(MemberDevice {
                 device: device.to_owned(),
                 adapter: adapter.to_owned(),
@@ -400,6 +394,36 @@ fn find_row(file: std::fs::File, i: u64, path: &Path) -> Result<Option<String>, 
             return Ok(Some(line));
         }
     }
+}
+
+/// Why a study directory's study.toml cannot be taken as it is; each caller
+/// (member, merge) words it in its own errors.
+pub(crate) enum StudyTomlProblem {
+    /// It cannot be read.
+    Read(std::io::Error),
+    /// It has no `[ensemble.provenance]` table.
+    NoProvenance,
+    /// Its provenance is not one.
+    Provenance(ProvenanceError),
+    /// Its study hash is not its text's (it was edited).
+    Hash,
+    /// The study it describes is refused.
+    Study(StudyError),
+}
+
+/// The study.toml of the study directory `dir`, checked: its resolved
+/// part (the text before the provenance), its provenance and its study,
+/// read once.
+pub(crate) fn read_study_toml(dir: &Path) -> Result<(String, Provenance, Study), StudyTomlProblem> {
+    let path = dir.join(STUDY_TOML);
+    let text = std::fs::read_to_string(&path).map_err(StudyTomlProblem::Read)?;
+    let (resolved, rest) = split_study_toml(&text).ok_or(StudyTomlProblem::NoProvenance)?;
+    let provenance = parse_provenance(&path, rest).map_err(StudyTomlProblem::Provenance)?;
+    if super::plan::study_hash(resolved, &provenance.precision) != provenance.study_hash {
+        return Err(StudyTomlProblem::Hash);
+    }
+    let study = Study::load_text(&path, &text, None, None).map_err(StudyTomlProblem::Study)?;
+    Ok((resolved.to_owned(), provenance, study))
 }
 
 /// The `[ensemble.provenance]` table of the TOML `text`, the tail of the

@@ -12,11 +12,11 @@ use super::durable::{
     io_err, short_hash, DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON,
 };
 use super::lock::{DirLock, LOCK_FILE};
-use super::member::{parse_provenance, ProvenanceError};
-use super::plan::{study_hash, ParamColumnsError, Study};
+use super::member::{read_study_toml, ProvenanceError, StudyTomlProblem};
+use super::plan::{ParamColumnsError, Study};
 use super::run::{
-    remove_if_exists, split_study_toml, study_toml, write_file, write_summaries, MEMBERS_CSV,
-    STUDY_TOML, SUMMARY_CSV, SUMMARY_JSON,
+    remove_if_exists, study_toml, write_file, write_summaries, MEMBERS_CSV, STUDY_TOML,
+    SUMMARY_CSV, SUMMARY_JSON,
 };
 use super::study::{DeviceShare, Provenance};
 use super::summary::Summary;
@@ -355,25 +355,25 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
         }
     }
     let path = dir.join(STUDY_TOML);
-    let text = fs::read_to_string(&path).map_err(|source| MergeError::NoStudyToml {
-        path: path.clone(),
-        dir: dir.to_owned(),
-        source,
+    let (resolved, provenance, study) = read_study_toml(dir).map_err(|problem| match problem {
+        StudyTomlProblem::Read(source) => MergeError::NoStudyToml {
+            path,
+            dir: dir.to_owned(),
+            source,
+        }
+        .into(),
+        StudyTomlProblem::NoProvenance => MergeError::NoProvenance { path }.into(),
+        StudyTomlProblem::Provenance(e) => MergeError::from(e).into(),
+        StudyTomlProblem::Hash => MergeError::StudyHash { path }.into(),
+        StudyTomlProblem::Study(e) => e,
     })?;
-    let (resolved, rest) =
-        split_study_toml(&text).ok_or_else(|| MergeError::NoProvenance { path: path.clone() })?;
-    let provenance = parse_provenance(&path, rest).map_err(MergeError::from)?;
-    if study_hash(resolved, &provenance.precision) != provenance.study_hash {
-        return Err(MergeError::StudyHash { path }.into());
-    }
-    let study = Study::load(&path, None, None)?;
     let members_sha256 = recorded_hash(dir, manifest.as_ref(), &provenance)?;
     if let Some(m) = &manifest {
         verify_check(dir, m)?;
     }
     Ok(ShardDir {
         dir: dir.to_owned(),
-        resolved: resolved.to_owned(),
+        resolved,
         provenance,
         study,
         members_sha256,

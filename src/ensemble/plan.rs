@@ -467,7 +467,18 @@ impl Study {
     /// `members` and `seed` overridden where given.
     pub fn load(path: &Path, members: Option<u64>, seed: Option<u64>) -> Result<Study, StudyError> {
         let text = keys::read_study_config(path)?;
-        Study::from_toml_str(&text, members, seed).map_err(|e| match e {
+        Study::load_text(path, &text, members, seed)
+    }
+
+    /// [`Study::load`] of the `text` already read from `path` (refusals
+    /// name `path`).
+    pub(crate) fn load_text(
+        path: &Path,
+        text: &str,
+        members: Option<u64>,
+        seed: Option<u64>,
+    ) -> Result<Study, StudyError> {
+        Study::from_toml_str(text, members, seed).map_err(|e| match e {
             StudyTextError::Config(e) => StudyFileError::Refused(e.in_file(path)).into(),
             StudyTextError::Study(e) => e,
         })
@@ -575,9 +586,13 @@ impl Study {
         let total = self.ensemble.members;
         let mut cfg = self.config.clone();
         let mut values = Vec::with_capacity(self.columns.len());
+        let cell = match &self.design {
+            Design::Grid(g) => g.axis_indices(g.cell_of(i)),
+            _ => Vec::new(),
+        };
         for (c, v) in self.vary.iter().enumerate() {
             let x = match (v.axis, &self.design) {
-                (Some(q), Design::Grid(g)) => g.axes[q].values[g.axis_indices(g.cell_of(i))[q]],
+                (Some(q), Design::Grid(g)) => g.axes[q].values[cell[q]],
                 _ => v
                     .dist
                     .sample(seed, self.stream_member(i, c), total, v.param_index)

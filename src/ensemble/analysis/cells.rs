@@ -8,10 +8,10 @@
 //! A cell's members are consecutive, so the file is read once, one cell in
 //! memory at a time.
 
-use super::{field, for_each_row, short, text_table, AnalysisError};
+use super::{field, for_each_row, short, text_table, AnalysisError, IMPACTS_BACK};
 use crate::ensemble::design::GridDesign;
 use crate::metrics::Metrics;
-use crate::stats::{lerp, percentile_ranks, wilson_interval};
+use crate::stats::{quantile, wilson_interval};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -111,7 +111,7 @@ pub fn analyze(path: &Path, grid: &GridDesign) -> Result<CellsReport, AnalysisEr
 /// The statistics of one cell.
 fn finish(grid: &GridDesign, mut a: Acc) -> Cell {
     let ok = a.values[0].len() as u64;
-    let rattling = a.values[1].iter().filter(|&&v| v > 0.0).count() as u64;
+    let rattling = a.values[IMPACTS_BACK].iter().filter(|&&v| v > 0.0).count() as u64;
     let metrics = a.values.iter_mut().map(|v| statistics(v)).collect();
     Cell {
         cell: a.cell,
@@ -131,11 +131,12 @@ fn statistics(v: &mut [f64]) -> [Option<f64>; 4] {
     }
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     v.sort_by(f64::total_cmp);
-    let at = |p: f64| {
-        let (lo, hi, t) = percentile_ranks(v.len() as u64, p);
-        Some(lerp(v[lo as usize], v[hi as usize], t))
-    };
-    [Some(mean), at(5.0), at(50.0), at(95.0)]
+    [
+        Some(mean),
+        quantile(v, 0.05),
+        quantile(v, 0.5),
+        quantile(v, 0.95),
+    ]
 }
 
 /// `x` with at most 6 decimals for the table (0.30000000000000004 as 0.3);

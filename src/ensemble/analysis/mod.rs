@@ -58,7 +58,7 @@ pub fn output_names() -> Vec<&'static str> {
 }
 
 /// Index of impacts_back in [`Metrics::NAMES`].
-const IMPACTS_BACK: usize = 1;
+pub(crate) const IMPACTS_BACK: usize = 1;
 
 /// Writes the files of `study`'s design for the members.csv in `dir` and
 /// removes those of other designs (stale from an earlier study there).
