@@ -23,7 +23,10 @@ fn _gearsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::analysis_files, m)?)?;
     m.add_function(wrap_pyfunction!(table::read_columns, m)?)?;
     m.add_function(wrap_pyfunction!(member::member, m)?)?;
-    m.add("TRAJECTORY_COLUMNS", gearsim::output::TRAJECTORY_HEADER.to_vec())?;
+    m.add(
+        "TRAJECTORY_COLUMNS",
+        gearsim::output::TRAJECTORY_HEADER.to_vec(),
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

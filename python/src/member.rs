@@ -2,7 +2,7 @@
 //! device and precision that computed it, as `gearsim member` does.
 
 use crate::errors::{input_error, study_error};
-use crate::single::{metrics_json, Columns};
+use crate::single::Columns;
 use gearsim::ensemble::member::StudyDir;
 use gearsim::integrate::TrajectoryPoint;
 use pyo3::prelude::*;
@@ -51,7 +51,7 @@ pub fn member(
     let d = PyDict::new(py);
     d.set_item(
         "metrics_json",
-        (!jammed).then(|| metrics_json(&run.metrics)),
+        (!jammed).then(|| gearsim::output::metrics_json(&run.metrics)),
     )?;
     d.set_item("status", run.metrics.status.name())?;
     d.set_item(

@@ -26,9 +26,14 @@ pub fn single_config(py: Python<'_>, source: &Source) -> PyResult<Config> {
     })
 }
 
-/// Whether the text has an `[ensemble]` table (a study config).
-fn is_study(text: &str) -> bool {
-    toml::from_str::<toml::Table>(text).is_ok_and(|t| t.contains_key("ensemble"))
+/// The text as a TOML table, if it is TOML (the checks then say why not).
+fn toml_table(text: &str) -> Option<toml::Table> {
+    toml::from_str(text).ok()
+}
+
+/// Whether the table has an `[ensemble]` table (a study config).
+fn is_study(table: Option<&toml::Table>) -> bool {
+    table.is_some_and(|t| t.contains_key("ensemble"))
 }
 
 /// Reads and checks a config file (one run, or a study with `[ensemble]`),
@@ -36,22 +41,22 @@ fn is_study(text: &str) -> bool {
 #[pyfunction]
 pub fn load_config(py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
     let source = source_of(py, path)?;
-    if is_study(&source.text) {
+    let table = toml_table(&source.text);
+    if is_study(table.as_ref()) {
         Study::from_toml_str(&source.text, None, None)
             .map_err(|e| study_text_error(py, e, &source.origin))?;
     } else {
         single_config(py, &source)?;
     }
-    let value: toml::Value = toml::from_str(&source.text)
-        .map_err(|e| input_error(py, &format!("cannot read the config as TOML: {e}")))?;
-    to_python(py, &value)
+    let table = table.ok_or_else(|| input_error(py, "cannot read the config as TOML"))?;
+    to_python(py, &toml::Value::Table(table))
 }
 
 /// Checks a config (path or dict) without running it; raises ConfigError.
 #[pyfunction]
 pub fn check_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<bool> {
     let source = source_of(py, config)?;
-    if is_study(&source.text) {
+    if is_study(toml_table(&source.text).as_ref()) {
         Study::from_toml_str(&source.text, None, None)
             .map_err(|e| study_text_error(py, e, &source.origin))?;
         return Ok(true);
@@ -62,15 +67,15 @@ pub fn check_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<bool>
 
 /// `"f32"` / `"f64"` as a [`Precision`] (`None`: the device's default).
 pub fn parse_precision(py: Python<'_>, p: Option<&str>) -> PyResult<Option<Precision>> {
-    match p {
-        None => Ok(None),
-        Some("f64") => Ok(Some(Precision::F64)),
-        Some("f32") => Ok(Some(Precision::F32)),
-        Some(other) => Err(input_error(
-            py,
-            &format!("precision {other:?} is not known; use \"f32\" or \"f64\""),
-        )),
-    }
+    p.map(|name| {
+        Precision::from_name(name).ok_or_else(|| {
+            input_error(
+                py,
+                &format!("precision {name:?} is not known; use \"f32\" or \"f64\""),
+            )
+        })
+    })
+    .transpose()
 }
 
 /// `"rk4"` / `"adaptive"` as an [`Integrator`].
@@ -125,11 +130,6 @@ impl Columns {
         dict.set_item(names[9], PyArray1::from_vec(py, self.pairs))?;
         Ok(dict.unbind())
     }
-}
-
-/// The metrics as JSON text (`gearsim run --metrics`'s, without its newline).
-pub fn metrics_json(m: &gearsim::metrics::Metrics) -> String {
-    gearsim::output::metrics_json(m)
 }
 
 /// Runs one config: returns (metrics JSON, trajectory dict, device line).
@@ -195,7 +195,11 @@ pub fn run(
         RunFailure::Input(m) => input_error(py, &m),
         RunFailure::Device(m) => device_error(py, &m),
     })?;
-    Ok((metrics_json(&metrics), columns.into_dict(py)?, line))
+    Ok((
+        gearsim::output::metrics_json(&metrics),
+        columns.into_dict(py)?,
+        line,
+    ))
 }
 
 /// Why a run failed, carried out of the GIL-free section.

@@ -3,7 +3,7 @@
 //! reporting progress.
 
 use crate::convert::source_of;
-use crate::errors::{device_error, input_error, run_error, study_error, study_text_error, Origin};
+use crate::errors::{device_error, input_error, run_error, study_error, study_text_error};
 use crate::single::parse_precision;
 use gearsim::ensemble::size::StudySize;
 use gearsim::ensemble::{
@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use std::time::Duration;
 
 /// How often the calling thread looks for Ctrl-C and draws progress.
@@ -147,7 +147,7 @@ fn work(
 
 /// Hands progress and notes to the Python callback `(done, total, phase,
 /// notes)`; phase is "checked" or "members".
-fn report(py: Python<'_>, callback: Option<&Bound<'_, PyAny>>, p: &Progress) -> PyResult<()> {
+fn report(callback: Option<&Bound<'_, PyAny>>, p: &Progress) -> PyResult<()> {
     let notes = p.take_notes();
     let Some(callback) = callback else {
         return Ok(());
@@ -162,7 +162,6 @@ fn report(py: Python<'_>, callback: Option<&Bound<'_, PyAny>>, p: &Progress) -> 
         p.total.load(Ordering::Relaxed),
     );
     callback.call1((done, total, phase, notes))?;
-    let _ = py;
     Ok(())
 }
 
@@ -178,7 +177,7 @@ fn run_watched(
     allow_large: bool,
     callback: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Result<StudyReport, Failure>> {
-    let progress = Arc::new(Progress::default());
+    let progress = Progress::default();
     std::thread::scope(|scope| {
         let worker = scope.spawn(|| work(study, options, device, allow_large, &progress));
         let mut interrupt: Option<PyErr> = None;
@@ -189,7 +188,7 @@ fn run_watched(
             }
             let seen = py
                 .check_signals()
-                .and_then(|()| report(py, callback, &progress));
+                .and_then(|()| report(callback, &progress));
             if let Err(e) = seen {
                 // KeyboardInterrupt (or a failing callback): stop between chunks
                 options.stop.stop();
@@ -205,7 +204,7 @@ fn run_watched(
         if let Some(e) = interrupt {
             return Err(e);
         }
-        report(py, callback, &progress)?;
+        report(callback, &progress)?;
         Ok(outcome)
     })
 }
@@ -216,11 +215,10 @@ fn load_study(
     config: &Bound<'_, PyAny>,
     members: Option<u64>,
     seed: Option<u64>,
-) -> PyResult<(Study, Origin)> {
+) -> PyResult<Study> {
     let source = source_of(py, config)?;
-    let study = Study::from_toml_str(&source.text, members, seed)
-        .map_err(|e| study_text_error(py, e, &source.origin))?;
-    Ok((study, source.origin))
+    Study::from_toml_str(&source.text, members, seed)
+        .map_err(|e| study_text_error(py, e, &source.origin))
 }
 
 /// Runs a study into `out_dir`; returns a dict of what was done.
@@ -241,7 +239,7 @@ pub fn run_study(
     allow_large: bool,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Py<PyDict>> {
-    let (study, _) = load_study(py, config, members, seed)?;
+    let study = load_study(py, config, members, seed)?;
     let existing = match existing {
         "refuse" => Existing::Refuse,
         "resume" => Existing::Resume,

@@ -2,7 +2,6 @@
 
 use super::CliError;
 use crate::bench::{DeviceChoice, PrecisionChoice};
-use clap::builder::TypedValueParser;
 use std::process::ExitCode;
 
 /// `--device` of `gearsim bench`: the library's [`DeviceChoice`].
@@ -60,14 +59,14 @@ pub const BENCH_MAX_REPEAT: u64 = 1000;
 pub struct BenchArgs {
     /// all: the CPU (1 thread and all threads) and every GPU adapter; cpu;
     /// gpu: every GPU adapter (and the CPU reference row, all threads f64).
-    #[arg(long, default_value = "all", value_parser = clap::builder::EnumValueParser::<BenchDeviceArg>::new().map(crate::bench::DeviceChoice::from))]
+    #[arg(long, default_value = "all", value_parser = super::enum_parser::<BenchDeviceArg, DeviceChoice>())]
     pub device: DeviceChoice,
     /// Only the GPU adapters whose name contains this text (case-insensitive)
     /// or whose backend it names (vulkan, gl, metal, dx12).
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
     /// Working precisions; f64 on a GPU only where the adapter offers SHADER_F64.
-    #[arg(long, default_value = "all", value_parser = clap::builder::EnumValueParser::<BenchPrecisionArg>::new().map(crate::bench::PrecisionChoice::from))]
+    #[arg(long, default_value = "all", value_parser = super::enum_parser::<BenchPrecisionArg, PrecisionChoice>())]
     pub precision: PrecisionChoice,
     /// Members of the bench study (see `gearsim::bench`).
     #[arg(

@@ -45,7 +45,7 @@ pub struct EnsembleArgs {
     pub adapter: Option<String>,
     /// Working precision [default: f64 on the CPU, f32 on the GPU]. Part of
     /// the study: shards of different precisions do not merge.
-    #[arg(long, value_parser = super::precision_parser())]
+    #[arg(long, value_parser = super::enum_parser::<super::PrecisionArg, Precision>())]
     pub precision: Option<Precision>,
     /// Members of the whole study (overrides ensemble.members; a sobol or grid
     /// design has its own count, which N must equal).

@@ -20,7 +20,7 @@ mod progress;
 pub mod run;
 pub mod signals;
 
-pub use bench::{bench, BenchArgs, BENCH_MAX_MEMBERS, BENCH_MAX_REPEAT, BENCH_MAX_STEPS};
+pub use bench::{bench, BenchArgs};
 pub use error::CliError;
 pub use info::{info, InfoArgs};
 pub use member::{member, MemberArgs};
@@ -170,18 +170,15 @@ impl From<PrecisionArg> for Precision {
     }
 }
 
-/// The parser of `--precision`: [`PrecisionArg`]'s names, the library's
-/// [`Precision`].
-pub(crate) fn precision_parser() -> impl clap::builder::TypedValueParser<Value = Precision> {
+/// The parser of a flag whose names are those of the clap enum `A` (e.g.
+/// [`PrecisionArg`]) and whose value is the library's `T` (e.g. [`Precision`]).
+pub(crate) fn enum_parser<A, T>() -> impl clap::builder::TypedValueParser<Value = T>
+where
+    A: clap::ValueEnum + Clone + Send + Sync + 'static,
+    T: From<A> + Clone + Send + Sync + 'static,
+{
     use clap::builder::TypedValueParser;
-    clap::builder::EnumValueParser::<PrecisionArg>::new().map(Precision::from)
-}
-
-/// The parser of `--integrator`: [`IntegratorArg`]'s names, the library's
-/// [`Integrator`].
-pub(crate) fn integrator_parser() -> impl clap::builder::TypedValueParser<Value = Integrator> {
-    use clap::builder::TypedValueParser;
-    clap::builder::EnumValueParser::<IntegratorArg>::new().map(Integrator::from)
+    clap::builder::EnumValueParser::<A>::new().map(T::from)
 }
 
 /// `--integrator`: the library's [`Integrator`] on the command line.

@@ -41,16 +41,15 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
         PlotCommand::Trajectory { csv, config, out } => {
             crate::plot::check_extension(out).map_err(plot_error)?;
             super::check_output_file("--out", out, &["png", "svg"]).map_err(CliError::Input)?;
-            let params = config
+            let config_file = config
                 .as_deref()
-                .map(load_config)
-                .transpose()?
-                .map(|c| c.pair_params());
+                .map(|path| load_config(path).map(|c| (path, c)))
+                .transpose()?;
+            let params = config_file.as_ref().map(|(_, c)| c.pair_params());
             let points =
                 crate::output::read_trajectory(csv).map_err(|e| CliError::Input(e.to_string()))?;
-            if let (Some(p), Some(path)) = (&params, config) {
-                let sim = load_config(path)?.sim_settings();
-                crate::plot::check_matches(&points, p, &sim).map_err(|why| {
+            if let (Some(p), Some((path, c))) = (&params, &config_file) {
+                crate::plot::check_matches(&points, p, &c.sim_settings()).map_err(|why| {
                     CliError::Input(format!(
                         "{} does not match the trajectory {}: {why}; give the config of the run that wrote it, or no --config",
                         path.display(),

@@ -14,10 +14,10 @@ pub struct RunArgs {
     pub config: PathBuf,
     /// rk4: event-aware fixed-step RK4 (the GPU's algorithm); adaptive: the
     /// Dormand-Prince 5(4) f64 reference with events located to round-off.
-    #[arg(long, default_value = "rk4", value_parser = super::integrator_parser())]
+    #[arg(long, default_value = "rk4", value_parser = super::enum_parser::<super::IntegratorArg, Integrator>())]
     pub integrator: Integrator,
     /// Working precision [default: f64 on the CPU, f32 on the GPU].
-    #[arg(long, value_parser = super::precision_parser())]
+    #[arg(long, value_parser = super::enum_parser::<super::PrecisionArg, Precision>())]
     pub precision: Option<Precision>,
     /// Write the trajectory, sampled every simulation.output_interval_s, to this CSV
     /// (columns t_s,s_m,ds_m_s,theta1_rad,omega1_rad_s,theta2_rad,omega2_rad_s,force_n,side,pairs).

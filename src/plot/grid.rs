@@ -78,12 +78,12 @@ pub(crate) fn figures(
 }
 
 impl Map<'_> {
-    /// The quantity of `cell` (display units): the rattle probability, or
-    /// the metric's mean.
-    fn value(&self, cell: &Cell) -> Option<f64> {
+    /// The quantity of `cell` in display units (`scale`: [`Map::scale`]):
+    /// the rattle probability, or the metric's mean.
+    fn value(&self, cell: &Cell, scale: f64) -> Option<f64> {
         match self.quantity {
             Quantity::Rattle => cell.rattle_probability,
-            Quantity::Metric(k) => cell.metrics[k][0].map(|v| v * self.scale()),
+            Quantity::Metric(k) => cell.metrics[k][0].map(|v| v * scale),
         }
     }
 
@@ -214,10 +214,11 @@ fn heat_map<DB: Backend>(m: &Map, root: &Area<DB>, raster: bool) -> Result<(), P
 /// has no ok member.
 fn value_grid(m: &Map, nx: usize, ny: usize) -> Vec<Vec<Option<f64>>> {
     let mut g = vec![vec![None; ny]; nx];
+    let scale = m.scale();
     for c in &m.report.cells {
         let (i, j) = ((c.cell as usize) / ny, (c.cell as usize) % ny);
         if i < nx {
-            g[i][j] = m.value(c);
+            g[i][j] = m.value(c, scale);
         }
     }
     g

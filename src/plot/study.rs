@@ -174,14 +174,12 @@ fn members_text(n: usize) -> String {
 struct Members {
     /// Varied parameters (config keys), in file order.
     params: Vec<String>,
-    /// Metric columns ([`Metrics::NAMES`]).
-    metrics: Vec<String>,
-    /// Per ok member: param values (config units).
-    param_values: Vec<Vec<f64>>,
+    /// Per parameter: its values (config units), one per ok member.
+    param_columns: Vec<Vec<f64>>,
     /// Per ok member: backlash [m].
     backlash: Vec<f64>,
-    /// Per ok member: metric values.
-    metric_values: Vec<Vec<f64>>,
+    /// Per metric of [`Metrics::NAMES`]: its values, one per ok member.
+    metric_columns: Vec<Vec<f64>>,
     /// Members per status.
     status_counts: BTreeMap<String, usize>,
     total: usize,
@@ -192,10 +190,9 @@ impl Members {
         let mut reader = MembersReader::open(path).map_err(|e| refused(path, e))?;
         let mut m = Members {
             params: reader.params.clone(),
-            metrics: Metrics::NAMES.iter().map(|n| n.to_string()).collect(),
-            param_values: Vec::new(),
+            param_columns: vec![Vec::new(); reader.params.len()],
             backlash: Vec::new(),
-            metric_values: Vec::new(),
+            metric_columns: vec![Vec::new(); Metrics::NAMES.len()],
             status_counts: BTreeMap::new(),
             total: 0,
         };
@@ -208,9 +205,13 @@ impl Members {
             if row.status != Status::Ok {
                 continue;
             }
-            m.param_values.push(row.params.clone());
+            for (column, &v) in m.param_columns.iter_mut().zip(&row.params) {
+                column.push(v);
+            }
             m.backlash.push(row.backlash_m);
-            m.metric_values.push(row.metrics.to_vec());
+            for (column, &v) in m.metric_columns.iter_mut().zip(&row.metrics) {
+                column.push(v);
+            }
         }
         Ok(m)
     }
@@ -237,15 +238,16 @@ impl Members {
     }
 
     /// Column `x` (a parameter or backlash_m) of the ok members.
-    fn x_values(&self, x: &XVar) -> Vec<f64> {
+    fn x_values(&self, x: &XVar) -> &[f64] {
         match x {
-            XVar::Backlash => self.backlash.clone(),
-            XVar::Param(i) => self.param_values.iter().map(|r| r[*i]).collect(),
+            XVar::Backlash => &self.backlash,
+            XVar::Param(i) => &self.param_columns[*i],
         }
     }
 
-    fn metric(&self, i: usize) -> Vec<f64> {
-        self.metric_values.iter().map(|r| r[i]).collect()
+    /// Metric `i` of [`Metrics::NAMES`] of the ok members.
+    fn metric(&self, i: usize) -> &[f64] {
+        &self.metric_columns[i]
     }
 }
 
@@ -344,7 +346,6 @@ impl Figure for Histogram {
         let legend = [(Swatch::Fill(fill), format!("ok members (n = {})", self.n))];
         let area = with_legend_strip(root, 84, &legend)?;
         let mut chart = chart(&area, Some(&self.title), Frame::new(14, 50, 70), x, y)?;
-        let fill = rgb(palette::MEMBERS).mix(0.75);
         chart.draw_series(
             self.bars
                 .iter()
@@ -679,11 +680,10 @@ fn x_variables(members: &Members, notes: &mut Vec<String>) -> Vec<(String, XVar)
 /// stack (B = B0).
 fn same_as_backlash(members: &Members, i: usize) -> bool {
     members.params[i] == "contact.backlash_mm"
-        && members
-            .param_values
+        && members.param_columns[i]
             .iter()
             .zip(&members.backlash)
-            .all(|(row, b)| (row[i] * 1e-3 - b).abs() <= 1e-12 * b.abs())
+            .all(|(p, b)| (p * 1e-3 - b).abs() <= 1e-12 * b.abs())
 }
 
 /// The rattle probability against each variable.
@@ -692,7 +692,7 @@ fn rattle_jobs(
     xvars: &[(String, XVar)],
     notes: &mut Vec<String>,
 ) -> Vec<(String, Job)> {
-    let Some(back) = members.metrics.iter().position(|m| m == "impacts_back") else {
+    let Some(back) = Metrics::NAMES.iter().position(|m| *m == "impacts_back") else {
         notes.push("rattle probability: members.csv has no impacts_back column".into());
         return Vec::new();
     };
@@ -701,8 +701,9 @@ fn rattle_jobs(
         let (x_label, x_scale) = axis_label(xname);
         let flags: Vec<(f64, bool)> = members
             .x_values(xvar)
-            .into_iter()
-            .zip(members.metric(back))
+            .iter()
+            .copied()
+            .zip(members.metric(back).iter().copied())
             .filter(|(x, v)| x.is_finite() && v.is_finite())
             .map(|(x, v)| (x * x_scale, v > 0.0))
             .collect();
@@ -729,11 +730,12 @@ fn rattle_jobs(
 /// A histogram of each metric.
 fn histogram_jobs(members: &Members, notes: &mut Vec<String>) -> Vec<(String, Job)> {
     let mut jobs = Vec::new();
-    for (i, metric) in members.metrics.iter().enumerate() {
+    for (i, metric) in Metrics::NAMES.iter().enumerate() {
         let (label, scale) = axis_label(metric);
         let values: Vec<f64> = members
             .metric(i)
-            .into_iter()
+            .iter()
+            .copied()
             .filter(|v| v.is_finite())
             .map(|v| v * scale)
             .collect();
@@ -763,7 +765,7 @@ fn scatter_jobs(
     let (x_label, x_scale) = axis_label(xname);
     let xs = members.x_values(xvar);
     let mut jobs = Vec::new();
-    for (i, metric) in members.metrics.iter().enumerate() {
+    for (i, metric) in Metrics::NAMES.iter().enumerate() {
         let (y_label, y_scale) = axis_label(metric);
         let points: Vec<(f64, f64)> = xs
             .iter()
