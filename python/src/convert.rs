@@ -42,7 +42,7 @@ pub fn source_of(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Source> 
             ),
         )
     })?;
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let text = gearsim::config::read_config_text(&path).map_err(|e| {
         input_error(
             py,
             &format!("{}: cannot read the config file: {e}", path.display()),

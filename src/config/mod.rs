@@ -30,6 +30,31 @@ mod validate;
 mod warn;
 
 pub use error::{ConfigError, ConfigErrorKind};
+
+/// The longest config file read \[bytes\]: a config is a few kB, so a
+/// larger file (`/dev/zero`, a results file given by mistake) is refused
+/// before it fills the memory.
+pub const MAX_CONFIG_BYTES: u64 = 4 << 20;
+
+/// The text of the config file `path`, at most [`MAX_CONFIG_BYTES`]; a
+/// longer file is an [`std::io::ErrorKind::InvalidData`] error saying so.
+pub fn read_config_text(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_CONFIG_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "it is longer than {} MiB, which no gearsim config is (they are a few kB); give the config's TOML file",
+                MAX_CONFIG_BYTES >> 20
+            ),
+        ));
+    }
+    Ok(text)
+}
 pub use source::{cut_long_values, nearest, MAX_QUOTED_CHARS};
 pub use validate::MAX_STEPS;
 pub use warn::{coarse_step, steps_per_contact, warnings, ConfigWarning, MIN_STEPS_PER_CONTACT};
@@ -361,7 +386,7 @@ impl Config {
 
     /// Reads the config file `path` and parses it; errors name the file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(path, &e))?;
+        let text = read_config_text(path).map_err(|e| ConfigError::io(path, &e))?;
         Config::from_toml_str(&text).map_err(|e| e.in_file(path))
     }
 

@@ -385,6 +385,14 @@ pub enum ChunkFileError {
     /// Its parameter columns are not its members'.
     #[error(transparent)]
     Params(#[from] super::plan::ParamColumnsError),
+    /// Its record gives another precision than the study's.
+    #[error("its record says precision {recorded}, the study is {study}")]
+    Precision {
+        /// The record's precision.
+        recorded: String,
+        /// The study's.
+        study: String,
+    },
 }
 
 /// The record of the chunk of members [first, end) in `chunks_dir`, or why

@@ -311,7 +311,7 @@ pub fn config_toml(config: &Config) -> String {
 
 /// The text of the study config file `path`.
 pub(crate) fn read_study_config(path: &Path) -> Result<String, StudyFileError> {
-    std::fs::read_to_string(path).map_err(|source| StudyFileError::Read {
+    crate::config::read_config_text(path).map_err(|source| StudyFileError::Read {
         path: path.to_owned(),
         source,
     })

@@ -105,6 +105,46 @@ pub enum MemberError {
     /// The CPU run failed.
     #[error(transparent)]
     Simulate(Box<crate::simulate::SimulateError>),
+    /// The study's members.csv is gone (a damaged study).
+    #[error(
+        "{path} is missing: the study's results are gone, so member {i} has nothing to compare with; {fix}",
+        path = path.display()
+    )]
+    MembersMissing {
+        /// The members.csv.
+        path: PathBuf,
+        /// The member asked for.
+        i: u64,
+        /// How to get the file back.
+        fix: DamageFix,
+    },
+    /// members.csv lacks the whole row of one of its own members (a damaged study).
+    #[error(
+        "{path} holds no whole row of member {i} (line {line}): the file was truncated or edited; {fix}",
+        path = path.display()
+    )]
+    RowMissing {
+        /// The members.csv.
+        path: PathBuf,
+        /// The member asked for.
+        i: u64,
+        /// The 1-based line its row belongs on.
+        line: u64,
+        /// How to get the file back.
+        fix: DamageFix,
+    },
+}
+
+/// How a damaged members.csv comes back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DamageFix {
+    /// A directory of `gearsim ensemble`: its manifest lets a resume
+    /// recompute it.
+    #[error("run the study again with --resume (it recomputes a members.csv that is not the one recorded)")]
+    Resume,
+    /// A directory of `gearsim merge` (no manifest): merge again.
+    #[error("merge its shards again into it with --force")]
+    Merge,
 }
 
 impl MemberError {
@@ -113,7 +153,11 @@ impl MemberError {
     pub fn is_bad_input(&self) -> bool {
         !matches!(
             self,
-            MemberError::NotSimulated(_) | MemberError::NoAdapter { .. } | MemberError::Simulate(_)
+            MemberError::NotSimulated(_)
+                | MemberError::NoAdapter { .. }
+                | MemberError::Simulate(_)
+                | MemberError::MembersMissing { .. }
+                | MemberError::RowMissing { .. }
         )
     }
 }
@@ -288,14 +332,45 @@ impl StudyDir {
     }
 
     /// Row `i` of the directory's members.csv (with its newline) and that
-    /// file's path; `None` when the file does not hold it (a shard holds
-    /// its own members only).
+    /// file's path; `None` when `i` is another shard's member (a shard holds
+    /// its own members only). A member of the directory's own range whose
+    /// whole row is not there (the file missing, truncated, or the row
+    /// deleted) is a damaged study: [`MemberError::MembersMissing`] or
+    /// [`MemberError::RowMissing`].
     pub fn recorded_row(&self, i: u64) -> Result<Option<(PathBuf, String)>, StudyError> {
+        let [first, end] = self.provenance.member_range;
+        if !(first..end).contains(&i) {
+            return Ok(None);
+        }
         let path = self.dir.join(MEMBERS_CSV);
-        match std::fs::File::open(&path) {
-            Ok(file) => Ok(find_row(file, i, &path)?.map(|row| (path, row))),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io_err("read", &path, e)),
+        let file = match std::fs::File::open(&path) {
+            Ok(file) => file,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(MemberError::MembersMissing {
+                    path,
+                    i,
+                    fix: self.damage_fix(),
+                }
+                .into())
+            }
+            Err(e) => return Err(io_err("read", &path, e)),
+        };
+        match find_row(file, i, &path)? {
+            Some(row) if row.ends_with('\n') => Ok(Some((path, row))),
+            _ => Err(MemberError::RowMissing {
+                path,
+                i,
+                line: i - first + 2,
+                fix: self.damage_fix(),
+            }
+            .into()),
+        }
+    }
+
+    fn damage_fix(&self) -> DamageFix {
+        match self.manifest {
+            Some(_) => DamageFix::Resume,
+            None => DamageFix::Merge,
         }
     }
 

@@ -1027,9 +1027,10 @@ fn check_differs(dir: &Path, manifest: &Manifest) -> bool {
     }
 }
 
-/// Rewrites those of [`OUTPUTS`] of a finished study that are missing or
-/// differ from their recorded hashes (all three are functions of
-/// members.csv and the manifest, so they come back byte for byte).
+/// Rewrites those of [`OUTPUTS`] and the recorded analysis files of a
+/// finished study that are missing or differ from their recorded hashes
+/// (all are functions of members.csv, check.csv and the manifest, so they
+/// come back byte for byte), and removes analysis files it did not write.
 fn restore_outputs(
     study: &Study,
     dir: &Path,
@@ -1037,12 +1038,10 @@ fn restore_outputs(
     info: &RunnerInfo,
     note: &mut dyn FnMut(&str),
 ) -> Result<(), StudyError> {
-    let differs = |name: &str| {
-        let now = durable::hash_file(&dir.join(name)).ok();
-        match manifest.outputs.get(name) {
-            Some(rec) => now.as_ref() != Some(rec),
-            None => now.is_none(),
-        }
+    let now = |name: &str| durable::hash_file(&dir.join(name)).ok();
+    let differs = |name: &str| match manifest.outputs.get(name) {
+        Some(rec) => now(name).as_ref() != Some(rec),
+        None => now(name).is_none(),
     };
     // The analysis files the manifest recorded (a study finished before
     // they existed has none, and none are asked for).
@@ -1054,16 +1053,31 @@ fn restore_outputs(
         .chain(recorded)
         .filter(|n| differs(n))
         .collect();
-    if bad.is_empty() {
+    // One it did not record is not the study's (say, another design's
+    // regression.csv copied in): the rewrite removes it.
+    let strays: Vec<&str> = ANALYSIS_FILES
+        .into_iter()
+        .filter(|n| !manifest.outputs.contains_key(*n) && now(n).is_some())
+        .collect();
+    if bad.is_empty() && strays.is_empty() {
         return Ok(());
     }
-    note(&format!(
-        "{} of the finished study in {} missing or changed since it finished (their SHA-256 differs from the \
-         manifest's); rewritten from members.csv and the manifest",
-        bad.join(", "),
-        dir.display()
-    ));
-    if bad.iter().any(|n| *n != STUDY_TOML) {
+    if !bad.is_empty() {
+        note(&format!(
+            "{} of the finished study in {} missing or changed since it finished (their SHA-256 differs from the \
+             manifest's); rewritten from members.csv and the manifest",
+            bad.join(", "),
+            dir.display()
+        ));
+    }
+    if !strays.is_empty() {
+        note(&format!(
+            "{} in {}: not written by this study (its manifest records no such output); removed",
+            strays.join(", "),
+            dir.display()
+        ));
+    }
+    if !strays.is_empty() || bad.iter().any(|n| *n != STUDY_TOML) {
         write_summaries(dir, study)?;
     }
     if bad.contains(&STUDY_TOML) {
@@ -1382,6 +1396,13 @@ impl Session {
     fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), ChunkFileError> {
         if self.plan().index_of(rec.first, rec.end).is_none() {
             return Err(ChunkFileError::NotOfThisChunking);
+        }
+        // precision is part of the study: a chunk of another cannot be its
+        if rec.precision != self.manifest.precision {
+            return Err(ChunkFileError::Precision {
+                recorded: rec.precision.clone(),
+                study: self.manifest.precision.clone(),
+            });
         }
         let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
         let data = check_file(&path, rec.bytes, &rec.sha256)?;

@@ -337,7 +337,7 @@ impl MemberRunner for CpuRunner {
     fn describe(&self) -> RunnerInfo {
         RunnerInfo {
             device: "cpu".to_owned(),
-            adapter: format!("{} threads", self.threads()),
+            adapter: thread_count(self.threads()),
             precision: self.precision,
         }
     }
@@ -348,6 +348,14 @@ impl MemberRunner for CpuRunner {
 
     fn estimated_rate(&self) -> Option<f64> {
         Some(super::size::CPU_MEMBER_STEPS_PER_THREAD_S * self.threads() as f64)
+    }
+}
+
+/// The CPU runner's adapter label: "1 thread", "N threads".
+fn thread_count(threads: usize) -> String {
+    match threads {
+        1 => "1 thread".to_owned(),
+        n => format!("{n} threads"),
     }
 }
 

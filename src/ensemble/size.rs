@@ -34,6 +34,15 @@ pub const SOFTWARE_GPU_MEMBER_STEPS_S: f64 = 6.0e7;
 /// chunks sized by it take at most [`CHUNK_TARGET_S`] on any real GPU.
 pub const HARDWARE_GPU_MEMBER_STEPS_S: f64 = 1.0e9;
 
+/// Planning host work per member \[s\], on any device: sampling and checking
+/// it, its row, the durable writes, the summaries and analyses. 200 000
+/// members of 10 steps each (the default study with `duration_s = 4e-6`,
+/// CPU, 2 threads) took 3.07 s of CPU time (user + sys) on the development
+/// machine, 15 us a member, the simulation itself about 0.02 s; rounded up.
+/// It dominates a study of short members: 1e9 members of 2 steps are about
+/// 6 h of host work, not the 20 s of their member-steps.
+pub const HOST_S_PER_MEMBER: f64 = 2.0e-5;
+
 /// The time one chunk should take at the planning rate: a stop (Ctrl-C,
 /// SIGTERM, a Slurm grace period) loses at most the chunk in flight, and a
 /// kill everything since the last chunk.
@@ -135,10 +144,12 @@ impl StudySize {
         Ok((size, line))
     }
 
-    /// Estimated seconds on the device (the check included).
+    /// Estimated seconds on the device (the check included), with the host
+    /// work of every member ([`HOST_S_PER_MEMBER`]).
     pub fn seconds(&self) -> Option<f64> {
         let rate = self.rate.filter(|r| *r > 0.0)?;
-        Some((self.member_steps + self.check_member_steps) / rate)
+        let host = self.members as f64 * HOST_S_PER_MEMBER;
+        Some((self.member_steps + self.check_member_steps) / rate + host)
     }
 
     /// One line for stderr, e.g. `study: 10000 members x 50000 steps =

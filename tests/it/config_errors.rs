@@ -942,3 +942,34 @@ fn run_prints_the_warning() {
         assert_eq!(stderr.contains("warning:"), warned, "{stderr}");
     }
 }
+
+/// A config file is read up to a bound: `/dev/zero` (or a results file given
+/// by mistake) is refused with exit 2 naming the file and the limit, not
+/// read until the memory is gone, by `run` and by `ensemble`.
+#[test]
+fn an_endless_or_huge_config_file_is_refused_not_read_whole() {
+    use std::process::{Command, Stdio};
+    let t = tempfile::tempdir().unwrap();
+    let huge = t.path().join("huge.toml");
+    let line = "# a comment line that makes a file too long to be a config\n";
+    let big = line.repeat((gearsim::config::MAX_CONFIG_BYTES as usize) / line.len() + 1);
+    std::fs::write(&huge, big).unwrap();
+    for (cmd, file) in [
+        ("run", "/dev/zero"),
+        ("ensemble", "/dev/zero"),
+        ("run", huge.to_str().unwrap()),
+    ] {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_gearsim"));
+        c.args([cmd, file]);
+        if cmd == "ensemble" {
+            c.arg("--out").arg(t.path().join("out"));
+        }
+        let o = c.stdin(Stdio::null()).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd} {file}: {err}");
+        assert!(
+            err.contains(file) && err.contains("longer than 4 MiB"),
+            "{cmd} {file}: {err}"
+        );
+    }
+}

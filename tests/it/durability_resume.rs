@@ -341,3 +341,79 @@ fn damaged_missing_and_unlisted_chunks_are_detected_and_recomputed() {
     assert_eq!(r.computed_members, 60);
     assert_same_study(&dir, &whole);
 }
+
+/// Precision is part of the study: a chunk whose record says f32 in an f64
+/// study (edited, or copied from an f32 run) is not adopted, whether the
+/// record is the manifest's entry or the chunk's own record file.
+#[test]
+fn a_chunk_recorded_in_another_precision_is_recomputed() {
+    let (tmp, study, whole) = study_and_reference();
+    let dir = tmp.path().join("f32-records");
+    run_until(&study, &dir, Existing::Refuse, 40);
+    let mut m = manifest(&dir);
+    assert_eq!(m.precision, "f64");
+    // chunk 0 in the manifest, chunk 10 unlisted with its record file edited
+    m.chunks[0].precision = "f32".to_owned();
+    let unlisted = m.chunks.remove(1);
+    let kept: u64 = m.chunks[1..].iter().map(|c| c.end - c.first).sum();
+    m.write(&dir).unwrap();
+    let record = dir.join(CHUNKS_DIR).join(format!(
+        "members-{:012}-{:012}.csv.json",
+        unlisted.first, unlisted.end
+    ));
+    let text = std::fs::read_to_string(&record).unwrap();
+    assert!(text.contains(r#""precision":"f64""#), "{text}");
+    std::fs::write(
+        &record,
+        text.replace(r#""precision":"f64""#, r#""precision":"f32""#),
+    )
+    .unwrap();
+
+    let (r, notes) = run_notes(&study, &options(&dir, Existing::Resume));
+    let r = r.unwrap_or_else(|e| panic!("{e}"));
+    let has = |what: &str| notes.iter().any(|n| n.contains(what));
+    assert!(
+        has("chunk [0, 10)") && has("its record says precision f32, the study is f64"),
+        "{notes:?}"
+    );
+    assert!(
+        has("members-000000000010-000000000020.csv (not in the manifest yet) is not adopted: its record says \
+             precision f32"),
+        "{notes:?}"
+    );
+    assert_eq!(r.recomputed_chunks, 2);
+    assert_eq!(r.computed_members, 90 - kept);
+    assert_same_study(&dir, &whole);
+    assert!(!std::fs::read_to_string(dir.join("study.toml"))
+        .unwrap()
+        .contains("f32"));
+}
+
+/// An analysis file the study did not write (another design's, copied in)
+/// does not survive a resume of the finished study as if it were its own.
+#[test]
+fn an_analysis_file_of_another_design_is_removed_on_resume() {
+    let (_tmp, study, whole) = study_and_reference();
+    assert!(whole.join("regression.csv").exists());
+    let before = read(&whole.join("regression.csv"));
+    std::fs::write(
+        whole.join("sensitivity.csv"),
+        "metric,input,S1,S1_conf,ST,ST_conf\nmax_force_n,x,0.9,0.01,0.9,0.01\n",
+    )
+    .unwrap();
+    let (r, notes) = run_notes(&study, &options(&whole, Existing::Resume));
+    r.unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("sensitivity.csv in ") && n.contains("not written by this study")),
+        "{notes:?}"
+    );
+    assert!(!whole.join("sensitivity.csv").exists());
+    assert_eq!(read(&whole.join("regression.csv")), before);
+    let (_, notes) = run_notes(&study, &options(&whole, Existing::Resume));
+    assert!(
+        !notes.iter().any(|n| n.contains("not written")),
+        "{notes:?}"
+    );
+}

@@ -418,3 +418,45 @@ fn the_reader_takes_empty_metrics_of_members_that_are_not_ok_only() {
         "{e}"
     );
 }
+
+/// A member of the directory's own range whose row is gone (members.csv
+/// deleted, truncated inside the row, or the row deleted) is a damaged
+/// study, not another shard's member: exit 1 naming the file, the line and
+/// the fix.
+#[test]
+fn a_missing_row_of_the_directorys_own_member_fails_with_exit_1() {
+    let (_tmp, dir) = cpu_study();
+    let d = dir.to_str().unwrap();
+    let members = dir.join("members.csv");
+    let lines = members_lines(&dir);
+    let whole = lines.join("\n") + "\n";
+    let row_of_5 = whole.find("\n5,").unwrap() + 1;
+    let cases: [(&str, Option<String>, &str); 3] = [
+        ("deleted", None, "members.csv is missing"),
+        (
+            "truncated in row 5",
+            Some(whole[..row_of_5 + 10].to_owned()),
+            "holds no whole row of member 5 (line 7)",
+        ),
+        (
+            "row 5 deleted",
+            Some(whole.replace(&format!("{}\n", lines[6]), "")),
+            "holds no whole row of member 5 (line 7)",
+        ),
+    ];
+    for (what, content, want) in cases {
+        match &content {
+            None => std::fs::remove_file(&members).unwrap(),
+            Some(c) => std::fs::write(&members, c).unwrap(),
+        }
+        let o = gearsim(&["member", d, "5"], &[]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        assert!(
+            err.contains(want) && err.contains(&members.display().to_string()),
+            "{what}: {err}"
+        );
+        assert!(err.contains("--resume"), "{what}: the fix: {err}");
+        assert!(!err.contains("another shard"), "{what}: {err}");
+    }
+}

@@ -3,7 +3,9 @@
 //! `--allow-large`, and the check of every member before the first chunk
 //! showing progress and stopping on SIGINT (exit 130) within a block.
 
-use gearsim::ensemble::size::{StudySize, CPU_MEMBER_STEPS_PER_THREAD_S, METRIC_BYTES_PER_ROW};
+use gearsim::ensemble::size::{
+    StudySize, CPU_MEMBER_STEPS_PER_THREAD_S, HOST_S_PER_MEMBER, METRIC_BYTES_PER_ROW,
+};
 use gearsim::ensemble::Study;
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
@@ -48,7 +50,8 @@ fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
         StudySize::estimate(&study, &(0..400), Some(2.0 * CPU_MEMBER_STEPS_PER_THREAD_S)).unwrap();
     assert_eq!(size.member_steps, 400.0 * 50_000.0);
     assert_eq!(size.check_member_steps, 64.0 * 2.0 * 50_000.0);
-    let seconds = (400.0 + 128.0) * 50_000.0 / (2.0 * CPU_MEMBER_STEPS_PER_THREAD_S);
+    let seconds = (400.0 + 128.0) * 50_000.0 / (2.0 * CPU_MEMBER_STEPS_PER_THREAD_S)
+        + 400.0 * HOST_S_PER_MEMBER;
     assert!((size.seconds().unwrap() - seconds).abs() < 1e-9 * seconds);
     assert!(size.members_csv_bytes > 400.0 * METRIC_BYTES_PER_ROW as f64);
 
@@ -71,6 +74,32 @@ fn the_estimate_is_members_times_steps_and_members_csv_is_close() {
         (0.85..1.15).contains(&ratio),
         "estimate {} against {real}",
         size.members_csv_bytes
+    );
+}
+
+/// A study of many short members is mostly host work (sampling, checks,
+/// rows, summaries): 1e9 members of 2 steps took hours in the member check
+/// alone, so the estimate must say hours, not the 20 s of its member-steps.
+#[test]
+fn the_estimate_of_many_short_members_counts_their_host_work() {
+    let text = std::fs::read_to_string(default_study())
+        .unwrap()
+        .replace("duration_s = 0.02", "duration_s = 8e-7");
+    let t = tempfile::tempdir().unwrap();
+    let path = t.path().join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    let study = Study::load(&path, Some(1_000_000_000), None).unwrap();
+    assert_eq!(study.sim_settings().steps, 2);
+    let rate = 2.0 * CPU_MEMBER_STEPS_PER_THREAD_S;
+    let size = StudySize::estimate(&study, &(0..1_000_000_000), Some(rate)).unwrap();
+    let steps_only = (size.member_steps + size.check_member_steps) / rate;
+    assert!(steps_only < 30.0, "{steps_only}");
+    let s = size.seconds().unwrap();
+    assert!(s > 3600.0, "{s} s: the host work of 1e9 members is hours");
+    assert!(
+        size.describe("cpu").contains(" h on cpu"),
+        "{}",
+        size.describe("cpu")
     );
 }
 

@@ -952,3 +952,21 @@ fn ensemble_resume_of_a_missing_directory_exits_2() {
     assert!(err.contains("typo does not exist"), "{err}");
     assert!(!t.path().join("typo").exists());
 }
+
+/// study.toml names the CPU adapter in words: "1 thread", "2 threads".
+#[test]
+fn the_cpu_adapter_counts_its_threads_in_words() {
+    let t = tempfile::tempdir().unwrap();
+    let ensemble = common::ensemble_head(12, 1) + common::STUDY_VARY;
+    let config = write_config(t.path(), "s.toml", &ensemble);
+    let study = load(&config);
+    for (threads, words) in [
+        (1, "adapter = \"1 thread\""),
+        (2, "adapter = \"2 threads\""),
+    ] {
+        let out = t.path().join(format!("t{threads}"));
+        run(&study, &out, Shard::WHOLE, None, threads);
+        let toml = read(&out.join("study.toml"));
+        assert!(toml.contains(words), "{toml}");
+    }
+}
