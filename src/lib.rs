@@ -51,6 +51,7 @@ pub mod gpu;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
+pub mod numfmt;
 pub mod output;
 pub mod plot;
 pub mod rng;

@@ -2,6 +2,7 @@
 
 use crate::integrate::TrajectoryPoint;
 use crate::metrics::Metrics;
+use crate::numfmt::readable;
 use std::io::Write;
 
 /// The trajectory CSV header, fixed (studies and tools read it).
@@ -206,14 +207,14 @@ impl TrajectorySize {
         // the interval that gives MAX_PLOTTED_ROWS rows, in whole steps
         let every = (sim.steps / MAX_PLOTTED_ROWS.min(sim.steps).max(1)).max(1);
         Some(format!(
-            "{}: {} rows, one every simulation.output_interval_s = {:e} s over {:e} s; set \
-             simulation.output_interval_s to {:e} or more ({} rows), shorten simulation.duration_s, or pass \
+            "{}: {} rows, one every simulation.output_interval_s = {} s over {} s; set \
+             simulation.output_interval_s to {} or more ({} rows), shorten simulation.duration_s, or pass \
              --allow-large",
             why.join(" and "),
             self.rows,
-            sim.output_interval_s(),
-            sim.duration_s(),
-            every as f64 * sim.dt_s,
+            readable(sim.output_interval_s()),
+            readable(sim.duration_s()),
+            readable(every as f64 * sim.dt_s),
             sim.steps / every + 1
         ))
     }

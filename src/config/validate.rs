@@ -28,6 +28,11 @@ const MIN_FACE_WIDTH_MM: f64 = 0.1;
 /// one given in Pa (2.068e11 for steel) lies far above.
 const MAX_YOUNGS_MODULUS_MPA: f64 = 1e7;
 
+/// Smallest plausible Young's modulus \[MPa\]: the softest gear polymers
+/// have more (UHMW-PE about 700 MPa, POM 2800, PA66 3000); one given in GPa
+/// (206.8 for steel, 70 for aluminium) lies below.
+const MIN_YOUNGS_MODULUS_MPA: f64 = 500.0;
+
 /// Smallest plausible density \[kg/m^3\]: gear polymers have about 900; one
 /// given in g/cm^3 (7.85 for steel) lies below.
 const MIN_DENSITY_KG_M3: f64 = 100.0;
@@ -183,6 +188,25 @@ fn gears(g: &GearsConfig) -> Result<(), ConfigError> {
             ),
             ("Pa", "Pa", 1e-6, "MPa"),
             |e| e <= MAX_YOUNGS_MODULUS_MPA,
+            "206800 for steel",
+        ));
+    }
+    let plausible = |e: f64| (MIN_YOUNGS_MODULUS_MPA..=MAX_YOUNGS_MODULUS_MPA).contains(&e);
+    if let Some(&e) = g
+        .youngs_modulus_mpa
+        .values()
+        .iter()
+        .find(|&&e| e < MIN_YOUNGS_MODULUS_MPA)
+    {
+        return Err(unit_slip(
+            "gears.youngs_modulus_mpa",
+            e,
+            &format!(
+                "is implausibly small for a Young's modulus in MPa = N/mm^2 (gear polymers have about 700 to \
+                 3600 MPa; below {MIN_YOUNGS_MODULUS_MPA} is refused)"
+            ),
+            ("GPa", "GPa", 1e3, "MPa"),
+            plausible,
             "206800 for steel",
         ));
     }

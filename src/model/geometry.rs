@@ -1,5 +1,6 @@
 //! Spur-gear geometry (MODEL.md §1, paper eq. 1 and 17-19).
 
+use crate::numfmt::readable;
 use std::f64::consts::PI;
 
 /// The geometry inputs of a standard spur-gear pair, SI.
@@ -30,9 +31,11 @@ pub enum GeometryError {
     /// The contact path runs past a tangent point of the line of action: the
     /// tip of one gear cuts into the other's flank below its base circle.
     #[error(
-        "gear {gear} interferes: the contact path reaches {path_m:e} m from the pitch point on \
-         its side, past the tangent point of its base circle at {limit_m:e} m; use more teeth on \
-         gear {gear}, a larger pressure angle or a smaller addendum"
+        "gear {gear} interferes: the contact path reaches {} m from the pitch point on \
+         its side, past the tangent point of its base circle at {} m; use more teeth on \
+         gear {gear}, a larger pressure angle or a smaller addendum",
+        readable(*path_m),
+        readable(*limit_m)
     )]
     Interference {
         /// The gear (1 or 2).
@@ -43,7 +46,11 @@ pub enum GeometryError {
         limit_m: f64,
     },
     /// A tip circle at or inside the base circle has no involute to contact on.
-    #[error("gear {gear}: tip radius {tip_radius_m:e} m is not outside the base radius {base_radius_m:e} m")]
+    #[error(
+        "gear {gear}: tip radius {} m is not outside the base radius {} m",
+        readable(*tip_radius_m),
+        readable(*base_radius_m)
+    )]
     TipInsideBase {
         /// The gear (1 or 2).
         gear: usize,

@@ -7,6 +7,7 @@ use super::figure::{
 use super::{palette, PlotError};
 use crate::integrate::{SimSettings, TrajectoryPoint};
 use crate::model::{DampingMode, MeshStiffnessMode, PairParams, Torque};
+use crate::numfmt::readable;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -314,7 +315,9 @@ impl std::error::Error for Mismatch {}
 pub enum MismatchReason {
     /// The first two samples are not one output interval apart.
     #[error(
-        "its samples are {apart_s:e} s apart, the config's output_interval_s is {interval_s:e} s"
+        "its samples are {} s apart, the config's output_interval_s is {} s",
+        readable(*apart_s),
+        readable(*interval_s)
     )]
     Interval {
         /// The time between the first two samples \[s\].
@@ -324,7 +327,11 @@ pub enum MismatchReason {
     },
     /// The last sample is after the run's end, or (without a divergence)
     /// more than one interval before it.
-    #[error("it ends at t = {end_s:e} s, the config's duration_s is {duration_s:e} s")]
+    #[error(
+        "it ends at t = {} s, the config's duration_s is {} s",
+        readable(*end_s),
+        readable(*duration_s)
+    )]
     End {
         /// The time of the last sample \[s\].
         end_s: f64,
@@ -344,8 +351,11 @@ pub enum MismatchReason {
     },
     /// A sample whose contact state is impossible with the config's backlash.
     #[error(
-        "at t = {t_s:e} s it has S = {s_m:e} m on side {side}, impossible with the config's backlash B = {backlash_m:e} m \
-         (contact needs |S| >= B, the gap |S| <= B)"
+        "at t = {} s it has S = {} m on side {side}, impossible with the config's backlash B = {} m \
+         (contact needs |S| >= B, the gap |S| <= B)",
+        readable(*t_s),
+        readable(*s_m),
+        readable(*backlash_m)
     )]
     Contact {
         /// The sample's time \[s\].
@@ -360,9 +370,12 @@ pub enum MismatchReason {
     /// Most free flights accelerate the gears otherwise than the config's
     /// torques and inertias do; the first such interval is named.
     #[error(
-        "in free flight from t = {from_s:e} s to {to_s:e} s its speeds change by [{:e}, {:e}] rad/s, not as the \
+        "in free flight from t = {} s to {} s its speeds change by [{}, {}] rad/s, not as the \
          config's torques and inertias would have them ({off} of {checked} free-flight intervals disagree)",
-        change_rad_s[0], change_rad_s[1]
+        readable(*from_s),
+        readable(*to_s),
+        readable(change_rad_s[0]),
+        readable(change_rad_s[1])
     )]
     Torque {
         /// Start of the first disagreeing interval \[s\].

@@ -798,6 +798,16 @@ fn unit_slips_are_named_before_the_step() {
             "it looks like Pa: 206800000000.0 Pa = 206800.0 MPa",
         ),
         (
+            "gears.youngs_modulus_mpa",
+            "206.8",
+            "it looks like GPa: 206.8 GPa = 206800.0 MPa; give youngs_modulus_mpa = 206800.0",
+        ),
+        (
+            "gears.youngs_modulus_mpa",
+            "[206800.0, 70]",
+            "it looks like GPa: 70.0 GPa = 70000.0 MPa",
+        ),
+        (
             "gears.module_mm",
             "0.002",
             "it looks like metres: 0.002 m = 2.0 mm; give module_mm = 2.0",
@@ -823,6 +833,7 @@ fn unit_slips_are_named_before_the_step() {
     // the bounds themselves are plausible
     for (key, value) in [
         ("gears.youngs_modulus_mpa", "1e7"),
+        ("gears.youngs_modulus_mpa", "500"),
         ("gears.module_mm", "0.05"),
         ("gears.face_width_mm", "0.1"),
     ] {
@@ -972,4 +983,27 @@ fn an_endless_or_huge_config_file_is_refused_not_read_whole() {
             "{cmd} {file}: {err}"
         );
     }
+}
+
+/// Numbers in messages are rounded for people: the output interval that a
+/// too-large trajectory should use is 25 steps of 4e-7 s, shown as `1e-5`,
+/// not as the product's `9.999999999999999e-6`.
+#[test]
+fn numbers_in_messages_are_rounded_for_people() {
+    let sim = gearsim::integrate::SimSettings {
+        dt_s: 4e-7,
+        steps: 250_000_000,
+        record_from_step: 0,
+        output_every_steps: 1,
+    };
+    let size = gearsim::output::TrajectorySize::of(&sim);
+    let why = size
+        .refusal(false, true, &sim)
+        .expect("too many rows to plot");
+    assert!(
+        why.contains("output_interval_s = 4e-7 s over 1e2 s")
+            && why.contains("output_interval_s to 1e-5 or more"),
+        "{why}"
+    );
+    assert!(!why.contains("99999"), "{why}");
 }
