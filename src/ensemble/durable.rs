@@ -15,6 +15,11 @@
 //! the directory fsync'd. So a file under its final name is always whole;
 //! a `.partial` file is debris of a killed run, and removed on resume.
 //!
+//! No study file is read or written through a symbolic link: a `.partial`
+//! file is always created anew (a link there is removed, not followed), and
+//! a directory whose study files are links is refused when it is locked
+//! ([`refuse_links`]). The directory itself may be a link (to scratch space).
+//!
 //! The chunks of a study (or shard) of members [start, end) with chunk size
 //! `c` are [start + k c, min(start + (k + 1) c, end)), k = 0, 1, ...: a pure
 //! function of the shard and the chunk size, which the manifest records and a
@@ -33,7 +38,9 @@
 //! them agree. The re-derived parameter columns catch rows of another seed or
 //! study even then; the metrics columns are only as good as their hash.
 
-use super::run::ResumeError;
+use super::analysis::ANALYSIS_FILES;
+use super::check::CHECK_CSV;
+use super::run::{ResumeError, MEMBERS_CSV, STUDY_TOML, SUMMARY_CSV, SUMMARY_JSON};
 use super::StudyError;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -206,7 +213,7 @@ impl DurableFile {
     /// Starts writing `path`.
     pub fn create(path: &Path) -> Result<Self, StudyError> {
         let tmp = partial_path(path);
-        let file = File::create(&tmp).map_err(|e| io_err("create", &tmp, e))?;
+        let file = create_partial(&tmp).map_err(|e| io_err("create", &tmp, e))?;
         Ok(DurableFile {
             path: path.to_owned(),
             tmp,
@@ -237,6 +244,141 @@ impl DurableFile {
         drop(self.out.take());
         fs::rename(&self.tmp, &self.path).map_err(|e| io_err("write", &self.path, e))?;
         sync_dir(parent(&self.path)).map_err(|e| io_err("sync", parent(&self.path), e))
+    }
+}
+
+/// Creates `tmp` anew, never through a link: what is there already (a
+/// killed run's debris, or a link in its place) is removed, not followed.
+fn create_partial(tmp: &Path) -> io::Result<File> {
+    match fs::symlink_metadata(tmp) {
+        Ok(m) if !m.is_dir() => fs::remove_file(tmp)?,
+        _ => {}
+    }
+    let mut o = fs::OpenOptions::new();
+    o.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.custom_flags(libc::O_NOFOLLOW);
+    }
+    o.open(tmp)
+}
+
+/// The names a study (or a merge) writes in its directory (chunks/ included).
+fn study_file_names() -> impl Iterator<Item = &'static str> {
+    [
+        MANIFEST_JSON,
+        MEMBERS_CSV,
+        SUMMARY_CSV,
+        SUMMARY_JSON,
+        STUDY_TOML,
+        CHECK_CSV,
+        CHUNKS_DIR,
+    ]
+    .into_iter()
+    .chain(ANALYSIS_FILES)
+}
+
+/// Why a study directory is refused for its links.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// Study files that are symbolic links.
+    #[error(
+        "{dir} holds symbolic links in place of study files: {shown}; gearsim neither reads nor \
+         writes a study's files through a link: replace each link with a copy of what it points \
+         to (or remove it) and run again",
+        dir = dir.display(),
+        shown = shown_paths(links)
+    )]
+    Links {
+        /// The study directory.
+        dir: PathBuf,
+        /// The links, in the order of the study's files, then chunks/.
+        links: Vec<PathBuf>,
+    },
+    /// A study file could not be looked at.
+    #[error("cannot inspect {path}: {source}", path = path.display())]
+    Unreadable {
+        /// The file or directory.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: io::Error,
+    },
+}
+
+impl LinkError {
+    /// Whether the directory is at fault (its links) rather than the system.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, LinkError::Links { .. })
+    }
+}
+
+/// The first paths of `links` for a message (a directory of many chunk
+/// links would otherwise fill the screen).
+fn shown_paths(links: &[PathBuf]) -> String {
+    const SHOWN: usize = 5;
+    let mut s = links
+        .iter()
+        .take(SHOWN)
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    if links.len() > SHOWN {
+        s.push_str(&format!(", ... ({} links)", links.len()));
+    }
+    s
+}
+
+/// Refuses `dir` when a study file in it, chunks/ or a file in chunks/ is a
+/// symbolic link: a write would replace the link and a read follow it out
+/// of the study (`.partial` files are debris, replaced without following).
+pub fn refuse_links(dir: &Path) -> Result<(), LinkError> {
+    let mut links = Vec::new();
+    for name in study_file_names() {
+        let path = dir.join(name);
+        if is_link(&path)? {
+            links.push(path);
+        }
+    }
+    let chunks = dir.join(CHUNKS_DIR);
+    if !links.contains(&chunks) && chunks.is_dir() {
+        let mut inside = Vec::new();
+        let unreadable = |source| LinkError::Unreadable {
+            path: chunks.clone(),
+            source,
+        };
+        for entry in fs::read_dir(&chunks).map_err(unreadable)? {
+            let entry = entry.map_err(unreadable)?;
+            let partial = entry
+                .file_name()
+                .to_string_lossy()
+                .ends_with(PARTIAL_SUFFIX);
+            if !partial && entry.file_type().map_err(unreadable)?.is_symlink() {
+                inside.push(entry.path());
+            }
+        }
+        inside.sort();
+        links.extend(inside);
+    }
+    if links.is_empty() {
+        return Ok(());
+    }
+    Err(LinkError::Links {
+        dir: dir.to_owned(),
+        links,
+    })
+}
+
+/// Whether `path` is a symbolic link (one that is not there is not).
+fn is_link(path: &Path) -> Result<bool, LinkError> {
+    match fs::symlink_metadata(path) {
+        Ok(m) => Ok(m.file_type().is_symlink()),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
+        Err(source) => Err(LinkError::Unreadable {
+            path: path.to_owned(),
+            source,
+        }),
     }
 }
 
@@ -364,20 +506,24 @@ pub enum ChunkFileError {
     #[error("cannot read it: {0}")]
     Unreadable(#[source] io::Error),
     /// Another length than its record's.
-    #[error("{got} bytes, the manifest says {want} (truncated or overwritten)")]
+    #[error("{got} bytes, {recorded} says {want} (truncated or overwritten)")]
     Length {
         /// Bytes of the file.
         got: u64,
         /// Bytes recorded.
         want: u64,
+        /// Where they were recorded.
+        recorded: RecordSource,
     },
     /// Another SHA-256 than its record's (the first 12 hex digits of each).
-    #[error("its SHA-256 is {got}..., the manifest says {want}... (corrupted)")]
+    #[error("its SHA-256 is {got}..., {recorded} says {want}... (corrupted)")]
     Checksum {
         /// The file's.
         got: String,
         /// The record's.
         want: String,
+        /// Where it was recorded.
+        recorded: RecordSource,
     },
     /// Its rows are not those of its members.
     #[error(transparent)]
@@ -385,6 +531,24 @@ pub enum ChunkFileError {
     /// Its parameter columns are not its members'.
     #[error(transparent)]
     Params(#[from] super::plan::ParamColumnsError),
+}
+
+/// Where a chunk's length and SHA-256 were recorded (for the messages).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RecordSource {
+    /// The manifest's list of chunks.
+    Manifest,
+    /// The chunk's record file (a chunk finished after the manifest's last update).
+    RecordFile(PathBuf),
+}
+
+impl std::fmt::Display for RecordSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RecordSource::Manifest => f.write_str("the manifest"),
+            RecordSource::RecordFile(p) => write!(f, "its record file {}", p.display()),
+        }
+    }
 }
 
 /// The record of the chunk of members [first, end) in `chunks_dir`, or why
@@ -461,13 +625,20 @@ impl Manifest {
 }
 
 /// The bytes of the file at `path` when it has length `bytes` and SHA-256
-/// `sha256`, else why not (unreadable, length, then checksum).
-pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, ChunkFileError> {
+/// `sha256` (as `recorded` says), else why not (unreadable, length, then
+/// checksum).
+pub fn check_file(
+    path: &Path,
+    bytes: u64,
+    sha256: &str,
+    recorded: &RecordSource,
+) -> Result<Vec<u8>, ChunkFileError> {
     let data = fs::read(path).map_err(ChunkFileError::Unreadable)?;
     if data.len() as u64 != bytes {
         return Err(ChunkFileError::Length {
             got: data.len() as u64,
             want: bytes,
+            recorded: recorded.clone(),
         });
     }
     let got = sha256_hex(&data);
@@ -475,6 +646,7 @@ pub fn check_file(path: &Path, bytes: u64, sha256: &str) -> Result<Vec<u8>, Chun
         return Err(ChunkFileError::Checksum {
             got: got[..12].to_owned(),
             want: sha256.chars().take(12).collect(),
+            recorded: recorded.clone(),
         });
     }
     Ok(data)
@@ -572,16 +744,99 @@ mod tests {
         let r = hash_file(&p).unwrap();
         assert_eq!(r.bytes, 5);
         assert_eq!(r.sha256, sha256_hex(b"hello"));
-        assert!(check_file(&p, 5, &r.sha256).is_ok());
+        let m = RecordSource::Manifest;
+        assert!(check_file(&p, 5, &r.sha256, &m).is_ok());
         assert!(matches!(
-            check_file(&p, 4, &r.sha256),
-            Err(ChunkFileError::Length { got: 5, want: 4 })
+            check_file(&p, 4, &r.sha256, &m),
+            Err(ChunkFileError::Length {
+                got: 5,
+                want: 4,
+                ..
+            })
         ));
-        let e = check_file(&p, 5, &sha256_hex(b"x")).unwrap_err();
+        let e = check_file(&p, 5, &sha256_hex(b"x"), &m).unwrap_err();
         assert!(
             matches!(&e, ChunkFileError::Checksum { want, .. } if *want == sha256_hex(b"x")[..12]),
             "{e}"
         );
-        assert!(e.to_string().contains("corrupted"), "{e}");
+        assert!(
+            e.to_string().contains("corrupted") && e.to_string().contains("the manifest says"),
+            "{e}"
+        );
+        let rec = RecordSource::RecordFile(t.path().join("a.txt.json"));
+        let e = check_file(&p, 4, &r.sha256, &rec).unwrap_err().to_string();
+        assert!(
+            e.contains("its record file ")
+                && e.contains("a.txt.json says 4")
+                && !e.contains("manifest"),
+            "{e}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn durable_writes_never_follow_a_link() {
+        use std::os::unix::fs::symlink;
+        let t = tempfile::tempdir().unwrap();
+        let target = t.path().join("target");
+        fs::write(&target, b"keep").unwrap();
+        // A link at NAME.partial (and a dangling one) is replaced, not written through.
+        let p = t.path().join("a.txt");
+        symlink(&target, partial_path(&p)).unwrap();
+        write_durable(&p, b"new").unwrap();
+        let q = t.path().join("b.txt");
+        symlink(t.path().join("nowhere"), partial_path(&q)).unwrap();
+        write_durable(&q, b"new").unwrap();
+        assert!(!t.path().join("nowhere").exists());
+        // A link at NAME itself: the rename replaces the link.
+        let r = t.path().join("c.txt");
+        symlink(&target, &r).unwrap();
+        write_durable(&r, b"new").unwrap();
+        for f in [&p, &q, &r] {
+            assert!(
+                fs::symlink_metadata(f).unwrap().is_file(),
+                "{}",
+                f.display()
+            );
+            assert_eq!(fs::read(f).unwrap(), b"new");
+        }
+        assert_eq!(fs::read(&target).unwrap(), b"keep");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn links_among_the_study_files_are_refused_by_name() {
+        use std::os::unix::fs::symlink;
+        let t = tempfile::tempdir().unwrap();
+        let d = t.path().join("study");
+        fs::create_dir_all(d.join(CHUNKS_DIR)).unwrap();
+        fs::write(t.path().join("x"), b"x").unwrap();
+        assert!(refuse_links(&d).is_ok());
+        // Debris and files gearsim does not write may be links.
+        symlink(t.path().join("x"), d.join("members.csv.partial")).unwrap();
+        symlink(t.path().join("x"), d.join("notes.txt")).unwrap();
+        assert!(refuse_links(&d).is_ok());
+        symlink(t.path().join("x"), d.join(SUMMARY_CSV)).unwrap();
+        symlink(
+            t.path().join("x"),
+            d.join(CHUNKS_DIR).join(chunk_file_name(0, 10)),
+        )
+        .unwrap();
+        let e = refuse_links(&d).unwrap_err();
+        assert!(e.is_bad_input());
+        let m = e.to_string();
+        let named = |p: PathBuf| m.contains(&p.display().to_string());
+        assert!(named(d.join(SUMMARY_CSV)), "{m}");
+        assert!(
+            named(d.join(CHUNKS_DIR).join(chunk_file_name(0, 10))),
+            "{m}"
+        );
+        assert!(!m.contains("notes.txt") && !m.contains(".partial"), "{m}");
+        // The directory itself may be a link.
+        let via = t.path().join("via");
+        fs::remove_file(d.join(SUMMARY_CSV)).unwrap();
+        fs::remove_file(d.join(CHUNKS_DIR).join(chunk_file_name(0, 10))).unwrap();
+        symlink(&d, &via).unwrap();
+        assert!(refuse_links(&via).is_ok());
     }
 }

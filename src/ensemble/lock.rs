@@ -7,7 +7,13 @@
 //! killed run is simply locked again. `flock` works on local filesystems and,
 //! on Linux, on NFS (as a POSIX lock); on filesystems without locks the
 //! lock is refused with the error. Platforms other than Unix take no lock.
+//!
+//! The lock file is opened without following a symbolic link (its PID and
+//! host would overwrite the link's target), and a lock path that is not a
+//! regular file is refused as bad input. Once locked, a directory whose
+//! study files are links is refused ([`refuse_links`]).
 
+use super::durable::{refuse_links, LinkError};
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
@@ -31,6 +37,22 @@ pub enum LockError {
         /// The lock file.
         lock: String,
     },
+    /// The lock path is a symbolic link, a directory or another non-file.
+    #[error(
+        "cannot lock {dir}: its lock file {path} is {what}, not a regular file; remove it \
+         and run again (gearsim creates its lock file itself, and never writes through a link)"
+    )]
+    NotAFile {
+        /// The directory.
+        dir: String,
+        /// The lock file.
+        path: String,
+        /// "a symbolic link", "a directory", ...
+        what: &'static str,
+    },
+    /// The directory's study files include links.
+    #[error(transparent)]
+    Links(#[from] LinkError),
     /// The lock file could not be created or locked.
     #[error("cannot lock {path}: {source}")]
     Io {
@@ -39,6 +61,18 @@ pub enum LockError {
         /// The error.
         source: io::Error,
     },
+}
+
+impl LockError {
+    /// Whether the directory is at fault (held, or holding links or a
+    /// non-file lock path) rather than the system.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            LockError::Held { .. } | LockError::NotAFile { .. } => true,
+            LockError::Links(e) => e.is_bad_input(),
+            LockError::Io { .. } => false,
+        }
+    }
 }
 
 /// A held lock on a directory; dropped, it removes its file (and the
@@ -51,8 +85,16 @@ pub struct DirLock {
 }
 
 impl DirLock {
-    /// Locks `dir` (created if missing) or says who holds it.
+    /// Locks `dir` (created if missing) or says who holds it; a `dir` whose
+    /// study files are links is refused (the lock is then dropped).
     pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        let lock = DirLock::lock(dir)?;
+        refuse_links(dir)?;
+        Ok(lock)
+    }
+
+    /// [`DirLock::acquire`] without the check of the study files.
+    fn lock(dir: &Path) -> Result<DirLock, LockError> {
         let path = dir.join(LOCK_FILE);
         let io_err = |source| LockError::Io {
             path: path.display().to_string(),
@@ -65,16 +107,25 @@ impl DirLock {
             path: path.clone(),
             created,
         };
+        let not_a_file = |what| LockError::NotAFile {
+            dir: dir.display().to_string(),
+            path: path.display().to_string(),
+            what,
+        };
         // The holder removes the file before it unlocks: a file locked after
         // that is no longer the one under the name, so open it again.
         for _ in 0..100 {
-            let mut file = OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(io_err)?;
+            if let Some(what) = fs::symlink_metadata(&path).ok().and_then(|m| non_file(&m)) {
+                return Err(not_a_file(what));
+            }
+            let mut file = match open_no_follow(&path) {
+                Err(e) if is_link_error(&e) => return Err(not_a_file(LINK)),
+                other => other.map_err(io_err)?,
+            };
+            // Swapped in after the check above: refused all the same.
+            if let Some(what) = file.metadata().ok().and_then(|m| non_file(&m)) {
+                return Err(not_a_file(what));
+            }
             if !try_lock(&file).map_err(io_err)? {
                 let mut text = String::new();
                 let _ = file.read_to_string(&mut text);
@@ -109,6 +160,46 @@ impl Drop for DirLock {
             let _ = fs::remove_dir(dir);
         }
     }
+}
+
+const LINK: &str = "a symbolic link";
+
+/// What the file of `meta` is when it is not a regular file.
+fn non_file(meta: &fs::Metadata) -> Option<&'static str> {
+    let t = meta.file_type();
+    if t.is_file() {
+        None
+    } else if t.is_symlink() {
+        Some(LINK)
+    } else if t.is_dir() {
+        Some("a directory")
+    } else {
+        Some("neither a file nor a directory")
+    }
+}
+
+/// Opens (creating) the lock file for reading and writing, failing on a
+/// symbolic link rather than opening its target.
+fn open_no_follow(path: &Path) -> io::Result<File> {
+    let mut o = OpenOptions::new();
+    o.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.custom_flags(libc::O_NOFOLLOW);
+    }
+    o.open(path)
+}
+
+/// Whether an open failed because the path is a symbolic link (O_NOFOLLOW).
+#[cfg(unix)]
+fn is_link_error(e: &io::Error) -> bool {
+    e.raw_os_error() == Some(libc::ELOOP)
+}
+
+#[cfg(not(unix))]
+fn is_link_error(_e: &io::Error) -> bool {
+    false
 }
 
 /// "pid N on host H" from a lock file's text.
@@ -149,7 +240,8 @@ fn try_lock(_file: &File) -> io::Result<bool> {
 #[cfg(unix)]
 fn is_same_file(file: &File, path: &Path) -> bool {
     use std::os::unix::fs::MetadataExt;
-    match (file.metadata(), fs::metadata(path)) {
+    // The name itself, not what a link there points to.
+    match (file.metadata(), fs::symlink_metadata(path)) {
         (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
         _ => false,
     }
@@ -200,5 +292,30 @@ mod tests {
         drop(b);
         assert!(!dir.join(LOCK_FILE).exists());
         assert!(dir.join("x").exists());
+    }
+
+    #[test]
+    fn a_lock_path_that_is_a_link_or_a_directory_is_refused_and_left_as_it_is() {
+        let t = tempfile::tempdir().unwrap();
+        let target = t.path().join("target");
+        std::fs::write(&target, "keep").unwrap();
+        let dir = t.path().join("d");
+        std::fs::create_dir(&dir).unwrap();
+        std::os::unix::fs::symlink(&target, dir.join(LOCK_FILE)).unwrap();
+        let e = DirLock::acquire(&dir).unwrap_err();
+        assert!(
+            e.is_bad_input() && e.to_string().contains("a symbolic link"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&target).unwrap(), b"keep");
+        assert!(std::fs::symlink_metadata(dir.join(LOCK_FILE)).is_ok());
+        std::fs::remove_file(dir.join(LOCK_FILE)).unwrap();
+        std::fs::create_dir(dir.join(LOCK_FILE)).unwrap();
+        let e = DirLock::acquire(&dir).unwrap_err();
+        assert!(
+            e.is_bad_input() && e.to_string().contains("a directory"),
+            "{e}"
+        );
+        assert!(dir.join(LOCK_FILE).is_dir());
     }
 }

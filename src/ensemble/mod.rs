@@ -184,7 +184,7 @@ impl StudyError {
     /// another study) rather than the run (the command line exits 2, not 1).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            StudyError::Lock(e) => matches!(e, lock::LockError::Held { .. }),
+            StudyError::Lock(e) => e.is_bad_input(),
             StudyError::Resume(_) => true,
             StudyError::StudyFile(_) | StudyError::Plan(_) | StudyError::Device(_) => true,
             StudyError::Member(e) => e.is_bad_input(),

@@ -51,8 +51,8 @@ use super::check::CHECK_CSV;
 use super::durable::{
     self, check_file, chunk_file_name, chunk_record_name, parse_chunk_file_name, read_chunk_record,
     write_chunk_record, ChunkFileError, ChunkPlan, ChunkRecord, DurableFile, FallbackRecord,
-    FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL, MANIFEST_JSON,
-    PARTIAL_SUFFIX, RECORD_SUFFIX,
+    FileRecord, Hasher, Manifest, RecordSource, CHUNKS_DIR, MANIFEST_FORMAT, MANIFEST_INTERVAL,
+    MANIFEST_JSON, PARTIAL_SUFFIX, RECORD_SUFFIX,
 };
 use super::lock::{DirLock, LOCK_FILE};
 use super::members;
@@ -1285,7 +1285,7 @@ impl Session {
         for (first, rec) in listed {
             let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
             let verdict = match on_disk.remove(&first) {
-                Some(end) if end == rec.end => self.prove(study, &rec),
+                Some(end) if end == rec.end => self.prove(study, &rec, &RecordSource::Manifest),
                 _ if self.plan().index_of(rec.first, rec.end).is_none() => {
                     Err(ChunkFileError::NotOfThisChunking)
                 }
@@ -1306,8 +1306,10 @@ impl Session {
             }
         }
         for (first, end) in on_disk {
+            let recorded =
+                RecordSource::RecordFile(self.chunks_dir.join(chunk_record_name(first, end)));
             let proven = read_chunk_record(&self.chunks_dir, first, end)
-                .and_then(|rec| self.prove(study, &rec).map(|()| rec));
+                .and_then(|rec| self.prove(study, &rec, &recorded).map(|()| rec));
             match proven {
                 Ok(rec) => {
                     self.done.insert(first, rec);
@@ -1379,12 +1381,17 @@ impl Session {
 
     /// Ok when the chunk file of `rec` has its length and SHA-256, whole rows
     /// of its members, and their parameter columns; else why not.
-    fn prove(&self, study: &Study, rec: &ChunkRecord) -> Result<(), ChunkFileError> {
+    fn prove(
+        &self,
+        study: &Study,
+        rec: &ChunkRecord,
+        recorded: &RecordSource,
+    ) -> Result<(), ChunkFileError> {
         if self.plan().index_of(rec.first, rec.end).is_none() {
             return Err(ChunkFileError::NotOfThisChunking);
         }
         let path = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
-        let data = check_file(&path, rec.bytes, &rec.sha256)?;
+        let data = check_file(&path, rec.bytes, &rec.sha256, recorded)?;
         let name = path.display().to_string();
         members::check_rows(&data, study.columns().len(), rec.first..rec.end, &name)?;
         Ok(study.check_param_columns(&data, rec.first..rec.end)?)
@@ -1487,7 +1494,8 @@ impl Session {
                     end: r.end,
                 })?;
             let cpath = self.chunks_dir.join(chunk_file_name(rec.first, rec.end));
-            match check_file(&cpath, rec.bytes, &rec.sha256) {
+            // Saved before the study's files: the manifest lists every chunk.
+            match check_file(&cpath, rec.bytes, &rec.sha256, &RecordSource::Manifest) {
                 Ok(data) => {
                     out.write(&data)?;
                     hash.update(&data);
