@@ -23,7 +23,6 @@
 //!   in a sensitive (chaotic) regime change a lot one by one at dt/2 while the
 //!   statistics do not; the paired standard error tells the two apart.
 
-use super::durable::io_err;
 use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::plan::Study;
 use super::run::remove_if_exists;
@@ -431,27 +430,29 @@ pub(crate) fn summarize_dir(dir: &Path) -> Result<Summary, StudyError> {
     Ok(summary)
 }
 
-/// `out/check.csv` from the shards' check.csv files in `shard_dirs` (in
-/// member order, as an unsharded run writes it), or none when no shard has one.
-pub(crate) fn merge_checks(shard_dirs: &[&Path], out: &Path) -> Result<(), StudyError> {
-    let mut text = String::new();
-    for dir in shard_dirs {
-        let path = dir.join(CHECK_CSV);
-        let data = match std::fs::read_to_string(&path) {
-            Ok(d) => d,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(e) => return Err(io_err("read", &path, e)),
+/// `out/check.csv` from the shards' check.csv files `checks` (in member
+/// order, each the bytes merge read and verified: not read again, so a
+/// shard changed since cannot slip in), as an unsharded run writes it, or
+/// none when no shard has one.
+pub(crate) fn merge_checks<'a>(
+    checks: impl IntoIterator<Item = &'a [u8]>,
+    out: &Path,
+) -> Result<(), StudyError> {
+    let mut text = Vec::new();
+    for data in checks {
+        let (header, rows) = match data.iter().position(|&b| b == b'\n') {
+            Some(at) => (&data[..at], &data[at + 1..]),
+            None => (data, &[][..]),
         };
-        let (header, rows) = data.split_once('\n').unwrap_or((&data, ""));
         if text.is_empty() {
-            text.push_str(header);
-            text.push('\n');
+            text.extend_from_slice(header);
+            text.push(b'\n');
         }
-        text.push_str(rows);
+        text.extend_from_slice(rows);
     }
     let path = out.join(CHECK_CSV);
     if text.is_empty() {
         return remove_if_exists(&path);
     }
-    super::durable::write_durable(&path, text.as_bytes())
+    super::durable::write_durable(&path, &text)
 }

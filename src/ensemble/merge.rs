@@ -1,17 +1,29 @@
 //! `gearsim merge`: joins the shard directories of one study.
 //!
-//! Each shard's members.csv is checked against the SHA-256 its own manifest
-//! and study.toml recorded when it finished, and every row's parameter
-//! columns against those its (seed, member) gives: a shard whose file was
-//! edited, or replaced by another seed's run, is refused, naming the shard
-//! and the member.
+//! What it takes from a shard it verifies, and reads once: members.csv is
+//! streamed into the merged file and checked against the SHA-256 its own
+//! manifest and study.toml recorded when it finished, every row's parameter
+//! columns against those its (seed, member) gives; check.csv is read once
+//! and checked against the manifest's record, and the merged check is built
+//! from those very bytes; study.toml's study against its study hash. A shard
+//! without its manifest cannot prove its check.csv (study.toml records only
+//! members.csv's hash) and is refused. A shard whose file was edited, or
+//! replaced by another seed's run, is refused, naming the shard and the
+//! member.
+//!
+//! The merge holds each shard's lock and the output directory's while it
+//! runs, so no `gearsim ensemble` rewrites a shard meanwhile. A merge that
+//! was stopped (killed: it left its lock file) leaves partial files, and
+//! the files it had written before study.toml (written last); the next
+//! merge into that directory removes them and merges, no `--force` needed.
 
 use super::analysis::ANALYSIS_FILES;
 use super::check::CHECK_CSV;
 use super::durable::{
-    io_err, short_hash, DurableFile, FileRecord, Hasher, Manifest, CHUNKS_DIR, MANIFEST_JSON,
+    check_file, io_err, short_hash, ChunkFileError, DurableFile, FileRecord, Hasher, Manifest,
+    CHUNKS_DIR, MANIFEST_JSON, PARTIAL_SUFFIX,
 };
-use super::lock::{DirLock, LOCK_FILE};
+use super::lock::{DirLock, LockError, LOCK_FILE};
 use super::member::{read_study_toml, ProvenanceError, StudyTomlProblem};
 use super::plan::{ParamColumnsError, Study};
 use super::run::{
@@ -35,6 +47,8 @@ struct ShardDir {
     study: Study,
     /// The SHA-256 of members.csv its manifest and study.toml recorded.
     members_sha256: String,
+    /// Its check.csv, as read and verified (`None`: it checks no member).
+    check: Option<Vec<u8>>,
 }
 
 /// What [`merge_studies`] did.
@@ -139,15 +153,45 @@ pub enum MergeError {
         /// The study.toml's hash.
         in_study_toml: String,
     },
-    /// Neither records a hash of members.csv.
+    /// A finished shard without its manifest: its check.csv cannot be verified.
     #[error(
-        "{dir}: neither {MANIFEST_JSON} nor {STUDY_TOML} records the SHA-256 of its members.csv (written by an \
-         older gearsim?), so its content cannot be checked; rerun that shard",
+        "{dir}: no {MANIFEST_JSON}, so its {CHECK_CSV} cannot be verified ({STUDY_TOML} records the SHA-256 of \
+         members.csv only); rerun that shard with `gearsim ensemble CONFIG --out {dir} --force` (and the shard's \
+         other flags) and merge again. A directory written by `gearsim merge` is already the whole study: it is \
+         not merged again",
         dir = dir.display()
     )]
-    NoHash {
+    NoManifest {
         /// The shard directory.
         dir: PathBuf,
+    },
+    /// A shard locked by another process.
+    #[error(
+        "shard directory {dir} is in use by another gearsim ({holder}; lock {lock}); wait until it finishes, \
+         then merge again",
+        dir = dir.display()
+    )]
+    ShardInUse {
+        /// The shard directory.
+        dir: PathBuf,
+        /// "pid N on host H", as the holder wrote it.
+        holder: String,
+        /// The lock file.
+        lock: String,
+    },
+    /// `--out` locked by another process (another merge, most likely).
+    #[error(
+        "--out {dir} is in use by another gearsim ({holder}; lock {lock}); wait until that merge finishes, or \
+         stop it and merge again",
+        dir = dir.display()
+    )]
+    OutInUse {
+        /// The directory.
+        dir: PathBuf,
+        /// "pid N on host H", as the holder wrote it.
+        holder: String,
+        /// The lock file.
+        lock: String,
     },
     /// Shards of two studies.
     #[error(
@@ -367,55 +411,102 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
         StudyTomlProblem::Hash => MergeError::StudyHash { path }.into(),
         StudyTomlProblem::Study(e) => e,
     })?;
-    let members_sha256 = recorded_hash(dir, manifest.as_ref(), &provenance)?;
-    if let Some(m) = &manifest {
-        verify_check(dir, m)?;
-    }
+    // Checked after study.toml: a directory that is no study at all says so.
+    let Some((manifest, members)) = manifest
+        .as_ref()
+        .and_then(|m| Some((m, m.complete.as_ref()?)))
+    else {
+        return Err(MergeError::NoManifest {
+            dir: dir.to_owned(),
+        }
+        .into());
+    };
+    let members_sha256 = recorded_hash(dir, members, &provenance)?;
+    let check = verified_check(dir, manifest)?;
     Ok(ShardDir {
         dir: dir.to_owned(),
         resolved,
         provenance,
         study,
         members_sha256,
+        check,
     })
 }
 
-/// The shard's check.csv is the one its manifest recorded (or absent where
-/// it recorded none): the merged summaries are computed from it.
-fn verify_check(dir: &Path, manifest: &Manifest) -> Result<(), StudyError> {
+/// The shard's check.csv, read once and checked against the manifest's
+/// record (`None` where it recorded none and there is none): the merged
+/// check is built from these bytes, not from a later read.
+fn verified_check(dir: &Path, manifest: &Manifest) -> Result<Option<Vec<u8>>, StudyError> {
     let path = dir.join(CHECK_CSV);
-    let now = super::durable::hash_file(&path).ok();
-    if now.as_ref() == manifest.outputs.get(CHECK_CSV) {
-        return Ok(());
+    let refused = |missing| -> StudyError {
+        MergeError::CheckCsv {
+            path: path.clone(),
+            missing,
+        }
+        .into()
+    };
+    let Some(rec) = manifest.outputs.get(CHECK_CSV) else {
+        return if path.exists() {
+            Err(refused(false))
+        } else {
+            Ok(None)
+        };
+    };
+    match check_file(&path, rec.bytes, &rec.sha256) {
+        Ok(bytes) => Ok(Some(bytes)),
+        Err(ChunkFileError::Unreadable(e)) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(io_err("read", &path, e))
+        }
+        Err(e) => Err(refused(matches!(e, ChunkFileError::Unreadable(_)))),
     }
-    Err(MergeError::CheckCsv {
-        path,
-        missing: now.is_none(),
-    }
-    .into())
 }
 
-/// The SHA-256 of members.csv that the shard recorded: its manifest's and
-/// its study.toml's, which must agree; refused when neither has one.
+/// The SHA-256 of members.csv that the shard recorded: its manifest's
+/// (`members`), which its study.toml's, where it records one, must equal.
 fn recorded_hash(
     dir: &Path,
-    manifest: Option<&Manifest>,
+    members: &FileRecord,
     provenance: &Provenance,
 ) -> Result<String, StudyError> {
-    let in_manifest = manifest.and_then(|m| m.complete.as_ref().map(|c| c.sha256.clone()));
-    match (in_manifest, provenance.members_sha256.clone()) {
-        (Some(a), Some(b)) if a != b => Err(MergeError::HashesDiffer {
+    match &provenance.members_sha256 {
+        Some(b) if *b != members.sha256 => Err(MergeError::HashesDiffer {
             dir: dir.to_owned(),
-            in_manifest: a,
-            in_study_toml: b,
+            in_manifest: members.sha256.clone(),
+            in_study_toml: b.clone(),
         }
         .into()),
-        (Some(h), _) | (None, Some(h)) => Ok(h),
-        (None, None) => Err(MergeError::NoHash {
-            dir: dir.to_owned(),
-        }
-        .into()),
+        _ => Ok(members.sha256.clone()),
     }
+}
+
+/// Locks `dir` for the merge, a lock held by another process refused as
+/// `held` says (the lock's own text tells a run to use --resume).
+fn lock_for_merge(
+    dir: &Path,
+    held: fn(PathBuf, String, String) -> MergeError,
+) -> Result<DirLock, StudyError> {
+    DirLock::acquire(dir).map_err(|e| match e {
+        LockError::Held { holder, lock, .. } => held(dir.to_owned(), holder, lock).into(),
+        e => e.into(),
+    })
+}
+
+/// Locks each shard directory for the whole merge, so that no run rewrites
+/// one meanwhile. A directory given twice is locked once (the overlap is
+/// refused later, as such), and one that is not a directory is not locked:
+/// the lock would create it, and reading it says what is wrong.
+fn lock_shards(dirs: &[PathBuf]) -> Result<Vec<DirLock>, StudyError> {
+    let mut locks = Vec::new();
+    let mut locked = std::collections::HashSet::new();
+    for dir in dirs {
+        let first_time = fs::canonicalize(dir).is_ok_and(|c| locked.insert(c));
+        if !dir.is_dir() || !first_time {
+            continue;
+        }
+        let held = |dir, holder, lock| MergeError::ShardInUse { dir, holder, lock };
+        locks.push(lock_for_merge(dir, held)?);
+    }
+    Ok(locks)
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
@@ -434,9 +525,13 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// Refused ([`MergeError`], bad input): shards of different studies (config,
 /// members, seed or precision differ), overlapping or missing member ranges,
 /// a shard whose members.csv differs from its recorded SHA-256 or holds
-/// parameter columns that its (seed, member) does not give, an `out_dir`
-/// that is one of the shard directories, and an `out_dir` that holds files
-/// (see [`merge_studies_with`]). A failed merge leaves nothing in `out_dir`.
+/// parameter columns that its (seed, member) does not give, a shard
+/// without its manifest.json or whose check.csv is not the one it records,
+/// a shard or `out_dir` locked by another process, an `out_dir` that is one
+/// of the shard directories, and an `out_dir` that holds files (see
+/// [`merge_studies_with`]; what a stopped merge left there is removed, not
+/// refused). The shards are locked for the whole merge, each file taken from
+/// them read once. A failed merge leaves nothing in `out_dir`.
 pub fn merge_studies(dirs: &[PathBuf], out_dir: &Path) -> Result<MergeReport, StudyError> {
     merge_studies_with(dirs, out_dir, false)
 }
@@ -453,6 +548,7 @@ pub fn merge_studies_with(
     if dirs.is_empty() {
         return Err(MergeError::NoShards.into());
     }
+    let _shard_locks = lock_shards(dirs)?;
     let mut shards = dirs
         .iter()
         .map(|d| read_shard(d))
@@ -514,8 +610,11 @@ pub fn merge_studies_with(
         }
         .into());
     }
-    let _lock = DirLock::acquire(out_dir)?;
-    refuse_unless_forced(out_dir, force)?;
+    // A lock file there before the lock is taken: its holder died holding it.
+    let stale_lock = out_dir.join(LOCK_FILE).exists();
+    let held = |dir, holder, lock| MergeError::OutInUse { dir, holder, lock };
+    let _lock = lock_for_merge(out_dir, held)?;
+    clear_out_dir(out_dir, force, stale_lock)?;
     let mut out = DurableFile::create(&out_dir.join(MEMBERS_CSV))?;
     let merged = concatenate(&shards, &mut out)?;
     if force {
@@ -539,24 +638,44 @@ fn written_from_members() -> impl Iterator<Item = &'static str> {
         .chain(ANALYSIS_FILES)
 }
 
-/// An `out_dir` that holds files (other than the lock) is refused unless `force`.
-fn refuse_unless_forced(out_dir: &Path, force: bool) -> Result<(), StudyError> {
-    let mut names: Vec<String> = fs::read_dir(out_dir)
+/// Whether `name` in the output directory is what a stopped merge left:
+/// a partial file of what a merge writes, or, once its lock is known to be
+/// stale and no study.toml (a merge writes it last) or manifest.json says a
+/// study finished there, one of the files a merge writes.
+fn left_by_a_stopped_merge(name: &str, stale_lock: bool, finished: bool) -> bool {
+    let is_written = |n: &str| n == MEMBERS_CSV || written_from_members().any(|w| w == n);
+    match name.strip_suffix(PARTIAL_SUFFIX) {
+        Some(base) => is_written(base),
+        None => stale_lock && !finished && is_written(name),
+    }
+}
+
+/// An `out_dir` that holds files (other than the lock and what a stopped
+/// merge left, which is removed) is refused unless `force`.
+fn clear_out_dir(out_dir: &Path, force: bool, stale_lock: bool) -> Result<(), StudyError> {
+    let all: Vec<String> = fs::read_dir(out_dir)
         .map_err(|e| io_err("read", out_dir, e))?
         .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
         .filter(|n| n != LOCK_FILE)
         .collect();
-    if names.is_empty() || force {
-        return Ok(());
+    let finished = all.iter().any(|n| n == STUDY_TOML || n == MANIFEST_JSON);
+    let (left, mut names): (Vec<String>, Vec<String>) = all
+        .into_iter()
+        .partition(|n| left_by_a_stopped_merge(n, stale_lock, finished));
+    if !names.is_empty() && !force {
+        names.sort();
+        let more = if names.len() > 5 { ", ..." } else { "" };
+        names.truncate(5);
+        return Err(MergeError::OutHoldsFiles {
+            dir: out_dir.to_owned(),
+            shown: names.join(", ") + more,
+        }
+        .into());
     }
-    names.sort();
-    let more = if names.len() > 5 { ", ..." } else { "" };
-    names.truncate(5);
-    Err(MergeError::OutHoldsFiles {
-        dir: out_dir.to_owned(),
-        shown: names.join(", ") + more,
+    for name in left {
+        remove_if_exists(&out_dir.join(name))?;
     }
-    .into())
+    Ok(())
 }
 
 /// Removes the files of a study that `out_dir` held (--force), but members.csv
@@ -579,8 +698,8 @@ fn finish(
     members: u64,
     merged: FileRecord,
 ) -> Result<MergeReport, StudyError> {
-    let shard_dirs: Vec<&Path> = shards.iter().map(|s| s.dir.as_path()).collect();
-    super::check::merge_checks(&shard_dirs, out_dir)?;
+    let checks = shards.iter().filter_map(|s| s.check.as_deref());
+    super::check::merge_checks(checks, out_dir)?;
     let summary = write_summaries(out_dir, &shards[0].study)?;
 
     let join_unique = |f: &dyn Fn(&Provenance) -> &str| {

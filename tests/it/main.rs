@@ -13,6 +13,7 @@ mod config_errors;
 mod design_figures;
 mod durability_faults;
 mod durability_kill;
+mod durability_merge;
 mod durability_resume;
 mod durability_tamper;
 mod ensemble_check;
