@@ -14,6 +14,7 @@ mod design_figures;
 mod durability_faults;
 mod durability_kill;
 mod durability_links;
+mod durability_merge;
 mod durability_resume;
 mod durability_tamper;
 mod ensemble_check;
