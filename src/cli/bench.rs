@@ -132,7 +132,7 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode, CliError> {
         .and_then(|l| l.split_whitespace().next().map(str::to_owned))
         .map(|l| format!(", load average {l}"))
         .unwrap_or_default();
-    eprintln!(
+    errln!(
         "bench: gearsim {} on {}, {} logical CPUs (CPU rows: 1 and {} threads){load}",
         env!("CARGO_PKG_VERSION"),
         bench::cpu_model(),
@@ -143,7 +143,7 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode, CliError> {
     let filter = args.adapter.as_deref();
     let (devices, notes) = bench::bench_devices_with_notes(args.device, filter, &precisions);
     for note in &notes {
-        eprintln!("bench: {note}");
+        errln!("bench: {note}");
     }
     if args.device != DeviceChoice::Cpu && !devices.iter().any(|d| d.kind() == "gpu") {
         let adapters = crate::gpu::list_adapters();
@@ -174,10 +174,10 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode, CliError> {
             }
             DeviceChoice::Gpu => return Err(CliError::Input(why)),
             _ if filter.is_some() => return Err(CliError::Input(why)),
-            _ => eprintln!("bench: {why}; measuring the CPU only"),
+            _ => errln!("bench: {why}; measuring the CPU only"),
         }
     }
-    eprintln!(
+    errln!(
         "bench: the bench study, {} members x {} steps of {:e} s, {} device(s), {} round(s)",
         args.members,
         args.steps,
@@ -190,15 +190,15 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode, CliError> {
         args.members as usize,
         args.steps,
         args.repeat as usize,
-        &mut |line| eprintln!("{line}"),
+        &mut |line| errln!("{line}"),
     )
     .map_err(|e| CliError::Run(e.to_string()))?;
     if args.json {
         let text = serde_json::to_string_pretty(&rows)
             .map_err(|e| CliError::Run(format!("cannot write the rows as JSON: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
-        print!("{}", bench::format_table(&rows));
+        out!("{}", bench::format_table(&rows));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -158,8 +158,34 @@ pub fn make_runner(
         fallback_cpu,
         faults,
     };
-    let chosen = crate::ensemble::make_runner(&request, Box::new(|m| eprintln!("warning: {m}")))?;
+    let chosen = crate::ensemble::make_runner(&request, Box::new(|m| errln!("warning: {m}")))?;
     Ok((chosen.runner, chosen.note))
+}
+
+/// Most threads per core that `--threads` gets. Past a few per core a
+/// study gains nothing and answers signals late (1000 threads on 2 cores
+/// took 7 s to start and 15 s to stop after SIGTERM, 10000 minutes); 8 on
+/// 2 cores ran as fast as 2 and stopped in 0.03 s.
+const THREADS_PER_CORE: usize = 4;
+
+/// The cores this process may run on (its affinity and cgroup quota).
+fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// `--threads` bounded by [`THREADS_PER_CORE`] x `cores`, and if it was
+/// cut, the note that says so (for stderr).
+fn bounded_threads(threads: Option<usize>, cores: usize) -> (Option<usize>, Option<String>) {
+    let cap = THREADS_PER_CORE * cores;
+    match threads {
+        Some(n) if n > cap => {
+            let note = format!(
+                "--threads {n} capped at {cap} ({THREADS_PER_CORE} x the {cores} core(s) here): more threads only slow a study down"
+            );
+            (Some(cap), Some(note))
+        }
+        _ => (threads, None),
+    }
 }
 
 /// The testing hooks of `gearsim ensemble` from the environment
@@ -171,7 +197,7 @@ fn test_hooks() -> TestHooks {
     };
     TestHooks {
         pause_mid_write: number(PAUSE_MID_WRITE_ENV),
-        paused: Some(|k| eprintln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}")),
+        paused: Some(|k| errln!("{PAUSE_MID_WRITE_ENV}: paused mid-write of chunk {k}")),
         chunk_delay: number(CHUNK_DELAY_ENV).map(Duration::from_millis),
     }
 }
@@ -253,7 +279,7 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     };
     if let Some((shard, why)) = slurm {
         if !args.quiet {
-            eprintln!(
+            errln!(
                 "note: --shard {shard} from the Slurm job array ({why}); give --shard to override"
             );
         }
@@ -270,21 +296,25 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
 fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     let study = Study::load(&args.config, args.members, args.seed)?;
     for warning in study.warnings() {
-        eprintln!("warning: {}", warning.in_file(&args.config));
+        errln!("warning: {}", warning.in_file(&args.config));
     }
     if args.chunk == Some(0) {
         return Err(CliError::Input("--chunk must be at least 1".into()));
     }
     let stop = signal_stop_flag()?;
+    let (threads, capped) = bounded_threads(args.threads, available_cores());
+    if let (Some(note), false) = (capped, args.quiet) {
+        errln!("note: {note}");
+    }
     let (mut runner, note) = make_runner(
         args.device,
         args.precision,
-        args.threads,
+        threads,
         args.adapter.as_deref(),
         args.fallback_cpu,
     )?;
     if let (Some(note), false) = (note, args.quiet) {
-        eprintln!("{note}");
+        errln!("{note}");
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let out_dir = args
@@ -316,7 +346,7 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
                 p.computing();
                 p.update(d, t)
             },
-            note: &mut |m| eprintln!("note: {m}"),
+            note: &mut |m| errln!("note: {m}"),
             checking: &mut |d, t| progress.borrow_mut().update(d, t),
         },
         test_hooks(),
@@ -326,14 +356,14 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         Ok(r) => r,
         Err(StudyError::Interrupted { done, total }) => {
             if out_dir.is_dir() {
-                eprintln!(
+                errln!(
                     "interrupted: {done} of {total} members done; resume with: {}",
                     resume_command(args, &out_dir)
                 );
             } else {
                 // stopped before anything was written (while the members
                 // were checked): nothing to resume
-                eprintln!(
+                errln!(
                     "interrupted before the first chunk: nothing was computed or written; start again with: {}",
                     study_command(args, &out_dir, false)
                 );
@@ -348,8 +378,12 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         }
         Err(e) => return Err(e.into()),
     };
-    print!("{}", report.summary.table());
-    print!("{}", analysis_tables(&report.out_dir)?);
+    super::term::results(format!(
+        "the study in {} is complete (its summary in summary.csv there)",
+        report.out_dir.display()
+    ));
+    out!("{}", report.summary.table());
+    out!("{}", analysis_tables(&report.out_dir)?);
     tell_the_result(args, &study, shard, &report);
     Ok(ExitCode::SUCCESS)
 }
@@ -382,7 +416,7 @@ fn tell_the_result(
             .filter(|n| report.out_dir.join(n).is_file())
             .map(|n| format!("{n},"))
             .collect();
-        eprintln!(
+        errln!(
             "wrote {}/{{members.csv,{check}summary.csv,summary.json,{analysis}study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
              in {:.1} s, {:.0} members/s on {} ({}), {}",
             report.out_dir.display(),
@@ -401,7 +435,7 @@ fn tell_the_result(
             || "the start".to_owned(),
             |[a, b]| format!("chunk [{a}, {b})"),
         );
-        eprintln!(
+        errln!(
             "warning: the {} failed twice and the study was finished on the CPU from {from} (--fallback-cpu; \
              fallback_cpu = true in study.toml): {}",
             f.device.to_uppercase(),
@@ -410,17 +444,17 @@ fn tell_the_result(
     }
     let c = &report.summary.members;
     if c.diverged > 0 {
-        eprintln!(
+        errln!(
             "warning: {} member(s) diverged (status diverged, with diverged_at_s, in members.csv); a smaller \
              simulation.dt_s may cure them",
             c.diverged
         );
     }
     if c.jammed > 0 {
-        eprintln!("note: {}", jammed_note(c.jammed, c.total));
+        errln!("note: {}", jammed_note(c.jammed, c.total));
     }
     for w in report.summary.check.iter().flat_map(|c| &c.warnings) {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
 }
 
@@ -451,7 +485,7 @@ fn check_size(
         )));
     }
     if !args.quiet {
-        eprintln!("{line}");
+        errln!("{line}");
     }
     Ok(())
 }
@@ -459,10 +493,14 @@ fn check_size(
 /// `gearsim merge`: checks the shards and writes the whole study's files.
 pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
     let report = merge_studies_with(&args.dirs, &args.out, args.force)?;
-    print!("{}", report.summary.table());
-    print!("{}", analysis_tables(&report.out_dir)?);
+    super::term::results(format!(
+        "the merged study in {} is complete (its summary in summary.csv there)",
+        report.out_dir.display()
+    ));
+    out!("{}", report.summary.table());
+    out!("{}", analysis_tables(&report.out_dir)?);
     if !args.quiet {
-        eprintln!(
+        errln!(
             "merged {} shard(s), {} members, into {}",
             report.shards,
             report.members,
@@ -471,7 +509,7 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
     }
     let c = &report.summary.members;
     if c.jammed > 0 {
-        eprintln!("note: {}", jammed_note(c.jammed, c.total));
+        errln!("note: {}", jammed_note(c.jammed, c.total));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -484,6 +522,18 @@ fn analysis_tables(dir: &Path) -> Result<String, CliError> {
 #[cfg(test)]
 mod tests {
     use super::shell_word;
+
+    #[test]
+    fn threads_past_four_per_core_are_capped_with_a_note() {
+        assert_eq!(super::bounded_threads(None, 2), (None, None));
+        assert_eq!(super::bounded_threads(Some(8), 2), (Some(8), None));
+        let (threads, note) = super::bounded_threads(Some(10_000), 2);
+        assert_eq!(threads, Some(8));
+        assert_eq!(
+            note.as_deref(),
+            Some("--threads 10000 capped at 8 (4 x the 2 core(s) here): more threads only slow a study down")
+        );
+    }
 
     #[test]
     fn shell_words_split_back_to_themselves() {

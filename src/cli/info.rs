@@ -31,24 +31,27 @@ pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
             auto["adapter_name"] = serde_json::Value::from(adapter.name.as_str());
         }
         let out = serde_json::json!({ "adapters": adapters, "auto": auto });
-        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+        outln!("{}", serde_json::to_string_pretty(&out).expect("json"));
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    outln!(
         "gearsim {}; CPU reference: {} threads",
         env!("CARGO_PKG_VERSION"),
         rayon::current_num_threads()
     );
     if adapters.is_empty() {
-        println!("no GPU adapter found");
+        outln!("no GPU adapter found");
     }
     for (i, a) in adapters.iter().enumerate() {
-        println!("adapter {i}: {}", a.name);
-        println!(
+        outln!("adapter {i}: {}", a.name);
+        outln!(
             "  backend {}, device type {}, driver {} {}",
-            a.backend, a.device_type, a.driver, a.driver_info
+            a.backend,
+            a.device_type,
+            a.driver,
+            a.driver_info
         );
-        println!(
+        outln!(
             "  f64 kernel (SHADER_F64): {}; max storage buffer {} MiB; workgroup size x <= {}, invocations <= {}, workgroups/dim <= {}",
             if a.shader_f64 { "yes" } else { "no" },
             a.max_storage_buffer_binding_size >> 20,
@@ -57,8 +60,8 @@ pub fn info(args: &InfoArgs) -> Result<ExitCode, CliError> {
             a.max_compute_workgroups_per_dimension
         );
     }
-    println!("{}", choice.describe(None));
-    println!(
+    outln!("{}", choice.describe(None));
+    outln!(
         "  the rule of --device auto: {}",
         crate::ensemble::auto::RULE
     );

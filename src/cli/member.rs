@@ -41,7 +41,7 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
     let n = args.member;
     study.check_member(n)?;
     let device = study.member_device(n)?;
-    eprintln!(
+    errln!(
         "member {n} of {}: on {} ({}) in {}, as the study computed it",
         args.dir.display(),
         device.device,
@@ -85,23 +85,23 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
             return Err(failed(&e));
         }
         w.finish().map_err(|e| failed(&e))?;
-        eprintln!("wrote {}", path.display());
+        errln!("wrote {}", path.display());
     }
     write_member_outputs(args, &study, &run, &points)?;
     let header = crate::ensemble::members::header_line(study.study.columns());
-    print!("{header}{}", run.row);
+    out!("{header}{}", run.row);
     if args.metrics.is_none() && run.member.params.is_some() {
-        print!("\n{}", metrics_table(&run.metrics));
+        out!("\n{}", metrics_table(&run.metrics));
     }
     if run.traced_differs {
-        eprintln!("warning: the traced run's metrics differ in the last bits from the study's kernel (a hardware GPU compiles the traced kernel separately); the row above is the study's");
+        errln!("warning: the traced run's metrics differ in the last bits from the study's kernel (a hardware GPU compiles the traced kernel separately); the row above is the study's");
     }
     if let Some(t) = run.metrics.status.diverged_at_s() {
-        eprintln!("note: member {n} diverged at t = {t:.6e} s, as in the study");
+        errln!("note: member {n} diverged at t = {t:.6e} s, as in the study");
     }
     match study.recorded_row(n)? {
         Some((file, row)) if row == run.row => {
-            eprintln!("the row equals row {n} of {} byte for byte", file.display());
+            errln!("the row equals row {n} of {} byte for byte", file.display());
             Ok(ExitCode::SUCCESS)
         }
         Some((file, row)) => Err(CliError::Run(format!(
@@ -111,7 +111,7 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
             run.row.trim_end()
         ))),
         None => {
-            eprintln!(
+            errln!(
                 "note: {} holds no row of member {n} (another shard's member): nothing to compare with",
                 args.dir.join("members.csv").display()
             );
@@ -131,13 +131,13 @@ fn write_member_outputs(
         std::fs::write(path, text).map_err(|e| {
             CliError::Run(format!("cannot write the {what} {}: {e}", path.display()))
         })?;
-        eprintln!("wrote {}", path.display());
+        errln!("wrote {}", path.display());
         Ok::<(), CliError>(())
     };
     let params = run.member.params.as_ref();
     if let Some(fig) = &args.plot {
         crate::plot::trajectory(points, params, fig).map_err(plot_error)?;
-        eprintln!("wrote {}", fig.display());
+        errln!("wrote {}", fig.display());
     }
     if let Some(path) = &args.config {
         write(

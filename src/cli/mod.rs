@@ -4,11 +4,17 @@
 //! [`ensemble`] with `merge`, [`mod@member`]), the progress display
 //! (`progress`), the signal handlers (`signals`) and [`CliError`], the one
 //! place where exit codes are decided. The library below knows no clap, no
-//! exit code and no terminal (docs/ARCHITECTURE.md).
+//! exit code and no terminal (docs/ARCHITECTURE.md). Everything it prints
+//! goes through `term`, which never panics on a failed write.
 //!
 //! Exit codes (README, "The command line"): 0 success; 1 the run failed
-//! (device, I/O, a diverged member in `run`); 2 bad input (config, flags);
-//! 130 a study stopped by SIGINT/SIGTERM.
+//! (device, I/O, a diverged member in `run`, or a write to stdout or stderr
+//! that failed, e.g. on a full disk); 2 bad input (config, flags); 130 a
+//! study stopped by SIGINT/SIGTERM.
+
+// first: its macros (outln!, errln!) are for the modules below
+#[macro_use]
+mod term;
 
 pub mod bench;
 pub mod ensemble;
@@ -93,25 +99,36 @@ fn private_runtime_dir() {
 fn private_runtime_dir() {}
 
 /// A closed stdout (`gearsim member DIR 3 | head -1`) ends the process
-/// quietly, as it does other Unix tools, instead of a panic in `println!`
-/// (Rust ignores SIGPIPE by default).
+/// quietly, as it does other Unix tools (Rust ignores SIGPIPE by default).
+/// `ensemble` and `merge`, whose result is a directory, ignore it instead
+/// (`default` false): a reader that went away must not stop a study, and
+/// the failed write is reported as any other (`term`).
 #[cfg(unix)]
-fn default_sigpipe() {
-    // SAFETY: called before any other thread exists; SIG_DFL is a valid handler.
+fn sigpipe(default: bool) {
+    let handler = if default {
+        libc::SIG_DFL
+    } else {
+        libc::SIG_IGN
+    };
+    // SAFETY: called before any other thread exists; both are valid handlers.
     unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::signal(libc::SIGPIPE, handler);
     }
 }
 
 #[cfg(not(unix))]
-fn default_sigpipe() {}
+fn sigpipe(_default: bool) {}
 
 /// The `gearsim` binary: parses the command line, runs the command, prints
-/// `error: MESSAGE` for a failure and returns its exit code.
+/// `error: MESSAGE` for a failure and returns its exit code (1 for a
+/// command that succeeded but could not write to stdout or stderr).
 pub fn main() -> ExitCode {
-    default_sigpipe();
+    sigpipe(true);
     private_runtime_dir();
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Ensemble(_) | Command::Merge(_)) {
+        sigpipe(false);
+    }
     let result = match cli.command {
         Command::Run(args) => run(&args),
         Command::Plot(command) => plot(&command),
@@ -121,13 +138,14 @@ pub fn main() -> ExitCode {
         Command::Member(args) => member(&args),
         Command::Bench(args) => bench(&args),
     };
-    match result {
+    let code = match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             e.exit_code()
         }
-    }
+    };
+    term::exit_code(code)
 }
 
 /// Where a run is computed.

@@ -58,16 +58,16 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
                 })?;
             }
             crate::plot::trajectory(&points, params.as_ref(), out).map_err(plot_error)?;
-            eprintln!("wrote {}", out.display());
+            errln!("wrote {}", out.display());
         }
         PlotCommand::Study { dir, out, svg } => {
             check_study_dir(dir)?;
             let options = crate::plot::StudyPlotOptions { svg: *svg };
             let plots = crate::plot::study_with(dir, out, &options).map_err(plot_error)?;
             for note in &plots.notes {
-                eprintln!("note: {note}");
+                errln!("note: {note}");
             }
-            eprintln!(
+            errln!(
                 "wrote {} figures; open {}",
                 plots.figures.len(),
                 plots.index_html.display()

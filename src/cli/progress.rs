@@ -94,7 +94,7 @@ impl Progress {
         let due = self.last.is_none_or(|t| now - t >= Duration::from_secs(5)) || done == total;
         if due {
             self.last = Some(now);
-            eprintln!("ensemble: {text}");
+            errln!("ensemble: {text}");
         }
     }
 

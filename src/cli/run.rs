@@ -53,7 +53,7 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let config = load_config(&args.config)?;
     for warning in crate::config::warnings(&config) {
-        eprintln!("warning: {}", warning.in_file(&args.config));
+        errln!("warning: {}", warning.in_file(&args.config));
     }
     let params = config.pair_params();
     let sim = config.sim_settings();
@@ -112,7 +112,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     ..Default::default()
                 };
                 let mut engine = crate::gpu::GpuEngine::new(&options)?;
-                eprintln!(
+                errln!(
                     "running on {} in {}",
                     engine.adapter_label(),
                     precision.name()
@@ -136,7 +136,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     }
     if let Some(fig) = &args.plot {
         crate::plot::trajectory(&points, Some(&params), fig).map_err(plot_error)?;
-        eprintln!("wrote {}", fig.display());
+        errln!("wrote {}", fig.display());
     }
     match &args.metrics {
         Some(path) => std::fs::write(path, metrics_json(&metrics) + "\n").map_err(|e| {
@@ -145,10 +145,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                 path.display()
             ))
         })?,
-        None => print!("{}", metrics_table(&metrics)),
+        None => out!("{}", metrics_table(&metrics)),
     }
     if let Some(t) = metrics.diverged_at_s {
-        eprintln!("error: the member diverged at t = {t:.6e} s (a non-finite value or a penetration beyond the addendum); reduce simulation.dt_s");
+        errln!("error: the member diverged at t = {t:.6e} s (a non-finite value or a penetration beyond the addendum); reduce simulation.dt_s");
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -185,11 +185,11 @@ fn check_run_outputs(args: &RunArgs, sim: &crate::integrate::SimSettings) -> Res
 /// The adaptive integrator runs on the CPU only, so auto takes the CPU for it.
 fn auto_gpu(args: &RunArgs) -> Option<Option<String>> {
     if args.integrator == Integrator::Adaptive {
-        eprintln!("device auto: CPU: --integrator adaptive runs on the CPU only");
+        errln!("device auto: CPU: --integrator adaptive runs on the CPU only");
         return None;
     }
     let choice = crate::ensemble::auto::detect(args.adapter.as_deref(), args.precision);
-    eprintln!("{}", choice.describe(args.precision));
+    errln!("{}", choice.describe(args.precision));
     match choice {
         crate::ensemble::auto::Choice::Gpu { adapter, .. } => Some(Some(adapter.name)),
         crate::ensemble::auto::Choice::Cpu { .. } => None,
