@@ -74,9 +74,15 @@ pub struct EnsembleArgs {
     /// CPU threads [default: all cores].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// No progress output.
-    #[arg(long, short)]
+    /// No progress output, no tables: the closing line (the files written)
+    /// and warnings only.
+    #[arg(long, short, conflicts_with = "verbose")]
     pub quiet: bool,
+    /// Every table at the end (the check at dt/2 per metric, the
+    /// regression, Sobol or map table), not only their headlines; the files
+    /// hold them all either way.
+    #[arg(long, short)]
+    pub verbose: bool,
     /// Continue the interrupted study in --out DIR (refused if DIR holds
     /// another study or was started by another gearsim version); the result
     /// is byte for byte that of an uninterrupted run.
@@ -110,9 +116,12 @@ pub struct MergeArgs {
     /// parameters; a failed merge leaves nothing there.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// No messages on stderr.
-    #[arg(long, short)]
+    /// No messages on stderr, no tables: the closing line and warnings only.
+    #[arg(long, short, conflicts_with = "verbose")]
     pub quiet: bool,
+    /// Every table at the end, not only their headlines (as `ensemble --verbose`).
+    #[arg(long, short)]
+    pub verbose: bool,
     /// Merge even if --out DIR holds files: gearsim's study files there are
     /// replaced once the merge succeeds (without it such a DIR is refused).
     #[arg(long)]
@@ -382,54 +391,15 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         "the study in {} is complete (its summary in summary.csv there)",
         report.out_dir.display()
     ));
-    out!("{}", report.summary.table());
-    out!("{}", analysis_tables(&report.out_dir)?);
-    tell_the_result(args, &study, shard, &report);
+    print_tables(&report.summary, &report.out_dir, args.quiet, args.verbose)?;
+    tell_the_result(&study, shard, &report);
     Ok(ExitCode::SUCCESS)
 }
 
-/// stderr after a finished study: the files written and the rate (unless
-/// quiet), a move to the CPU, diverged and jammed members, the check's
-/// warnings.
-fn tell_the_result(
-    args: &EnsembleArgs,
-    study: &Study,
-    shard: Shard,
-    report: &crate::ensemble::StudyReport,
-) {
-    if !args.quiet {
-        let n = report.members.end - report.members.start;
-        let info = &report.runner;
-        let found = n - report.computed_members;
-        let resumed = if found > 0 {
-            format!(" ({found} found done)")
-        } else {
-            String::new()
-        };
-        let check = if report.summary.check.is_some() {
-            "check.csv,"
-        } else {
-            ""
-        };
-        let analysis: String = crate::ensemble::analysis::ANALYSIS_FILES
-            .iter()
-            .filter(|n| report.out_dir.join(n).is_file())
-            .map(|n| format!("{n},"))
-            .collect();
-        errln!(
-            "wrote {}/{{members.csv,{check}summary.csv,summary.json,{analysis}study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
-             in {:.1} s, {:.0} members/s on {} ({}), {}",
-            report.out_dir.display(),
-            report.members.start,
-            report.members.end,
-            study.members(),
-            report.wall_time_s,
-            n as f64 / report.wall_time_s.max(1e-9),
-            info.device,
-            info.adapter,
-            info.precision.name()
-        );
-    }
+/// stderr after a finished study: a move to the CPU, diverged and jammed
+/// members, the check's warnings, and last the closing line (the files
+/// written and the rate), which --quiet keeps too.
+fn tell_the_result(study: &Study, shard: Shard, report: &crate::ensemble::StudyReport) {
     if let Some(f) = &report.fallback {
         let from = f.chunk.map_or_else(
             || "the start".to_owned(),
@@ -456,6 +426,42 @@ fn tell_the_result(
     for w in report.summary.check.iter().flat_map(|c| &c.warnings) {
         errln!("warning: {w}");
     }
+    errln!("{}", closing_line(study, shard, report));
+}
+
+/// The files a finished study wrote, its members, time, rate and device.
+fn closing_line(study: &Study, shard: Shard, report: &crate::ensemble::StudyReport) -> String {
+    let n = report.members.end - report.members.start;
+    let info = &report.runner;
+    let found = n - report.computed_members;
+    let resumed = if found > 0 {
+        format!(" ({found} found done)")
+    } else {
+        String::new()
+    };
+    let check = if report.summary.check.is_some() {
+        "check.csv,"
+    } else {
+        ""
+    };
+    let analysis: String = crate::ensemble::analysis::ANALYSIS_FILES
+        .iter()
+        .filter(|n| report.out_dir.join(n).is_file())
+        .map(|n| format!("{n},"))
+        .collect();
+    format!(
+        "wrote {}/{{members.csv,{check}summary.csv,summary.json,{analysis}study.toml}}: members {}..{} of {} (shard {shard}){resumed} \
+         in {:.1} s, {:.0} members/s on {} ({}), {}",
+        report.out_dir.display(),
+        report.members.start,
+        report.members.end,
+        study.members(),
+        report.wall_time_s,
+        n as f64 / report.wall_time_s.max(1e-9),
+        info.device,
+        info.adapter,
+        info.precision.name()
+    )
 }
 
 /// What stderr says of the `jammed` of `total` members of a study.
@@ -497,16 +503,14 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
         "the merged study in {} is complete (its summary in summary.csv there)",
         report.out_dir.display()
     ));
-    out!("{}", report.summary.table());
-    out!("{}", analysis_tables(&report.out_dir)?);
-    if !args.quiet {
-        errln!(
-            "merged {} shard(s), {} members, into {}",
-            report.shards,
-            report.members,
-            report.out_dir.display()
-        );
-    }
+    print_tables(&report.summary, &report.out_dir, args.quiet, args.verbose)?;
+    // the closing line, --quiet or not
+    errln!(
+        "merged {} shard(s), {} members, into {}",
+        report.shards,
+        report.members,
+        report.out_dir.display()
+    );
     let c = &report.summary.members;
     if c.jammed > 0 {
         errln!("note: {}", jammed_note(c.jammed, c.total));
@@ -515,8 +519,28 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
 }
 
 /// The tables of the study's sensitivity, regression or cells files.
-fn analysis_tables(dir: &Path) -> Result<String, CliError> {
-    Ok(crate::ensemble::analysis::tables(dir)?)
+/// The tables after a study or a merge on stdout: none when `quiet`, all
+/// of them when `verbose`, else the headlines (a screen) and where the rest is.
+fn print_tables(
+    summary: &crate::ensemble::summary::Summary,
+    dir: &Path,
+    quiet: bool,
+    verbose: bool,
+) -> Result<(), CliError> {
+    if quiet {
+        return Ok(());
+    }
+    let analysis = crate::ensemble::analysis::tables(dir, !verbose)?;
+    if verbose {
+        out!("{}{analysis}", summary.table());
+    } else {
+        out!("{}{analysis}", summary.short_table());
+        outln!(
+            "\n(every table: --verbose; every number: summary.csv and the other files in {})",
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 #[cfg(test)]

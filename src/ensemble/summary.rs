@@ -681,8 +681,38 @@ impl Summary {
     }
 
     /// The aligned table printed after a study: one line per metric, then the
-    /// member counts and the rattle probability.
+    /// member counts, the rattle probability and the check at dt/2.
     pub fn table(&self) -> String {
+        let mut out = self.headline_table();
+        if let Some(c) = &self.check {
+            out.push_str(&c.table());
+        }
+        out
+    }
+
+    /// [`Summary::table`] with the check at dt/2 in one line (its warnings
+    /// are said apart): what a study prints unless asked for everything.
+    pub fn short_table(&self) -> String {
+        let mut out = self.headline_table();
+        if let Some(c) = &self.check {
+            let beyond = c.metrics.iter().filter(|m| m.exceeds_interval).count()
+                + usize::from(c.rattle.exceeds_interval);
+            let verdict = match beyond {
+                0 => "no mean moved beyond its 95 % interval".to_owned(),
+                n => format!("{n} of {} means moved beyond their 95 % interval", c.metrics.len() + 1),
+            };
+            let _ = writeln!(
+                out,
+                "\ncheck at dt/2 ({} members): {verdict}; impact counts changed for {:.1} % of them",
+                c.members,
+                100.0 * c.impact_counts_changed
+            );
+        }
+        out
+    }
+
+    /// The metric table, the member counts and the rattle probability.
+    fn headline_table(&self) -> String {
         // within TABLE_COLUMNS: 4 significant digits, p1 and p99 left to
         // summary.csv, and the count once below when all metrics share it
         let head = ["metric", "mean", "sd", "min", "p5", "p50", "p95", "max"];
@@ -747,9 +777,6 @@ impl Summary {
                 );
             }
             _ => out.push_str("rattle probability: - (no ok members)\n"),
-        }
-        if let Some(c) = &self.check {
-            out.push_str(&c.table());
         }
         out
     }

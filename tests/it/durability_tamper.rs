@@ -398,6 +398,7 @@ fn the_merge_command_overwrites_an_occupied_out_dir_only_with_force() {
         dirs: dirs.clone(),
         out: out.clone(),
         quiet: true,
+        verbose: false,
         force,
     };
     let e = merge(&args(false)).unwrap_err();

@@ -646,6 +646,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         chunk: Some(4),
         threads: Some(2),
         quiet: true,
+        verbose: false,
         resume: false,
         force: false,
         fallback_cpu: false,
@@ -678,6 +679,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         dirs: vec![t.join("s1"), t.join("s0")],
         out: t.join("merged"),
         quiet: true,
+        verbose: false,
         force: false,
     };
     merge(&m).unwrap_or_else(|e| panic!("{e}"));
@@ -700,6 +702,7 @@ fn the_commands_write_the_study_directory_and_map_errors_to_exit_codes() {
         dirs: vec![t.join("s0")],
         out: t.join("m2"),
         quiet: true,
+        verbose: false,
         force: false,
     })
     .unwrap_err();

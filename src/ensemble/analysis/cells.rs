@@ -193,6 +193,38 @@ impl CellsReport {
         out
     }
 
+    /// The map's lines of the short summary after a study: its size and
+    /// the cells of the least and the most rattle.
+    pub fn headline(&self) -> String {
+        let axes: Vec<&str> = self.axes.iter().map(|a| a.key.as_str()).collect();
+        let mut out = format!(
+            "\nOperating map: {} cells of {} member(s) over {}\n",
+            self.cells.len(),
+            self.members_per_cell,
+            axes.join(" x ")
+        );
+        let rated = self.cells.iter().filter_map(|c| Some((c, c.rattle_probability?)));
+        let least = rated.clone().min_by(|a, b| a.1.total_cmp(&b.1));
+        let most = rated.max_by(|a, b| a.1.total_cmp(&b.1));
+        for (what, cell) in [("least", least), ("most", most)] {
+            if let Some((c, _)) = cell {
+                let at: Vec<String> = axes
+                    .iter()
+                    .zip(&c.axis_values)
+                    .map(|(k, v)| format!("{k} = {}", compact(*v)))
+                    .collect();
+                let _ = writeln!(
+                    out,
+                    "  {what} rattle: {} in cell {} ({})",
+                    short(c.rattle_probability),
+                    c.cell,
+                    at.join(", ")
+                );
+            }
+        }
+        out
+    }
+
     /// The table printed after a grid study: each cell's axis values, ok
     /// members and rattle probability with its interval.
     pub fn table(&self) -> String {

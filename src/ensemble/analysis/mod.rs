@@ -143,17 +143,17 @@ pub fn read_report<T: serde::de::DeserializeOwned>(
 }
 
 /// The tables of the analysis files in `dir` (empty when it has none), for
-/// the terminal.
-pub fn tables(dir: &Path) -> Result<String, AnalysisFileError> {
+/// the terminal: whole, or (`short`) their headlines.
+pub fn tables(dir: &Path, short: bool) -> Result<String, AnalysisFileError> {
     let mut out = String::new();
     if let Some(r) = read_report::<sobol_report::SobolReport>(dir, SENSITIVITY_JSON)? {
-        out.push_str(&r.table());
+        out.push_str(&if short { r.headline() } else { r.table() });
     }
     if let Some(r) = read_report::<regression_report::RegressionReport>(dir, REGRESSION_JSON)? {
-        out.push_str(&r.table());
+        out.push_str(&if short { r.headline() } else { r.table() });
     }
     if let Some(r) = read_report::<cells::CellsReport>(dir, CELLS_JSON)? {
-        out.push_str(&r.table());
+        out.push_str(&if short { r.headline() } else { r.table() });
     }
     Ok(out)
 }

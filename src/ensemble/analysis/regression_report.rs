@@ -175,6 +175,46 @@ impl RegressionReport {
         out
     }
 
+    /// The regression's lines of the short summary after a study: for each
+    /// output whose fit ranks the inputs (R2 or rank R2 at least
+    /// [`R2_THRESHOLD`]) its strongest input by |SRRC|, else one line
+    /// saying that none is ranked reliably.
+    pub fn headline(&self) -> String {
+        let ranked: Vec<String> = self
+            .outputs
+            .iter()
+            .filter(|o| [o.r2, o.r2_rank].iter().flatten().any(|&r| r >= R2_THRESHOLD))
+            .filter_map(|o| {
+                let top = o
+                    .coefficients
+                    .iter()
+                    .filter_map(|c| c.SRRC.map(|v| (c, v)))
+                    .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))?;
+                Some(format!(
+                    "  {:<24} {} (SRRC {}, R2 rank {})",
+                    o.metric,
+                    top.0.input,
+                    short(top.0.SRRC),
+                    short(o.r2_rank)
+                ))
+            })
+            .collect();
+        let n = self.outputs.len();
+        if ranked.is_empty() {
+            return format!(
+                "
+regression: no output is ranked reliably (R2 and rank R2 below {R2_THRESHOLD} for all {n}: \
+                 interactions or non-monotonic effects; design = \"sobol\" ranks them)\n"
+            );
+        }
+        format!(
+            "
+regression: the strongest input of the {} of {n} outputs that the fit ranks (R2 >= {R2_THRESHOLD}):\n{}\n",
+            ranked.len(),
+            ranked.join("\n")
+        )
+    }
+
     /// The table printed after a Monte-Carlo study with random inputs.
     pub fn table(&self) -> String {
         let mut out = format!(

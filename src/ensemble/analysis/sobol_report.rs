@@ -231,6 +231,34 @@ impl SobolReport {
         out
     }
 
+    /// The Sobol indices' lines of the short summary after a study: each
+    /// output's input of the largest total index.
+    pub fn headline(&self) -> String {
+        let mut out = format!(
+            "\nSobol: the input of the largest total index ST per output ({} of {} base rows used):\n",
+            self.base_rows_used, self.base_samples
+        );
+        for o in &self.outputs {
+            let top = o.indices.iter().max_by(|a, b| a.ST.total_cmp(&b.ST));
+            match top {
+                Some(r) => {
+                    let _ = writeln!(
+                        out,
+                        "  {:<24} {} (ST {}, S1 {})",
+                        o.metric,
+                        r.input,
+                        short(Some(r.ST)),
+                        short(Some(r.S1))
+                    );
+                }
+                None => {
+                    let _ = writeln!(out, "  {:<24} -", o.metric);
+                }
+            }
+        }
+        out
+    }
+
     /// The table printed after a Sobol study.
     pub fn table(&self) -> String {
         let mut out = format!(
