@@ -57,7 +57,10 @@ pub fn read_config_text(path: &Path) -> std::io::Result<String> {
 }
 pub use source::{cut_long_values, nearest, MAX_QUOTED_CHARS};
 pub use validate::MAX_STEPS;
-pub use warn::{coarse_step, steps_per_contact, warnings, ConfigWarning, MIN_STEPS_PER_CONTACT};
+pub use warn::{
+    coarse_step, long_f32_run, steps_per_contact, warnings, ConfigWarning, F32_MEASURED_ACCURACY,
+    F32_MEASURED_DURATION_S, MIN_STEPS_PER_CONTACT,
+};
 
 use crate::integrate::SimSettings;
 use crate::model::params::disc_inertia;

@@ -8,6 +8,7 @@
 use super::validate::three_digits_down;
 use super::{emit::float, Config};
 use crate::model::{MeshStiffnessMode, PairParams};
+use crate::simulate::Precision;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -27,6 +28,15 @@ pub struct ConfigWarning {
 }
 
 impl ConfigWarning {
+    /// The warning `message` about `key`, no file named yet.
+    pub(crate) fn new(key: &str, message: String) -> Self {
+        ConfigWarning {
+            key: key.to_owned(),
+            message,
+            file: None,
+        }
+    }
+
     /// The dotted key the warning is about (`simulation.dt_s`).
     pub fn key(&self) -> &str {
         &self.key
@@ -103,4 +113,31 @@ pub fn coarse_step(pair: &PairParams, dt_s: f64) -> Option<ConfigWarning> {
         message,
         file: None,
     })
+}
+
+/// Longest simulated time \[s\] over which f32 was measured to keep every
+/// metric within [`F32_MEASURED_ACCURACY`] of f64 (docs/PRECISION.md: the
+/// paper's pair under T1 = 2 + 1.5 sin(1500 t) N m against T2 = -8 N m, at
+/// dt = 2e-7 s). f32 round-off drifts with the steps: at 0.2 s max_force_n
+/// was 8.9e-3 off.
+pub const F32_MEASURED_DURATION_S: f64 = 0.1;
+
+/// The accuracy f32 was measured to hold up to [`F32_MEASURED_DURATION_S`].
+pub const F32_MEASURED_ACCURACY: f64 = 1e-4;
+
+/// The warning for a run of `config` in `precision` longer than f32 was
+/// measured to hold ([`F32_MEASURED_DURATION_S`]); none in f64.
+pub fn long_f32_run(config: &Config, precision: Precision) -> Option<ConfigWarning> {
+    let duration = config.simulation.duration_s;
+    if precision != Precision::F32 || duration <= F32_MEASURED_DURATION_S {
+        return None;
+    }
+    let message = format!(
+        "simulation.duration_s = {} in f32: f32 was measured to keep every metric within {F32_MEASURED_ACCURACY:e} \
+         of f64 only up to {F32_MEASURED_DURATION_S} s of simulated time (one pair under a fluctuating torque, \
+         docs/PRECISION.md); past it the f32 round-off drifts (max_force_n 8.9e-3 off at 0.2 s): run in f64 \
+         (--precision f64), or read the check's precision_error rows of an f32 study",
+        float(duration)
+    );
+    Some(ConfigWarning::new("simulation.duration_s", message))
 }

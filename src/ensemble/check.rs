@@ -9,7 +9,12 @@
 //!   function of the study, so each shard checks the sampled members in its
 //!   range and a merge of the shards' `check.csv` equals an unsharded run's.
 //! - `check.csv`: members.csv's columns, the rows of the sampled members, the
-//!   metrics at dt/2 (same duration and window).
+//!   metrics at dt/2 (same duration and window). In an f32 study the sampled
+//!   members also run in f64 on the CPU at the study's dt, whatever the
+//!   study's device (a check in the same precision cannot tell round-off
+//!   from step error): their metric and status columns follow, named
+//!   `f64_<column>` ([`F64_PREFIX`]). Deterministic, so a resume or a merge
+//!   gives the same bytes.
 //! - Per metric: the median and the largest relative change
 //!   |x(dt/2) - x(dt)| / max(|x(dt/2)|, |x(dt)|) over the sampled members ok
 //!   at both steps, and the share whose impact counts changed.
@@ -22,16 +27,28 @@
 //!   rattle probability): then dt, not the sample size, limits the answer. Members
 //!   in a sensitive (chaotic) regime change a lot one by one at dt/2 while the
 //!   statistics do not; the paired standard error tells the two apart.
+//! - The check's detection limit per output: 2.87 standard errors of the
+//!   paired change (at least the materiality floor), the smallest shift of
+//!   the mean the test flags at least half the time. A warning, about power
+//!   and not a finding, when it is wider than the study's 95 % half-width
+//!   (and than the floor): the check cannot exclude a step bias as large as
+//!   the sampling error. It names the check_members that would narrow it
+//!   enough (the standard error falls as 1/sqrt(n)), or says to halve dt
+//!   where even every member would not.
+//! - In an f32 study, per output the precision error: the sample's mean of
+//!   f32 - f64 at dt, its standard error and its share of the mean, with a
+//!   warning by the same test as the step change (its own family of 12).
 
 use super::durable::io_err;
 use super::members::{self, MemberRow, MembersCsvError, MembersReader};
 use super::plan::Study;
 use super::run::remove_if_exists;
-use super::runner::{ChunkContext, MemberRunner, RunnerError, StopFlag};
+use super::runner::{ChunkContext, CpuRunner, MemberRunner, RunnerError, StopFlag};
 use super::summary::Summary;
 use super::StudyError;
 use crate::integrate::SimSettings;
 use crate::metrics::{Metrics, Status};
+use crate::simulate::Precision;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -46,6 +63,9 @@ pub const DEFAULT_CHECK_MEMBERS: u64 = 64;
 /// and the rattle probability) such that the chance of any false warning
 /// is at most 5 % (Bonferroni: 0.05 / 12 per output).
 const Z_SIGNIFICANT: f64 = 2.865_260_238_532_133;
+/// The prefix of check.csv's columns of an f32 study's sampled members in
+/// f64 at dt (`f64_max_force_n`, ..., `f64_status`, `f64_diverged_at_s`).
+pub const F64_PREFIX: &str = "f64_";
 
 /// The checked members of a study of `total` members, `n` of them (at most
 /// `total`), in ascending order.
@@ -86,10 +106,21 @@ pub enum CheckError {
     },
 }
 
+/// The columns check.csv adds in an f32 study: members.csv's metric and
+/// status columns, [`F64_PREFIX`] before each.
+pub fn f64_columns() -> Vec<String> {
+    Metrics::NAMES
+        .iter()
+        .chain(members::STATUS_COLUMNS.iter())
+        .map(|c| format!("{F64_PREFIX}{c}"))
+        .collect()
+}
+
 /// check.csv of the sampled members in `range` (a shard's members), run on
-/// `runner` at dt/2; `None` when the study checks none of them. A set
-/// `stop` abandons it ([`StudyError::Interrupted`], all `range` done: only
-/// the check is left, and a resume runs it).
+/// `runner` at dt/2 (and, in an f32 study, on the CPU in f64 at dt); `None`
+/// when the study checks none of them. A set `stop` abandons it
+/// ([`StudyError::Interrupted`], all `range` done: only the check is left,
+/// and a resume runs it).
 pub fn run_check(
     study: &Study,
     range: &Range<u64>,
@@ -108,27 +139,47 @@ pub fn run_check(
         .map(|&i| study.member(i))
         .collect::<Result<Vec<_>, _>>()?;
     let to_run: Vec<_> = sampled.iter().filter_map(|m| m.params).collect();
-    let sim = half_step(study.sim_settings());
-    let results = if to_run.is_empty() {
-        Vec::new()
-    } else {
-        // the check's "chunk": past every chunk number of the study (so no
-        // injected fault of a chunk strikes it), with the study's stop flag
-        let ctx = ChunkContext {
-            index: u64::MAX,
-            members: range.clone(),
-            stop: stop.clone(),
-            progress: None,
-        };
-        let done = range.end - range.start;
-        runner.run_chunk(&ctx, &to_run, &sim).map_err(|e| {
-            if stop.is_set() {
-                StudyError::Interrupted { done, total: done }
-            } else {
-                CheckError::Failed { source: e }.into()
-            }
-        })?
+    // the check's "chunk": past every chunk number of the study (so no
+    // injected fault of a chunk strikes it), with the study's stop flag
+    let ctx = ChunkContext {
+        index: u64::MAX,
+        members: range.clone(),
+        stop: stop.clone(),
+        progress: None,
     };
+    let half = run_sampled(runner, &ctx, &to_run, &half_step(study.sim_settings()))?;
+    let mut rows = String::new();
+    super::run::chunk_rows(&mut rows, &sampled, half);
+    let mut header = members::header_line(study.columns());
+    if runner.describe().precision == Precision::F32 {
+        let mut cpu = CpuRunner::new(Precision::F64);
+        let in_f64 = run_sampled(&mut cpu, &ctx, &to_run, study.sim_settings())?;
+        let mut f64_rows = String::new();
+        super::run::chunk_rows(&mut f64_rows, &sampled, in_f64);
+        rows = with_f64_columns(&rows, &f64_rows, study.columns().len());
+        header = format!("{},{}\n", header.trim_end(), f64_columns().join(","));
+    }
+    Ok(Some(header + &rows))
+}
+
+/// `to_run` on `runner` at `sim`, one result per member.
+fn run_sampled(
+    runner: &mut dyn MemberRunner,
+    ctx: &ChunkContext,
+    to_run: &[crate::model::PairParams],
+    sim: &SimSettings,
+) -> Result<Vec<Metrics>, StudyError> {
+    if to_run.is_empty() {
+        return Ok(Vec::new());
+    }
+    let done = ctx.members.end - ctx.members.start;
+    let results = runner.run_chunk(ctx, to_run, sim).map_err(|e| {
+        if ctx.stop.is_set() {
+            StudyError::Interrupted { done, total: done }
+        } else {
+            CheckError::Failed { source: e }.into()
+        }
+    })?;
     if results.len() != to_run.len() {
         return Err(CheckError::ResultCount {
             got: results.len(),
@@ -136,10 +187,54 @@ pub fn run_check(
         }
         .into());
     }
-    let mut rows = String::new();
-    super::run::chunk_rows(&mut rows, &sampled, results);
-    let text = members::header_line(study.columns()) + &rows;
-    Ok(Some(text))
+    Ok(results)
+}
+
+/// The rows `rows` (members.csv's columns, `p` varied) with the metric and
+/// status fields of the same members' rows `f64_rows` appended.
+fn with_f64_columns(rows: &str, f64_rows: &str, p: usize) -> String {
+    let mut out = String::with_capacity(2 * rows.len());
+    for (row, other) in rows.lines().zip(f64_rows.lines()) {
+        // member, the p parameters and backlash_m come first; numbers hold no comma
+        let tail = other.splitn(3 + p, ',').nth(2 + p).unwrap_or_default();
+        let _ = writeln!(out, "{row},{tail}");
+    }
+    out
+}
+
+/// How well the check resolves a shift of one output's mean.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DetectionLimit {
+    /// The smallest shift of the study's mean the check flags at least half
+    /// the time: 2.87 standard errors of the paired change, at least the
+    /// materiality floor (1e-4 of the mean; of 1 for the rattle probability).
+    pub limit: Option<f64>,
+    /// Whether the standard error alone puts it beyond the study's 95 %
+    /// half-width: the check cannot exclude a step bias as large as the
+    /// sampling error.
+    pub wider_than_interval: bool,
+    /// Then, the check_members that would bring it within the half-width
+    /// (the error falls as 1/sqrt(n)); `None` when not needed or when even
+    /// every member would not.
+    pub check_members_needed: Option<u64>,
+}
+
+/// An f32 study's precision error of one output: f32 against f64 at dt.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PrecisionError {
+    /// The sample's mean of f32 - f64: the f32 error of the study's mean.
+    pub error: f64,
+    /// Its standard error.
+    pub error_se: Option<f64>,
+    /// `error` as a share of the sample's f64 mean.
+    pub relative_error: Option<f64>,
+    /// Median over the sample of |f32 - f64| / max(|f32|, |f64|).
+    pub median_relative_difference: f64,
+    /// Its largest value.
+    pub max_relative_difference: f64,
+    /// Whether the error exceeds the study's interval, is significant and
+    /// material (the step change's test).
+    pub exceeds_interval: bool,
 }
 
 /// One metric at dt/2 against dt.
@@ -163,6 +258,11 @@ pub struct CheckedMetric {
     pub mean_at_half_dt: Option<f64>,
     /// Whether the change exceeds the interval and is significant.
     pub exceeds_interval: bool,
+    /// The smallest change the check would have flagged.
+    pub detection: DetectionLimit,
+    /// An f32 study's error against f64.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision: Option<PrecisionError>,
 }
 
 /// The rattle probability at dt/2 against dt.
@@ -180,6 +280,11 @@ pub struct CheckedRattle {
     pub share_at_half_dt: Option<f64>,
     /// Whether the change exceeds the interval and is significant.
     pub exceeds_interval: bool,
+    /// The smallest change the check would have flagged.
+    pub detection: DetectionLimit,
+    /// An f32 study's error against f64.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision: Option<PrecisionError>,
 }
 
 /// The `check` section of the summaries.
@@ -187,13 +292,17 @@ pub struct CheckedRattle {
 pub struct CheckSummary {
     /// Sampled members ok at dt and at dt/2 (those compared).
     pub members: u64,
+    /// An f32 study's sampled members ok in f32 and in f64 at dt.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision_members: Option<u64>,
     /// Share of them whose impact counts (drive or back) changed.
     pub impact_counts_changed: f64,
     /// Per metric.
     pub metrics: Vec<CheckedMetric>,
     /// The rattle probability.
     pub rattle: CheckedRattle,
-    /// One line per change that exceeds its interval.
+    /// One line per change that exceeds its interval, per detection limit
+    /// wider than it, per material precision error.
     pub warnings: Vec<String>,
 }
 
@@ -238,45 +347,316 @@ fn median(x: &mut [f64]) -> f64 {
 /// the interval (members that barely differ have an interval of ~0).
 const MATERIAL_CHANGE: f64 = 1e-4;
 
-/// Whether `change` (standard error `se`) leaves the interval `ci` around
-/// `centre`, is significant, and is material (above [`MATERIAL_CHANGE`] of
-/// the centre, or of 1 for the rattle probability: `scale`).
-fn exceeds(
-    change: f64,
-    se: Option<f64>,
+/// One output as the study summarised it: its mean (or share), 95 %
+/// interval, the scale of its materiality floor (`None`: the mean; 1 for the
+/// rattle probability) and the study's member count.
+struct Output {
     centre: Option<f64>,
     ci: Option<[f64; 2]>,
     scale: Option<f64>,
-) -> bool {
-    let (Some(c), Some([lo, hi]), Some(se)) = (centre, ci, se) else {
-        return false;
-    };
-    let half_width = if change >= 0.0 { hi - c } else { c - lo };
-    let material = MATERIAL_CHANGE * scale.unwrap_or(c).abs();
-    change.abs() > half_width && change.abs() > Z_SIGNIFICANT * se && change.abs() > material
+    total: u64,
 }
 
-/// A member's metrics at dt and at dt/2.
+impl Output {
+    /// The floor below which a change is immaterial.
+    fn material(&self) -> Option<f64> {
+        let scale = self.scale.or(self.centre)?;
+        Some(MATERIAL_CHANGE * scale.abs())
+    }
+
+    /// Whether `change` (standard error `se`) leaves the interval, is
+    /// significant, and is material.
+    fn exceeds(&self, change: f64, se: Option<f64>) -> bool {
+        let (Some(c), Some([lo, hi]), Some(se), Some(material)) =
+            (self.centre, self.ci, se, self.material())
+        else {
+            return false;
+        };
+        let half_width = if change >= 0.0 { hi - c } else { c - lo };
+        change.abs() > half_width && change.abs() > Z_SIGNIFICANT * se && change.abs() > material
+    }
+
+    /// The detection limit of a paired change with standard error `se` over
+    /// `n` sampled members.
+    fn detection(&self, se: Option<f64>, n: usize) -> DetectionLimit {
+        let (Some(se), Some(material)) = (se, self.material()) else {
+            return DetectionLimit {
+                limit: None,
+                wider_than_interval: false,
+                check_members_needed: None,
+            };
+        };
+        let resolved = Z_SIGNIFICANT * se;
+        let half_width = self.ci.map_or(0.0, |[lo, hi]| 0.5 * (hi - lo));
+        // the floor leaves immaterial shifts unreported by design: only the
+        // sample's own noise counts against the interval
+        let wider = resolved > half_width && resolved > material;
+        let needed = (n as f64 * (resolved / half_width).powi(2)).ceil();
+        DetectionLimit {
+            limit: Some(resolved.max(material)),
+            wider_than_interval: wider,
+            check_members_needed: (wider && needed <= self.total as f64).then_some(needed as u64),
+        }
+    }
+}
+
+/// The power warning of `name` (a metric, or `rattle probability`) whose
+/// detection limit `d` is wider than the half-width `half_width`, `n`
+/// members checked of `total`.
+fn power_warning(name: &str, d: &DetectionLimit, half_width: f64, n: usize, total: u64) -> String {
+    let fix = match d.check_members_needed {
+        Some(k) => format!("run check_members = {k} or halve simulation.dt_s"),
+        None => format!(
+            "checking all {total} members would not narrow it enough: halve simulation.dt_s"
+        ),
+    };
+    format!(
+        "{name}: the check at dt/2 cannot exclude a step bias as large as the sampling error: its detection \
+         limit {:.2e} ({Z_SIGNIFICANT:.2} standard errors of the mean change over {n} members) is wider than \
+         the study's 95 % half-width {half_width:.2e}; {fix}",
+        d.limit.unwrap_or(0.0)
+    )
+}
+
+/// A member's metrics at dt and at dt/2 (or in f64).
 type MetricPair = ([f64; 11], [f64; 11]);
 
-/// The pairs (dt, dt/2) of the sampled members ok at both steps.
-fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Vec<MetricPair>, MembersCsvError> {
-    let mut half: BTreeMap<u64, [f64; 11]> = BTreeMap::new();
-    let mut reader = MembersReader::open(check_csv)?;
+/// The sampled members of check.csv: their metrics at dt/2 and, in an f32
+/// study, in f64 at dt; `None` where that run is not ok.
+struct Checked {
+    half: Option<[f64; 11]>,
+    in_f64: Option<[f64; 11]>,
+}
+
+/// The metrics of the ok row in `fields` (members.csv's columns, `p` varied)
+/// of line `line` of `path`, `None` if it is not ok; an error's column
+/// past backlash_m is moved on by `shift` (where these fields sit in the file).
+fn parse_metrics(
+    fields: &[&[u8]],
+    p: usize,
+    path: &str,
+    line: u64,
+    shift: usize,
+    row: &mut MemberRow,
+) -> Result<Option<[f64; 11]>, MembersCsvError> {
+    let rec = csv::ByteRecord::from(fields.to_vec());
+    members::parse_record(&rec, p, path, line, row).map_err(|mut e| {
+        if let MembersCsvError::Field { column, .. } = &mut e {
+            if *column > 2 + p {
+                *column += shift;
+            }
+        }
+        e
+    })?;
+    Ok((row.status == Status::Ok).then_some(row.metrics))
+}
+
+/// check.csv's sampled members by member, and whether it has the f64 columns.
+fn read_check(path: &Path) -> Result<(BTreeMap<u64, Checked>, bool), MembersCsvError> {
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| MembersCsvError::Open {
+        path: name.clone(),
+        source,
+    })?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(std::io::BufReader::new(file));
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|source| MembersCsvError::Header {
+            path: name.clone(),
+            source,
+        })?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let extra = f64_columns();
+    let with_f64 = header.len() > extra.len() && header.ends_with(&extra);
+    let w = header.len() - if with_f64 { extra.len() } else { 0 };
+    let p = members::parse_header(&header[..w])
+        .map_err(|e| MembersCsvError::InFile {
+            path: name.clone(),
+            source: Box::new(e),
+        })?
+        .len();
+    let (mut out, mut rec, mut row, mut line) = (
+        BTreeMap::new(),
+        csv::ByteRecord::new(),
+        MemberRow::default(),
+        1,
+    );
+    while reader
+        .read_byte_record(&mut rec)
+        .map_err(|source| MembersCsvError::Csv {
+            path: name.clone(),
+            source,
+        })?
+    {
+        line += 1;
+        let fields: Vec<&[u8]> = rec.iter().collect();
+        let half = parse_metrics(&fields[..w], p, &name, line, 0, &mut row)?;
+        let member = row.member;
+        let in_f64 = if with_f64 {
+            let f: Vec<&[u8]> = fields[..2 + p]
+                .iter()
+                .chain(&fields[w..])
+                .copied()
+                .collect();
+            parse_metrics(&f, p, &name, line, w - 2 - p, &mut row)?
+        } else {
+            None
+        };
+        out.insert(member, Checked { half, in_f64 });
+    }
+    Ok((out, with_f64))
+}
+
+/// The sampled members' pairs: (dt, dt/2) of those ok at both steps and, in
+/// an f32 study, (f32, f64) at dt of those ok in both.
+struct Pairs {
+    step: Vec<MetricPair>,
+    precision: Option<Vec<MetricPair>>,
+}
+
+/// The [`Pairs`] of the study in `members_csv` and its `check_csv`.
+fn pairs(members_csv: &Path, check_csv: &Path) -> Result<Pairs, MembersCsvError> {
+    let (checked, with_f64) = read_check(check_csv)?;
+    let (mut step, mut precision) = (Vec::new(), Vec::new());
+    let mut reader = MembersReader::open(members_csv)?;
     let mut row = MemberRow::default();
     while reader.next_row(&mut row)? {
-        if row.status == Status::Ok {
-            half.insert(row.member, row.metrics);
+        let (Status::Ok, Some(c)) = (row.status, checked.get(&row.member)) else {
+            continue;
+        };
+        if let Some(h) = c.half {
+            step.push((row.metrics, h));
+        }
+        if let Some(f) = c.in_f64 {
+            precision.push((row.metrics, f));
         }
     }
-    let mut out = Vec::with_capacity(half.len());
-    let mut reader = MembersReader::open(members_csv)?;
-    while reader.next_row(&mut row)? {
-        if let (Status::Ok, Some(h)) = (row.status, half.get(&row.member)) {
-            out.push((row.metrics, *h));
-        }
+    Ok(Pairs {
+        step,
+        precision: with_f64.then_some(precision),
+    })
+}
+
+/// One output's values in a pair of members' metrics: (at dt, other).
+type Values = Vec<(f64, f64)>;
+
+/// The precision error of one output from its (f32, f64) `values` against
+/// `out`.
+fn precision_error(values: &Values, out: &Output) -> PrecisionError {
+    let diffs: Vec<f64> = values.iter().map(|(a, b)| a - b).collect();
+    let (error, error_se) = mean_and_se(&diffs);
+    let mut rel: Vec<f64> = values.iter().map(|&(a, b)| relative_change(a, b)).collect();
+    let f64_mean = values.iter().map(|v| v.1).sum::<f64>() / values.len().max(1) as f64;
+    PrecisionError {
+        error,
+        error_se,
+        relative_error: (f64_mean != 0.0).then(|| error / f64_mean.abs()),
+        median_relative_difference: median(&mut rel),
+        max_relative_difference: rel.iter().copied().fold(0.0, f64::max),
+        // the study's mean holds f32's error: did it move it out of its interval?
+        exceeds_interval: out.exceeds(-error, error_se),
     }
-    Ok(out)
+}
+
+/// The warning of a material precision error `e` of `name` against `out`.
+fn precision_warning(name: &str, e: &PrecisionError, out: &Output) -> String {
+    let [lo, hi] = out.ci.unwrap_or_default();
+    format!(
+        "{name}: f32 moves the study's mean by {:.4e} against f64 at the same dt (standard error {:.2e}, {:.2e} \
+         of the mean), outside its 95 % interval [{lo:.4e}, {hi:.4e}]: the precision limits this mean more than \
+         the member count; run the study in f64 (--precision f64)",
+        e.error,
+        e.error_se.unwrap_or(0.0),
+        e.relative_error.unwrap_or(0.0).abs(),
+    )
+}
+
+/// The check of one output: its `step` values (dt, dt/2), its `precision`
+/// values (f32, f64) in an f32 study, against `out`; its warnings go to
+/// `warnings`, named `name`.
+struct Compared {
+    change: f64,
+    change_se: Option<f64>,
+    exceeds_interval: bool,
+    detection: DetectionLimit,
+    precision: Option<PrecisionError>,
+}
+
+fn compare(
+    name: &str,
+    step: &Values,
+    precision: Option<&Values>,
+    out: &Output,
+    warnings: &mut Vec<String>,
+) -> Compared {
+    let diffs: Vec<f64> = step.iter().map(|(d, h)| h - d).collect();
+    let (change, change_se) = mean_and_se(&diffs);
+    let exceeds_interval = out.exceeds(change, change_se);
+    let detection = out.detection(change_se, step.len());
+    if exceeds_interval {
+        warnings.push(step_warning(name, change, change_se, out));
+    }
+    if detection.wider_than_interval {
+        let half_width = out.ci.map_or(0.0, |[lo, hi]| 0.5 * (hi - lo));
+        warnings.push(power_warning(
+            name,
+            &detection,
+            half_width,
+            step.len(),
+            out.total,
+        ));
+    }
+    let precision = precision.map(|v| precision_error(v, out));
+    if let Some(e) = precision.as_ref().filter(|e| e.exceeds_interval) {
+        warnings.push(precision_warning(name, e, out));
+    }
+    Compared {
+        change,
+        change_se,
+        exceeds_interval,
+        detection,
+        precision,
+    }
+}
+
+/// The warning of a step change `change` of `name` outside its interval
+/// (the texts of a2bbfb7, unchanged).
+fn step_warning(name: &str, change: f64, se: Option<f64>, out: &Output) -> String {
+    if out.scale.is_some() {
+        return format!(
+            "{name}: moves by {change:.4} at dt/2 (standard error {:.2e}), outside its 95 % interval; \
+             halve simulation.dt_s",
+            se.unwrap_or(0.0)
+        );
+    }
+    format!(
+        "{name}: the study's mean moves by {change:.4e} at dt/2 (standard error {:.2e}), outside its \
+         95 % interval [{:.4e}, {:.4e}]: the step limits this mean more than the member count; \
+         halve simulation.dt_s",
+        se.unwrap_or(0.0),
+        out.ci.map_or(0.0, |c| c[0]),
+        out.ci.map_or(0.0, |c| c[1]),
+    )
+}
+
+/// The values of output `f` (a metric, the rattle indicator) in `pairs`.
+fn values(pairs: &[MetricPair], f: impl Fn(&[f64; 11]) -> f64) -> Values {
+    pairs.iter().map(|(a, b)| (f(a), f(b))).collect()
+}
+
+/// The study's 95 % interval of a metric's mean, mean -+ 1.96 sd / sqrt(n).
+fn mean_interval(stats: &super::summary::MetricStats) -> Option<[f64; 2]> {
+    match (stats.mean, stats.sd) {
+        (Some(m), Some(sd)) if stats.count > 0 => {
+            let half = crate::stats::WILSON_Z95 * sd / (stats.count as f64).sqrt();
+            Some([m - half, m + half])
+        }
+        _ => None,
+    }
 }
 
 /// The check section for the study in `members_csv` summarised by
@@ -287,66 +667,61 @@ pub fn check_summary(
     summary: &Summary,
 ) -> Result<CheckSummary, MembersCsvError> {
     let pairs = pairs(members_csv, check_csv)?;
-    let n = pairs.len();
+    let n = pairs.step.len();
+    let total = summary.members.total;
     let changed = pairs
+        .step
         .iter()
         .filter(|(d, h)| d[0] != h[0] || d[1] != h[1])
         .count();
     let mut warnings = Vec::new();
     let mut metrics = Vec::new();
     for (k, name) in Metrics::NAMES.iter().enumerate() {
-        let mut rel: Vec<f64> = pairs
-            .iter()
-            .map(|(d, h)| relative_change(h[k], d[k]))
-            .collect();
-        let diffs: Vec<f64> = pairs.iter().map(|(d, h)| h[k] - d[k]).collect();
-        let (change, change_se) = mean_and_se(&diffs);
+        let step = values(&pairs.step, |m| m[k]);
+        let mut rel: Vec<f64> = step.iter().map(|&(d, h)| relative_change(h, d)).collect();
         let stats = &summary.metrics[k];
-        let study_ci95 = match (stats.mean, stats.sd) {
-            (Some(m), Some(sd)) if stats.count > 0 => {
-                let half = crate::stats::WILSON_Z95 * sd / (stats.count as f64).sqrt();
-                Some([m - half, m + half])
-            }
-            _ => None,
+        let out = Output {
+            centre: stats.mean,
+            ci: mean_interval(stats),
+            scale: None,
+            total,
         };
-        let exceeds_interval = exceeds(change, change_se, stats.mean, study_ci95, None);
-        if exceeds_interval {
-            warnings.push(format!(
-                "{name}: the study's mean moves by {change:.4e} at dt/2 (standard error {:.2e}), outside its \
-                 95 % interval [{:.4e}, {:.4e}]: the step limits this mean more than the member count; \
-                 halve simulation.dt_s",
-                change_se.unwrap_or(0.0),
-                study_ci95.map_or(0.0, |c| c[0]),
-                study_ci95.map_or(0.0, |c| c[1]),
-            ));
-        }
+        let precision = pairs.precision.as_ref().map(|p| values(p, |m| m[k]));
+        let c = compare(name, &step, precision.as_ref(), &out, &mut warnings);
         metrics.push(CheckedMetric {
             metric: (*name).to_owned(),
             median_relative_change: median(&mut rel),
             max_relative_change: rel.iter().copied().fold(0.0, f64::max),
             study_mean: stats.mean,
-            study_ci95,
-            change,
-            change_se,
-            mean_at_half_dt: stats.mean.map(|m| m + change),
-            exceeds_interval,
+            study_ci95: out.ci,
+            change: c.change,
+            change_se: c.change_se,
+            mean_at_half_dt: stats.mean.map(|m| m + c.change),
+            exceeds_interval: c.exceeds_interval,
+            detection: c.detection,
+            precision: c.precision,
         });
     }
     let rattles = |m: &[f64; 11]| (m[1] > 0.0) as u8 as f64;
-    let diffs: Vec<f64> = pairs.iter().map(|(d, h)| rattles(h) - rattles(d)).collect();
-    let (change, change_se) = mean_and_se(&diffs);
     let r = &summary.rattle;
-    let study_ci95 = r.ci95_low.zip(r.ci95_high).map(|(lo, hi)| [lo, hi]);
-    let exceeds_interval = exceeds(change, change_se, r.share, study_ci95, Some(1.0));
-    if exceeds_interval {
-        warnings.push(format!(
-            "rattle probability: moves by {change:.4} at dt/2 (standard error {:.2e}), outside its 95 % interval; \
-             halve simulation.dt_s",
-            change_se.unwrap_or(0.0)
-        ));
-    }
+    let out = Output {
+        centre: r.share,
+        ci: r.ci95_low.zip(r.ci95_high).map(|(lo, hi)| [lo, hi]),
+        scale: Some(1.0),
+        total,
+    };
+    let precision = pairs.precision.as_ref().map(|p| values(p, rattles));
+    let step = values(&pairs.step, rattles);
+    let c = compare(
+        "rattle probability",
+        &step,
+        precision.as_ref(),
+        &out,
+        &mut warnings,
+    );
     Ok(CheckSummary {
         members: n as u64,
+        precision_members: pairs.precision.as_ref().map(|p| p.len() as u64),
         impact_counts_changed: if n > 0 {
             changed as f64 / n as f64
         } else {
@@ -355,11 +730,13 @@ pub fn check_summary(
         metrics,
         rattle: CheckedRattle {
             study_share: r.share,
-            study_ci95,
-            change,
-            change_se,
-            share_at_half_dt: r.share.map(|p| p + change),
-            exceeds_interval,
+            study_ci95: out.ci,
+            change: c.change,
+            change_se: c.change_se,
+            share_at_half_dt: r.share.map(|p| p + c.change),
+            exceeds_interval: c.exceeds_interval,
+            detection: c.detection,
+            precision: c.precision,
         },
         warnings,
     })
@@ -381,11 +758,7 @@ impl CheckSummary {
                 m.median_relative_change,
                 m.max_relative_change,
                 m.change,
-                if m.exceeds_interval {
-                    "  beyond its 95 % CI"
-                } else {
-                    ""
-                }
+                beyond(m.exceeds_interval)
             );
         }
         let r = &self.rattle;
@@ -393,13 +766,50 @@ impl CheckSummary {
             out,
             "  rattle probability       change {:+.4}{}",
             r.change,
-            if r.exceeds_interval {
-                "  beyond its 95 % CI"
-            } else {
-                ""
-            }
+            beyond(r.exceeds_interval)
         );
+        if let Some(n) = self.precision_members {
+            out.push_str(&self.precision_table(n));
+        }
         out
+    }
+
+    /// An f32 study's lines of the table: f32 against f64 at dt.
+    fn precision_table(&self, n: u64) -> String {
+        let mut out = format!(
+            "f32 against f64 at dt ({n} members; relative difference per member, f32 error of the study's mean):\n"
+        );
+        for m in &self.metrics {
+            if let Some(e) = &m.precision {
+                let _ = writeln!(
+                    out,
+                    "  {:<24} diff median {:.2e}  max {:.2e}  mean {:+.3e}{}",
+                    m.metric,
+                    e.median_relative_difference,
+                    e.max_relative_difference,
+                    e.error,
+                    beyond(e.exceeds_interval)
+                );
+            }
+        }
+        if let Some(e) = &self.rattle.precision {
+            let _ = writeln!(
+                out,
+                "  rattle probability       diff {:+.4}{}",
+                e.error,
+                beyond(e.exceeds_interval)
+            );
+        }
+        out
+    }
+}
+
+/// The table's mark of a change beyond its interval.
+fn beyond(exceeds: bool) -> &'static str {
+    if exceeds {
+        "  beyond its 95 % CI"
+    } else {
+        ""
     }
 }
 

@@ -289,6 +289,45 @@ pub fn apply(config: &mut Config, param: Param, x: f64) {
     }
 }
 
+/// Why varying `param` cannot change a member of a study of `config` that
+/// varies `varied`, and the fix; `None` when it can. A torque's frequency
+/// and phase do nothing while its amplitude is 0 (and not varied); the
+/// density only sets the inertias, so nothing while the config gives them.
+pub fn inert_key(config: &Config, param: Param, varied: &[Param]) -> Option<(String, String)> {
+    match param {
+        Param::Torque {
+            gear,
+            field: field @ (2 | 3),
+        } => {
+            let l = &config.load;
+            let t = if gear == 0 {
+                &l.torque1_nm
+            } else {
+                &l.torque2_nm
+            };
+            let amplitude = Param::Torque { gear, field: 1 };
+            if t.amplitude != 0.0 || varied.contains(&amplitude) {
+                return None;
+            }
+            let name = VARY_KEYS[1 + 4 * gear + 1];
+            let what = if field == 2 { "frequency" } else { "phase" };
+            Some((
+                format!(
+                    "{name} is 0 and not varied, so the torque is its mean whatever its {what}"
+                ),
+                format!("give {name} a value other than 0, vary it too, or drop the key"),
+            ))
+        }
+        Param::Density if has_inertia(config) => Some((
+            "gears.inertia_kg_m2 is given, and the density only sets the inertias where it is not"
+                .to_owned(),
+            "remove gears.inertia_kg_m2 so that the inertias follow the density, or drop the key"
+                .to_owned(),
+        )),
+        _ => None,
+    }
+}
+
 /// True when the config gives `gears.inertia_kg_m2`.
 pub fn has_inertia(config: &Config) -> bool {
     config.gears.inertia_kg_m2.is_some()

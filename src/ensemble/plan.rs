@@ -718,8 +718,27 @@ impl Study {
     /// [`WARNING_SAMPLE_MEMBERS`] members spread over the study (the one
     /// with the fewest steps per contact is named), since varied
     /// stiffnesses and inertias move the contact frequency. Members that
-    /// fail to sample are left to the run, which reports them.
+    /// fail to sample are left to the run, which reports them. Then one per
+    /// varied key that cannot change a member ([`keys::inert_key`]).
     pub fn warnings(&self) -> Vec<crate::config::ConfigWarning> {
+        let mut warnings = self.step_warnings();
+        let varied: Vec<Param> = self.vary.iter().map(|v| v.param).collect();
+        for v in &self.vary {
+            if let Some((why, fix)) = keys::inert_key(&self.config, v.param, &varied) {
+                let message = format!(
+                    "[ensemble.vary] \"{}\" cannot change a member: {why} (a study that varies only such \
+                     keys has identical members); {fix}",
+                    v.key
+                );
+                let key = format!("ensemble.vary.{}", v.key);
+                warnings.push(crate::config::ConfigWarning::new(&key, message));
+            }
+        }
+        warnings
+    }
+
+    /// The coarse-step warnings of [`Study::warnings`].
+    fn step_warnings(&self) -> Vec<crate::config::ConfigWarning> {
         let nominal = crate::config::warnings(&self.config);
         if !nominal.is_empty() || self.vary.is_empty() {
             return nominal;

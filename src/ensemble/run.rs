@@ -373,9 +373,18 @@ pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), StudyError> {
 /// in `dir`, with the warnings of `study`'s config.
 pub(crate) fn write_summaries(dir: &Path, study: &Study) -> Result<Summary, StudyError> {
     let mut summary = super::check::summarize_dir(dir)?;
+    // check.csv's f64 columns say the study ran in f32 (so a merge, which
+    // has only the files, says what the run said)
+    let in_f32 = summary
+        .check
+        .as_ref()
+        .is_some_and(|c| c.precision_members.is_some());
+    let precision = crate::config::long_f32_run(study.config(), crate::simulate::Precision::F32)
+        .filter(|_| in_f32);
     summary.warnings = study
         .warnings()
         .iter()
+        .chain(&precision)
         .map(|w| super::summary::SummaryWarning {
             key: w.key().to_owned(),
             message: w.message().to_owned(),

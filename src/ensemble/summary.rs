@@ -648,7 +648,14 @@ impl Summary {
     ///   study's own interval at dt); `name` = `impact_counts`, `parameter` =
     ///   `changed` (`mean` the share changed); `name` = `rattle`,
     ///   `parameter` = `share_at_half_dt` (as `mean_at_half_dt`, with the
-    ///   Wilson interval);
+    ///   Wilson interval); then per metric and for `rattle` a row
+    ///   `detection_limit` (`mean` the smallest shift of the mean the check
+    ///   flags at least half the time, `ci95_low`/`ci95_high` the study's
+    ///   interval); in an f32 study, `count` the members ok in f32 and f64,
+    ///   per metric and for `rattle` a row `precision_error` (`mean` the
+    ///   sample's mean of f32 - f64 at dt, `sd` its standard error, `p50`
+    ///   and `max` the median and largest relative difference per member,
+    ///   `ci95_low`/`ci95_high` the study's interval);
     /// * `warning`: one row per warning of the study's config, `name` its key
     ///   (the text is in summary.json and on stderr).
     pub fn to_csv(&self) -> String {
@@ -889,5 +896,39 @@ impl SummaryCsv {
         let r = &c.rattle;
         let half = shifted(r.share_at_half_dt, r.change_se, r.study_ci95);
         self.row("check", "rattle", "share_at_half_dt", None, n, half);
+        // after the rows of a2bbfb7, so that those stay as they were
+        for m in &c.metrics {
+            let limit = shifted(m.detection.limit, None, m.study_ci95);
+            self.row("check", &m.metric, "detection_limit", None, n, limit);
+        }
+        let limit = shifted(r.detection.limit, None, r.study_ci95);
+        self.row("check", "rattle", "detection_limit", None, n, limit);
+        if let Some(n) = c.precision_members {
+            for m in &c.metrics {
+                self.precision(&m.metric, m.precision.as_ref(), m.study_ci95, n);
+            }
+            self.precision("rattle", r.precision.as_ref(), r.study_ci95, n);
+        }
+    }
+
+    /// The `precision_error` row of `name` in an f32 study (`n` members in
+    /// f32 and f64).
+    fn precision(
+        &mut self,
+        name: &str,
+        e: Option<&super::check::PrecisionError>,
+        ci: Option<[f64; 2]>,
+        n: u64,
+    ) {
+        let Some(e) = e else { return };
+        let error = cells(&[
+            (0, Some(e.error)),
+            (1, e.error_se),
+            (5, Some(e.median_relative_difference)),
+            (8, Some(e.max_relative_difference)),
+            (9, ci.map(|c| c[0])),
+            (10, ci.map(|c| c[1])),
+        ]);
+        self.row("check", name, "precision_error", None, n, error);
     }
 }

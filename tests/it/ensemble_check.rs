@@ -17,7 +17,7 @@ use common::{read_text as read, PAPER_PAIR};
 /// Paper case 1 (free vibration from omega1 = 50 rad/s) over 2 ms, B on a
 /// narrow grid: the members barely differ, so the study's interval is narrow
 /// and a step error shows against it.
-fn free_vibration(dt_s: f64, ensemble: &str) -> String {
+pub(crate) fn free_vibration(dt_s: f64, ensemble: &str) -> String {
     format!(
         r#"{PAPER_PAIR}
 [load]
@@ -33,7 +33,7 @@ duration_s = 0.002
 }
 
 /// 24 members, `check_members` of them checked at dt/2.
-fn narrow(check_members: u64) -> String {
+pub(crate) fn narrow(check_members: u64) -> String {
     common::ensemble_head(24, 3)
         + &format!(
             "check_members = {check_members}\n[ensemble.vary]\n\
@@ -41,7 +41,7 @@ fn narrow(check_members: u64) -> String {
         )
 }
 
-fn load(dir: &Path, text: &str) -> Study {
+pub(crate) fn load(dir: &Path, text: &str) -> Study {
     let path = dir.join("study.toml");
     std::fs::write(&path, text).unwrap();
     Study::load(&path, None, None).unwrap_or_else(|e| panic!("{e}"))

@@ -16,6 +16,7 @@ mod durability_kill;
 mod durability_resume;
 mod durability_tamper;
 mod ensemble_check;
+mod ensemble_check_limits;
 mod ensemble_default;
 mod ensemble_designs;
 mod ensemble_member;
