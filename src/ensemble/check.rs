@@ -399,22 +399,47 @@ impl Output {
     }
 }
 
-/// The power warning of `name` (a metric, or `rattle probability`) whose
-/// detection limit `d` is wider than the half-width `half_width`, `n`
-/// members checked of `total`.
-fn power_warning(name: &str, d: &DetectionLimit, half_width: f64, n: usize, total: u64) -> String {
-    let fix = match d.check_members_needed {
-        Some(k) => format!("run check_members = {k} or halve simulation.dt_s"),
-        None => format!(
-            "checking all {total} members would not narrow it enough: halve simulation.dt_s"
+/// The one power warning of the outputs `limited` (name, detection limit)
+/// whose detection limits are wider than their study's 95 % half-widths,
+/// `n` members checked of `total`, `outputs` outputs in all; `None` when
+/// there are none. One line for all of them: in a chaotic regime every
+/// output is limited alike, and the per-output limits are in the summaries.
+fn power_warning(
+    limited: &[(&str, &DetectionLimit)],
+    n: usize,
+    total: u64,
+    outputs: usize,
+) -> Option<String> {
+    if limited.is_empty() {
+        return None;
+    }
+    let names: Vec<&str> = limited.iter().map(|(name, _)| *name).collect();
+    let needed: Vec<u64> = limited
+        .iter()
+        .filter_map(|(_, d)| d.check_members_needed)
+        .collect();
+    let beyond: Vec<&str> = limited
+        .iter()
+        .filter(|(_, d)| d.check_members_needed.is_none())
+        .map(|(name, _)| *name)
+        .collect();
+    let fix = match (needed.iter().max(), beyond.is_empty()) {
+        (Some(k), true) => format!("run check_members = {k} (the most any of them needs) or halve simulation.dt_s"),
+        (Some(k), false) => format!(
+            "check_members = {k} would narrow {} of them, but checking all {total} members would not narrow {}: \
+             halve simulation.dt_s",
+            needed.len(),
+            beyond.join(", ")
         ),
+        (None, _) => format!("checking all {total} members would not narrow them enough: halve simulation.dt_s"),
     };
-    format!(
-        "{name}: the check at dt/2 cannot exclude a step bias as large as the sampling error: its detection \
-         limit {:.2e} ({Z_SIGNIFICANT:.2} standard errors of the mean change over {n} members) is wider than \
-         the study's 95 % half-width {half_width:.2e}; {fix}",
-        d.limit.unwrap_or(0.0)
-    )
+    Some(format!(
+        "the check at dt/2 cannot exclude a step bias as large as the sampling error for {} of the {outputs} \
+         outputs ({}): their detection limits ({Z_SIGNIFICANT:.2} standard errors of the mean change over {n} \
+         members; summary.csv's detection_limit rows) are wider than the study's 95 % half-widths; {fix}",
+        limited.len(),
+        names.join(", ")
+    ))
 }
 
 /// A member's metrics at dt and at dt/2 (or in f64).
@@ -599,16 +624,6 @@ fn compare(
     if exceeds_interval {
         warnings.push(step_warning(name, change, change_se, out));
     }
-    if detection.wider_than_interval {
-        let half_width = out.ci.map_or(0.0, |[lo, hi]| 0.5 * (hi - lo));
-        warnings.push(power_warning(
-            name,
-            &detection,
-            half_width,
-            step.len(),
-            out.total,
-        ));
-    }
     let precision = precision.map(|v| precision_error(v, out));
     if let Some(e) = precision.as_ref().filter(|e| e.exceeds_interval) {
         warnings.push(precision_warning(name, e, out));
@@ -718,6 +733,13 @@ pub fn check_summary(
         &out,
         &mut warnings,
     );
+    let limited: Vec<(&str, &DetectionLimit)> = metrics
+        .iter()
+        .map(|m| (m.metric.as_str(), &m.detection))
+        .chain([("rattle probability", &c.detection)])
+        .filter(|(_, d)| d.wider_than_interval)
+        .collect();
+    warnings.extend(power_warning(&limited, n, total, metrics.len() + 1));
     Ok(CheckSummary {
         members: n as u64,
         precision_members: pairs.precision.as_ref().map(|p| p.len() as u64),

@@ -706,7 +706,10 @@ impl Summary {
                 + usize::from(c.rattle.exceeds_interval);
             let verdict = match beyond {
                 0 => "no mean moved beyond its 95 % interval".to_owned(),
-                n => format!("{n} of {} means moved beyond their 95 % interval", c.metrics.len() + 1),
+                n => format!(
+                    "{n} of {} means moved beyond their 95 % interval",
+                    c.metrics.len() + 1
+                ),
             };
             let _ = writeln!(
                 out,

@@ -60,27 +60,23 @@ fn a_coarse_chaotic_check_reports_its_detection_limit_and_the_members_it_would_n
     let report = run_in(&study, &out, Precision::F64);
     let c = report.summary.check.expect("a check section");
     let power: Vec<&String> = c.warnings.iter().filter(|w| w.contains(POWER)).collect();
-    assert!(!power.is_empty(), "{:?}", c.warnings);
+    assert_eq!(power.len(), 1, "one line for all outputs: {:?}", c.warnings);
+    let power = power[0];
     // a metric whose paired changes scatter less than its members: a bigger
     // sample would do, and the warning says how big
-    let force = power
-        .iter()
-        .find(|w| w.starts_with("max_force_n: "))
-        .unwrap_or_else(|| panic!("{power:?}"));
-    let n: u64 = force
-        .split("run check_members = ")
+    assert!(power.contains("max_force_n"), "{power}");
+    let n: u64 = power
+        .split("check_members = ")
         .nth(1)
         .and_then(|s| s.split(' ').next())
         .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{force}"));
-    assert!(n > 8 && n <= 200, "{force}");
-    assert!(force.ends_with("or halve simulation.dt_s"), "{force}");
+        .unwrap_or_else(|| panic!("{power}"));
+    assert!(n > 8 && n <= 200, "{power}");
     // one whose changes scatter like the members: no sample of this study would
     assert!(
-        power.iter().any(|w| w.ends_with(
-            "checking all 200 members would not narrow it enough: halve simulation.dt_s"
-        )),
-        "{power:?}"
+        power.contains("but checking all 200 members would not narrow")
+            && power.ends_with("halve simulation.dt_s"),
+        "{power}"
     );
     // the limit per output in both summaries: 11 metrics and the rattle probability
     let rows = check_rows(&out, "detection_limit");
@@ -97,13 +93,15 @@ fn a_coarse_chaotic_check_reports_its_detection_limit_and_the_members_it_would_n
     let limit = d["limit"].as_f64().unwrap();
     assert!(limit > 0.5 * (hi - lo), "{d}");
     assert_eq!(d["wider_than_interval"], true);
-    assert_eq!(d["check_members_needed"].as_u64(), Some(n));
-    // the limit is 2.87 standard errors of the change; n members bring it
-    // within the half-width, n - 1 do not (se ~ 1/sqrt(members))
+    // the warning's check_members is the most any output needs
+    let own = d["check_members_needed"].as_u64().unwrap();
+    assert!(own > 8 && own <= n, "{d}");
+    // the limit is 2.87 standard errors of the change; `own` members bring
+    // it within the half-width, one fewer do not (se ~ 1/sqrt(members))
     let se = m["change_se"].as_f64().unwrap();
     assert!((limit - 2.865_260_238_532_133 * se).abs() <= 1e-12 * limit);
     let at = |k: f64| limit * (8.0 / k).sqrt();
-    assert!(at(n as f64) <= 0.5 * (hi - lo) && at(n as f64 - 1.0) > 0.5 * (hi - lo));
+    assert!(at(own as f64) <= 0.5 * (hi - lo) && at(own as f64 - 1.0) > 0.5 * (hi - lo));
     // a power warning, not a finding: the step warning stays as it was
     assert!(!m["exceeds_interval"].as_bool().unwrap());
 }

@@ -203,7 +203,10 @@ impl CellsReport {
             self.members_per_cell,
             axes.join(" x ")
         );
-        let rated = self.cells.iter().filter_map(|c| Some((c, c.rattle_probability?)));
+        let rated = self
+            .cells
+            .iter()
+            .filter_map(|c| Some((c, c.rattle_probability?)));
         let least = rated.clone().min_by(|a, b| a.1.total_cmp(&b.1));
         let most = rated.max_by(|a, b| a.1.total_cmp(&b.1));
         for (what, cell) in [("least", least), ("most", most)] {

@@ -183,7 +183,12 @@ impl RegressionReport {
         let ranked: Vec<String> = self
             .outputs
             .iter()
-            .filter(|o| [o.r2, o.r2_rank].iter().flatten().any(|&r| r >= R2_THRESHOLD))
+            .filter(|o| {
+                [o.r2, o.r2_rank]
+                    .iter()
+                    .flatten()
+                    .any(|&r| r >= R2_THRESHOLD)
+            })
             .filter_map(|o| {
                 let top = o
                     .coefficients
