@@ -51,7 +51,7 @@ else
 fi
 
 say "plotting $STUDY into $OUT/plots"
-"$GEARSIM" plot study "$STUDY" --out "$OUT/plots" >/dev/null 2>"$OUT/plot.log" || {
+"$GEARSIM" plot study "$STUDY" --out "$OUT/plots" --unverified >/dev/null 2>"$OUT/plot.log" || {
     cat "$OUT/plot.log" >&2
     fail "gearsim plot study failed"
 }

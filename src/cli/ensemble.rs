@@ -168,11 +168,6 @@ pub fn make_runner(
 /// 2 cores ran as fast as 2 and stopped in 0.03 s.
 const THREADS_PER_CORE: usize = 4;
 
-/// The cores this process may run on (its affinity and cgroup quota).
-fn available_cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// `--threads` bounded by [`THREADS_PER_CORE`] x `cores`, and if it was
 /// cut, the note that says so (for stderr).
 fn bounded_threads(threads: Option<usize>, cores: usize) -> (Option<usize>, Option<String>) {
@@ -186,6 +181,41 @@ fn bounded_threads(threads: Option<usize>, cores: usize) -> (Option<usize>, Opti
         }
         _ => (threads, None),
     }
+}
+
+/// Notes on flags that do nothing, or less than asked, on the `device`
+/// the study got (`cpu`, `gpu`): `--threads` on a GPU without
+/// `--fallback-cpu`, more `threads` than `cores` (uncapped: a cap has its
+/// own note), and `--adapter` or `--fallback-cpu` when `--device auto`
+/// took the CPU.
+fn flag_notes(
+    args: &EnsembleArgs,
+    threads: Option<usize>,
+    device: &str,
+    cores: usize,
+) -> Vec<String> {
+    let mut notes = Vec::new();
+    match (device, threads) {
+        ("gpu", Some(n)) if !args.fallback_cpu => notes.push(format!(
+            "--threads {n} does nothing on the GPU (the study runs there); it sets the CPU threads of \
+             --device cpu or of --fallback-cpu"
+        )),
+        ("cpu", Some(n)) if n > cores => notes.push(format!(
+            "{n} threads on {cores} core(s): they share them; the estimate uses {cores}"
+        )),
+        _ => {}
+    }
+    if args.device == DeviceChoice::Auto && device == "cpu" {
+        if let Some(a) = &args.adapter {
+            notes.push(format!(
+                "--adapter {a} does nothing: device auto took the CPU"
+            ));
+        }
+        if args.fallback_cpu {
+            notes.push("--fallback-cpu does nothing: device auto took the CPU".to_owned());
+        }
+    }
+    notes
 }
 
 /// The testing hooks of `gearsim ensemble` from the environment
@@ -302,8 +332,9 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
         return Err(CliError::Input("--chunk must be at least 1".into()));
     }
     let stop = signal_stop_flag()?;
-    let (threads, capped) = bounded_threads(args.threads, available_cores());
-    if let (Some(note), false) = (capped, args.quiet) {
+    let cores = crate::ensemble::size::available_cores();
+    let (threads, capped) = bounded_threads(args.threads, cores);
+    if let (Some(note), false) = (&capped, args.quiet) {
         errln!("note: {note}");
     }
     let (mut runner, note) = make_runner(
@@ -315,6 +346,13 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     )?;
     if let (Some(note), false) = (note, args.quiet) {
         errln!("{note}");
+    }
+    if !args.quiet {
+        let device = runner.describe().device;
+        let threads = threads.filter(|_| capped.is_none());
+        for note in flag_notes(args, threads, &device, cores) {
+            errln!("note: {note}");
+        }
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let out_dir = args
@@ -533,6 +571,45 @@ mod tests {
             note.as_deref(),
             Some("--threads 10000 capped at 8 (4 x the 2 core(s) here): more threads only slow a study down")
         );
+    }
+
+    #[test]
+    fn flags_that_do_nothing_get_a_note() {
+        use super::{flag_notes, DeviceChoice, EnsembleArgs};
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: EnsembleArgs,
+        }
+        let args = |flags: &[&str]| {
+            let words = ["gearsim", "study.toml"].iter().chain(flags);
+            Cli::parse_from(words).args
+        };
+        let gpu = args(&["--device", "gpu", "--threads", "4"]);
+        assert_eq!(
+            flag_notes(&gpu, Some(4), "gpu", 2),
+            ["--threads 4 does nothing on the GPU (the study runs there); it sets the CPU threads of \
+              --device cpu or of --fallback-cpu"]
+        );
+        let fallback = args(&["--device", "gpu", "--threads", "4", "--fallback-cpu"]);
+        assert!(flag_notes(&fallback, Some(4), "gpu", 2).is_empty());
+        let cpu = args(&["--device", "cpu", "--threads", "4"]);
+        assert_eq!(
+            flag_notes(&cpu, Some(4), "cpu", 2),
+            ["4 threads on 2 core(s): they share them; the estimate uses 2"]
+        );
+        assert!(flag_notes(&cpu, Some(2), "cpu", 2).is_empty());
+        let auto = args(&["--adapter", "nvidia", "--fallback-cpu"]);
+        assert_eq!(auto.device, DeviceChoice::Auto);
+        assert_eq!(
+            flag_notes(&auto, None, "cpu", 2),
+            [
+                "--adapter nvidia does nothing: device auto took the CPU",
+                "--fallback-cpu does nothing: device auto took the CPU"
+            ]
+        );
+        assert!(flag_notes(&auto, None, "gpu", 2).is_empty());
     }
 
     #[test]

@@ -1,8 +1,7 @@
 //! `gearsim member DIR N`: one member of a study run again.
 
-use super::{plot_error, trajectory_writer, CliError};
+use super::{check_output_file, plot_error, trajectory_file, CliError};
 use crate::output::{metrics_json, metrics_table};
-use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -34,9 +33,7 @@ pub struct MemberArgs {
 /// which must equal the file's (exit 1 if not), then its metrics.
 pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
     use crate::ensemble::member::StudyDir;
-    if let Some(fig) = &args.plot {
-        crate::plot::check_extension(fig).map_err(plot_error)?;
-    }
+    check_member_outputs(args)?;
     let study = StudyDir::open(&args.dir)?;
     let n = args.member;
     study.check_member(n)?;
@@ -59,32 +56,28 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
     }
     // the trajectory streams to its file (created before the run); the
     // points are kept only for a plot
-    let mut writer = args
+    let mut trajectory = args
         .trajectory
         .as_deref()
-        .map(trajectory_writer)
+        .map(trajectory_file)
         .transpose()?;
-    let (mut points, mut write_error) = (Vec::new(), None);
+    let mut points = Vec::new();
     let mut sink = |p: &crate::integrate::TrajectoryPoint| {
         if args.plot.is_some() {
             points.push(*p);
         }
-        if let (Some(w), None) = (writer.as_mut(), &write_error) {
-            write_error = w.write(p).err().map(|e| e.to_string());
+        if let Some(t) = trajectory.as_mut() {
+            t.write(p);
         }
     };
     let run = study.run_member(n, &device, traced.then_some(&mut sink as _))?;
-    if let (Some(path), Some(w)) = (&args.trajectory, writer) {
-        let failed = |e: &dyn fmt::Display| {
+    if let (Some(path), Some(t)) = (&args.trajectory, trajectory) {
+        t.finish().map_err(|e| {
             CliError::Run(format!(
                 "writing the trajectory {} failed: {e}",
                 path.display()
             ))
-        };
-        if let Some(e) = write_error {
-            return Err(failed(&e));
-        }
-        w.finish().map_err(|e| failed(&e))?;
+        })?;
         errln!("wrote {}", path.display());
     }
     write_member_outputs(args, &study, &run, &points)?;
@@ -118,6 +111,27 @@ pub fn member(args: &MemberArgs) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Before the study is read and the member run: `--plot`, `--metrics`,
+/// `--trajectory` and `--config` can be written where they point, with the
+/// right extension (exit 2), as `gearsim run` checks its outputs.
+fn check_member_outputs(args: &MemberArgs) -> Result<(), CliError> {
+    if let Some(fig) = &args.plot {
+        crate::plot::check_extension(fig).map_err(plot_error)?;
+        check_output_file("--plot", fig, &["png", "svg"]).map_err(CliError::Input)?;
+    }
+    let files = [
+        ("--metrics", &args.metrics, "json"),
+        ("--trajectory", &args.trajectory, "csv"),
+        ("--config", &args.config, "toml"),
+    ];
+    for (flag, path, ext) in files {
+        if let Some(path) = path {
+            check_output_file(flag, path, &[ext]).map_err(CliError::Input)?;
+        }
+    }
+    Ok(())
 }
 
 /// The files of `gearsim member` besides the trajectory: plot, config, metrics.

@@ -25,6 +25,7 @@ pub mod plot;
 mod progress;
 pub mod run;
 pub mod signals;
+mod trajectory_file;
 
 pub use bench::{bench, BenchArgs};
 pub use error::CliError;
@@ -35,7 +36,6 @@ pub use run::{run, RunArgs};
 
 use crate::config::Config;
 use crate::ensemble::DeviceRequest;
-use crate::output::TrajectoryWriter;
 use crate::simulate::{Integrator, Precision};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -260,21 +260,24 @@ pub(crate) fn load_config(path: &std::path::Path) -> Result<Config, CliError> {
     })
 }
 
-/// A trajectory CSV writer on a new file at `path`.
-pub(crate) fn trajectory_writer(
+/// `--trajectory FILE` of `gearsim run` and `gearsim member`: a
+/// [`trajectory_file::TrajectoryFile`], FILE.partial until the run is over;
+/// a SIGINT or SIGTERM meanwhile stops the run at its next row and keeps
+/// the partial file.
+pub(crate) fn trajectory_file(
     path: &std::path::Path,
-) -> Result<TrajectoryWriter<std::io::BufWriter<std::fs::File>>, CliError> {
-    let file = std::fs::File::create(path).map_err(|e| {
-        CliError::Run(format!(
+) -> Result<trajectory_file::TrajectoryFile, CliError> {
+    use trajectory_file::{StartError, TrajectoryFile};
+    let stop = signals::signal_stop_flag()?;
+    TrajectoryFile::create(path, stop).map_err(|e| match e {
+        StartError::Create(e) => CliError::Run(format!(
             "cannot create the trajectory file {}: {e}",
             path.display()
-        ))
-    })?;
-    TrajectoryWriter::new(std::io::BufWriter::new(file)).map_err(|e| {
-        CliError::Run(format!(
+        )),
+        StartError::Header(e) => CliError::Run(format!(
             "writing the trajectory {} failed: {e}",
             path.display()
-        ))
+        )),
     })
 }
 

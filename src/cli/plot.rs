@@ -32,6 +32,12 @@ pub enum PlotCommand {
         /// the font is not embedded).
         #[arg(long)]
         svg: bool,
+        /// Plot even if members.csv, summary.csv or a design file is not the
+        /// study's (its SHA-256 differs from the manifest's record, or none
+        /// records it): a warning heads index.html and goes to stderr.
+        /// Without it such a directory is refused (exit 2).
+        #[arg(long)]
+        unverified: bool,
     },
 }
 
@@ -60,21 +66,49 @@ pub fn plot(command: &PlotCommand) -> Result<ExitCode, CliError> {
             crate::plot::trajectory(&points, params.as_ref(), out).map_err(plot_error)?;
             errln!("wrote {}", out.display());
         }
-        PlotCommand::Study { dir, out, svg } => {
-            check_study_dir(dir)?;
-            let options = crate::plot::StudyPlotOptions { svg: *svg };
-            let plots = crate::plot::study_with(dir, out, &options).map_err(plot_error)?;
-            for note in &plots.notes {
-                errln!("note: {note}");
-            }
-            errln!(
-                "wrote {} figures; open {}",
-                plots.figures.len(),
-                plots.index_html.display()
-            );
-        }
+        PlotCommand::Study {
+            dir,
+            out,
+            svg,
+            unverified,
+        } => plot_study(dir, out, *svg, *unverified)?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `gearsim plot study`: the study's files verified first (a refusal
+/// exits 2 unless `unverified`, which plots with a warning).
+fn plot_study(
+    dir: &std::path::Path,
+    out: &std::path::Path,
+    svg: bool,
+    unverified: bool,
+) -> Result<(), CliError> {
+    check_study_dir(dir)?;
+    let options = crate::plot::StudyPlotOptions { svg };
+    let plots = match (crate::plot::verify_study(dir), unverified) {
+        (Ok(()), unverified) => {
+            if unverified {
+                errln!("note: --unverified does nothing: the study's files match their records");
+            }
+            crate::plot::study_with(dir, out, &options)
+        }
+        (Err(e), true) => {
+            errln!("warning: {e}; plotted all the same (--unverified), with this warning at the top of index.html");
+            crate::plot::study_unverified(dir, out, &options, &e.to_string())
+        }
+        (Err(e), false) => return Err(CliError::Input(format!("{e}; {}", e.fix()))),
+    }
+    .map_err(plot_error)?;
+    for note in &plots.notes {
+        errln!("note: {note}");
+    }
+    errln!(
+        "wrote {} figures; open {}",
+        plots.figures.len(),
+        plots.index_html.display()
+    );
+    Ok(())
 }
 
 /// `plot study DIR`: DIR must be a study directory (exit 2 otherwise).

@@ -2,7 +2,7 @@
 
 use super::progress::RunProgress;
 use super::{load_config, plot_error, CliError, DeviceChoice};
-use crate::output::{metrics_json, metrics_table, TrajectoryWriter};
+use crate::output::{metrics_json, metrics_table};
 use crate::simulate::{run_cpu, Integrator, Precision};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -58,34 +58,23 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let params = config.pair_params();
     let sim = config.sim_settings();
     check_run_outputs(args, &sim)?;
+    for note in flag_notes(args) {
+        errln!("note: {note}");
+    }
     let mut progress = RunProgress::new(args.quiet, &sim);
     let mut points = Vec::new();
     let keep_points = args.plot.is_some();
-    let mut writer = match &args.trajectory {
-        Some(path) => {
-            let file = std::fs::File::create(path).map_err(|e| {
-                CliError::Run(format!(
-                    "cannot create the trajectory file {}: {e}",
-                    path.display()
-                ))
-            })?;
-            Some(
-                TrajectoryWriter::new(std::io::BufWriter::new(file))
-                    .map_err(|e| CliError::Run(e.to_string()))?,
-            )
-        }
+    let mut trajectory = match &args.trajectory {
+        Some(path) => Some(super::trajectory_file(path)?),
         None => None,
     };
-    let mut write_error = None;
     let mut sink = |p: &crate::integrate::TrajectoryPoint| {
         progress.row(p.t_s);
         if keep_points {
             points.push(*p);
         }
-        if let (Some(w), None) = (writer.as_mut(), &write_error) {
-            if let Err(e) = w.write(p) {
-                write_error = Some(e.to_string());
-            }
+        if let Some(t) = trajectory.as_mut() {
+            t.write(p);
         }
     };
     let metrics = match args.device {
@@ -127,11 +116,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
         }
     };
     progress.finish();
-    if let Some(e) = write_error {
-        return Err(CliError::Run(format!("writing the trajectory failed: {e}")));
-    }
-    if let Some(w) = writer {
-        w.finish()
+    if let Some(t) = trajectory {
+        t.finish()
             .map_err(|e| CliError::Run(format!("writing the trajectory failed: {e}")))?;
     }
     if let Some(fig) = &args.plot {
@@ -178,6 +164,24 @@ fn check_run_outputs(args: &RunArgs, sim: &crate::integrate::SimSettings) -> Res
         ))),
         _ => Ok(()),
     }
+}
+
+/// Notes on flags that do nothing with the others given: `--adapter` on
+/// the CPU, `--allow-large` without an output that can be large.
+fn flag_notes(args: &RunArgs) -> Vec<String> {
+    let mut notes = Vec::new();
+    if let (Some(a), DeviceChoice::Cpu) = (&args.adapter, args.device) {
+        notes.push(format!(
+            "--adapter {a} does nothing without --device gpu or auto (the run is on the CPU)"
+        ));
+    }
+    if args.allow_large && args.trajectory.is_none() && args.plot.is_none() {
+        notes.push(
+            "--allow-large does nothing without --trajectory or --plot (only they can be large)"
+                .to_owned(),
+        );
+    }
+    notes
 }
 
 /// `run --device auto`: the adapter to pin (`Some(Some(name))`) when the

@@ -53,6 +53,17 @@ pub enum LockError {
     /// The directory's study files include links.
     #[error(transparent)]
     Links(#[from] LinkError),
+    /// The directory (an `--out`) could not be created: a file in the way,
+    /// no permission to write its parent, a read-only filesystem.
+    #[error(
+        "cannot create the directory {dir}: {source}; create it yourself or give another --out"
+    )]
+    CreateDir {
+        /// The directory.
+        dir: String,
+        /// The error.
+        source: io::Error,
+    },
     /// The lock file could not be created or locked.
     #[error("cannot lock {path}: {source}")]
     Io {
@@ -69,6 +80,7 @@ impl LockError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             LockError::Held { .. } | LockError::NotAFile { .. } => true,
+            LockError::CreateDir { .. } => true,
             LockError::Links(e) => e.is_bad_input(),
             LockError::Io { .. } => false,
         }
@@ -101,7 +113,10 @@ impl DirLock {
             source,
         };
         let created = (!dir.exists()).then(|| dir.to_owned());
-        fs::create_dir_all(dir).map_err(io_err)?;
+        fs::create_dir_all(dir).map_err(|source| LockError::CreateDir {
+            dir: dir.display().to_string(),
+            source,
+        })?;
         let mut lock = DirLock {
             file: None,
             path: path.clone(),

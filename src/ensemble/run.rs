@@ -533,7 +533,7 @@ pub fn run_study_with_test_hooks(
         Prior::Fresh { clean } => {
             let chunk = options
                 .chunk_size
-                .unwrap_or_else(|| runner.chunk_for(study.sim_settings().steps))
+                .unwrap_or_else(|| default_chunk(runner, study, &range))
                 .max(1) as u64;
             let manifest = new_manifest(&study_hash, precision, options.shard, &range, chunk);
             start_fresh(&dir, clean, &manifest)?;
@@ -571,6 +571,17 @@ pub fn run_study_with_test_hooks(
         recomputed_chunks: session.recomputed,
         fallback: session.manifest.fallback.clone(),
     })
+}
+
+/// The chunk of a fresh study without `--chunk`: the runner's, and on a
+/// GPU (whose chunk in flight a stop discards) cut for a small shard
+/// ([`super::size::small_study_chunk`]) so that a stop keeps finished work.
+fn default_chunk(runner: &dyn MemberRunner, study: &Study, range: &Range<u64>) -> usize {
+    let chunk = runner.chunk_for(study.sim_settings().steps);
+    match runner.describe().device.as_str() {
+        "gpu" => super::size::small_study_chunk(chunk, range.end - range.start),
+        _ => chunk,
+    }
 }
 
 /// Computes and writes the chunks of `range` that `session` does not hold

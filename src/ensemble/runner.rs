@@ -347,7 +347,7 @@ impl MemberRunner for CpuRunner {
     }
 
     fn estimated_rate(&self) -> Option<f64> {
-        Some(super::size::CPU_MEMBER_STEPS_PER_THREAD_S * self.threads() as f64)
+        Some(super::size::cpu_rate(self.threads()))
     }
 }
 

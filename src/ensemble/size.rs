@@ -69,6 +69,39 @@ pub fn chunk_for_rate(rate: f64, steps: u64, floor: usize, cap: usize) -> usize 
     (members as usize).clamp(floor.min(cap), cap)
 }
 
+/// Fewest members in a chunk cut by [`small_study_chunk`].
+pub const SMALL_STUDY_MIN_CHUNK: usize = 256;
+
+/// Chunks that a study of at least this many times [`SMALL_STUDY_MIN_CHUNK`]
+/// members is cut into at the least (see [`small_study_chunk`]).
+pub const SMALL_STUDY_CHUNKS: u64 = 8;
+
+/// The chunk for a shard of `members` members on a device whose chunks
+/// take seconds (a GPU): `chunk`, but at most an eighth of the shard
+/// ([`SMALL_STUDY_CHUNKS`]) and no fewer than [`SMALL_STUDY_MIN_CHUNK`]
+/// members (a shard of no more is left as it was). A stop discards the
+/// chunk in flight, so a shard smaller than one rate-sized chunk would keep
+/// nothing of a stopped run. One fixed size, not a growing sequence: the
+/// manifest records one chunk size and a resume reuses it.
+pub fn small_study_chunk(chunk: usize, members: u64) -> usize {
+    if members <= SMALL_STUDY_MIN_CHUNK as u64 {
+        return chunk;
+    }
+    let eighth = usize::try_from(members.div_ceil(SMALL_STUDY_CHUNKS)).unwrap_or(usize::MAX);
+    chunk.min(eighth.max(SMALL_STUDY_MIN_CHUNK))
+}
+
+/// The cores this process may run on (its affinity and cgroup quota).
+pub fn available_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The planning rate of the CPU runner on `threads` threads: more threads
+/// than cores share them, so the rate counts the cores they get.
+pub fn cpu_rate(threads: usize) -> f64 {
+    CPU_MEMBER_STEPS_PER_THREAD_S * threads.min(available_cores()) as f64
+}
+
 /// The size of a study (or shard) before it runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StudySize {
@@ -299,5 +332,21 @@ mod tests {
         let n = chunk_for_rate(6e7, 50_000, 1024, 1 << 18);
         let seconds = n as f64 * 50_000.0 / 6e7;
         assert!((seconds - CHUNK_TARGET_S).abs() < 0.01, "{seconds}");
+    }
+
+    #[test]
+    fn a_small_study_is_cut_in_eighths_down_to_the_floor() {
+        assert_eq!(small_study_chunk(12_000, 3000), 375);
+        assert_eq!(small_study_chunk(12_000, 257), 256);
+        assert_eq!(small_study_chunk(12_000, 256), 12_000);
+        assert_eq!(small_study_chunk(100, 3000), 100);
+        assert_eq!(small_study_chunk(1024, 1_000_000), 1024);
+    }
+
+    #[test]
+    fn the_cpu_rate_counts_the_cores_the_threads_get() {
+        let cores = available_cores();
+        assert_eq!(cpu_rate(1), CPU_MEMBER_STEPS_PER_THREAD_S);
+        assert_eq!(cpu_rate(cores + 3), cpu_rate(cores));
     }
 }

@@ -20,17 +20,20 @@ mod sensitivity;
 pub mod stats;
 mod study;
 mod trajectory;
+mod verify;
 
 use crate::ensemble::members::MembersCsvError;
 use std::path::PathBuf;
 
 pub use study::{
-    cloud_style, study, study_with, StudyFigure, StudyPlotOptions, StudyPlots, STUDY_SIZE,
+    cloud_style, study, study_unverified, study_with, StudyFigure, StudyPlotOptions, StudyPlots,
+    STUDY_SIZE,
 };
 pub use trajectory::{
     check_matches, trajectory, trajectory_title, trajectory_with_title, Mismatch, MismatchReason,
     TRAJECTORY_SIZE,
 };
+pub use verify::{verify_study, UnverifiedStudy};
 
 /// The figures of a study's design files alone (sensitivity.json: Sobol
 /// bar charts; cells.json: operating maps or curves) from `dir` into

@@ -580,6 +580,27 @@ pub fn study_with(
     out_dir: &Path,
     options: &StudyPlotOptions,
 ) -> Result<StudyPlots, PlotError> {
+    plot_study(dir, out_dir, options, None)
+}
+
+/// [`study_with`] for a study whose files are not verified
+/// ([`super::verify_study`] refused them, and the plot was asked for all
+/// the same): `warning`, why not, heads index.html.
+pub fn study_unverified(
+    dir: &Path,
+    out_dir: &Path,
+    options: &StudyPlotOptions,
+    warning: &str,
+) -> Result<StudyPlots, PlotError> {
+    plot_study(dir, out_dir, options, Some(warning))
+}
+
+fn plot_study(
+    dir: &Path,
+    out_dir: &Path,
+    options: &StudyPlotOptions,
+    warning: Option<&str>,
+) -> Result<StudyPlots, PlotError> {
     let members_path = dir.join("members.csv");
     let members = Members::read(&members_path)?;
     if members.total == 0 {
@@ -643,7 +664,12 @@ pub fn study_with(
     notes.extend(design_notes);
     figures.extend(design.into_iter().map(|f| (f, Group::Design)));
     let summary = summary_tables(&dir.join("summary.csv"));
-    let html = index_html(dir, &members, &figures, &xvars, summary, &notes);
+    let page = Page {
+        dir,
+        members: &members,
+        warning,
+    };
+    let html = index_html(&page, &figures, &xvars, summary, &notes);
     let index_html = out_dir.join("index.html");
     std::fs::write(&index_html, html).map_err(|source| PlotError::Io {
         path: index_html.clone(),
@@ -960,14 +986,33 @@ fn figure_html(s: &mut String, f: &StudyFigure) {
     );
 }
 
+/// What heads index.html: the study directory, its members, and the
+/// warning of an unverified plot.
+struct Page<'a> {
+    dir: &'a Path,
+    members: &'a Members,
+    warning: Option<&'a str>,
+}
+
+/// The warning of an unverified plot, above everything else on the page.
+fn warning_html(warning: Option<&str>) -> String {
+    warning.map_or_else(String::new, |w| {
+        format!(
+            "<p class=\"warning\"><strong>Warning: these plots are not verified.</strong> {}. \
+             The numbers below may not be the study's.</p>\n",
+            escape(w)
+        )
+    })
+}
+
 fn index_html(
-    dir: &Path,
-    members: &Members,
+    page: &Page,
     figures: &[(StudyFigure, Group)],
     xvars: &[(String, XVar)],
     summary: String,
     notes: &[String],
 ) -> String {
+    let (dir, members) = (page.dir, page.members);
     let name = escape(&dir.display().to_string());
     let mut s = String::new();
     let _ = write!(
@@ -981,9 +1026,15 @@ fn index_html(
          table.summary thead th {{ background: #eee; }}\n\
          h3 {{ font-size: 1em; margin: 0.8em 0 0.3em; }}\n\
          figure {{ display: inline-block; margin: 0.4em; vertical-align: top; }}\n\
-         figcaption {{ font-size: 0.9em; max-width: {w}px; }}\n.note {{ color: #a40; }}\n</style>\n</head>\n<body>\n\
-         <h1>gearsim study {name}</h1>\n<p>{status}. Statistics and plots use the {ok} members with status ok.</p>\n",
+         figcaption {{ font-size: 0.9em; max-width: {w}px; }}\n.note {{ color: #a40; }}\n{warning_css}</style>\n</head>\n<body>\n\
+         {warning}<h1>gearsim study {name}</h1>\n<p>{status}. Statistics and plots use the {ok} members with status ok.</p>\n",
         w = STUDY_SIZE.0 / 2,
+        // only on a warned page: a verified study's index.html is as it was
+        warning_css = match page.warning {
+            Some(_) => ".warning { color: #fff; background: #b00; padding: 0.5em; }\n",
+            None => "",
+        },
+        warning = warning_html(page.warning),
         status = escape(&members.status_text()),
         ok = members.ok(),
     );

@@ -9,6 +9,7 @@ mod gpu_support;
 mod accuracy;
 mod bench_cli;
 mod cli_exit_codes;
+mod cli_messages;
 mod cli_terminal;
 mod config_errors;
 mod design_figures;
