@@ -356,6 +356,10 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     if let (Some(note), false) = (note, args.quiet) {
         errln!("{note}");
     }
+    let precision = runner.describe().precision;
+    if let Some(w) = crate::config::long_f32_run(study.config(), precision) {
+        errln!("warning: {}", w.in_file(&args.config));
+    }
     if !args.quiet {
         let device = runner.describe().device;
         let threads = threads.filter(|_| capped.is_none());

@@ -49,6 +49,13 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
+/// The warning of a run in f32 longer than f32 was measured to hold.
+fn warn_long_f32(config: &crate::config::Config, precision: Precision, args: &RunArgs) {
+    if let Some(w) = crate::config::long_f32_run(config, precision) {
+        errln!("warning: {}", w.in_file(&args.config));
+    }
+}
+
 /// `gearsim run`: simulates one member; exit 1 if it diverged.
 pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let config = load_config(&args.config)?;
@@ -80,6 +87,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
     let metrics = match args.device {
         DeviceChoice::Cpu => {
             let precision = args.precision.unwrap_or(Precision::F64);
+            warn_long_f32(&config, precision, args);
             run_cpu(&params, &sim, args.integrator, precision, &mut sink)?
         }
         DeviceChoice::Gpu | DeviceChoice::Auto => {
@@ -95,6 +103,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     ));
                 }
                 let precision = args.precision.unwrap_or(Precision::F32);
+                warn_long_f32(&config, precision, args);
                 let options = crate::gpu::GpuOptions {
                     adapter: gpu_filter,
                     precision,
@@ -111,6 +120,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, CliError> {
                     .map_err(|e| CliError::Run(e.to_string()))?
             } else {
                 let precision = args.precision.unwrap_or(Precision::F64);
+                warn_long_f32(&config, precision, args);
                 run_cpu(&params, &sim, args.integrator, precision, &mut sink)?
             }
         }

@@ -465,3 +465,42 @@ fn a_gpu_study_smaller_than_one_chunk_is_cut_so_that_a_stop_keeps_finished_chunk
         .unwrap_or_else(|| panic!("no interrupted line in:\n{err}"));
     assert!((300..2400).contains(&done), "{done} members kept:\n{err}");
 }
+
+/// A run or a study in f32 longer than f32 was measured to hold
+/// (docs/PRECISION.md) is warned of on stderr, naming the key; in f64, or
+/// within the window, it is not.
+#[test]
+fn a_long_f32_run_is_warned_of_on_stderr() {
+    let t = tempfile::tempdir().unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let case = std::fs::read_to_string(repo.join("configs/paper_case3_sine.toml")).unwrap();
+    let long = t.path().join("long.toml");
+    std::fs::write(&long, case.replace("duration_s = 0.02", "duration_s = 0.2")).unwrap();
+    let short = repo.join("configs/paper_case3_sine.toml");
+    let warned = |o: &Output| stderr(o).contains("in f32: f32 was measured to keep every metric");
+    for (config, precision, want) in [
+        (&long, "f32", true),
+        (&long, "f64", false),
+        (&short, "f32", false),
+    ] {
+        let o = output(&["run", p(config), "--device", "cpu", "--precision", precision]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(warned(&o), want, "{precision}: {}", stderr(&o));
+        if want {
+            assert!(stderr(&o).contains("simulation.duration_s"), "{}", stderr(&o));
+        }
+    }
+    let study = t.path().join("study.toml");
+    let text = format!(
+        "{}{}check_members = 0\n{STUDY_VARY}",
+        case.replace("duration_s = 0.02", "duration_s = 0.2"),
+        common::ensemble_head(2, 1)
+    );
+    std::fs::write(&study, text).unwrap();
+    let out = t.path().join("out");
+    let o = output(&[
+        "ensemble", p(&study), "--out", p(&out), "--device", "cpu", "--precision", "f32",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(warned(&o), "{}", stderr(&o));
+}

@@ -129,9 +129,18 @@ fn an_ensemble_on_a_full_stdout_keeps_its_study_and_its_resume_redoes_nothing() 
         "not rewritten"
     );
 
+    // --quiet prints no table: a full stdout is never written to; its
+    // closing line goes to stderr, and a full stderr is no panic either
     let quiet = t.path().join("quiet");
     let o = ensemble(&config, &quiet, &["--quiet"], dev_full(), Stdio::piped());
-    reported_once(&o, ENOSPC, Some(&study_done(&quiet)));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.starts_with("wrote ") && err.lines().count() == 1, "{err}");
+    assert_complete(&quiet);
+    let quiet = t.path().join("quiet-stderr");
+    let o = ensemble(&config, &quiet, &["--quiet"], Stdio::piped(), dev_full());
+    assert_eq!(o.status.code(), Some(1));
+    assert!(o.stdout.is_empty());
     assert_complete(&quiet);
 }
 
