@@ -1,7 +1,7 @@
 """The default study (configs/backlash_mc.toml) from Python: rattle
 probability over bins of the effective backlash, with pandas and matplotlib.
 
-    pip install ./python pandas matplotlib
+    pip install "./python[pandas]" matplotlib
     python examples/python/backlash_study.py                # 10 000 members
     python examples/python/backlash_study.py --members 500  # a quick look
 
@@ -27,12 +27,17 @@ def main() -> None:
     parser.add_argument("--config", default=REPO / "configs" / "backlash_mc.toml", type=Path)
     parser.add_argument("--members", type=int, default=None, help="default: the config's 10 000")
     parser.add_argument("--device", default="auto", help="auto, cpu or gpu")
-    parser.add_argument("--out", type=Path, default=None, help="keep the study directory here")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="keep the study directory here (a second run reads it back)"
+    )
     parser.add_argument("--bins", type=int, default=8, help="backlash bins")
     parser.add_argument("--figure", type=Path, default=Path("backlash_rattle.png"))
     args = parser.parse_args()
 
-    study = gearsim.ensemble(args.config, members=args.members, device=args.device, out=args.out)
+    # resume: with --out, a second run reads the finished study back
+    study = gearsim.ensemble(
+        args.config, members=args.members, device=args.device, out=args.out, resume=args.out is not None
+    )
     print(study)
     rattle = study.summary["rattle"]
     print(f"rattle probability {rattle['share']:.3f} over {rattle['of_members']} members")

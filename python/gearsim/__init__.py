@@ -21,9 +21,13 @@ from typing import Any, Dict, Iterator, List, Optional, Union
 
 import numpy as np
 
-from . import _gearsim
-from ._errors import ConfigError, DeviceError, RunError
-from ._progress import Progress
+from ._runtime import private_runtime_dir as _private_runtime_dir
+
+_private_runtime_dir()  # before the extension makes any adapter
+
+from . import _gearsim  # noqa: E402
+from ._errors import ConfigError, DeviceError, RunError  # noqa: E402
+from ._progress import Progress  # noqa: E402
 
 __version__ = _gearsim.__version__
 
@@ -239,7 +243,11 @@ def ensemble(
         progress: a progress bar (tqdm if installed) or lines on stderr.
         precision: ``"f64"`` or ``"f32"`` (default: f64 on the CPU, f32 on a GPU).
         adapter: with a GPU, the adapter whose name contains this text.
-        resume: continue the interrupted study in ``out`` (``--resume``).
+        resume: continue the study in ``out`` (``--resume``): an interrupted
+            one is completed, a finished one read back without computing
+            anything; where ``out`` holds no study yet one is started there
+            (a note says so), so that a script with ``resume=True`` can run
+            again as it is.
         overwrite: start anew in a non-empty ``out`` (``--force``).
         chunk: members per chunk (results do not depend on it).
         allow_large: start even past gearsim's size limits.
@@ -262,6 +270,10 @@ def ensemble(
     bar = Progress(progress)
     temporary = tempfile.mkdtemp(prefix="gearsim-study-") if out is None else None
     directory = Path(temporary) if temporary else Path(os.fspath(out))
+    if resume and not os.path.lexists(directory):
+        # gearsim resumes an empty directory as a new study (the command
+        # line's --resume refuses a missing one, to catch a mistyped path)
+        directory.mkdir(parents=True)
     try:
         report = _gearsim.run_study(
             _config_arg(config),

@@ -143,3 +143,53 @@ pub fn to_python(py: Python<'_>, value: &toml::Value) -> PyResult<Py<PyAny>> {
         }
     })
 }
+
+/// A whole-number argument of the Python API: its name, its range and
+/// what to pass instead.
+pub struct WholeArg {
+    /// The Python argument's name.
+    pub name: &'static str,
+    /// Its smallest value.
+    pub min: u64,
+    /// Its largest value.
+    pub max: u64,
+    /// The fix of a value outside the range.
+    pub fix: &'static str,
+}
+
+/// An optional whole-number argument: `None` for None, else [`whole_arg`].
+pub fn optional_whole_arg(
+    py: Python<'_>,
+    value: Option<&Bound<'_, PyAny>>,
+    arg: &WholeArg,
+) -> PyResult<Option<u64>> {
+    match value.filter(|v| !v.is_none()) {
+        Some(v) => whole_arg(py, v, arg).map(Some),
+        None => Ok(None),
+    }
+}
+
+/// The argument `value` as a whole number of the range of `arg`: a
+/// negative, too large or not whole value (`members=-1`) is a
+/// `gearsim.ConfigError` naming it, where PyO3 would raise a bare
+/// OverflowError or TypeError.
+pub fn whole_arg(py: Python<'_>, value: &Bound<'_, PyAny>, arg: &WholeArg) -> PyResult<u64> {
+    match value.extract::<u64>() {
+        Ok(n) if (arg.min..=arg.max).contains(&n) => Ok(n),
+        _ => {
+            let shown = value
+                .repr()
+                .map_or_else(|_| "?".to_owned(), |r| r.to_string());
+            Err(input_error(
+                py,
+                &format!(
+                    "{name}={shown}: {name} must be a whole number from {} to {}; {}",
+                    arg.min,
+                    arg.max,
+                    arg.fix,
+                    name = arg.name
+                ),
+            ))
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! gearsim's refusals and failures as the Python exceptions of
 //! `gearsim/_errors.py`, with their attributes.
 
+use crate::messages::{python_arguments, resume_message};
 use gearsim::config::ConfigError;
 use gearsim::ensemble::{StudyError, StudyTextError};
 use pyo3::prelude::*;
@@ -78,9 +79,10 @@ pub fn input_error(py: Python<'_>, message: &str) -> PyErr {
     raise(py, "ConfigError", message, &attrs)
 }
 
-/// `gearsim.DeviceError`: no adapter, or a device that failed.
+/// `gearsim.DeviceError`: no adapter, or a device that failed (the
+/// command line's `--device cpu` said as `device="cpu"`).
 pub fn device_error(py: Python<'_>, message: &str) -> PyErr {
-    raise(py, "DeviceError", message, &[])
+    raise(py, "DeviceError", &python_arguments(message), &[])
 }
 
 /// `gearsim.RunError`: a run that failed (I/O, a study directory).
@@ -89,12 +91,18 @@ pub fn run_error(py: Python<'_>, message: &str) -> PyErr {
 }
 
 /// A study's error as its exception: bad input is a `ConfigError`, a failed
-/// run a `RunError` (the finished chunks are kept).
+/// run a `RunError` (the finished chunks are kept). Its message names the
+/// arguments of `gearsim.ensemble` (`resume=True`, `overwrite=True`), not
+/// the command line's flags.
 pub fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
+    let message = match &e {
+        StudyError::Resume(r) => resume_message(r),
+        other => python_arguments(&other.to_string()),
+    };
     if e.is_bad_input() {
-        input_error(py, &e.to_string())
+        input_error(py, &message)
     } else {
-        run_error(py, &e.to_string())
+        run_error(py, &message)
     }
 }
 

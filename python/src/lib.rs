@@ -6,6 +6,7 @@
 mod convert;
 mod errors;
 mod member;
+mod messages;
 mod single;
 mod study;
 mod table;

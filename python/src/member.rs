@@ -1,6 +1,7 @@
 //! `gearsim.member`: one member of a study directory run again on the
 //! device and precision that computed it, as `gearsim member` does.
 
+use crate::convert::{whole_arg, WholeArg};
 use crate::errors::{input_error, study_error};
 use crate::single::Columns;
 use gearsim::ensemble::member::StudyDir;
@@ -8,6 +9,14 @@ use gearsim::integrate::TrajectoryPoint;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
+
+/// The member number of `gearsim.member`.
+const MEMBER: WholeArg = WholeArg {
+    name: "i",
+    min: 0,
+    max: u64::MAX,
+    fix: "pass a member's number (the member column of members.csv)",
+};
 
 /// Runs member `i` of `study_dir` again; returns a dict with its metrics
 /// (JSON), its members.csv row, the recorded row (None for another shard's
@@ -18,9 +27,10 @@ use std::path::PathBuf;
 pub fn member(
     py: Python<'_>,
     study_dir: PathBuf,
-    i: u64,
+    i: &Bound<'_, PyAny>,
     trajectory: bool,
 ) -> PyResult<Py<PyDict>> {
+    let i = whole_arg(py, i, &MEMBER)?;
     let study = py
         .detach(|| StudyDir::open(&study_dir))
         .map_err(|e| study_error(py, e))?;

@@ -254,5 +254,6 @@ pub fn info(py: Python<'_>) -> PyResult<(String, String, String)> {
     });
     let json = serde_json::to_string(&adapters)
         .map_err(|e| input_error(py, &format!("the adapter list: {e}")))?;
-    Ok((json, auto.device().to_owned(), auto.describe(None)))
+    let reason = crate::messages::python_arguments(&auto.describe(None));
+    Ok((json, auto.device().to_owned(), reason))
 }

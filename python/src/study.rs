@@ -2,8 +2,9 @@
 //! thread, the GIL released, the calling thread watching for Ctrl-C and
 //! reporting progress.
 
-use crate::convert::source_of;
+use crate::convert::{optional_whole_arg, source_of, WholeArg};
 use crate::errors::{device_error, input_error, run_error, study_error, study_text_error};
+use crate::messages::python_arguments;
 use crate::single::parse_precision;
 use gearsim::ensemble::size::StudySize;
 use gearsim::ensemble::{
@@ -33,9 +34,10 @@ struct Progress {
 }
 
 impl Progress {
-    fn note(&self, m: String) {
+    /// Keeps the note `m`, in the words of the Python API.
+    fn note(&self, m: &str) {
         if let Ok(mut notes) = self.notes.lock() {
-            notes.push(m);
+            notes.push(python_arguments(m));
         }
     }
 
@@ -122,7 +124,7 @@ fn work(
 ) -> Result<StudyReport, Failure> {
     let (mut runner, note) = runner_for(device)?;
     if let Some(note) = note {
-        progress.note(note);
+        progress.note(&note);
     }
     check_size(study, options.shard, runner.as_ref(), allow_large)?;
     let set = |d: u64, t: u64| {
@@ -138,7 +140,7 @@ fn work(
                 progress.computing.store(true, Ordering::Relaxed);
                 set(d, t)
             },
-            note: &mut |m| progress.note(m.to_string()),
+            note: &mut |m| progress.note(m),
             checking: &mut |d, t| set(d, t),
         },
     )
@@ -221,6 +223,26 @@ fn load_study(
         .map_err(|e| study_text_error(py, e, &source.origin))
 }
 
+/// The whole-number arguments of `gearsim.ensemble`.
+const MEMBERS: WholeArg = WholeArg {
+    name: "members",
+    min: 1,
+    max: u64::MAX,
+    fix: "pass the number of members, or None for the config's ensemble.members",
+};
+const SEED: WholeArg = WholeArg {
+    name: "seed",
+    min: 0,
+    max: u64::MAX,
+    fix: "pass a seed in that range, or None for the config's ensemble.seed",
+};
+const CHUNK: WholeArg = WholeArg {
+    name: "chunk",
+    min: 1,
+    max: usize::MAX as u64,
+    fix: "pass the members per chunk, or None for gearsim's choice",
+};
+
 /// Runs a study into `out_dir`; returns a dict of what was done.
 #[pyfunction]
 #[pyo3(signature = (config, out_dir, members=None, seed=None, device="auto", precision=None, adapter=None, existing="refuse", chunk=None, allow_large=false, progress=None))]
@@ -229,16 +251,20 @@ pub fn run_study(
     py: Python<'_>,
     config: &Bound<'_, PyAny>,
     out_dir: PathBuf,
-    members: Option<u64>,
-    seed: Option<u64>,
+    members: Option<Bound<'_, PyAny>>,
+    seed: Option<Bound<'_, PyAny>>,
     device: &str,
     precision: Option<&str>,
     adapter: Option<String>,
     existing: &str,
-    chunk: Option<usize>,
+    chunk: Option<Bound<'_, PyAny>>,
     allow_large: bool,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<Py<PyDict>> {
+    let members = optional_whole_arg(py, members.as_ref(), &MEMBERS)?;
+    let seed = optional_whole_arg(py, seed.as_ref(), &SEED)?;
+    // usize::MAX bounds CHUNK, so the value fits
+    let chunk = optional_whole_arg(py, chunk.as_ref(), &CHUNK)?.map(|c| c as usize);
     let study = load_study(py, config, members, seed)?;
     let existing = match existing {
         "refuse" => Existing::Refuse,
@@ -253,9 +279,6 @@ pub fn run_study(
             ))
         }
     };
-    if chunk == Some(0) {
-        return Err(input_error(py, "chunk must be at least 1"));
-    }
     let options = StudyOptions {
         out_dir,
         shard: Shard::WHOLE,

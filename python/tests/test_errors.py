@@ -129,3 +129,86 @@ def test_fix_is_the_clause_that_says_what_to_change(tmp_path):
     e = caught.value
     assert e.key == "gears.teeth"
     assert e.fix is not None and e.fix.startswith("use at least") and e.fix in str(e)
+
+
+def finished_study(tmp_path, members=8):
+    """A small finished study in tmp_path/out: its config and directory."""
+    config, out = small_study(tmp_path), tmp_path / "out"
+    gearsim.ensemble(config, members=members, seed=1, device="cpu", out=out, progress=False)
+    return config, out
+
+
+def assert_python_words(message):
+    for flag in ("--resume", "--force", "--out", "--precision", "--chunk"):
+        assert flag not in message, message
+
+
+def test_a_second_run_into_a_study_is_refused_with_the_python_arguments(tmp_path):
+    config, out = finished_study(tmp_path)
+    with pytest.raises(gearsim.ConfigError) as caught:
+        gearsim.ensemble(config, members=8, seed=1, device="cpu", out=out, progress=False)
+    e = str(caught.value)
+    assert e.startswith(f"out={str(out)!r} already holds files (") or e.startswith(f'out="{out}" already holds'), e
+    assert "pass resume=True" in e and "overwrite=True" in e, e
+    assert caught.value.fix.startswith("to continue the study it holds pass resume=True"), caught.value.fix
+    assert_python_words(e)
+
+
+def test_resume_of_another_precision_names_the_precision_argument(tmp_path):
+    config, out = finished_study(tmp_path)
+    with pytest.raises(gearsim.ConfigError) as caught:
+        gearsim.ensemble(config, members=8, seed=1, device="cpu", precision="f32", out=out, progress=False, resume=True)
+    e = str(caught.value)
+    assert e.startswith(f"resume=True: {out} belongs to another study"), e
+    assert 'pass precision="f64"' in e and "choose another out=" in e, e
+    assert_python_words(e)
+
+
+def test_resume_reads_a_finished_study_back_and_starts_a_missing_one(tmp_path, capsys):
+    config, out = small_study(tmp_path), tmp_path / "new" / "mc"
+    first = gearsim.ensemble(config, members=8, seed=1, device="cpu", out=out, resume=True)
+    notes = capsys.readouterr().err
+    assert f"note: resume=True: {out} holds no study yet; starting a new one there" in notes, notes
+    assert first.report["computed_members"] == 8
+    members = (out / "members.csv").read_bytes()
+    again = gearsim.ensemble(config, members=8, seed=1, device="cpu", out=out, resume=True, chunk=3)
+    notes = capsys.readouterr().err
+    assert again.report["computed_members"] == 0 and len(again) == 8
+    assert (out / "members.csv").read_bytes() == members
+    assert "note: chunk=3 ignored: the study in" in notes, notes
+    assert_python_words(notes)
+
+
+def test_a_locked_study_directory_names_resume_true(tmp_path):
+    fcntl = pytest.importorskip("fcntl")
+    config, out = small_study(tmp_path), tmp_path / "held"
+    out.mkdir()
+    with open(out / ".gearsim.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(gearsim.ConfigError) as caught:
+            gearsim.ensemble(config, members=8, device="cpu", out=out, progress=False)
+    e = str(caught.value)
+    assert "is in use by another gearsim" in e and "with resume=True to continue its study" in e, e
+    assert_python_words(e)
+
+
+@pytest.mark.parametrize(
+    "argument, value, minimum",
+    [("members", -1, 1), ("members", 0, 1), ("members", 2**64, 1), ("seed", -1, 0), ("chunk", -1, 1), ("chunk", 0, 1)],
+)
+def test_a_whole_number_argument_out_of_range_is_a_config_error_naming_it(tmp_path, argument, value, minimum):
+    config = small_study(tmp_path)
+    with pytest.raises(gearsim.ConfigError) as caught:
+        gearsim.ensemble(config, device="cpu", progress=False, **{argument: value})
+    e = str(caught.value)
+    assert e.startswith(f"{argument}={value}: {argument} must be a whole number from {minimum} to "), e
+    assert caught.value.fix is not None
+
+
+def test_a_member_number_out_of_range_is_a_config_error(tmp_path):
+    _, out = finished_study(tmp_path)
+    for bad in (-1, "3", 1.5, None):
+        with pytest.raises(gearsim.ConfigError, match=r"^i=.*: i must be a whole number from 0 to "):
+            gearsim.member(out, bad)
+    with pytest.raises(gearsim.ConfigError, match="members=.2.: members must be a whole number"):
+        gearsim.ensemble(small_study(tmp_path), members="2", device="cpu", progress=False)

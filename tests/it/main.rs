@@ -31,6 +31,7 @@ mod gpu_ensemble;
 mod gpu_layout;
 mod gpu_paper_cases;
 mod gpu_progress;
+mod gpu_runtime_dir;
 mod layering;
 mod plot;
 mod progress_tty;

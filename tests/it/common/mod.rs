@@ -288,3 +288,35 @@ impl gearsim::ensemble::MemberRunner for HookedCpu {
         self.info.clone()
     }
 }
+
+/// Mesa's Vulkan and EGL drivers print "error: XDG_RUNTIME_DIR is invalid or
+/// not set" for every adapter made without one (tens of lines in a green
+/// `cargo test` on a headless machine). The test process gets a private one
+/// under cargo's temporary directory for tests (target/tmp), and the
+/// `gearsim` processes the tests start inherit it. It is set before `main`,
+/// by an ELF initialiser: adapters are made in many tests on many threads,
+/// and setting a variable while another thread reads the environment is a
+/// data race in libc, which a `Once` at the first adapter would not rule out.
+#[cfg(all(unix, not(target_vendor = "apple")))]
+#[used]
+#[link_section = ".init_array"]
+static PRIVATE_RUNTIME_DIR: extern "C" fn() = private_runtime_dir;
+
+/// Sets XDG_RUNTIME_DIR when it is unset or not a directory; nothing here
+/// may panic, since it runs before `main`.
+#[cfg(all(unix, not(target_vendor = "apple")))]
+extern "C" fn private_runtime_dir() {
+    use std::os::unix::fs::DirBuilderExt;
+    let set = std::env::var_os("XDG_RUNTIME_DIR");
+    if set.is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-runtime");
+    let _ = std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(&dir);
+    if dir.is_dir() {
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
