@@ -165,8 +165,13 @@ impl StudySize {
         runner: &dyn MemberRunner,
     ) -> Result<(StudySize, String), StudyError> {
         let range = shard.range(study.members());
-        let size = StudySize::estimate(study, &range, runner.estimated_rate())?;
+        let mut size = StudySize::estimate(study, &range, runner.estimated_rate())?;
         let info = runner.describe();
+        if info.precision == crate::simulate::Precision::F32 {
+            // an f32 study's check also runs its members in f64 at dt
+            // (super::check): half as many member-steps again
+            size.check_member_steps *= 1.5;
+        }
         let device = format!(
             "{} ({}, {})",
             info.device,

@@ -483,11 +483,22 @@ fn a_long_f32_run_is_warned_of_on_stderr() {
         (&long, "f64", false),
         (&short, "f32", false),
     ] {
-        let o = output(&["run", p(config), "--device", "cpu", "--precision", precision]);
+        let o = output(&[
+            "run",
+            p(config),
+            "--device",
+            "cpu",
+            "--precision",
+            precision,
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         assert_eq!(warned(&o), want, "{precision}: {}", stderr(&o));
         if want {
-            assert!(stderr(&o).contains("simulation.duration_s"), "{}", stderr(&o));
+            assert!(
+                stderr(&o).contains("simulation.duration_s"),
+                "{}",
+                stderr(&o)
+            );
         }
     }
     let study = t.path().join("study.toml");
@@ -499,7 +510,14 @@ fn a_long_f32_run_is_warned_of_on_stderr() {
     std::fs::write(&study, text).unwrap();
     let out = t.path().join("out");
     let o = output(&[
-        "ensemble", p(&study), "--out", p(&out), "--device", "cpu", "--precision", "f32",
+        "ensemble",
+        p(&study),
+        "--out",
+        p(&out),
+        "--device",
+        "cpu",
+        "--precision",
+        "f32",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(warned(&o), "{}", stderr(&o));

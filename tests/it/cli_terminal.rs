@@ -135,7 +135,10 @@ fn an_ensemble_on_a_full_stdout_keeps_its_study_and_its_resume_redoes_nothing() 
     let o = ensemble(&config, &quiet, &["--quiet"], dev_full(), Stdio::piped());
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.starts_with("wrote ") && err.lines().count() == 1, "{err}");
+    assert!(
+        err.starts_with("wrote ") && err.lines().count() == 1,
+        "{err}"
+    );
     assert_complete(&quiet);
     let quiet = t.path().join("quiet-stderr");
     let o = ensemble(&config, &quiet, &["--quiet"], Stdio::piped(), dev_full());

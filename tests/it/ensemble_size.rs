@@ -197,3 +197,21 @@ fn sigint_while_the_members_are_checked_exits_130_soon() {
     );
     assert!(!out.exists(), "nothing was written");
 }
+
+/// An f32 study's check runs its members at dt/2 and again in f64 at dt:
+/// its estimate counts both.
+#[test]
+fn an_f32_studys_estimate_counts_the_checks_run_in_f64() {
+    use gearsim::ensemble::{CpuRunner, Shard};
+    use gearsim::simulate::Precision;
+    let study = Study::load(&default_study(), Some(400), None).unwrap();
+    let of = |precision| {
+        let runner = CpuRunner::new(precision);
+        StudySize::on_runner(&study, Shard::WHOLE, &runner)
+            .unwrap()
+            .0
+    };
+    let (f64_size, f32_size) = (of(Precision::F64), of(Precision::F32));
+    assert_eq!(f64_size.check_member_steps, 64.0 * 2.0 * 50_000.0);
+    assert_eq!(f32_size.check_member_steps, 64.0 * 3.0 * 50_000.0);
+}
