@@ -477,23 +477,7 @@ fn parse_metrics(
 
 /// check.csv's sampled members by member, and whether it has the f64 columns.
 fn read_check(path: &Path) -> Result<(BTreeMap<u64, Checked>, bool), MembersCsvError> {
-    let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|source| MembersCsvError::Open {
-        path: name.clone(),
-        source,
-    })?;
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .from_reader(std::io::BufReader::new(file));
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|source| MembersCsvError::Header {
-            path: name.clone(),
-            source,
-        })?
-        .iter()
-        .map(str::to_owned)
-        .collect();
+    let (name, mut reader, header) = members::open_csv(path)?;
     let extra = f64_columns();
     let with_f64 = header.len() > extra.len() && header.ends_with(&extra);
     let w = header.len() - if with_f64 { extra.len() } else { 0 };

@@ -254,26 +254,36 @@ pub struct MembersReader {
     line: u64,
 }
 
+/// A CSV file of members.csv's kind (members.csv, check.csv) opened: its
+/// name for messages, its reader past the header, and the header.
+pub(crate) type OpenedCsv = (String, csv::Reader<BufReader<File>>, Vec<String>);
+
+/// Opens the CSV file `path` and reads its header.
+pub(crate) fn open_csv(path: &Path) -> Result<OpenedCsv, MembersCsvError> {
+    let name = path.display().to_string();
+    let file = File::open(path).map_err(|source| MembersCsvError::Open {
+        path: name.clone(),
+        source,
+    })?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(BufReader::with_capacity(1 << 20, file));
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|source| MembersCsvError::Header {
+            path: name.clone(),
+            source,
+        })?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    Ok((name, reader, header))
+}
+
 impl MembersReader {
     /// Opens `path` and checks its header.
     pub fn open(path: &Path) -> Result<Self, MembersCsvError> {
-        let name = path.display().to_string();
-        let file = File::open(path).map_err(|source| MembersCsvError::Open {
-            path: name.clone(),
-            source,
-        })?;
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .from_reader(BufReader::with_capacity(1 << 20, file));
-        let header: Vec<String> = reader
-            .headers()
-            .map_err(|source| MembersCsvError::Header {
-                path: name.clone(),
-                source,
-            })?
-            .iter()
-            .map(str::to_owned)
-            .collect();
+        let (name, reader, header) = open_csv(path)?;
         let params = parse_header(&header).map_err(|e| MembersCsvError::InFile {
             path: name.clone(),
             source: Box::new(e),

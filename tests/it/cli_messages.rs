@@ -170,22 +170,35 @@ fn size_of(path: &Path) -> u64 {
     std::fs::metadata(path).map_or(0, |m| m.len())
 }
 
+/// Sends `child` one SIGINT once `ready` (it must be within `limit_s`
+/// seconds, before the child ends: `what` names it) and returns its output.
+fn interrupt_once(
+    mut child: std::process::Child,
+    what: &str,
+    limit_s: u64,
+    ready: impl Fn() -> bool,
+) -> Output {
+    let deadline = Instant::now() + Duration::from_secs(limit_s);
+    while !ready() {
+        assert!(Instant::now() < deadline, "no {what} after {limit_s} s");
+        assert!(child.try_wait().unwrap().is_none(), "ended before {what}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: a plain kill(2) of our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    child.wait_with_output().unwrap()
+}
+
 #[test]
 fn a_run_stopped_by_sigint_leaves_its_trajectory_as_a_partial_file_and_says_where_it_ends() {
     let t = tempfile::tempdir().unwrap();
     let csv = t.path().join("long.csv");
     let partial = t.path().join("long.csv.partial");
-    let mut child = long_run(t.path(), &csv).spawn().unwrap();
-    let deadline = Instant::now() + Duration::from_secs(120);
+    let child = long_run(t.path(), &csv).spawn().unwrap();
     // rows on disk (past the first buffer), under either name
-    while size_of(&csv).max(size_of(&partial)) < 64 * 1024 {
-        assert!(Instant::now() < deadline, "no trajectory rows after 120 s");
-        assert!(child.try_wait().unwrap().is_none(), "ended before a row");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    // SAFETY: a plain kill(2) of our own child.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let o = child.wait_with_output().unwrap();
+    let o = interrupt_once(child, "trajectory rows", 120, || {
+        size_of(&csv).max(size_of(&partial)) >= 64 * 1024
+    });
     let err = stderr(&o);
     assert!(
         !csv.exists(),
@@ -411,17 +424,6 @@ fn flags_that_do_nothing_get_a_note_that_says_so() {
     }
 }
 
-fn chunk_files(dir: &Path) -> usize {
-    std::fs::read_dir(dir.join("chunks")).map_or(0, |rd| {
-        rd.flatten()
-            .filter(|e| {
-                let n = e.file_name().to_string_lossy().into_owned();
-                n.starts_with("members-") && n.ends_with(".csv")
-            })
-            .count()
-    })
-}
-
 #[test]
 fn a_gpu_study_smaller_than_one_chunk_is_cut_so_that_a_stop_keeps_finished_chunks() {
     if gearsim::gpu::enumerate_adapters(wgpu::Backends::GL).is_empty() {
@@ -435,22 +437,14 @@ fn a_gpu_study_smaller_than_one_chunk_is_cut_so_that_a_stop_keeps_finished_chunk
     );
     std::fs::write(&config, text).unwrap();
     let dir = t.path().join("gpu");
-    let mut child = gearsim(&["ensemble", p(&config), "--out", p(&dir), "--device", "gpu"])
+    let child = gearsim(&["ensemble", p(&config), "--out", p(&dir), "--device", "gpu"])
         .env("WGPU_BACKEND", "gl")
         .env("GEARSIM_TEST_CHUNK_DELAY_MS", "400")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(300);
-    while chunk_files(&dir) < 1 {
-        assert!(Instant::now() < deadline, "no chunk after 300 s");
-        assert!(child.try_wait().unwrap().is_none(), "ended before a chunk");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    // SAFETY: a plain kill(2) of our own child.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let o = child.wait_with_output().unwrap();
+    let o = interrupt_once(child, "a chunk", 300, || common::chunk_count(&dir) >= 1);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     let manifest: serde_json::Value =

@@ -297,3 +297,76 @@ fn threads_past_the_cap_are_capped_and_sigterm_stops_the_study_within_seconds() 
     let manifest = gearsim::ensemble::durable::Manifest::read(&dir).unwrap();
     assert!(manifest.is_some(), "a resumable directory");
 }
+
+/// The default study's terminal fits one screen: at most 40 lines of stdout
+/// and stderr together, with the headline numbers (which are the files'),
+/// where the rest is, and no long table; `--verbose` prints every table,
+/// `--quiet` no table and the closing line last.
+#[test]
+fn the_default_study_prints_a_screen_verbose_every_table_and_quiet_the_closing_line() {
+    let t = tempfile::tempdir().unwrap();
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/backlash_mc.toml");
+    let run = |name: &str, extra: &[&str]| {
+        let dir = t.path().join(name);
+        let mut args = vec![
+            "ensemble",
+            path(&config),
+            "--out",
+            path(&dir),
+            "--device",
+            "cpu",
+        ];
+        args.extend_from_slice(extra);
+        let o = gearsim(&args, Stdio::piped(), Stdio::piped());
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        );
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        (dir, out, err)
+    };
+    let (dir, out, err) = run("default", &[]);
+    let lines = out.lines().count() + err.lines().count();
+    assert!(lines <= 40, "{lines} lines:\n{err}{out}");
+    for part in [
+        "max_force_n",
+        "rattle probability (ok members with back-flank impacts): ",
+        "check at dt/2 (64 members): ",
+        "regression: ",
+        "(every table: --verbose",
+    ] {
+        assert!(out.contains(part), "{part:?} not in:\n{out}");
+    }
+    assert!(!out.contains("Regression sensitivity ("), "{out}");
+    // the rattle probability printed is the file's
+    let summary: serde_json::Value =
+        serde_json::from_str(&String::from_utf8_lossy(&read(&dir.join("summary.json")))).unwrap();
+    let share = summary["rattle"]["share"].as_f64().unwrap();
+    assert!(
+        out.contains(&format!(": {:.2} % (", 100.0 * share)),
+        "{out}"
+    );
+    assert!(
+        err.trim_end().lines().last().unwrap().starts_with("wrote "),
+        "{err}"
+    );
+
+    let (_, verbose, _) = run("verbose", &["--members", "500", "--verbose"]);
+    for part in [
+        "Regression sensitivity (",
+        "  max_force_n              change median ",
+    ] {
+        assert!(verbose.contains(part), "{part:?} not in:\n{verbose}");
+    }
+    let (_, quiet, err) = run("quiet", &["--members", "500", "--quiet"]);
+    assert!(quiet.is_empty(), "{quiet}");
+    let last = err.trim_end().lines().last().unwrap();
+    assert!(
+        last.starts_with("wrote ") && last.contains("members 0..500 of 500"),
+        "{err}"
+    );
+    assert!(
+        err.lines().all(|l| l.starts_with("warning: ") || l == last),
+        "warnings and the closing line only:\n{err}"
+    );
+}

@@ -114,17 +114,6 @@ fn ensemble(config: &Path, out: &Path, extra: &[&str]) -> Command {
     c
 }
 
-fn chunk_count(dir: &Path) -> usize {
-    std::fs::read_dir(dir.join("chunks")).map_or(0, |rd| {
-        rd.flatten()
-            .filter(|e| {
-                let n = e.file_name().to_string_lossy().into_owned();
-                n.starts_with("members-") && n.ends_with(".csv")
-            })
-            .count()
-    })
-}
-
 #[test]
 fn sigint_stops_a_gpu_study_between_dispatches_and_its_resume_is_byte_identical() {
     let gl = gearsim::gpu::enumerate_adapters(wgpu::Backends::GL);
@@ -142,7 +131,7 @@ fn sigint_stops_a_gpu_study_between_dispatches_and_its_resume_is_byte_identical(
     let dir = t.path().join("stopped");
     let mut child = ensemble(&config, &dir, &[]).spawn().unwrap();
     let deadline = Instant::now() + Duration::from_secs(300);
-    while chunk_count(&dir) < 1 {
+    while common::chunk_count(&dir) < 1 {
         assert!(Instant::now() < deadline, "no chunk after 300 s");
         assert!(child.try_wait().unwrap().is_none(), "ended before a chunk");
         std::thread::sleep(Duration::from_millis(5));
@@ -158,7 +147,7 @@ fn sigint_stops_a_gpu_study_between_dispatches_and_its_resume_is_byte_identical(
     assert!(err.contains("study: 1200 members x 50000 steps"), "{err}");
     // the second chunk was in flight and is discarded, not finished
     assert!(!dir.join("members.csv").exists(), "{err}");
-    assert_eq!(chunk_count(&dir), 1, "{err}");
+    assert_eq!(common::chunk_count(&dir), 1, "{err}");
     let hint = err
         .lines()
         .find(|l| l.starts_with("interrupted: "))

@@ -320,3 +320,15 @@ extern "C" fn private_runtime_dir() {
         std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }
+
+/// The chunk files under `dir/chunks` (whole ones: `members-A-B.csv`).
+pub fn chunk_count(dir: &std::path::Path) -> usize {
+    std::fs::read_dir(dir.join("chunks")).map_or(0, |rd| {
+        rd.flatten()
+            .filter(|e| {
+                let n = e.file_name().to_string_lossy().into_owned();
+                n.starts_with("members-") && n.ends_with(".csv")
+            })
+            .count()
+    })
+}
