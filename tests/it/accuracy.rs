@@ -25,25 +25,14 @@ use rayon::prelude::*;
 /// (T1 = 2 + 1.5 sin(1500 t) N m against T2 = -8 N m, balanced on average:
 /// the drive flank stays loaded), from rest, B on a grid 0.02-0.08 mm.
 fn loaded_study() -> String {
-    format!(
-        r#"{PAPER_PAIR}
-[load]
-torque1_nm = {{ mean = 2.0, amplitude = 1.5, frequency_rad_s = 1500.0 }}
-torque2_nm = {{ mean = -8.0 }}
-
-[simulation]
-dt_s = 2e-7
-duration_s = 0.02
-record_from_s = 0.005
-output_interval_s = 1e-3
-
+    common::loaded_pair("2e-7", "0.02", "output_interval_s = 1e-3\n")
+        + r#"
 [ensemble]
 members = 32
 seed = 1
 [ensemble.vary]
-"contact.backlash_mm" = {{ grid = [0.02, 0.08] }}
+"contact.backlash_mm" = { grid = [0.02, 0.08] }
 "#
-    )
 }
 
 /// Relative tolerance of every f32 metric against f64.

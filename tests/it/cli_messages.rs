@@ -25,6 +25,13 @@ fn output(args: &[&str]) -> Output {
     gearsim(args).output().unwrap()
 }
 
+/// `gearsim ensemble CONFIG --out OUT --device cpu EXTRA`, run to its end.
+fn ensemble_on_cpu(config: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["ensemble", p(config), "--out", p(out), "--device", "cpu"];
+    args.extend_from_slice(extra);
+    output(&args)
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -300,15 +307,7 @@ fn an_out_that_cannot_be_created_is_bad_input_named_as_such() {
     let file = t.path().join("a-file");
     std::fs::write(&file, "not a directory").unwrap();
     let out = file.join("study");
-    let o = output(&[
-        "ensemble",
-        p(&config),
-        "--out",
-        p(&out),
-        "--device",
-        "cpu",
-        "-q",
-    ]);
+    let o = ensemble_on_cpu(&config, &out, &["-q"]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     let want = format!("error: cannot create the directory {}: ", out.display());
@@ -323,16 +322,7 @@ fn threads_past_the_cores_get_a_note_and_the_estimate_counts_the_cores() {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let n = (cores + 1).to_string();
     let out = t.path().join("out");
-    let o = output(&[
-        "ensemble",
-        p(&config),
-        "--out",
-        p(&out),
-        "--device",
-        "cpu",
-        "--threads",
-        &n,
-    ]);
+    let o = ensemble_on_cpu(&config, &out, &["--threads", &n]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(0), "{err}");
     let note =
@@ -503,16 +493,7 @@ fn a_long_f32_run_is_warned_of_on_stderr() {
     );
     std::fs::write(&study, text).unwrap();
     let out = t.path().join("out");
-    let o = output(&[
-        "ensemble",
-        p(&study),
-        "--out",
-        p(&out),
-        "--device",
-        "cpu",
-        "--precision",
-        "f32",
-    ]);
+    let o = ensemble_on_cpu(&study, &out, &["--precision", "f32"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(warned(&o), "{}", stderr(&o));
 }

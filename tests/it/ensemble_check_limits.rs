@@ -12,7 +12,7 @@ use gearsim::simulate::Precision;
 use serde_json::Value;
 use std::path::Path;
 
-use crate::common::{self, read_text as read, PAPER_PAIR, STUDY_BASE};
+use crate::common::{self, read_text as read, STUDY_BASE};
 use crate::ensemble_check::{free_vibration, load, narrow};
 
 const POWER: &str = "cannot exclude a step bias as large as the sampling error";
@@ -143,22 +143,9 @@ fn a_fine_well_resolved_check_reports_its_limits_without_a_warning() {
 /// impact) over 0.2 s, past the 0.1 s f32 was measured to hold, at 1e-6 s;
 /// B on a grid 0.0499/0.0501 mm so that the study's interval is narrow.
 fn loaded_long() -> String {
-    format!(
-        r#"{PAPER_PAIR}
-[load]
-torque1_nm = {{ mean = 2.0, amplitude = 1.5, frequency_rad_s = 1500.0 }}
-torque2_nm = {{ mean = -8.0 }}
-
-[simulation]
-dt_s = 1e-6
-duration_s = 0.2
-record_from_s = 0.005
-{}check_members = 4
-[ensemble.vary]
-"contact.backlash_mm" = {{ grid = [0.0499, 0.0501] }}
-"#,
-        common::ensemble_head(4, 3)
-    )
+    common::loaded_pair("1e-6", "0.2", "")
+        + &common::ensemble_head(4, 3)
+        + "check_members = 4\n[ensemble.vary]\n\"contact.backlash_mm\" = { grid = [0.0499, 0.0501] }\n"
 }
 
 #[test]

@@ -140,6 +140,25 @@ pub(crate) use paper_pair_toml;
 /// adds `[load]` and `[simulation]`.
 pub const PAPER_PAIR: &str = paper_pair_toml!();
 
+/// The paper's pair under a steady load with a fluctuating drive torque
+/// (T1 = 2 + 1.5 sin(1500 t) N m against T2 = -8 N m, balanced on average:
+/// the drive flank stays loaded), from rest, at `dt_s` for `duration_s`,
+/// metrics from 5 ms; `simulation` adds keys to its `[simulation]` table.
+pub fn loaded_pair(dt_s: &str, duration_s: &str, simulation: &str) -> String {
+    format!(
+        r#"{PAPER_PAIR}
+[load]
+torque1_nm = {{ mean = 2.0, amplitude = 1.5, frequency_rad_s = 1500.0 }}
+torque2_nm = {{ mean = -8.0 }}
+
+[simulation]
+dt_s = {dt_s}
+duration_s = {duration_s}
+record_from_s = 0.005
+{simulation}"#
+    )
+}
+
 /// The paper's pair (MODEL.md §8) with a fluctuating drive torque, 2 ms at
 /// 4e-7 s: the base config of the small studies in the study tests.
 pub const STUDY_BASE: &str = concat!(
