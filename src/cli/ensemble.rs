@@ -356,14 +356,13 @@ fn ensemble_with_shard(args: &EnsembleArgs) -> Result<ExitCode, CliError> {
     if let (Some(note), false) = (note, args.quiet) {
         errln!("{note}");
     }
-    let precision = runner.describe().precision;
-    if let Some(w) = crate::config::long_f32_run(study.config(), precision) {
+    let info = runner.describe();
+    if let Some(w) = crate::config::long_f32_run(study.config(), info.precision) {
         errln!("warning: {}", w.in_file(&args.config));
     }
     if !args.quiet {
-        let device = runner.describe().device;
         let threads = threads.filter(|_| capped.is_none());
-        for note in flag_notes(args, threads, &device, cores) {
+        for note in flag_notes(args, threads, &info.device, cores) {
             errln!("note: {note}");
         }
     }
@@ -560,7 +559,6 @@ pub fn merge(args: &MergeArgs) -> Result<ExitCode, CliError> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The tables of the study's sensitivity, regression or cells files.
 /// The tables after a study or a merge on stdout: none when `quiet`, all
 /// of them when `verbose`, else the headlines (a screen) and where the rest is.
 fn print_tables(

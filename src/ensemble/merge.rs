@@ -385,8 +385,10 @@ impl MergeError {
 
 fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
     let manifest = Manifest::read(dir)?;
+    // members.csv's record: a manifest without one is an unfinished study
+    let complete = manifest.as_ref().and_then(|m| m.complete.clone());
     if let Some(m) = &manifest {
-        if m.complete.is_none() {
+        if complete.is_none() {
             let done: u64 = m.chunks.iter().map(|c| c.end - c.first).sum();
             let [a, b] = m.member_range;
             return Err(MergeError::Unfinished {
@@ -412,16 +414,13 @@ fn read_shard(dir: &Path) -> Result<ShardDir, StudyError> {
         StudyTomlProblem::Study(e) => e,
     })?;
     // Checked after study.toml: a directory that is no study at all says so.
-    let Some((manifest, members)) = manifest
-        .as_ref()
-        .and_then(|m| Some((m, m.complete.as_ref()?)))
-    else {
+    let (Some(manifest), Some(members)) = (&manifest, complete) else {
         return Err(MergeError::NoManifest {
             dir: dir.to_owned(),
         }
         .into());
     };
-    let members_sha256 = recorded_hash(dir, members, &provenance)?;
+    let members_sha256 = recorded_hash(dir, &members, &provenance)?;
     let check = verified_check(dir, manifest)?;
     Ok(ShardDir {
         dir: dir.to_owned(),
@@ -509,7 +508,11 @@ fn lock_shards(dirs: &[PathBuf]) -> Result<Vec<DirLock>, StudyError> {
             // a shard no one may write (an archive, another user's, a
             // read-only mount) cannot change meanwhile by this user's runs,
             // and what is read from it is verified against its hashes
-            Err(StudyError::Lock(LockError::Io { source, .. })) if is_read_only(&source) => {}
+            Err(StudyError::Lock(LockError::Io { source, .. })) if is_read_only(&source) => {
+                // unlocked, it still gets the check the lock makes: no
+                // study file is read through a link
+                super::durable::refuse_links(dir).map_err(LockError::Links)?;
+            }
             Err(e) => return Err(e),
         }
     }

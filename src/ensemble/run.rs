@@ -1077,7 +1077,7 @@ fn restore_outputs(
     // regression.csv copied in): the rewrite removes it.
     let strays: Vec<&str> = ANALYSIS_FILES
         .into_iter()
-        .filter(|n| !manifest.outputs.contains_key(*n) && now(n).is_some())
+        .filter(|n| !manifest.outputs.contains_key(*n) && dir.join(n).exists())
         .collect();
     if bad.is_empty() && strays.is_empty() {
         return Ok(());
